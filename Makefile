@@ -1,0 +1,44 @@
+# Bootstraps a local virtual environment from nothing and runs the two jobs of the README.
+#   make demo   the main job on the bundled default data
+#   make test   the test suite (what CI runs, see .ci/run)
+#   make bench  the speed benchmarks (results go to docs/benchmarks.md by hand)
+
+PYTHON ?= python3
+VENV   ?= .venv
+PY      = $(VENV)/bin/python
+STAMP   = $(VENV)/.hillmj-installed
+OUT    ?= out/demo
+export MUJOCO_GL ?= egl
+
+.PHONY: demo test test-all bench lint clean clean-numba-cache
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --upgrade pip
+	# the CPU build of torch first: pinned, so nothing later pulls a CUDA build
+	$(PY) -m pip install torch==2.13.0
+	$(PY) -m pip install -e ".[dev]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(PY) scripts/demo.py --out $(OUT) $(if $(FORCE),--force)
+
+test: $(STAMP)
+	$(PY) -m pytest -q -n 2
+
+test-all: $(STAMP)
+	$(PY) -m pytest -q -n 2 -m "slow or not slow"
+
+bench: $(STAMP)
+	$(PY) benchmarks/run.py
+
+lint: $(STAMP)
+	$(PY) -m ruff check hillmj models envs scripts tests benchmarks
+	$(PY) -m ruff format --check hillmj models envs scripts tests benchmarks
+
+# numba's on-disk cache does not notice changes in functions a cached function calls
+clean-numba-cache:
+	find . -not -path './$(VENV)/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete
+
+clean: clean-numba-cache
+	rm -rf $(VENV) build dist *.egg-info

@@ -1,0 +1,1 @@
+"""Gymnasium environments on the hillmj rigs (installed as ``hillmj.envs``)."""
