@@ -1,0 +1,326 @@
+"""The thesis' contraction experiments as protocol objects (Ch 5, MODEL.md §1.10).
+
+A protocol is a frozen description of an experiment: the MTC's initial length, the
+stimulation, the time window, and the apparatus (lever load, mass, release time). It tells
+the simulation driver which phase of :mod:`hillmj.dynamics` applies when, and how each
+event (force reaching the load, the mass lifting off or touching down) changes the phase.
+The same objects drive the reference model (:func:`hillmj.simulate`) and the MuJoCo rigs.
+
+Defaults follow the thesis; where it is silent the choice is documented on the field.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from .dynamics import CLAMPED, INERTIAL, ISOTONIC, PRESCRIBED
+from .integrate import EV_FORCE_ABOVE, EV_LENGTH_ABOVE, EV_NONE
+from .params import Muscle
+from .stimulation import Stimulation
+
+__all__ = [
+    "Isometric",
+    "Isotonic",
+    "QuickRelease",
+    "Concentric",
+    "Protocol",
+    "ISOMETRIC_LENGTHS",
+    "ISOTONIC_LOADS",
+    "QUICK_RELEASE_MASSES",
+    "CONCENTRIC_MASSES",
+    "thesis_protocols",
+    "make_protocol",
+]
+
+ISOMETRIC_LENGTHS = (0.85, 0.88, 0.91, 0.94, 0.97, 1.00, 1.03, 1.06, 1.08, 1.10)
+"""Relative MTC lengths l_MTC/l_MTC,ref of the isometric experiments (Ch 4, 5, 7)."""
+ISOTONIC_LOADS = (4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0)
+"""Isotonic lever loads F_ext [N] (Table 5.3)."""
+QUICK_RELEASE_MASSES = (0.2, 0.4, 0.6, 0.8, 1.0, 1.5)
+"""Quick-release masses [kg] (Table 5.4)."""
+CONCENTRIC_MASSES = (0.1, 0.2, 0.4, 0.6, 0.8, 1.0, 1.4, 1.8)
+"""Masses lifted from a table [kg] (Table 5.5)."""
+
+
+def _positive(owner: str, name: str, value: float, unit: str) -> None:
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{owner}.{name} = {value!r} is invalid: expected a positive value in {unit}")
+
+
+@dataclass(frozen=True)
+class _Base:
+    l_mtc_rel: float = 1.0
+    l_mtc: float | None = None
+    stimulation: Stimulation | None = None
+    t_span: tuple[float, float] = (0.0, 1.6)
+
+    mode: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        name = type(self).__name__
+        if self.l_mtc is None:
+            _positive(name, "l_mtc_rel", self.l_mtc_rel, "units of l_mtc_ref")
+        else:
+            _positive(name, "l_mtc", self.l_mtc, "m")
+        t0, t1 = self.t_span
+        if not (np.isfinite(t0) and np.isfinite(t1) and t1 > t0):
+            raise ValueError(f"{name}.t_span = {self.t_span!r} is invalid: expected (t0, t1) with t1 > t0, in s")
+        if self.stimulation is not None and not isinstance(self.stimulation, Stimulation):
+            raise ValueError(f"{name}.stimulation = {self.stimulation!r} is invalid: expected a hillmj.Stimulation")
+
+    def initial_length(self, muscle: Muscle) -> float:
+        """MTC length at the start of the experiment [m]."""
+        return float(self.l_mtc) if self.l_mtc is not None else self.l_mtc_rel * muscle.l_mtc_ref
+
+    def get_stimulation(self) -> Stimulation:
+        return self.stimulation if self.stimulation is not None else self.default_stimulation()
+
+    def default_stimulation(self) -> Stimulation:
+        raise NotImplementedError
+
+    # phase machine used by the driver -------------------------------------------------------
+    initial_phase: ClassVar[int] = CLAMPED
+
+    def aux(self, muscle: Muscle) -> np.ndarray:
+        return np.array([0.0, 1.0, 9.81, 0.0])
+
+    def switch_times(self) -> tuple[float, ...]:
+        return ()
+
+    def at_time(self, t: float, phase: int, y: np.ndarray, l_mtc0: float) -> tuple[int, np.ndarray, str]:
+        return phase, y, ""
+
+    def event(self, phase: int, t: float, l_mtc0: float) -> tuple[int, float]:
+        return EV_NONE, 0.0
+
+    def on_event(self, phase: int, y: np.ndarray, l_mtc0: float) -> tuple[int, np.ndarray, str]:
+        raise AssertionError("no events in this protocol")
+
+    def check_start(self, muscle: Muscle, f_mtc0: float) -> None:
+        """Raise if the initial equilibrium is incompatible with the apparatus."""
+
+
+@dataclass(frozen=True)
+class Isometric(_Base):
+    """Isometric contraction: MTC clamped at l_MTC throughout (Ch 4/5/7, Fig 5.1).
+
+    Defaults: σ = 1 on [0.1, 1.1) s (Eq 7.17), window [0, 1.6] s (Ch 4), start from the
+    passive equilibrium.
+    """
+
+    mode: ClassVar[str] = "isometric"
+
+    def default_stimulation(self) -> Stimulation:
+        return Stimulation.pulse(0.1, 1.1)
+
+
+@dataclass(frozen=True)
+class Isotonic(_Base):
+    """Isotonic contraction against a servo lever (Ch 5.1.2, Fig 5.2).
+
+    Phase A: a stop holds l_MTC0 while F_MTC < F_ext. Phase B: F_MTC = F_ext, the MTC shortens
+    (and lengthens back onto the stop if the load wins). Phase C from ``t_ramp``: stimulation
+    off and the lever lengthens the MTC at ``v_ramp`` until it is back at l_MTC0, where the
+    stop holds it.
+
+    The thesis does not state the ramp velocity, its end or the end time: ``v_ramp`` =
+    0.05 m/s (≈ 3.3 l_CE,opt/s), the ramp ends at l_MTC0, the window ends at 1.6 s.
+
+    Attributes:
+        load: F_ext [N].
+        t_stim: stimulation onset [s].
+        t_ramp: end of stimulation and start of the lengthening ramp [s].
+        v_ramp: ramp velocity [m/s].
+    """
+
+    load: float = 10.0
+    t_stim: float = 0.1
+    t_ramp: float = 1.1
+    v_ramp: float = 0.05
+
+    mode: ClassVar[str] = "isotonic"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _positive("Isotonic", "load", self.load, "N")
+        _positive("Isotonic", "v_ramp", self.v_ramp, "m/s")
+        if not (self.t_span[0] <= self.t_stim < self.t_ramp):
+            raise ValueError(
+                f"Isotonic.t_stim = {self.t_stim!r}, t_ramp = {self.t_ramp!r} are invalid: expected "
+                f"t_span[0] <= t_stim < t_ramp"
+            )
+
+    def default_stimulation(self) -> Stimulation:
+        return Stimulation.pulse(self.t_stim, self.t_ramp)
+
+    def aux(self, muscle: Muscle) -> np.ndarray:
+        return np.array([self.load, 1.0, 9.81, self.v_ramp])
+
+    def switch_times(self) -> tuple[float, ...]:
+        return (self.t_ramp,)
+
+    def at_time(self, t, phase, y, l_mtc0):
+        y = y.copy()
+        if y[2] < l_mtc0 * (1.0 - 1e-12):
+            y[3] = self.v_ramp
+            return PRESCRIBED, y, "ramp: lever lengthens the MTC"
+        y[2], y[3] = l_mtc0, 0.0
+        return CLAMPED, y, "ramp: MTC already on the stop"
+
+    def event(self, phase, t, l_mtc0):
+        if phase == CLAMPED and t < self.t_ramp:
+            return EV_FORCE_ABOVE, self.load
+        if phase in (ISOTONIC, PRESCRIBED):
+            return EV_LENGTH_ABOVE, l_mtc0
+        return EV_NONE, 0.0
+
+    def on_event(self, phase, y, l_mtc0):
+        y = y.copy()
+        if phase == CLAMPED:
+            y[3] = 0.0
+            return ISOTONIC, y, "F_MTC reached the load: isotonic shortening"
+        y[2], y[3] = l_mtc0, 0.0
+        return CLAMPED, y, "MTC back on the stop"
+
+    def check_start(self, muscle, f_mtc0):
+        if f_mtc0 >= self.load:
+            raise ValueError(
+                f"Isotonic.load = {self.load:g} N is invalid at this length: the passive force is already "
+                f"{f_mtc0:.4g} N, so the lever could not hold the stop; use a larger load or a shorter l_mtc"
+            )
+
+
+@dataclass(frozen=True)
+class QuickRelease(_Base):
+    """Quick release: fully stimulated and clamped, then released against a hanging mass.
+
+    Starts from the σ = 1 equilibrium at l_MTC0; at ``t_release`` the clamp opens and
+    d²l_MTC/dt² = g - F_MTC/mass (l_MTC grows as the mass descends). End time unstated in the
+    thesis: 0.5 s.
+
+    Attributes:
+        mass: hanging mass [kg].
+        t_release: release time [s].
+        g: gravitational acceleration [m/s²] (unstated in the thesis; 9.81).
+    """
+
+    mass: float = 0.6
+    t_release: float = 0.2
+    g: float = 9.81
+    t_span: tuple[float, float] = (0.0, 0.5)
+
+    mode: ClassVar[str] = "quick_release"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _positive("QuickRelease", "mass", self.mass, "kg")
+        _positive("QuickRelease", "g", self.g, "m/s^2")
+        if not (self.t_span[0] <= self.t_release < self.t_span[1]):
+            raise ValueError(f"QuickRelease.t_release = {self.t_release!r} is invalid: expected a time inside t_span")
+
+    def default_stimulation(self) -> Stimulation:
+        return Stimulation.constant(1.0)
+
+    def aux(self, muscle):
+        return np.array([0.0, self.mass, self.g, 0.0])
+
+    def switch_times(self):
+        return (self.t_release,)
+
+    def at_time(self, t, phase, y, l_mtc0):
+        y = y.copy()
+        y[3] = 0.0
+        return INERTIAL, y, "clamp released"
+
+
+@dataclass(frozen=True)
+class Concentric(_Base):
+    """Concentric contraction lifting a mass from a table (Ch 5.1.4, Fig 5.4; Ch 9).
+
+    Starts from the passive equilibrium at l_MTC0 = 0.97 l_ref (Ch 9; at l_ref the passive
+    force would already lift 100 g). While the mass rests on the table l_MTC = l_MTC0; it lifts
+    off when F_MTC exceeds mass·g, then d²l_MTC/dt² = g - F_MTC/mass, and the table stops it
+    again at l_MTC0 (inelastic contact). End time unstated: 1.0 s.
+
+    Attributes:
+        mass: lifted mass [kg].
+        t_stim: stimulation onset [s] (0.5 s in Ch 5; ≈ 0.034 s in Ch 9).
+        g: gravitational acceleration [m/s²].
+    """
+
+    l_mtc_rel: float = 0.97
+    mass: float = 0.1
+    t_stim: float = 0.5
+    g: float = 9.81
+    t_span: tuple[float, float] = (0.0, 1.0)
+
+    mode: ClassVar[str] = "concentric"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _positive("Concentric", "mass", self.mass, "kg")
+        _positive("Concentric", "g", self.g, "m/s^2")
+
+    def default_stimulation(self) -> Stimulation:
+        return Stimulation.step(self.t_stim)
+
+    def aux(self, muscle):
+        return np.array([0.0, self.mass, self.g, 0.0])
+
+    def event(self, phase, t, l_mtc0):
+        if phase == CLAMPED:
+            return EV_FORCE_ABOVE, self.mass * self.g
+        return EV_LENGTH_ABOVE, l_mtc0
+
+    def on_event(self, phase, y, l_mtc0):
+        y = y.copy()
+        if phase == CLAMPED:
+            y[3] = 0.0
+            return INERTIAL, y, "lift-off: F_MTC exceeded the weight"
+        y[2], y[3] = l_mtc0, 0.0
+        return CLAMPED, y, "touchdown on the table"
+
+    def check_start(self, muscle, f_mtc0):
+        w = self.mass * self.g
+        if f_mtc0 >= w:
+            raise ValueError(
+                f"Concentric.mass = {self.mass:g} kg is invalid at this length: the passive force {f_mtc0:.4g} N "
+                f"already exceeds its weight {w:.4g} N, so it would not rest on the table; "
+                "use a shorter l_mtc_rel (the thesis' Ch 9 used 0.97) or a heavier mass"
+            )
+
+
+Protocol = Isometric | Isotonic | QuickRelease | Concentric
+
+_BY_MODE = {cls.mode: cls for cls in (Isometric, Isotonic, QuickRelease, Concentric)}
+
+
+def make_protocol(mode: str, **options) -> Protocol:
+    """A protocol from its mode name (``isometric``, ``isotonic``, ``quick_release``,
+    ``concentric``) and keyword options (the dataclass fields)."""
+    key = mode.replace("-", "_")
+    if key not in _BY_MODE:
+        raise ValueError(f"unknown contraction mode {mode!r}: expected one of {', '.join(_BY_MODE)}")
+    cls = _BY_MODE[key]
+    names = {f for f in cls.__dataclass_fields__}
+    unknown = sorted(set(options) - names)
+    if unknown:
+        raise ValueError(f"unknown option(s) {unknown} for mode {key!r}: expected some of {sorted(names)}")
+    return cls(**options)
+
+
+def thesis_protocols(mode: str) -> list[Protocol]:
+    """The thesis' protocol set of a mode (Tables 5.2-5.5)."""
+    key = mode.replace("-", "_")
+    if key == "isometric":
+        return [Isometric(l_mtc_rel=r) for r in ISOMETRIC_LENGTHS]
+    if key == "isotonic":
+        return [Isotonic(load=f) for f in ISOTONIC_LOADS]
+    if key == "quick_release":
+        return [QuickRelease(mass=m) for m in QUICK_RELEASE_MASSES]
+    if key == "concentric":
+        return [Concentric(mass=m) for m in CONCENTRIC_MASSES]
+    raise ValueError(f"unknown contraction mode {mode!r}: expected one of {', '.join(_BY_MODE)}")

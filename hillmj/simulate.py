@@ -1,0 +1,377 @@
+"""Simulation of the thesis' contraction modes with the reference model.
+
+:func:`simulate` runs a protocol (:mod:`hillmj.protocols`) from its electro-mechanical
+equilibrium with the compiled Dormand-Prince integrator, phase by phase: stimulation
+switches are integration breakpoints, phase changes (the load is reached, the mass lifts off
+or lands, the clamp opens, the ramp starts) are located events, never tiny fixed steps. It
+returns a frozen :class:`SimulationResult` with a status and a readable message; by default a
+failure raises :class:`SimulationError` naming the time and cause instead of handing NaNs on.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import kernels as K
+from .dynamics import N_STATE, PHASE_NAMES, STATUS_MESSAGES
+from .equilibrium import find_equilibrium
+from .integrate import (
+    EV_FORCE_ABOVE,
+    EV_NONE,
+    EVENT,
+    N_STATS,
+    OK,
+    RHS_ERROR,
+    S_ECCENTRIC_STEPS,
+    S_NO_REAL_ROOT,
+    S_REJECTED,
+    S_RHS,
+    S_STEPS,
+    STATUS_TEXT,
+    evaluate_outputs,
+    event_value,
+    integrate_segment,
+)
+from .params import Muscle
+from .protocols import Protocol, make_protocol
+from .stimulation import Stimulation
+
+__all__ = ["simulate", "SimulationResult", "SimulationError", "SolverStatus", "SolverStats", "Event"]
+
+
+class SolverStatus(enum.Enum):
+    """Outcome of a simulation."""
+
+    SUCCESS = "success"
+    STEP_TOO_SMALL = "step_too_small"
+    MAX_STEPS = "max_steps"
+    INVALID_STATE = "invalid_state"
+    EVENT_LIMIT = "event_limit"
+
+
+class SimulationError(RuntimeError):
+    """A simulation failed; ``result`` holds the trajectory up to the failure."""
+
+    def __init__(self, message: str, result: SimulationResult):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass(frozen=True)
+class Event:
+    """A phase change during a simulation."""
+
+    t: float
+    description: str
+    phase_before: str
+    phase_after: str
+
+
+@dataclass(frozen=True)
+class SolverStats:
+    """Work counters of the integrator."""
+
+    n_rhs: int
+    n_steps: int
+    n_rejected: int
+    n_no_real_root_steps: int
+    n_eccentric_steps: int
+    wall_time_s: float
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Trajectory of a contraction experiment, sampled at ``t``.
+
+    Attributes (arrays of the sample length unless noted; SI units):
+        t: time [s].
+        sigma: stimulation σ [-].
+        q: activity [-].
+        activation_state: the integrated activation variable: q (Zajac), u = (q-q0)^(1/ν)
+            (Hatze compact) or γ (Hatze gamma form) [-].
+        l_CE, v_CE: CE length [m] and velocity [m/s].
+        l_MTC, v_MTC: MTC length [m] and velocity [m/s].
+        F_MTC, F_SEE, F_PEE, F_CE, F_SDE: forces [N]; F_isom [-].
+        branch: force-law branch per sample (0 concentric, 1 eccentric, 2 no real root).
+        phase: phase per sample (index into :data:`hillmj.dynamics.PHASE_NAMES`).
+        events: phase changes.
+        status, message: outcome.
+        stats: integrator work.
+        muscle, protocol: what was simulated.
+        engine: ``"reference"`` (this module) or ``"mujoco"``.
+    """
+
+    t: np.ndarray
+    sigma: np.ndarray
+    q: np.ndarray
+    activation_state: np.ndarray
+    l_CE: np.ndarray
+    v_CE: np.ndarray
+    l_MTC: np.ndarray
+    v_MTC: np.ndarray
+    F_MTC: np.ndarray
+    F_SEE: np.ndarray
+    F_PEE: np.ndarray
+    F_isom: np.ndarray
+    F_CE: np.ndarray
+    F_SDE: np.ndarray
+    branch: np.ndarray
+    phase: np.ndarray
+    events: tuple[Event, ...]
+    status: SolverStatus
+    message: str
+    stats: SolverStats
+    muscle: Muscle
+    protocol: Protocol
+    engine: str = "reference"
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status is SolverStatus.SUCCESS
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Named columns with units, in CSV order (``force_N`` is F_MTC, as in recordings)."""
+        return {
+            "time_s": self.t,
+            "sigma": self.sigma,
+            "q": self.q,
+            "activation_state": self.activation_state,
+            "l_ce_m": self.l_CE,
+            "v_ce_m_per_s": self.v_CE,
+            "l_mtc_m": self.l_MTC,
+            "v_mtc_m_per_s": self.v_MTC,
+            "force_N": self.F_MTC,
+            "f_see_N": self.F_SEE,
+            "f_pee_N": self.F_PEE,
+            "f_isom": self.F_isom,
+            "f_ce_N": self.F_CE,
+            "f_sde_N": self.F_SDE,
+            "branch": self.branch,
+            "phase": self.phase,
+        }
+
+
+def _output_grid(t_span: tuple[float, float], t_eval, dt: float) -> np.ndarray:
+    t0, t1 = float(t_span[0]), float(t_span[1])
+    if t_eval is None:
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt = {dt!r} is invalid: expected a positive output interval in s")
+        n = int(np.floor((t1 - t0) / dt + 1e-9)) + 1
+        grid = t0 + dt * np.arange(n)
+        if t1 - grid[-1] > 1e-12 * max(1.0, abs(t1)):
+            grid = np.append(grid, t1)
+        grid[-1] = min(grid[-1], t1)
+        return grid
+    grid = np.asarray(t_eval, dtype=float)
+    if grid.ndim != 1 or grid.size == 0:
+        raise ValueError(f"t_eval must be a non-empty 1-D array, got shape {grid.shape}")
+    if not np.all(np.isfinite(grid)):
+        raise ValueError("t_eval contains NaN or infinite times")
+    if np.any(np.diff(grid) <= 0):
+        i = int(np.flatnonzero(np.diff(grid) <= 0)[0])
+        raise ValueError(
+            f"t_eval must be strictly increasing: t_eval[{i}] = {grid[i]!r} >= t_eval[{i + 1}] = {grid[i + 1]!r}"
+        )
+    if grid[0] < t0 or grid[-1] > t1:
+        raise ValueError(f"t_eval spans [{grid[0]:g}, {grid[-1]:g}] s, outside the protocol window [{t0:g}, {t1:g}] s")
+    return grid
+
+
+def simulate(
+    muscle: Muscle,
+    mode: str | Protocol = "isometric",
+    /,
+    *,
+    t_eval=None,
+    dt: float = 1e-3,
+    rtol: float = 1e-8,
+    atol: np.ndarray | None = None,
+    max_step: float = np.inf,
+    max_steps: int = 1_000_000,
+    max_events: int = 200,
+    initial_state=None,
+    throw: bool = True,
+    **options,
+) -> SimulationResult:
+    """Simulate a contraction experiment with the reference model.
+
+    Args:
+        muscle: the muscle (e.g. from :func:`hillmj.load_muscle`).
+        mode: a protocol object (:class:`~hillmj.protocols.Isometric`, ...) or a mode name
+            ``"isometric"``, ``"isotonic"``, ``"quick_release"``, ``"concentric"``; with a
+            name, ``options`` are the protocol's fields (``l_mtc_rel=0.9``, ``load=8.0``,
+            ``mass=0.4``, ``stimulation=Stimulation.pulse(...)``, ``t_span=(0, 1.6)``, ...).
+        t_eval: sample times inside the protocol window (default: every ``dt``).
+        dt: output interval if ``t_eval`` is None [s].
+        rtol: relative tolerance of the adaptive integrator.
+        atol: absolute tolerances of (a, l_CE, l_MTC, v_MTC); default ``rtol`` times
+            (q0, l_CE,opt, l_CE,opt, l_CE,opt·b_rel,0): the activation is resolved relative to
+            its resting value, so q stays at or above q0 to within rtol·q0.
+        max_step: largest step [s].
+        max_steps: step budget.
+        max_events: phase-change budget (guards against chattering contact).
+        initial_state: (q, l_CE, l_MTC, v_MTC) instead of the equilibrium at σ(t0); q is
+            the activity (converted to the integrated activation variable).
+        throw: raise :class:`SimulationError` on failure (default) instead of returning a
+            result with a failure status, truncated at the failure time.
+
+    Returns:
+        A :class:`SimulationResult`.
+    """
+    import time as _time
+
+    wall0 = _time.perf_counter()
+    protocol = mode if not isinstance(mode, str) else make_protocol(mode, **options)
+    if isinstance(mode, str) is False and options:
+        raise ValueError(f"options {sorted(options)} given together with a protocol object; set them on the protocol")
+    if not (np.isfinite(rtol) and 0 < rtol < 1):
+        raise ValueError(f"rtol = {rtol!r} is invalid: expected a relative tolerance in (0, 1)")
+    stim: Stimulation = protocol.get_stimulation()
+    t0, t1 = map(float, protocol.t_span)
+    t_out = _output_grid(protocol.t_span, t_eval, dt)
+    p, kind, a = K.pack(muscle)
+    l_opt = muscle.ce.l_ce_opt
+    if atol is None:
+        atol_arr = rtol * np.array([muscle.activation.q0, l_opt, l_opt, l_opt * muscle.ce.b_rel0])
+    else:
+        atol_arr = np.broadcast_to(np.asarray(atol, dtype=float), (N_STATE,)).copy()
+        if not np.all(np.isfinite(atol_arr) & (atol_arr > 0)):
+            raise ValueError(f"atol = {atol!r} is invalid: expected positive absolute tolerances")
+    aux = protocol.aux(muscle)
+    l_mtc0 = protocol.initial_length(muscle)
+    if initial_state is None:
+        eq = find_equilibrium(muscle, l_mtc0, float(stim(t0)))
+        y = eq.state
+        protocol.check_start(muscle, eq.f_mtc)
+    else:
+        y = np.asarray(initial_state, dtype=float).copy()
+        if y.shape != (N_STATE,) or not np.all(np.isfinite(y)):
+            raise ValueError(
+                f"initial_state = {initial_state!r} is invalid: expected 4 finite numbers (q, l_CE, l_MTC, v_MTC)"
+            )
+        q0 = muscle.activation.q0
+        if not (q0 <= y[0] <= 1.0):
+            raise ValueError(
+                f"initial_state q = {float(y[0])!r} is invalid: expected an activity in [q0, 1] = [{q0:g}, 1]"
+            )
+        y[0] = K.state_from_activity(y[0], y[1], l_opt, kind, a)
+
+    n_out = t_out.shape[0]
+    y_out = np.full((n_out, N_STATE), np.nan)
+    phase_out = np.full(n_out, -1, dtype=np.int8)
+    stats = np.zeros(N_STATS, dtype=np.int64)
+    events: list[Event] = []
+    phase = protocol.initial_phase
+    switches = sorted(ts for ts in protocol.switch_times() if t0 < ts < t1)
+    t = t0
+    i_out = 0
+    h = 0.0
+    status = SolverStatus.SUCCESS
+    message = "integration reached the end of the window"
+    h_max = float(max_step)
+    while True:
+        t_next = next((ts for ts in switches if ts > t + 1e-15), t1)
+        ev_kind, ev_level = protocol.event(phase, t, l_mtc0)
+        if ev_kind == EV_FORCE_ABOVE and event_value(ev_kind, ev_level, phase, y, p, kind, a, aux) >= 0.0:
+            # already past the threshold when the phase starts: switch at once
+            new_phase, y, desc = protocol.on_event(phase, y, l_mtc0)
+            events.append(Event(t, desc, PHASE_NAMES[phase], PHASE_NAMES[new_phase]))
+            phase = new_phase
+            if len(events) > max_events:
+                status, message = SolverStatus.EVENT_LIMIT, f"more than {max_events} phase changes by t = {t:.6g} s"
+                break
+            continue
+        i_start = i_out
+        st, t_stop, y_stop, i_out, h, rhs_st = integrate_segment(
+            phase, t, t_next, y, h, stim.code, stim.times, stim.values, p, kind, a, aux,
+            ev_kind if ev_kind != EV_NONE else EV_NONE, ev_level, t_out, i_out, y_out,
+            rtol, atol_arr, h_max, max_steps, stats,
+        )  # fmt: skip
+        phase_out[i_start:i_out] = phase
+        y = np.asarray(y_stop, dtype=float)
+        t = float(t_stop)
+        if st == EVENT:
+            new_phase, y, desc = protocol.on_event(phase, y, l_mtc0)
+            events.append(Event(t, desc, PHASE_NAMES[phase], PHASE_NAMES[new_phase]))
+            phase = new_phase
+            if len(events) > max_events:
+                status, message = SolverStatus.EVENT_LIMIT, f"more than {max_events} phase changes by t = {t:.6g} s"
+                break
+            continue
+        if st != OK:
+            status = {RHS_ERROR: SolverStatus.INVALID_STATE}.get(st, None) or (
+                SolverStatus.STEP_TOO_SMALL if st == 2 else SolverStatus.MAX_STEPS
+            )
+            detail = STATUS_MESSAGES.get(rhs_st, "") if st == RHS_ERROR else ""
+            message = (
+                f"{STATUS_TEXT[st]} at t = {t:.6g} s"
+                + (f": {detail}" if detail else "")
+                + (f" (state a = {y[0]:.6g}, l_CE = {y[1]:.6g} m, l_MTC = {y[2]:.6g} m, v_MTC = {y[3]:.6g} m/s)")
+            )
+            break
+        if t >= t1:
+            break
+        # scheduled switch (release, ramp)
+        new_phase, y, desc = protocol.at_time(t, phase, y, l_mtc0)
+        if new_phase != phase or desc:
+            events.append(Event(t, desc, PHASE_NAMES[phase], PHASE_NAMES[new_phase]))
+        phase = new_phase
+        h = 0.0
+    if status is SolverStatus.SUCCESS:
+        # the last sample is the end state
+        if i_out < n_out:
+            y_out[i_out:] = y
+            phase_out[i_out:] = phase
+            i_out = n_out
+    n_ok = i_out if status is SolverStatus.SUCCESS else i_out
+    t_res = t_out[:n_ok]
+    y_res = y_out[:n_ok]
+    ph = phase_out[:n_ok]
+    out = np.empty((n_ok, 10))
+    for ph_code in np.unique(ph):
+        mask = ph == ph_code
+        tmp = np.empty((int(mask.sum()), 10))
+        evaluate_outputs(int(ph_code), np.ascontiguousarray(y_res[mask]), p, kind, a, aux, tmp)
+        out[mask] = tmp
+    wall = _time.perf_counter() - wall0
+    result = SimulationResult(
+        t=t_res,
+        sigma=np.asarray(stim(t_res), dtype=float),
+        q=out[:, 0],
+        activation_state=y_res[:, 0].copy(),
+        l_CE=y_res[:, 1].copy(),
+        v_CE=out[:, 3],
+        l_MTC=y_res[:, 2].copy(),
+        v_MTC=out[:, 1],
+        F_MTC=out[:, 2],
+        F_SEE=out[:, 4],
+        F_PEE=out[:, 5],
+        F_isom=out[:, 6],
+        F_CE=out[:, 7],
+        F_SDE=out[:, 8],
+        branch=out[:, 9].astype(np.int8),
+        phase=ph.copy(),
+        events=tuple(events),
+        status=status,
+        message=message,
+        stats=SolverStats(
+            n_rhs=int(stats[S_RHS]),
+            n_steps=int(stats[S_STEPS]),
+            n_rejected=int(stats[S_REJECTED]),
+            n_no_real_root_steps=int(stats[S_NO_REAL_ROOT]),
+            n_eccentric_steps=int(stats[S_ECCENTRIC_STEPS]),
+            wall_time_s=wall,
+        ),
+        muscle=muscle,
+        protocol=protocol,
+    )
+    if throw and status is not SolverStatus.SUCCESS:
+        raise SimulationError(f"simulation of {protocol.mode} failed: {message}", result)
+    return result
