@@ -1,0 +1,131 @@
+"""``hillmj simulate``: run one contraction experiment, write CSV, JSON and a PNG plot."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+from ..io import OutputDir
+from ..protocols import make_protocol
+from ..stimulation import Stimulation
+from .common import add_muscle_options, muscle_from_args
+
+ENGINES = ("reference",)
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="simulate a contraction experiment (isometric, isotonic, quick_release, concentric)",
+        description="Simulate one thesis contraction experiment and write <name>.csv, <name>.json and <name>.png.",
+    )
+    p.add_argument("--mode", default="isometric", choices=("isometric", "isotonic", "quick_release", "concentric"))
+    p.add_argument("--engine", default="reference", help="simulation engine (default: %(default)s)")
+    add_muscle_options(p)
+    g = p.add_argument_group("protocol")
+    g.add_argument("--l-mtc-rel", type=float, default=None, help="initial MTC length / l_mtc_ref")
+    g.add_argument("--l-mtc", type=float, default=None, help="initial MTC length [m] (overrides --l-mtc-rel)")
+    g.add_argument("--load", type=float, default=None, help="isotonic load F_ext [N]")
+    g.add_argument("--mass", type=float, default=None, help="quick-release / concentric mass [kg]")
+    g.add_argument(
+        "--t-on", type=float, default=None, help="stimulation onset [s] (isometric: 0.1; isotonic 0.1; concentric 0.5)"
+    )
+    g.add_argument("--t-off", type=float, default=None, help="stimulation end [s] (isometric; isotonic: --t-ramp)")
+    g.add_argument("--sigma", type=float, default=1.0, help="stimulation amplitude in [0, 1] (default 1)")
+    g.add_argument("--t-release", type=float, default=None, help="quick-release time [s] (default 0.2)")
+    g.add_argument("--t-ramp", type=float, default=None, help="isotonic: end of stimulation and ramp start [s] (1.1)")
+    g.add_argument("--v-ramp", type=float, default=None, help="isotonic ramp velocity [m/s] (0.05)")
+    g.add_argument("--t-end", type=float, default=None, help="end of the window [s]")
+    s = p.add_argument_group("solver and output")
+    s.add_argument("--dt", type=float, default=1e-3, help="output sample interval [s] (default %(default)s)")
+    s.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance (default %(default)s)")
+    s.add_argument("--out", required=True, help="output directory")
+    s.add_argument("--name", default="simulation", help="base name of the files (default %(default)s)")
+    s.add_argument("--force", action="store_true", help="overwrite existing files")
+    p.set_defaults(func=run)
+
+
+def protocol_from_args(args: argparse.Namespace):
+    """The protocol object the options describe (shared with the MuJoCo engine)."""
+    opts: dict = {}
+    if args.l_mtc is not None:
+        opts["l_mtc"] = args.l_mtc
+    elif args.l_mtc_rel is not None:
+        opts["l_mtc_rel"] = args.l_mtc_rel
+    mode = args.mode
+    amp = args.sigma
+    proto = make_protocol(mode, **opts)
+    t0 = proto.t_span[0]
+    t_end = args.t_end if args.t_end is not None else proto.t_span[1]
+    changes: dict = {"t_span": (t0, t_end)}
+    if mode == "isometric":
+        t_on = 0.1 if args.t_on is None else args.t_on
+        t_off = 1.1 if args.t_off is None else args.t_off
+        changes["stimulation"] = Stimulation.pulse(t_on, t_off, amplitude=amp)
+    elif mode == "isotonic":
+        changes["load"] = 10.0 if args.load is None else args.load
+        if args.t_on is not None:
+            changes["t_stim"] = args.t_on
+        if args.t_ramp is not None:
+            changes["t_ramp"] = args.t_ramp
+        if args.v_ramp is not None:
+            changes["v_ramp"] = args.v_ramp
+        t_stim = changes.get("t_stim", proto.t_stim)
+        t_ramp = changes.get("t_ramp", proto.t_ramp)
+        changes["stimulation"] = Stimulation.pulse(t_stim, t_ramp, amplitude=amp)
+    elif mode == "quick_release":
+        if args.mass is not None:
+            changes["mass"] = args.mass
+        if args.t_release is not None:
+            changes["t_release"] = args.t_release
+        changes["stimulation"] = Stimulation.constant(amp)
+    else:
+        if args.mass is not None:
+            changes["mass"] = args.mass
+        t_stim = args.t_on if args.t_on is not None else proto.t_stim
+        changes["t_stim"] = t_stim
+        changes["stimulation"] = Stimulation.step(t_stim, amplitude=amp)
+    return dataclasses.replace(proto, **changes)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..simulate import simulate
+
+    if args.engine not in ENGINES:
+        raise ValueError(f"--engine {args.engine!r} is not available: expected one of {', '.join(ENGINES)}")
+    out = OutputDir(args.out, force=args.force)
+    names = [f"{args.name}.csv", f"{args.name}.json", f"{args.name}.png"]
+    out.check(names)
+    muscle = muscle_from_args(args)
+    protocol = protocol_from_args(args)
+    result = simulate(muscle, protocol, dt=args.dt, rtol=args.rtol)
+    write_simulation(out, args.name, result)
+    print(f"wrote {', '.join(str(out.root / n) for n in names)}")
+    return 0
+
+
+def write_simulation(out: OutputDir, name: str, result) -> None:
+    """CSV of the trajectory, JSON of the set-up and events, PNG plot (shared by engines)."""
+    from ..plotting import plot_simulation
+
+    out.write_csv(f"{name}.csv", result.columns())
+    out.write_json(
+        f"{name}.json",
+        {
+            "engine": result.engine,
+            "mode": result.protocol.mode,
+            "protocol": {k: v for k, v in dataclasses.asdict(result.protocol).items() if k != "stimulation"},
+            "stimulation": repr(result.protocol.get_stimulation()),
+            "muscle": {
+                "name": result.muscle.name,
+                "variant": result.muscle.variant,
+                "parameters": dict(zip(result.muscle.parameter_names, result.muscle.to_array().tolist())),
+                "l_mtc_ref": result.muscle.l_mtc_ref,
+            },  # fmt: skip
+            "events": [dataclasses.asdict(e) for e in result.events],
+            "status": result.status.value,
+            "message": result.message,
+            "stats": dataclasses.asdict(result.stats),
+        },
+    )
+    out.write_figure(f"{name}.png", plot_simulation(result))

@@ -1,0 +1,85 @@
+"""The command line: outputs, refusal to overwrite, one-line errors with exit code 2."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hillmj.cli import main
+from hillmj.io import read_csv_columns
+
+
+def test_help_lists_subcommands(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert "simulate" in out and "stability" in out
+
+
+def test_simulate_writes_csv_json_png_and_refuses_overwrite(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["simulate", "--mode", "isotonic", "--load", "8", "--out", str(out)]) == 0
+    cols = read_csv_columns(out / "simulation.csv")
+    assert {"time_s", "force_N", "l_mtc_m", "sigma", "q"} <= set(cols)
+    iso = cols["phase"] == 2
+    np.testing.assert_allclose(cols["force_N"][iso], 8.0, atol=1e-6)
+    assert (out / "simulation.png").stat().st_size > 10_000
+    before = (out / "simulation.csv").read_bytes()
+    capsys.readouterr()
+    assert main(["simulate", "--mode", "isometric", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "already contains" in err and "--force" in err and err.count("\n") == 1
+    assert (out / "simulation.csv").read_bytes() == before  # untouched
+    assert main(["simulate", "--mode", "isometric", "--out", str(out), "--force"]) == 0
+    assert (out / "simulation.csv").read_bytes() != before
+
+
+@pytest.mark.parametrize(
+    "argv,match",
+    [
+        (["simulate", "--preset", "frog", "--out", "x"], None),  # argparse choices: exit 2
+        (["simulate", "--activation", "model9", "--out", "{tmp}"], "unknown activation 'model9'"),
+        (["simulate", "--set", "f_max=-1", "--out", "{tmp}"], "ContractileElement.f_max = -1.0"),
+        (["simulate", "--set", "f_max", "--out", "{tmp}"], "expected NAME=VALUE"),
+        (
+            ["simulate", "--mode", "concentric", "--l-mtc-rel", "1.0", "--mass", "0.05", "--out", "{tmp}"],
+            "exceeds its weight",
+        ),
+        (["simulate", "--sigma", "1.5", "--out", "{tmp}"], "stimulation value 1.5"),
+        (["simulate", "--l-mtc-rel", "0.6", "--out", "{tmp}"], "no equilibrium"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, match):
+    argv = [a.replace("{tmp}", str(tmp_path / "o")) for a in argv]
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err
+    if match:
+        assert match in err and err.strip().count("\n") == 0
+        assert not (tmp_path / "o" / "simulation.csv").exists()
+
+
+def test_stability_writes_figures_and_tables(tmp_path):
+    out = tmp_path / "st"
+    assert main(["stability", "--out", str(out)]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert {
+        "fig2_1_zajac_slope_field.png",
+        "fig2_8_equilibrium_map.png",
+        "equilibrium_map.csv",
+        "stability.md",
+    } <= names
+    text = (out / "stability.md").read_text()
+    assert "0.560000" in text and "0.422209" in text
+    cols = read_csv_columns(out / "coupled_stability.csv")
+    assert np.all(cols["stable"] == 1)
+
+
+def test_module_entry_point_runs():
+    res = subprocess.run([sys.executable, "-m", "hillmj", "--version"], capture_output=True, text=True, check=False)
+    assert res.returncode == 0 and "hillmj" in res.stdout
