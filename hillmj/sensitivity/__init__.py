@@ -1,0 +1,1 @@
+"""Local and global sensitivity analysis, parameter estimation and experiment design (thesis Ch 3-5)."""
