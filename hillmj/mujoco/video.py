@@ -1,0 +1,326 @@
+"""Offscreen videos of a rig running a protocol, with the stimulation and force traces.
+
+Each frame is the MuJoCo scene (rendered offscreen, e.g. with ``MUJOCO_GL=egl`` on a CPU)
+next to a panel with σ/q and the forces over the whole experiment and a cursor at the
+frame's time. The MTC tendons are coloured by their muscle's activity q (grey-blue at rest,
+red at full activation).
+
+The experiment runs twice: once for the traces, once to render; the simulation is
+deterministic, so both runs agree. :func:`render_frames` produces the frames;
+:func:`render_video` writes MP4 (ffmpeg from imageio-ffmpeg) and/or GIF files through
+:class:`hillmj.io.OutputDir`, which never overwrites a file without ``force``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from ..io import OutputDir
+from ..simulate import SimulationResult
+from .experiments import run
+from .rigs import Rig
+
+__all__ = ["VideoSettings", "render_frames", "render_video", "activation_rgba"]
+
+_REST = np.array([0.55, 0.62, 0.75, 1.0])
+_ACTIVE = np.array([0.85, 0.08, 0.08, 1.0])
+
+
+def activation_rgba(q: float) -> np.ndarray:
+    """Tendon colour for activity q ∈ [0, 1]: grey-blue at rest to red when fully active.
+
+    The colour is blended with √q, so that the low activities of a held posture show.
+    """
+    w = float(np.sqrt(np.clip(q, 0.0, 1.0)))
+    return (1.0 - w) * _REST + w * _ACTIVE
+
+
+@dataclass(frozen=True)
+class VideoSettings:
+    """How to render.
+
+    Attributes:
+        fps: frames per second of the video.
+        speed: playback speed (0.25: four times slower than real time).
+        width, height: size of the scene view [px] (rounded to multiples of 16 for the codec).
+        panel_width: width of the trace panel [px]; 0 for none.
+        trace_dt: sample interval of the traces [s] (a multiple of the rig's timestep).
+    """
+
+    fps: float = 30.0
+    speed: float = 0.25
+    width: int = 640
+    height: int = 480
+    panel_width: int = 480
+    trace_dt: float = 1e-3
+
+    def __post_init__(self) -> None:
+        for name in ("fps", "speed", "trace_dt"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"VideoSettings.{name} = {v!r} is invalid: expected a positive number")
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and 16 <= v <= 4096):
+                raise ValueError(f"VideoSettings.{name} = {v!r} is invalid: expected pixels in [16, 4096]")
+        if not (isinstance(self.panel_width, int) and 0 <= self.panel_width <= 4096):
+            raise ValueError(
+                f"VideoSettings.panel_width = {self.panel_width!r} is invalid: expected pixels in [0, 4096]"
+            )
+
+    @property
+    def size(self) -> tuple[int, int, int]:
+        """(scene width, scene height, panel width) rounded to multiples of 16."""
+
+        def r16(x: int) -> int:
+            return max(16, int(round(x / 16.0)) * 16)
+
+        return r16(self.width), r16(self.height), (r16(self.panel_width) if self.panel_width else 0)
+
+    def frame_times(self, t_span: tuple[float, float]) -> np.ndarray:
+        t0, t1 = map(float, t_span)
+        step = self.speed / self.fps
+        return t0 + step * np.arange(int(np.floor((t1 - t0) / step + 1e-9)) + 1)
+
+
+class _Panel:
+    """The trace panel: drawn once, then a cursor per frame (matplotlib blitting)."""
+
+    def __init__(self, results: dict[str, SimulationResult], width: int, height: int, title: str):
+        dpi = 100
+        self.fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+        self.canvas = FigureCanvasAgg(self.fig)
+        ax_s, ax_f = self.fig.subplots(2, 1, sharex=True)
+        self.fig.subplots_adjust(left=0.15, right=0.97, top=0.88, bottom=0.11, hspace=0.12)
+        colors = ["tab:red", "tab:blue", "tab:green", "tab:purple"]
+        first = next(iter(results.values()))
+        for (name, r), c in zip(results.items(), colors):
+            lab = name if len(results) > 1 else None
+            ax_s.plot(r.t, r.sigma, color=c, lw=1.0, ls=":", label=None)
+            ax_s.plot(r.t, r.q, color=c, lw=1.4, label=lab)
+            ax_f.plot(r.t, r.F_MTC, color=c, lw=1.4, label=(f"F_MTC {name}" if lab else "F_MTC"))
+        if "transducer_force_N" in first.extra:
+            ax_f.plot(first.t, first.extra["transducer_force_N"], color="0.35", lw=0.9, ls="--", label="transducer")
+        ax_s.set_ylabel("σ (dotted), q")
+        ax_s.set_ylim(-0.05, 1.05)
+        ax_f.set_ylabel("force [N]")
+        ax_f.set_xlabel("t [s]")
+        ax_f.legend(fontsize=7, loc="upper right")
+        if len(results) > 1:
+            ax_s.legend(fontsize=7, loc="upper right")
+        for ax in (ax_s, ax_f):
+            ax.grid(alpha=0.3)
+            ax.tick_params(labelsize=7)
+        ax_f.set_xlim(first.t[0], first.t[-1])
+        # scale to the muscle forces: a transducer's transients must not squash them
+        f_all = np.concatenate([r.F_MTC for r in results.values()])
+        lo, hi = float(np.nanmin(f_all)), float(np.nanmax(f_all))
+        pad = 0.08 * max(hi - lo, 1e-6)
+        ax_f.set_ylim(lo - pad, hi + pad)
+        self.title = self.fig.suptitle(title, fontsize=9)
+        self.canvas.draw()
+        self.background = self.canvas.copy_from_bbox(self.fig.bbox)
+        self.cursors = [ax.axvline(first.t[0], color="k", lw=1.0, animated=True) for ax in (ax_s, ax_f)]
+        self.clock = ax_s.text(0.02, 0.9, "", transform=ax_s.transAxes, fontsize=8, animated=True)
+        self.axes = (ax_s, ax_f)
+
+    def image(self, t: float) -> np.ndarray:
+        self.canvas.restore_region(self.background)
+        for cur, ax in zip(self.cursors, self.axes):
+            cur.set_xdata([t, t])
+            ax.draw_artist(cur)
+        self.clock.set_text(f"t = {t:.3f} s")
+        self.axes[0].draw_artist(self.clock)
+        self.canvas.blit(self.fig.bbox)
+        return np.asarray(self.canvas.buffer_rgba())[:, :, :3].copy()
+
+
+def _camera(rig: Rig) -> mujoco.MjvCamera:
+    """The MJCF camera "view" if the rig has one, else a side view framing the apparatus."""
+    cam = mujoco.MjvCamera()
+    m, d = rig.model, rig.data
+    view = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, "view")
+    if view >= 0:
+        cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        cam.fixedcamid = view
+        return cam
+    keep = [g for g in range(m.ngeom) if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE]
+    centers = d.geom_xpos[keep]
+    radii = m.geom_rbound[keep][:, None]
+    lo, hi = (centers - radii).min(axis=0), (centers + radii).max(axis=0)
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = 0.5 * (lo + hi)
+    extent = float(max(hi[0] - lo[0], (hi[2] - lo[2]) * 4.0 / 3.0))
+    fovy = float(m.vis.global_.fovy)
+    cam.distance = 0.55 * extent / np.tan(np.radians(fovy) / 2.0)
+    cam.azimuth = 90.0
+    cam.elevation = -12.0
+    return cam
+
+
+def render_frames(
+    rig: Rig,
+    protocol,
+    on_frame: Callable[[np.ndarray, float], None],
+    settings: VideoSettings = VideoSettings(),
+    progress: bool = True,
+) -> SimulationResult:
+    """Render ``protocol`` on ``rig`` and hand each RGB frame (uint8, H×W×3) to ``on_frame(frame, t)``.
+
+    Returns:
+        The result of the traced run.
+    """
+    from tqdm.auto import tqdm
+
+    width, height, panel_w = settings.size
+    m = rig.model
+    if width > m.vis.global_.offwidth or height > m.vis.global_.offheight:
+        raise ValueError(
+            f"video size {width}x{height} exceeds the model's offscreen buffer "
+            f"{m.vis.global_.offwidth}x{m.vis.global_.offheight} (<visual><global offwidth/offheight>)"
+        )
+    result = run(rig, protocol, dt=settings.trace_dt)
+    results = result.extra.get("muscles", {rig.muscle_names[0]: result})
+    title = f"{protocol.mode} on the {rig.name} rig ({rig.muscle().name}/{rig.muscle().variant})"
+    panel = _Panel(results, panel_w, height, title) if panel_w else None
+    times = settings.frame_times(protocol.t_span)
+    tendons = [int(t) for t in rig.hill.tendon_ids]
+    original_rgba = m.tendon_rgba[tendons].copy()
+    renderer = mujoco.Renderer(m, height=height, width=width)
+    state: dict = {}
+    bar = tqdm(total=len(times), desc=f"rendering {protocol.mode}", unit="frame", disable=not progress)
+
+    def frame(rig_: Rig, t: float) -> None:
+        if "camera" not in state:
+            state["camera"] = _camera(rig_)
+        for name, tid in zip(rig_.muscle_names, tendons):
+            m.tendon_rgba[tid] = activation_rgba(rig_.activation(name))
+        renderer.update_scene(rig_.data, camera=state["camera"])
+        img = renderer.render()
+        if panel is not None:
+            img = np.concatenate([img, panel.image(t)], axis=1)
+        on_frame(img, t)
+        bar.update(1)
+
+    try:
+        run(rig, protocol, dt=settings.trace_dt, frame_times=times, on_frame=frame)
+    finally:
+        bar.close()
+        renderer.close()
+        m.tendon_rgba[tendons] = original_rgba
+    return result
+
+
+class _Mp4Writer:
+    """H.264 MP4 through imageio-ffmpeg's frame pipe (it accepts any output file name)."""
+
+    def __init__(self, path: str, fps: float):
+        self.path, self.fps, self._gen = path, fps, None
+
+    def append_data(self, img: np.ndarray) -> None:
+        if self._gen is None:
+            import imageio_ffmpeg
+
+            h, w = img.shape[:2]
+            # the temporary output name has no video suffix: name the container explicitly
+            self._gen = imageio_ffmpeg.write_frames(
+                self.path, (w, h), fps=self.fps, codec="libx264", quality=7, macro_block_size=16,
+                output_params=["-f", "mp4"], ffmpeg_log_level="error",
+            )  # fmt: skip
+            self._gen.send(None)
+        self._gen.send(np.ascontiguousarray(img))
+
+    def close(self) -> None:
+        if self._gen is not None:
+            self._gen.close()
+
+
+def _gif_writer(path: str, fps: float):
+    import imageio.v2 as imageio
+
+    return imageio.get_writer(path, format="GIF", mode="I", duration=1000.0 / fps, loop=0)
+
+
+def render_video(
+    rig: Rig,
+    protocol,
+    out: str | os.PathLike | OutputDir,
+    name: str = "video",
+    formats: Sequence[str] = ("mp4",),
+    settings: VideoSettings = VideoSettings(),
+    *,
+    force: bool = False,
+    progress: bool = True,
+    gif_scale: float = 0.5,
+) -> dict[str, Path]:
+    """Render ``protocol`` on ``rig`` to ``<out>/<name>.mp4`` and/or ``.gif``.
+
+    Args:
+        rig, protocol: what to film (see :func:`hillmj.mujoco.run`).
+        out: output directory (an :class:`hillmj.io.OutputDir` or a path).
+        name: base file name.
+        formats: any of ``"mp4"``, ``"gif"``.
+        settings: frame rate, playback speed, sizes.
+        force: overwrite existing files.
+        progress: show a progress bar.
+        gif_scale: the GIF's frames are scaled by this factor (GIFs of full-size frames are large).
+
+    Returns:
+        The written files by format.
+    """
+    formats = tuple(dict.fromkeys(f.lower().lstrip(".") for f in formats))
+    bad = [f for f in formats if f not in ("mp4", "gif")]
+    if bad or not formats:
+        raise ValueError(f"video formats {list(formats)} are invalid: expected 'mp4' and/or 'gif'")
+    if not (0.0 < gif_scale <= 1.0):
+        raise ValueError(f"gif_scale = {gif_scale!r} is invalid: expected a factor in (0, 1]")
+    outdir = out if isinstance(out, OutputDir) else OutputDir(out, force=force)
+    files = {f: f"{name}.{f}" for f in formats}
+    outdir.check(files.values())
+    step = max(1, int(round(1.0 / gif_scale)))
+    written: dict[str, Path] = {}
+
+    # each file is written to a temporary sibling and moved into place when complete
+    def write_all(tmp_paths: dict[str, str]) -> None:
+        writers = {}
+        try:
+            for f, p in tmp_paths.items():
+                writers[f] = _Mp4Writer(p, settings.fps) if f == "mp4" else _gif_writer(p, settings.fps)
+
+            def on_frame(img: np.ndarray, t: float) -> None:
+                for f, w in writers.items():
+                    w.append_data(img if f == "mp4" else img[::step, ::step])
+
+            render_frames(rig, protocol, on_frame, settings, progress)
+        finally:
+            for w in writers.values():
+                w.close()
+
+    pending: dict[str, str] = {}
+
+    # OutputDir writes one file at a time; nest the staged writers so all temporaries exist
+    # while the frames are rendered once, and each is renamed only after rendering succeeded
+    def nested(i: int) -> None:
+        if i == len(formats):
+            return
+        f = formats[i]
+
+        def writer(tmp: str) -> None:
+            pending[f] = tmp
+            if i + 1 < len(formats):
+                nested(i + 1)
+            else:
+                write_all(pending)
+
+        written[f] = outdir.write_bytes_from(files[f], writer)
+
+    nested(0)
+    return {f: written[f] for f in formats}
