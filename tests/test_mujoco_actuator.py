@@ -299,3 +299,52 @@ def test_parameters_can_change_while_active():
         f2 = -data.actuator_force[0]
         assert f2 == pytest.approx(float(hill.forces(data, "m").F_MTC), rel=1e-12)
     assert abs(f2 - f1) > 0.5
+
+
+def test_many_muscles_with_their_own_parameters_each_match_the_reference():
+    """Per-actuator dispatch: six clamped muscles of one model, each with other parameters."""
+    setups = [
+        (0.88, "preset=piglet_soleus; activation=start"),
+        (0.94, "preset=piglet_soleus; activation=ch7_zajac"),
+        (1.00, "preset=piglet_soleus; activation=model5b"),
+        (1.03, "preset=piglet_soleus; activation=start; f_max=45; l_see0=0.046"),
+        (1.06, "preset=piglet_soleus; activation=model1"),
+        (1.00, "preset=mus01; activation=haeufle"),
+    ]
+    texts, sites, tendons, acts = [], [], [], []
+    for k, (rel, decl) in enumerate(setups):
+        name = f"m{k}"
+        texts.append(f'<text name="hillmj:{name}" data="{decl}"/>')
+        sites.append(f'<site name="o{k}" pos="0 {0.05 * k} 0"/>')
+        tendons.append(f'<spatial name="t{k}"><site site="o{k}"/><site site="e{k}"/></spatial>')
+        acts.append(HILL.replace('name="m"', f'name="{name}"').replace('tendon="t"', f'tendon="t{k}"'))
+    xml = (
+        '<mujoco><option timestep="1e-4" integrator="RK4"/>'
+        f"<custom>{''.join(texts)}</custom><worldbody>{''.join(sites)}{{ends}}</worldbody>"
+        f"<tendon>{''.join(tendons)}</tendon><actuator>{''.join(acts)}</actuator></mujoco>"
+    )
+    # the muscles' reference lengths, from a first compile of the declarations
+    probe_ends = "".join(f'<site name="e{k}" pos="0.1 {0.05 * k} 0"/>' for k in range(len(setups)))
+    probe = HillMuscles(mujoco.MjModel.from_xml_string(xml.replace("{ends}", probe_ends)))
+    lengths = [rel * probe.muscle(f"m{k}").l_mtc_ref for k, (rel, _) in enumerate(setups)]
+    ends = "".join(f'<site name="e{k}" pos="{l} {0.05 * k} 0"/>' for k, l in enumerate(lengths))
+    model = mujoco.MjModel.from_xml_string(xml.replace("{ends}", ends))
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    forces = []
+    with hill.activate():
+        hill.set_equilibrium(data, 0.0)
+        for n in range(1601):
+            t = n * 1e-3
+            data.ctrl[hill.ctrl_adr] = 1.0 if 0.1 <= t + 1e-9 < 1.1 else 0.0
+            mujoco.mj_forward(model, data)
+            forces.append(-data.actuator_force[hill.actuator_ids].copy())
+            mujoco.mj_step(model, data, nstep=10)
+        hill.check()
+    forces = np.array(forces)
+    for k, name in enumerate(hill.names):
+        muscle = hill.muscle(name)
+        ref = hillmj.simulate(muscle, hillmj.Isometric(l_mtc=lengths[k]))
+        rms = np.sqrt(np.mean((forces[:, k] - ref.F_MTC) ** 2)) / muscle.ce.f_max
+        assert rms < 1e-4, (name, rms)
+    assert len({round(float(f), 3) for f in forces[1000]}) == len(setups)  # all different

@@ -168,3 +168,21 @@ def test_antagonist_pair_co_contracts():
     both = np.searchsorted(t, 1.45)
     assert flexor.F_MTC[both] > 100 and extensor.F_MTC[both] > 100
     assert flexor.muscle.name == "mus01" and res.muscle is flexor.muscle
+
+
+@pytest.mark.parametrize("name", ["isometric", "lever", "pulley", "antagonist"])
+def test_native_counterpart_replaces_the_hill_muscles(name):
+    import mujoco
+
+    from hillmj.mujoco.native import native_counterpart
+
+    rig = make_rig(name)
+    model = native_counterpart(rig)
+    ids = [model.actuator(n).id for n in rig.muscle_names]
+    assert all(model.actuator_dyntype[i] == mujoco.mjtDyn.mjDYN_MUSCLE for i in ids)
+    assert model.ntext == 0 and model.nu == rig.model.nu and model.opt.timestep == rig.model.opt.timestep
+    np.testing.assert_allclose(model.actuator_gainprm[ids, 2], [rig.muscle(n).ce.f_max for n in rig.muscle_names])
+    data = mujoco.MjData(model)
+    data.ctrl[ids] = 0.5
+    mujoco.mj_step(model, data, nstep=100)
+    assert np.all(np.isfinite(data.qpos)) and np.all(data.warning.number == 0)

@@ -1,0 +1,141 @@
+"""MuJoCo benchmark: steps per second with the Hill actuator vs MuJoCo's native ``<muscle>``.
+
+For each rig (its shipped MJCF, ideal apparatus, its own timestep and integrator) the same
+model is built twice: with the Hill muscles (hillmj's compiled callbacks installed) and with
+every Hill actuator replaced by a native MuJoCo muscle on the same tendon
+(:func:`hillmj.mujoco.native.native_counterpart`). Both run the same number of steps in one
+``mj_step(model, data, nstep)`` call at constant stimulation σ = 0.5, so the Python loop is
+not in the measurement; the figure is the best of ``REPEATS`` runs. The ratio Hill/native
+is the acceptance figure (≥ 0.5, aim 0.8).
+
+A bank of 50 independent muscle units (each a muscle pulling a 0.1 kg mass on its own slide
+joint) shows how the cost grows with the number of muscles.
+
+Run with ``python benchmarks/run.py bench_mujoco`` on an idle machine.
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+
+import hillmj
+from hillmj.mujoco import HillMuscles, make_rig
+from hillmj.mujoco.native import native_counterpart
+
+REPEATS = 5
+TARGET_SECONDS = 0.4  # length of one timed run
+
+
+def _calibrate(model, data) -> int:
+    t0 = time.perf_counter()
+    mujoco.mj_step(model, data, nstep=200)
+    per_step = (time.perf_counter() - t0) / 200
+    return max(1000, int(TARGET_SECONDS / per_step))
+
+
+def _native_data(model) -> mujoco.MjData:
+    data = mujoco.MjData(model)
+    for i in range(model.nu):
+        if model.actuator_dyntype[i] == mujoco.mjtDyn.mjDYN_MUSCLE:
+            data.ctrl[i] = 0.5
+    return data
+
+
+def _rates(hill_model, hill: HillMuscles, native_model) -> tuple[float, float]:
+    """Steps/s of the Hill model and its native counterpart, measured alternately.
+
+    Alternating the timed runs (best of ``REPEATS`` each) makes both numbers see the same
+    machine load; the Hill callbacks are installed throughout (they are not called for the
+    native model's actuators).
+    """
+    hill_data = mujoco.MjData(hill_model)
+    native_data = _native_data(native_model)
+    best = {"hill": np.inf, "native": np.inf}
+    with hill.activate():
+        hill_data.ctrl[hill.ctrl_adr] = 0.5
+        hill.set_equilibrium(hill_data, 0.5)
+        n = {"hill": _calibrate(hill_model, hill_data), "native": _calibrate(native_model, native_data)}
+        for _ in range(REPEATS):
+            for key, model, data in (("hill", hill_model, hill_data), ("native", native_model, native_data)):
+                t0 = time.perf_counter()
+                mujoco.mj_step(model, data, nstep=n[key])
+                best[key] = min(best[key], (time.perf_counter() - t0) / n[key])
+        hill.check()
+    return 1.0 / best["hill"], 1.0 / best["native"]
+
+
+def bank_xml(n: int, hill: bool) -> str:
+    """n independent units: a muscle from a fixed site to a 0.1 kg mass hanging on a slide joint."""
+    units, tendons, acts, texts = [], [], [], []
+    for k in range(n):
+        x = 0.05 * k
+        units.append(
+            f'<site name="o{k}" pos="{x} 0 0"/>'
+            f'<body name="b{k}" pos="{x} 0 -0.0615"><joint name="j{k}" type="slide" axis="0 0 1"/>'
+            f'<geom type="sphere" size="0.005" mass="0.1"/><site name="e{k}"/></body>'
+        )
+        tendons.append(f'<spatial name="t{k}"><site site="o{k}"/><site site="e{k}"/></spatial>')
+        if hill:
+            acts.append(
+                f'<general name="m{k}" tendon="t{k}" dyntype="user" gaintype="user" biastype="user" actdim="2" '
+                'ctrllimited="true" ctrlrange="0 1"/>'
+            )
+            texts.append(f'<text name="hillmj:m{k}" data="preset=piglet_soleus; activation=start"/>')
+        else:
+            acts.append(f'<muscle name="m{k}" tendon="t{k}" force="30" lengthrange="0.0492 0.0738"/>')
+    return (
+        '<mujoco><option timestep="1e-4" integrator="RK4"/>'
+        f"<custom>{''.join(texts)}</custom>"
+        f"<worldbody>{''.join(units)}</worldbody><tendon>{''.join(tendons)}</tendon>"
+        f"<actuator>{''.join(acts)}</actuator></mujoco>"
+    )
+
+
+def run() -> list[str]:
+    rows = [
+        "### MuJoCo: Hill actuator vs native `<muscle>` (steps per second, one `mj_step(nstep)` call, σ = 0.5)",
+        "",
+        "| model | integrator, timestep | Hill [steps/s] | native [steps/s] | ratio Hill/native |",
+        "|---|---|---|---|---|",
+    ]
+    muscle = hillmj.load_muscle("piglet_soleus", activation="start")
+    # compile the callbacks outside the timings
+    warm = make_rig("isometric", muscle)
+    with warm.activate():
+        mujoco.mj_step(warm.model, warm.data)
+    ratios = []
+    for name in ("isometric", "lever", "pulley", "antagonist"):
+        rig = make_rig(name, None if name == "antagonist" else muscle)
+        hill_rate, native_rate = _rates(rig.model, rig.hill, native_counterpart(rig))
+        ratios.append(hill_rate / native_rate)
+        label = f"{name} rig ({len(rig.muscle_names)} muscle{'s' if len(rig.muscle_names) > 1 else ''})"
+        rows.append(
+            f"| {label} | {rig.integrator}, {rig.timestep:g} s | {hill_rate:,.0f} | {native_rate:,.0f} | "
+            f"{hill_rate / native_rate:.2f} |"
+        )
+    per_muscle = {}
+    for n in (1, 50):
+        hm = mujoco.MjModel.from_xml_string(bank_xml(n, hill=True))
+        nm = mujoco.MjModel.from_xml_string(bank_xml(n, hill=False))
+        hill_rate, native_rate = _rates(hm, HillMuscles(hm), nm)
+        per_muscle[n] = (hill_rate, native_rate)
+        rows.append(
+            f"| bank of {n} muscle unit{'s' if n > 1 else ''} | rk4, 0.0001 s | {hill_rate:,.0f} | {native_rate:,.0f} | "
+            f"{hill_rate / native_rate:.2f} |"
+        )
+    (h1, n1), (h50, n50) = per_muscle[1], per_muscle[50]
+    extra_hill = (1 / h50 - 1 / h1) / 49 * 1e6
+    extra_native = (1 / n50 - 1 / n1) / 49 * 1e6
+    rows.append("")
+    rows.append(
+        f"Cost of one more muscle unit per step (RK4: 4 evaluations of the model): Hill {extra_hill:.2f} µs, "
+        f"native {extra_native:.2f} µs. Smallest rig ratio: {min(ratios):.2f}."
+    )
+    return rows
+
+
+if __name__ == "__main__":
+    print("\n".join(run()))
