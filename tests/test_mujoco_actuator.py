@@ -228,8 +228,9 @@ def test_unregistered_models_get_mujoco_defaults_and_are_counted():
     d.act[:] = [0.3, 0.012]
     d.ctrl[:] = 1.0
     before = C.unknown_model_calls()
-    with hill.activate():
-        mujoco.mj_forward(other, d)
+    with pytest.warns(RuntimeWarning, match="model without registered Hill muscles"):
+        with hill.activate():
+            mujoco.mj_forward(other, d)
     # no callback work for a model that is not registered: gain 1 x act[last], no act_dot
     assert d.actuator_force[0] == pytest.approx(0.012)
     assert np.all(d.act_dot == 0.0)

@@ -39,6 +39,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import warnings
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 
@@ -349,6 +350,7 @@ class HillMuscles:
         """
         if self._row is not None:
             raise RuntimeError("these Hill muscles are already active (activate() does not nest for one model)")
+        unknown_before = C.unknown_model_calls()
         self._row = C.register_model(self.model._address, self._slot_map, self._params, self._status)
         try:
             C.install()
@@ -362,6 +364,15 @@ class HillMuscles:
             C.uninstall()
             C.unregister_model(self._row)
             self._row = None
+            unknown = C.unknown_model_calls() - unknown_before
+            if unknown:
+                warnings.warn(
+                    f"hillmj's actuator callbacks were called {unknown} times for a model without registered Hill "
+                    "muscles and gave MuJoCo's defaults there; a copy of a model (copy.deepcopy, pickling) is a new "
+                    "model: give it its own HillMuscles",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
 
     # -- state -------------------------------------------------------------------------------
 

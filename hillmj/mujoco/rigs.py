@@ -36,7 +36,7 @@ import numpy as np
 
 from .. import models
 from ..params import Muscle
-from .actuator import HillMuscles, MuscleState
+from .actuator import HillMuscles, MuscleState, declarations
 
 __all__ = [
     "Rig",
@@ -331,7 +331,7 @@ class Rig:
         self.spec = spec
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
-        declared = HillMuscles(self.model).names  # validates the MJCF declarations
+        declared = tuple(declarations(self.model))
         if muscle is None:
             chosen = None
         elif isinstance(muscle, Muscle):
