@@ -349,3 +349,15 @@ def test_many_muscles_with_their_own_parameters_each_match_the_reference():
         rms = np.sqrt(np.mean((forces[:, k] - ref.F_MTC) ** 2)) / muscle.ce.f_max
         assert rms < 1e-4, (name, rms)
     assert len({round(float(f), 3) for f in forces[1000]}) == len(setups)  # all different
+
+
+def test_mujoco_warnings_fail_the_run_without_writing_a_log(tmp_path, monkeypatch):
+    """An explicitly integrated stiff servo diverges; MuJoCo's own warning texts are captured."""
+    from hillmj.mujoco import LeverRig
+
+    monkeypatch.chdir(tmp_path)
+    rig = LeverRig(hillmj.load_muscle("piglet_soleus"), integrator="rk4")
+    with pytest.raises(hillmj.SimulationError, match="isotonic on the lever rig failed.*t = 1.1"):
+        run(rig, hillmj.Isotonic(load=8.0))
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert mujoco.get_mju_user_warning() is None

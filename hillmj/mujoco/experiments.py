@@ -29,8 +29,9 @@ What the experiment does on each rig (the "task"):
 
 from __future__ import annotations
 
+import contextlib
 import time as _time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -368,6 +369,18 @@ class _Recording:
             self.state[name] = np.full((self.n, 6), np.nan)  # act0, q, l_ce, l_mtc, v_mtc, sigma
 
 
+@contextlib.contextmanager
+def _captured_mujoco_warnings() -> Iterator[list[str]]:
+    """Collect MuJoCo's warning texts instead of letting it print them and write MUJOCO_LOG.TXT."""
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda msg: messages.append(str(msg).strip()))
+    try:
+        yield messages
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
 def _warnings(data: mujoco.MjData) -> list[str]:
     counts = np.asarray(data.warning.number)
     return [f"{mujoco.mjtWarning(k).name} ({int(c)}x)" for k, c in enumerate(counts) if c > 0]
@@ -439,7 +452,7 @@ def run(
     last_phase = None
     hint = f" (timestep {h:g} s, integrator {rig.integrator}; a smaller timestep may help)"
     task.schedule(t0 + h * np.arange(n_steps + 1))
-    with rig.activate():
+    with rig.activate(), _captured_mujoco_warnings() as mujoco_messages:
         rig.reset()
         rig.data.time = t0
         task.setup()
@@ -459,7 +472,8 @@ def run(
                 warn = _warnings(rig.data)
                 if warn:
                     status = SolverStatus.INVALID_STATE
-                    message = f"MuJoCo warned by t = {t:.6g} s: {', '.join(warn)}{hint}"
+                    said = f" ({'; '.join(mujoco_messages)})" if mujoco_messages else ""
+                    message = f"MuJoCo warned by t = {t:.6g} s: {', '.join(warn)}{said}{hint}"
                     break
                 if is_sample:
                     for name in names:
