@@ -490,7 +490,8 @@ def run(
                     last_phase = ph
                     i_out += 1
                 if is_frame:
-                    on_frame(rig, t) if on_frame is not None else None
+                    if on_frame is not None:
+                        on_frame(rig, t)
                     i_frame += 1
             if n == n_steps:
                 break
@@ -519,7 +520,8 @@ def run(
 def _result(rig, protocol, name, t, state, phases, extra, n, events, status, message, counter, n_steps, wall, h):
     muscle = rig.muscle(name)
     if n:
-        forces = mtc_forces(muscle, state[:, 2], state[:, 3], state[:, 4], state[:, 1])
+        # q may exceed 1 by rounding (the callbacks accept up to 1 + 1e-6); mtc_forces wants (0, 1]
+        forces = mtc_forces(muscle, state[:, 2], state[:, 3], state[:, 4], np.minimum(state[:, 1], 1.0))
         cols = (forces.F_MTC, forces.v_CE, forces.F_SEE, forces.F_PEE, forces.F_isom, forces.F_CE, forces.F_SDE)
         branch = forces.branch
     else:
