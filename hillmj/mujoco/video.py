@@ -99,7 +99,10 @@ class _Panel:
         self.fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
         self.canvas = FigureCanvasAgg(self.fig)
         ax_s, ax_f = self.fig.subplots(2, 1, sharex=True)
-        self.fig.subplots_adjust(left=0.15, right=0.97, top=0.88, bottom=0.11, hspace=0.12)
+        # margins in pixels, so that labels fit at any panel size
+        self.fig.subplots_adjust(
+            left=58 / width, right=1 - 12 / width, top=1 - 30 / height, bottom=40 / height, hspace=0.12
+        )
         colors = ["tab:red", "tab:blue", "tab:green", "tab:purple"]
         first = next(iter(results.values()))
         for (name, r), c in zip(results.items(), colors):
@@ -109,10 +112,10 @@ class _Panel:
             ax_f.plot(r.t, r.F_MTC, color=c, lw=1.4, label=(f"F_MTC {name}" if lab else "F_MTC"))
         if "transducer_force_N" in first.extra:
             ax_f.plot(first.t, first.extra["transducer_force_N"], color="0.35", lw=0.9, ls="--", label="transducer")
-        ax_s.set_ylabel("σ (dotted), q")
+        ax_s.set_ylabel("σ (dotted), q", fontsize=8)
         ax_s.set_ylim(-0.05, 1.05)
-        ax_f.set_ylabel("force [N]")
-        ax_f.set_xlabel("t [s]")
+        ax_f.set_ylabel("force [N]", fontsize=8)
+        ax_f.set_xlabel("t [s]", fontsize=8)
         ax_f.legend(fontsize=7, loc="upper right")
         if len(results) > 1:
             ax_s.legend(fontsize=7, loc="upper right")
