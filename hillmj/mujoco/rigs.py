@@ -294,6 +294,7 @@ class Rig:
 
     Attributes:
         model, data: the MuJoCo model and data.
+        spec: the :class:`mujoco.MjSpec` the model was compiled from (apparatus applied).
         hill: the rig's :class:`~hillmj.mujoco.HillMuscles`.
         apparatus: the apparatus setting.
     """
