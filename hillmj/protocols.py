@@ -50,6 +50,27 @@ def _positive(owner: str, name: str, value: float, unit: str) -> None:
         raise ValueError(f"{owner}.{name} = {value!r} is invalid: expected a positive value in {unit}")
 
 
+CALLABLE_SAMPLING_DT = 1e-3
+"""Sampling interval [s] for a stimulation given as a Python callable (see :func:`_coerce_stimulation`)."""
+
+
+def _coerce_stimulation(owner: str, stim, t_span) -> Stimulation:
+    """A :class:`Stimulation` from a callable σ(t) or a sampled pair (t, σ).
+
+    A callable is sampled every :data:`CALLABLE_SAMPLING_DT` over the protocol window and
+    interpolated linearly (interpolation error ≤ dt²/8·max|σ''|, 1.25e-7 for |σ''| ≤ 1 s⁻²);
+    for steps or higher fidelity construct a :class:`Stimulation` directly. A pair (t, σ) of
+    arrays is interpolated linearly between the samples.
+    """
+    if callable(stim):
+        return Stimulation.from_callable(stim, t_span, dt=CALLABLE_SAMPLING_DT)
+    if isinstance(stim, (tuple, list)) and len(stim) == 2:
+        return Stimulation.samples(stim[0], stim[1], hold="linear")
+    raise ValueError(
+        f"{owner}.stimulation = {stim!r} is invalid: expected a hillmj.Stimulation, a callable sigma(t) or a (t, sigma) pair"
+    )
+
+
 @dataclass(frozen=True)
 class _Base:
     l_mtc_rel: float = 1.0
@@ -68,8 +89,9 @@ class _Base:
         t0, t1 = self.t_span
         if not (np.isfinite(t0) and np.isfinite(t1) and t1 > t0):
             raise ValueError(f"{name}.t_span = {self.t_span!r} is invalid: expected (t0, t1) with t1 > t0, in s")
-        if self.stimulation is not None and not isinstance(self.stimulation, Stimulation):
-            raise ValueError(f"{name}.stimulation = {self.stimulation!r} is invalid: expected a hillmj.Stimulation")
+        stim = self.stimulation
+        if stim is not None and not isinstance(stim, Stimulation):
+            object.__setattr__(self, "stimulation", _coerce_stimulation(name, stim, self.t_span))
 
     def initial_length(self, muscle: Muscle) -> float:
         """MTC length at the start of the experiment [m]."""

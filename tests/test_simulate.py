@@ -179,6 +179,22 @@ def test_bad_input_gives_named_errors(piglet, kwargs, match):
         hillmj.simulate(piglet, mode, **kwargs)
 
 
+def test_callable_and_sampled_stimulation(piglet):
+    """A callable σ(t) or a (t, σ) pair is accepted and gives the same run as the explicit signal."""
+    f = lambda t: 0.5 * (1 - np.cos(2 * np.pi * np.clip(t - 0.1, 0, 1)))  # noqa: E731
+    grid = np.linspace(0.0, 1.6, 1601)
+    r_call = hillmj.simulate(piglet, "isometric", stimulation=f)
+    r_pair = hillmj.simulate(piglet, "isometric", stimulation=(grid, f(grid)))
+    r_expl = hillmj.simulate(piglet, "isometric", stimulation=Stimulation.piecewise_linear(grid, f(grid)))
+    np.testing.assert_allclose(r_call.F_MTC, r_expl.F_MTC, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(r_pair.F_MTC, r_expl.F_MTC, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(r_call.sigma, f(r_call.t), atol=2e-6)
+    with pytest.raises(ValueError, match="Isometric.stimulation = 3 is invalid"):
+        Isometric(stimulation=3)
+    with pytest.raises(ValueError, match="stimulation value 2.0"):
+        hillmj.simulate(piglet, "isometric", stimulation=lambda t: 2.0 + 0 * t)
+
+
 def test_stimulation_validation():
     with pytest.raises(ValueError, match="stimulation value 1.5 at index 1"):
         Stimulation.piecewise_constant([0.1], [0.0, 1.5])
