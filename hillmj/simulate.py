@@ -11,6 +11,7 @@ failure raises :class:`SimulationError` naming the time and cause instead of han
 from __future__ import annotations
 
 import enum
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,7 +21,6 @@ from .dynamics import N_STATE, PHASE_NAMES, STATUS_MESSAGES
 from .equilibrium import find_equilibrium
 from .integrate import (
     EV_FORCE_ABOVE,
-    EV_NONE,
     EVENT,
     N_STATS,
     OK,
@@ -39,7 +39,7 @@ from .params import Muscle
 from .protocols import Protocol, make_protocol
 from .stimulation import Stimulation
 
-__all__ = ["simulate", "SimulationResult", "SimulationError", "SolverStatus", "SolverStats", "Event"]
+__all__ = ["simulate", "ProtocolRun", "SimulationResult", "SimulationError", "SolverStatus", "SolverStats", "Event"]
 
 
 class SolverStatus(enum.Enum):
@@ -184,6 +184,162 @@ def _output_grid(t_span: tuple[float, float], t_eval, dt: float) -> np.ndarray:
     return grid
 
 
+class ProtocolRun:
+    """Integration of a protocol's phase machine that can be advanced piece by piece.
+
+    :func:`simulate` advances one run to the end of the window in one call; the Gymnasium
+    environments advance it one control interval at a time with a constant stimulation.
+    Phase changes (events, scheduled switches) are applied in :meth:`advance`, so both uses
+    share one driver.
+
+    Args: as :func:`simulate` (``initial_state`` is (q, l_CE, l_MTC, v_MTC)); ``initial_sigma``
+        is the stimulation of the starting equilibrium (default σ(t0) of the protocol's
+        stimulation).
+    """
+
+    def __init__(
+        self,
+        muscle: Muscle,
+        protocol: Protocol,
+        *,
+        rtol: float = 1e-8,
+        atol: np.ndarray | None = None,
+        max_step: float = np.inf,
+        max_steps: int = 1_000_000,
+        max_events: int = 200,
+        initial_state=None,
+        initial_sigma: float | None = None,
+    ):
+        if not (np.isfinite(rtol) and 0 < rtol < 1):
+            raise ValueError(f"rtol = {rtol!r} is invalid: expected a relative tolerance in (0, 1)")
+        self.muscle = muscle
+        self.protocol = protocol
+        self.p, self.kind, self.a = K.pack(muscle)
+        l_opt = muscle.ce.l_ce_opt
+        if atol is None:
+            self.atol = rtol * np.array([muscle.activation.q0, l_opt, l_opt, l_opt * muscle.ce.b_rel0])
+        else:
+            self.atol = np.broadcast_to(np.asarray(atol, dtype=float), (N_STATE,)).copy()
+            if not np.all(np.isfinite(self.atol) & (self.atol > 0)):
+                raise ValueError(f"atol = {atol!r} is invalid: expected positive absolute tolerances")
+        self.rtol = float(rtol)
+        self.h_max = float(max_step)
+        self.max_steps = int(max_steps)
+        self.max_events = int(max_events)
+        self.aux = protocol.aux(muscle)
+        self.l_mtc0 = protocol.initial_length(muscle)
+        t0, self.t_end = map(float, protocol.t_span)
+        if initial_state is None:
+            sigma0 = float(protocol.get_stimulation()(t0)) if initial_sigma is None else float(initial_sigma)
+            eq = find_equilibrium(muscle, self.l_mtc0, sigma0)
+            y = eq.state
+            protocol.check_start(muscle, eq.f_mtc)
+        else:
+            y = np.asarray(initial_state, dtype=float).copy()
+            if y.shape != (N_STATE,) or not np.all(np.isfinite(y)):
+                raise ValueError(
+                    f"initial_state = {initial_state!r} is invalid: expected 4 finite numbers (q, l_CE, l_MTC, v_MTC)"
+                )
+            q0 = muscle.activation.q0
+            if not (q0 <= y[0] <= 1.0):
+                raise ValueError(
+                    f"initial_state q = {float(y[0])!r} is invalid: expected an activity in [q0, 1] = [{q0:g}, 1]"
+                )
+            y[0] = K.state_from_activity(y[0], y[1], l_opt, self.kind, self.a)
+        self.t = t0
+        self.y = y
+        self.phase = protocol.initial_phase
+        self.events: list[Event] = []
+        self.stats = np.zeros(N_STATS, dtype=np.int64)
+        self.status = SolverStatus.SUCCESS
+        self.message = "integration reached the end of the window"
+        self._switches = sorted(ts for ts in protocol.switch_times() if t0 < ts < self.t_end)
+        self._h = 0.0
+        self._no_out = np.empty(0)
+        self._no_y = np.empty((0, N_STATE))
+
+    @property
+    def failed(self) -> bool:
+        return self.status is not SolverStatus.SUCCESS
+
+    def _phase_change(self, new_phase: int, y: np.ndarray, desc: str) -> None:
+        self.events.append(Event(self.t, desc, PHASE_NAMES[self.phase], PHASE_NAMES[new_phase]))
+        self.phase = new_phase
+        self.y = y
+        if len(self.events) > self.max_events:
+            self.status = SolverStatus.EVENT_LIMIT
+            self.message = f"more than {self.max_events} phase changes by t = {self.t:.6g} s"
+
+    def advance(self, t_target: float, stim_code: int, stim_t: np.ndarray, stim_v: np.ndarray,
+                t_out: np.ndarray | None = None, y_out: np.ndarray | None = None,
+                phase_out: np.ndarray | None = None, i_out: int = 0) -> int:  # fmt: skip
+        """Integrate to ``t_target`` under the given stimulation encoding.
+
+        Samples at ``t_out`` (if given) in [t, t_target) go to ``y_out``/``phase_out`` from
+        index ``i_out``; returns the next sample index. On failure :attr:`status` and
+        :attr:`message` say why and the run stays at the failure time.
+        """
+        if self.failed:
+            return i_out
+        if t_out is None:
+            t_out, y_out, phase_out = self._no_out, self._no_y, None
+        p, kind, a, aux, l_mtc0 = self.p, self.kind, self.a, self.aux, self.l_mtc0
+        protocol = self.protocol
+        while self.t < t_target:
+            t = self.t
+            t_next = min(next((ts for ts in self._switches if ts > t + 1e-15), self.t_end), t_target)
+            ev_kind, ev_level = protocol.event(self.phase, t, l_mtc0)
+            if ev_kind == EV_FORCE_ABOVE and event_value(ev_kind, ev_level, self.phase, self.y, p, kind, a, aux) >= 0.0:
+                # already past the threshold when the phase starts: switch at once
+                self._phase_change(*protocol.on_event(self.phase, self.y, l_mtc0))
+                if self.failed:
+                    return i_out
+                continue
+            i_start = i_out
+            st, t_stop, y_stop, i_out, self._h, rhs_st = integrate_segment(
+                self.phase, t, t_next, self.y, self._h, stim_code, stim_t, stim_v, p, kind, a, aux,
+                ev_kind, ev_level, t_out, i_out, y_out, self.rtol, self.atol, self.h_max, self.max_steps, self.stats,
+            )  # fmt: skip
+            if phase_out is not None:
+                phase_out[i_start:i_out] = self.phase
+            self.y = np.asarray(y_stop, dtype=float)
+            self.t = float(t_stop)
+            if st == EVENT:
+                self._phase_change(*protocol.on_event(self.phase, self.y, l_mtc0))
+                if self.failed:
+                    return i_out
+                continue
+            if st != OK:
+                self.status = {RHS_ERROR: SolverStatus.INVALID_STATE}.get(st, None) or (
+                    SolverStatus.STEP_TOO_SMALL if st == 2 else SolverStatus.MAX_STEPS
+                )
+                detail = STATUS_MESSAGES.get(rhs_st, "") if st == RHS_ERROR else ""
+                y = self.y
+                self.message = (
+                    f"{STATUS_TEXT[st]} at t = {self.t:.6g} s"
+                    + (f": {detail}" if detail else "")
+                    + f" (state a = {y[0]:.6g}, l_CE = {y[1]:.6g} m, l_MTC = {y[2]:.6g} m, v_MTC = {y[3]:.6g} m/s)"
+                )
+                return i_out
+            if self.t in self._switches:
+                # scheduled switch (release, ramp)
+                new_phase, y, desc = protocol.at_time(self.t, self.phase, self.y, l_mtc0)
+                if new_phase != self.phase or desc:
+                    self._phase_change(new_phase, y, desc)
+                self.phase, self.y = new_phase, y
+                self._h = 0.0
+        return i_out
+
+    def outputs(self, y: np.ndarray | None = None, phase: int | None = None) -> np.ndarray:
+        """(q, v_MTC, F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch) at the current state."""
+        out = np.empty((1, 10))
+        yy = (self.y if y is None else y).reshape(1, N_STATE)
+        evaluate_outputs(
+            self.phase if phase is None else phase, np.ascontiguousarray(yy), self.p, self.kind, self.a, self.aux, out
+        )
+        return out[0]
+
+
 def simulate(
     muscle: Muscle,
     mode: str | Protocol = "isometric",
@@ -225,122 +381,33 @@ def simulate(
     Returns:
         A :class:`SimulationResult`.
     """
-    import time as _time
-
-    wall0 = _time.perf_counter()
-    protocol = mode if not isinstance(mode, str) else make_protocol(mode, **options)
-    if isinstance(mode, str) is False and options:
+    wall0 = time.perf_counter()
+    if not isinstance(mode, str) and options:
         raise ValueError(f"options {sorted(options)} given together with a protocol object; set them on the protocol")
-    if not (np.isfinite(rtol) and 0 < rtol < 1):
-        raise ValueError(f"rtol = {rtol!r} is invalid: expected a relative tolerance in (0, 1)")
+    protocol = mode if not isinstance(mode, str) else make_protocol(mode, **options)
     stim: Stimulation = protocol.get_stimulation()
-    t0, t1 = map(float, protocol.t_span)
     t_out = _output_grid(protocol.t_span, t_eval, dt)
-    p, kind, a = K.pack(muscle)
-    l_opt = muscle.ce.l_ce_opt
-    if atol is None:
-        atol_arr = rtol * np.array([muscle.activation.q0, l_opt, l_opt, l_opt * muscle.ce.b_rel0])
-    else:
-        atol_arr = np.broadcast_to(np.asarray(atol, dtype=float), (N_STATE,)).copy()
-        if not np.all(np.isfinite(atol_arr) & (atol_arr > 0)):
-            raise ValueError(f"atol = {atol!r} is invalid: expected positive absolute tolerances")
-    aux = protocol.aux(muscle)
-    l_mtc0 = protocol.initial_length(muscle)
-    if initial_state is None:
-        eq = find_equilibrium(muscle, l_mtc0, float(stim(t0)))
-        y = eq.state
-        protocol.check_start(muscle, eq.f_mtc)
-    else:
-        y = np.asarray(initial_state, dtype=float).copy()
-        if y.shape != (N_STATE,) or not np.all(np.isfinite(y)):
-            raise ValueError(
-                f"initial_state = {initial_state!r} is invalid: expected 4 finite numbers (q, l_CE, l_MTC, v_MTC)"
-            )
-        q0 = muscle.activation.q0
-        if not (q0 <= y[0] <= 1.0):
-            raise ValueError(
-                f"initial_state q = {float(y[0])!r} is invalid: expected an activity in [q0, 1] = [{q0:g}, 1]"
-            )
-        y[0] = K.state_from_activity(y[0], y[1], l_opt, kind, a)
-
+    run = ProtocolRun(muscle, protocol, rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps,
+                      max_events=max_events, initial_state=initial_state)  # fmt: skip
     n_out = t_out.shape[0]
     y_out = np.full((n_out, N_STATE), np.nan)
     phase_out = np.full(n_out, -1, dtype=np.int8)
-    stats = np.zeros(N_STATS, dtype=np.int64)
-    events: list[Event] = []
-    phase = protocol.initial_phase
-    switches = sorted(ts for ts in protocol.switch_times() if t0 < ts < t1)
-    t = t0
-    i_out = 0
-    h = 0.0
-    status = SolverStatus.SUCCESS
-    message = "integration reached the end of the window"
-    h_max = float(max_step)
-    while True:
-        t_next = next((ts for ts in switches if ts > t + 1e-15), t1)
-        ev_kind, ev_level = protocol.event(phase, t, l_mtc0)
-        if ev_kind == EV_FORCE_ABOVE and event_value(ev_kind, ev_level, phase, y, p, kind, a, aux) >= 0.0:
-            # already past the threshold when the phase starts: switch at once
-            new_phase, y, desc = protocol.on_event(phase, y, l_mtc0)
-            events.append(Event(t, desc, PHASE_NAMES[phase], PHASE_NAMES[new_phase]))
-            phase = new_phase
-            if len(events) > max_events:
-                status, message = SolverStatus.EVENT_LIMIT, f"more than {max_events} phase changes by t = {t:.6g} s"
-                break
-            continue
-        i_start = i_out
-        st, t_stop, y_stop, i_out, h, rhs_st = integrate_segment(
-            phase, t, t_next, y, h, stim.code, stim.times, stim.values, p, kind, a, aux,
-            ev_kind if ev_kind != EV_NONE else EV_NONE, ev_level, t_out, i_out, y_out,
-            rtol, atol_arr, h_max, max_steps, stats,
-        )  # fmt: skip
-        phase_out[i_start:i_out] = phase
-        y = np.asarray(y_stop, dtype=float)
-        t = float(t_stop)
-        if st == EVENT:
-            new_phase, y, desc = protocol.on_event(phase, y, l_mtc0)
-            events.append(Event(t, desc, PHASE_NAMES[phase], PHASE_NAMES[new_phase]))
-            phase = new_phase
-            if len(events) > max_events:
-                status, message = SolverStatus.EVENT_LIMIT, f"more than {max_events} phase changes by t = {t:.6g} s"
-                break
-            continue
-        if st != OK:
-            status = {RHS_ERROR: SolverStatus.INVALID_STATE}.get(st, None) or (
-                SolverStatus.STEP_TOO_SMALL if st == 2 else SolverStatus.MAX_STEPS
-            )
-            detail = STATUS_MESSAGES.get(rhs_st, "") if st == RHS_ERROR else ""
-            message = (
-                f"{STATUS_TEXT[st]} at t = {t:.6g} s"
-                + (f": {detail}" if detail else "")
-                + (f" (state a = {y[0]:.6g}, l_CE = {y[1]:.6g} m, l_MTC = {y[2]:.6g} m, v_MTC = {y[3]:.6g} m/s)")
-            )
-            break
-        if t >= t1:
-            break
-        # scheduled switch (release, ramp)
-        new_phase, y, desc = protocol.at_time(t, phase, y, l_mtc0)
-        if new_phase != phase or desc:
-            events.append(Event(t, desc, PHASE_NAMES[phase], PHASE_NAMES[new_phase]))
-        phase = new_phase
-        h = 0.0
-    if status is SolverStatus.SUCCESS:
+    i_out = run.advance(run.t_end, stim.code, stim.times, stim.values, t_out, y_out, phase_out, 0)
+    if not run.failed and i_out < n_out:
         # the last sample is the end state
-        if i_out < n_out:
-            y_out[i_out:] = y
-            phase_out[i_out:] = phase
-            i_out = n_out
-    n_ok = i_out if status is SolverStatus.SUCCESS else i_out
-    t_res = t_out[:n_ok]
-    y_res = y_out[:n_ok]
-    ph = phase_out[:n_ok]
-    out = np.empty((n_ok, 10))
+        y_out[i_out:] = run.y
+        phase_out[i_out:] = run.phase
+        i_out = n_out
+    t_res = t_out[:i_out]
+    y_res = y_out[:i_out]
+    ph = phase_out[:i_out]
+    out = np.empty((i_out, 10))
     for ph_code in np.unique(ph):
         mask = ph == ph_code
         tmp = np.empty((int(mask.sum()), 10))
-        evaluate_outputs(int(ph_code), np.ascontiguousarray(y_res[mask]), p, kind, a, aux, tmp)
+        evaluate_outputs(int(ph_code), np.ascontiguousarray(y_res[mask]), run.p, run.kind, run.a, run.aux, tmp)
         out[mask] = tmp
-    wall = _time.perf_counter() - wall0
+    stats = run.stats
     result = SimulationResult(
         t=t_res,
         sigma=np.asarray(stim(t_res), dtype=float),
@@ -358,20 +425,21 @@ def simulate(
         F_SDE=out[:, 8],
         branch=out[:, 9].astype(np.int8),
         phase=ph.copy(),
-        events=tuple(events),
-        status=status,
-        message=message,
+        events=tuple(run.events),
+        status=run.status,
+        message=run.message,
         stats=SolverStats(
             n_rhs=int(stats[S_RHS]),
             n_steps=int(stats[S_STEPS]),
             n_rejected=int(stats[S_REJECTED]),
             n_no_real_root_steps=int(stats[S_NO_REAL_ROOT]),
             n_eccentric_steps=int(stats[S_ECCENTRIC_STEPS]),
-            wall_time_s=wall,
+            wall_time_s=time.perf_counter() - wall0,
         ),
         muscle=muscle,
         protocol=protocol,
     )
-    if throw and status is not SolverStatus.SUCCESS:
-        raise SimulationError(f"simulation of {protocol.mode} failed: {message}", result)
+    if throw and run.failed:
+        raise SimulationError(f"simulation of {protocol.mode} failed: {run.message}", result)
+    return result
     return result

@@ -230,3 +230,22 @@ def test_result_is_frozen_and_columns_complete(piglet):
     cols = r.columns()
     assert list(cols)[:2] == ["time_s", "sigma"] and "force_N" in cols and "l_mtc_m" in cols
     assert len(r) == 161 and r.t[-1] == 1.6
+
+
+@pytest.mark.parametrize(
+    "proto", [Isometric(l_mtc_rel=0.94), Isotonic(load=6.0), QuickRelease(mass=0.4), Concentric(mass=0.2)]
+)
+def test_incremental_run_matches_one_shot(piglet, proto):
+    """ProtocolRun advanced in 10 ms control intervals (as the environments do) equals simulate()."""
+    from hillmj.simulate import ProtocolRun
+
+    ref = hillmj.simulate(piglet, proto, dt=0.01, rtol=1e-10)
+    stim = proto.get_stimulation()
+    run = ProtocolRun(piglet, proto, rtol=1e-10)
+    forces = [run.outputs()[2]]
+    for t in ref.t[1:]:
+        run.advance(float(t), stim.code, stim.times, stim.values)
+        forces.append(run.outputs()[2])
+    assert not run.failed
+    np.testing.assert_allclose(forces, ref.F_MTC, atol=1e-6 * piglet.ce.f_max)
+    assert [e.description for e in run.events] == [e.description for e in ref.events]
