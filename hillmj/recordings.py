@@ -1,0 +1,232 @@
+"""Recordings: the measured force or length a reconstruction starts from, and synthetic ones.
+
+File format (CSV with a header row, comma separated):
+
+=============  ======  =====================================================================
+column         unit    meaning
+=============  ======  =====================================================================
+``time_s``     s       sample times, strictly increasing
+``force_N``    N       MTC force at the transducer (isometric recordings)
+``l_mtc_m``    m       MTC length (concentric lifts); at least one of force_N / l_mtc_m
+``sigma``      -       optional: the true stimulation, used only for scoring
+=============  ======  =====================================================================
+
+Metadata sits in a JSON sidecar with the same stem (``rec.csv`` -> ``rec.json``)::
+
+    {"mode": "isometric", "l_mtc_rel": 1.0, "preset": "piglet_soleus", "activation": "model5b",
+     "truth": {...}}
+
+with ``mode`` ("isometric" or "concentric"), the MTC length (``l_mtc`` [m] or ``l_mtc_rel``)
+or the lifted ``mass`` [kg], and the muscle (``preset``, ``activation``). ``truth`` (the
+generating stimulation, parameters and noise) is for scoring only and never used to
+reconstruct. Command-line options override the sidecar.
+
+Synthetic recordings (the bundled ones, environment targets) come from :mod:`hillmj.targets`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .io import OutputDir
+from .stimulation import Stimulation
+
+__all__ = [
+    "Recording",
+    "RecordingError",
+    "read_recording",
+    "write_recording",
+    "recording_columns",
+    "bundled_recordings",
+    "stimulation_from_truth",
+]
+
+MIN_SAMPLE_RATE_HZ = 100.0
+"""Coarsest sampling accepted: the electro-mechanical delay (~10-50 ms) must be resolved."""
+
+
+class RecordingError(ValueError):
+    """A recording file or array that cannot be used, with the offending detail."""
+
+
+@dataclass(frozen=True, eq=False)
+class Recording:
+    """A measured (or synthetic) trajectory.
+
+    Attributes:
+        t: sample times [s], strictly increasing.
+        force: MTC force [N] or None.
+        l_mtc: MTC length [m] or None.
+        sigma: true stimulation (scoring only) or None.
+        meta: metadata (mode, l_mtc / l_mtc_rel / mass, preset, activation, ...).
+        truth: generating stimulation, parameters and noise (scoring only), or {}.
+        source: file path or description.
+    """
+
+    t: np.ndarray
+    force: np.ndarray | None
+    l_mtc: np.ndarray | None
+    sigma: np.ndarray | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+    truth: dict[str, Any] = field(default_factory=dict)
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        _validate(self.t, self.force, self.l_mtc, self.sigma, self.source or "recording")
+
+    @property
+    def mode(self) -> str:
+        return str(self.meta.get("mode", "isometric" if self.force is not None else "concentric"))
+
+    @property
+    def sample_rate(self) -> float:
+        """Mean sampling rate [Hz]."""
+        return (len(self.t) - 1) / (self.t[-1] - self.t[0])
+
+    def output(self) -> np.ndarray:
+        """The tracked output: force for isometric, MTC length for concentric recordings."""
+        out = self.force if self.mode == "isometric" else self.l_mtc
+        if out is None:
+            col = "force_N" if self.mode == "isometric" else "l_mtc_m"
+            raise RecordingError(f"{self.source or 'recording'}: a {self.mode} recording needs a {col} column")
+        return out
+
+    def with_meta(self, **changes: Any) -> Recording:
+        """A copy with metadata entries set (None values are ignored)."""
+        meta = dict(self.meta)
+        meta.update({k: v for k, v in changes.items() if v is not None})
+        return dataclasses.replace(self, meta=meta)
+
+
+def _validate(t, force, l_mtc, sigma, where: str) -> None:
+    t = np.asarray(t)
+    if t.ndim != 1 or t.size < 3:
+        raise RecordingError(f"{where}: needs at least 3 samples, got {t.size}")
+    if not np.all(np.isfinite(t)):
+        i = int(np.flatnonzero(~np.isfinite(t))[0])
+        raise RecordingError(f"{where}: time_s has a non-finite value at row {i + 1}")
+    d = np.diff(t)
+    if np.any(d <= 0):
+        i = int(np.flatnonzero(d <= 0)[0])
+        raise RecordingError(
+            f"{where}: time_s must be strictly increasing, but row {i + 2} ({t[i + 1]!r} s) does not exceed row {i + 1} ({t[i]!r} s)"
+        )
+    rate = (t.size - 1) / (t[-1] - t[0])
+    if rate < MIN_SAMPLE_RATE_HZ:
+        raise RecordingError(
+            f"{where}: sampling too coarse ({rate:.4g} Hz); at least {MIN_SAMPLE_RATE_HZ:g} Hz is needed to resolve the electro-mechanical delay"
+        )
+    if force is None and l_mtc is None:
+        raise RecordingError(f"{where}: needs a force_N or an l_mtc_m column")
+    for name, col in (("force_N", force), ("l_mtc_m", l_mtc), ("sigma", sigma)):
+        if col is None:
+            continue
+        col = np.asarray(col)
+        if col.shape != t.shape:
+            raise RecordingError(f"{where}: column {name} has {col.size} samples but time_s has {t.size}")
+        if not np.all(np.isfinite(col)):
+            i = int(np.flatnonzero(~np.isfinite(col))[0])
+            raise RecordingError(f"{where}: column {name} has a NaN or infinite sample at row {i + 1} (t = {t[i]!r} s)")
+    if sigma is not None and (np.min(sigma) < 0 or np.max(sigma) > 1):
+        raise RecordingError(f"{where}: column sigma must lie in [0, 1]")
+    if l_mtc is not None and np.min(l_mtc) <= 0:
+        raise RecordingError(f"{where}: column l_mtc_m must be positive (metres)")
+
+
+def read_recording(path: str | Path, **meta_overrides: Any) -> Recording:
+    """Read a recording CSV and its JSON sidecar (if present); ``meta_overrides`` win.
+
+    Raises:
+        RecordingError: malformed CSV, missing or non-numeric columns, non-increasing time,
+            NaN samples, sampling too coarse — each naming the file and the offending detail.
+        FileNotFoundError: if the file does not exist.
+    """
+    import csv
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"recording {path} does not exist")
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    if not rows:
+        raise RecordingError(f"{path}: the file is empty")
+    header = [h.strip() for h in rows[0]]
+    if "time_s" not in header:
+        raise RecordingError(f"{path}: missing column time_s (header is {', '.join(header)})")
+    known = [c for c in ("time_s", "force_N", "l_mtc_m", "sigma") if c in header]
+    data: dict[str, list[float]] = {c: [] for c in known}
+    for lineno, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise RecordingError(f"{path}: line {lineno} has {len(row)} fields, the header has {len(header)}")
+        for c in known:
+            cell = row[header.index(c)].strip()
+            try:
+                data[c].append(float(cell))
+            except ValueError:
+                raise RecordingError(f"{path}: line {lineno}, column {c}: {cell!r} is not a number") from None
+    sidecar = path.with_suffix(".json")
+    meta: dict[str, Any] = {}
+    truth: dict[str, Any] = {}
+    if sidecar.is_file():
+        try:
+            doc = json.loads(sidecar.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise RecordingError(f"{sidecar}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        truth = doc.pop("truth", {}) or {}
+        meta = doc
+    meta.update({k: v for k, v in meta_overrides.items() if v is not None})
+    arr = {c: np.asarray(v, dtype=float) for c, v in data.items()}
+    return Recording(
+        t=arr["time_s"],
+        force=arr.get("force_N"),
+        l_mtc=arr.get("l_mtc_m"),
+        sigma=arr.get("sigma"),
+        meta=meta,
+        truth=truth,
+        source=str(path),
+    )
+
+
+def recording_columns(rec: Recording, include_sigma: bool = True) -> dict[str, np.ndarray]:
+    """The CSV columns of a recording."""
+    cols: dict[str, np.ndarray] = {"time_s": rec.t}
+    if rec.force is not None:
+        cols["force_N"] = rec.force
+    if rec.l_mtc is not None:
+        cols["l_mtc_m"] = rec.l_mtc
+    if include_sigma and rec.sigma is not None:
+        cols["sigma"] = rec.sigma
+    return cols
+
+
+def write_recording(out: OutputDir, name: str, rec: Recording, include_truth: bool = True) -> tuple[Path, Path]:
+    """Write ``<name>.csv`` and its ``<name>.json`` sidecar (metadata, and truth if asked)."""
+    csv_path = out.write_csv(f"{name}.csv", recording_columns(rec, include_sigma=include_truth))
+    doc = dict(rec.meta)
+    if include_truth and rec.truth:
+        doc["truth"] = rec.truth
+    json_path = out.write_json(f"{name}.json", doc)
+    return csv_path, json_path
+
+
+def bundled_recordings() -> list[Path]:
+    """CSV files of the recordings shipped with hillmj (``hillmj/data/recordings``)."""
+    from importlib import resources
+
+    root = resources.files("hillmj") / "data" / "recordings"
+    if not root.is_dir():
+        return []
+    return sorted(Path(str(p)) for p in root.iterdir() if p.name.endswith(".csv"))
+
+
+def stimulation_from_truth(truth: dict[str, Any]) -> Stimulation:
+    """The generating stimulation recorded in a sidecar's ``truth``."""
+    s = truth["stimulation"]
+    return Stimulation(s["kind"], np.asarray(s["times"], float), np.asarray(s["values"], float))

@@ -1,0 +1,112 @@
+"""The recording format (reader errors), the bundled recordings and the target generator."""
+
+import json
+
+import numpy as np
+import pytest
+
+import hillmj
+from hillmj.recordings import RecordingError, bundled_recordings, read_recording, stimulation_from_truth
+from hillmj.targets import PATTERNS, Artefacts, random_stimulation, synthesize
+
+
+def _write(tmp_path, text, name="rec.csv"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        ("", "the file is empty"),
+        ("t,force_N\n0,1\n", "missing column time_s"),
+        ("time_s,force_N\n0,1\n0.01,x\n0.02,1\n", "line 3, column force_N: 'x' is not a number"),
+        ("time_s,force_N\n0,1\n0.01\n", "line 3 has 1 fields"),
+        ("time_s,force_N\n0,1\n0.01,1\n0.01,1\n", "strictly increasing, but row 3"),
+        ("time_s,force_N\n0,1\n0.01,nan\n0.02,1\n", "NaN or infinite sample at row 2"),
+        ("time_s,force_N\n0,1\n0.1,1\n0.2,1\n", "sampling too coarse"),
+        ("time_s,other\n0,1\n0.001,1\n0.002,1\n", "needs a force_N or an l_mtc_m column"),
+        ("time_s,force_N\n0,1\n", "at least 3 samples"),
+    ],
+)
+def test_malformed_recordings_name_the_problem(tmp_path, text, match):
+    with pytest.raises(RecordingError, match=match) as exc:
+        read_recording(_write(tmp_path, text))
+    assert "rec.csv" in str(exc.value) or "empty" in str(exc.value)
+
+
+def test_missing_file_and_bad_sidecar(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        read_recording(tmp_path / "nope.csv")
+    p = _write(tmp_path, "time_s,force_N\n0,1\n0.001,1\n0.002,1\n")
+    (tmp_path / "rec.json").write_text("{not json")
+    with pytest.raises(RecordingError, match="not valid JSON"):
+        read_recording(p)
+
+
+def test_sidecar_metadata_and_overrides(tmp_path):
+    p = _write(tmp_path, "time_s,force_N\n0,1\n0.001,1.5\n0.002,2\n")
+    (tmp_path / "rec.json").write_text(json.dumps({"mode": "isometric", "l_mtc_rel": 0.9, "truth": {"x": 1}}))
+    rec = read_recording(p, l_mtc_rel=1.03)
+    assert rec.meta == {"mode": "isometric", "l_mtc_rel": 1.03} and rec.truth == {"x": 1}
+    assert rec.sample_rate == pytest.approx(1000.0)
+    np.testing.assert_array_equal(rec.output(), [1, 1.5, 2])
+
+
+def test_bundled_recordings_are_valid_and_self_consistent():
+    files = bundled_recordings()
+    assert len(files) == 24
+    for f in files:
+        rec = read_recording(f)
+        assert rec.sample_rate == pytest.approx(500.0)
+        assert rec.meta["preset"] == "piglet_soleus" and rec.meta["activation"] == "model5b"
+        stim = stimulation_from_truth(rec.truth)
+        np.testing.assert_allclose(rec.sigma, stim(rec.t))
+        clean = np.asarray(rec.truth["clean_output"])
+        noise = rec.output() - clean
+        sd = rec.truth["noise"].get("force_N_sd", rec.truth["noise"].get("l_mtc_m_sd"))
+        if not rec.truth["artefacts"]["passive_offset"] and not rec.truth["artefacts"]["decline_per_s"]:
+            assert np.std(noise) == pytest.approx(sd, rel=0.15)
+
+
+def test_bundled_recordings_regenerate_from_the_script(tmp_path):
+    """The committed data are exactly what scripts/make_recordings.py produces."""
+    import runpy
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "make_recordings.py"
+    assert runpy.run_path(str(script), run_name="make_recordings")["main"](["--out", str(tmp_path)]) == 0
+    for f in bundled_recordings():
+        a, b = read_recording(f), read_recording(tmp_path / f.name)
+        np.testing.assert_allclose(a.output(), b.output(), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("pattern", PATTERNS)
+def test_random_stimulation_patterns(pattern):
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        stim, desc = random_stimulation(rng, (0.0, 1.6), pattern=pattern, max_level=0.8)
+        t = np.linspace(0, 1.6, 1601)
+        s = stim(t)
+        assert s.min() >= 0.0 and s.max() <= 0.8 + 1e-12 and s.max() > 0.0
+        assert s[0] == 0.0 and desc
+    # seeded: the same draws
+    a = random_stimulation(np.random.default_rng(1))[0]
+    b = random_stimulation(np.random.default_rng(1))[0]
+    np.testing.assert_array_equal(a.values, b.values)
+
+
+def test_synthesize_artefacts():
+    m = hillmj.load_muscle(activation="model5b")
+    rng = np.random.default_rng(0)
+    proto = hillmj.Isometric(l_mtc_rel=1.0)
+    clean = synthesize(m, proto, rng, force_noise=0.0)
+    art = synthesize(
+        m, proto, np.random.default_rng(0), force_noise=0.0, artefacts=Artefacts(decline_per_s=0.05, passive_offset=2.0)
+    )
+    t = clean.t
+    np.testing.assert_allclose(art.force[t < 0.1], clean.force[t < 0.1] + 2.0)
+    i = np.searchsorted(t, 1.0)
+    active = clean.force[i] - clean.force[0]
+    assert art.force[i] - 2.0 - clean.force[0] == pytest.approx(active * (1 - 0.05 * 0.5), rel=1e-9)
