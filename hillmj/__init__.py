@@ -33,6 +33,15 @@ from .stimulation import Stimulation
 
 __version__ = "0.1.0"
 
+
+def _register_envs() -> None:
+    from .envs.registration import register_envs
+
+    register_envs()
+
+
+_register_envs()
+
 __all__ = [
     "ContractileElement",
     "ParallelElastic",

@@ -1,0 +1,269 @@
+"""The common machinery of the hillmj tracking environments.
+
+An episode is one trajectory: the agent chooses the stimulation σ ∈ [0, 1] of each muscle for
+each control interval so that the rig's measured output follows a target trajectory. The
+target comes from a recording (CSV of the reconstruction workflow) or from a seeded generator
+of plausible stimulation patterns pushed through the reference model, optionally with
+measurement noise; a generated target knows the stimulation that produced it
+(``info["target_sigma"]`` at reset), which is what the RL baseline is scored against.
+
+Subclasses set the protocol (rig and experiment), the tracked output and the observation
+extras; see :mod:`hillmj.envs.tasks` for the concrete environments and their documentation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+import hillmj
+from hillmj.params import Muscle
+from hillmj.protocols import Protocol
+from hillmj.recordings import Recording, read_recording
+from hillmj.simulate import simulate
+from hillmj.targets import PATTERNS, random_stimulation
+
+from .backends import Backend, ReferenceBackend
+
+__all__ = ["HillTrackingEnv", "BACKENDS"]
+
+BACKENDS = ("reference", "mujoco")
+OBS_BOUND = 100.0
+
+
+def _nonneg(name: str, value: float, unit: str) -> float:
+    v = float(value)
+    if not np.isfinite(v) or v < 0:
+        raise ValueError(f"{name} = {value!r} is invalid: expected a non-negative value in {unit}")
+    return v
+
+
+def _pos(name: str, value: float, unit: str) -> float:
+    v = float(value)
+    if not np.isfinite(v) or v <= 0:
+        raise ValueError(f"{name} = {value!r} is invalid: expected a positive value in {unit}")
+    return v
+
+
+class HillTrackingEnv(gym.Env):
+    """Base class; see the subclasses' docstrings for the task, spaces and arguments."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
+    output: ClassVar[str] = "force"  # "force" or "length": what is tracked
+    n_muscles: ClassVar[int] = 1
+    default_duration: ClassVar[float] = 1.6
+    #: names of extra observation entries after the common ones (see _extras)
+    extra_names: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(
+        self,
+        *,
+        preset: str = "piglet_soleus",
+        activation: str = "start",
+        muscle_parameters: dict[str, float] | None = None,
+        backend: str = "reference",
+        rig: str = "ideal",
+        target: str | Path | Recording = "generated",
+        pattern: str | None = None,
+        max_level: float = 1.0,
+        target_noise: float = 0.0,
+        observation_noise: float = 0.0,
+        control_dt: float = 0.01,
+        frame_skip: int | None = None,
+        lookahead: float = 0.05,
+        duration: float | None = None,
+        w_tracking: float = 1.0,
+        w_effort: float = 1e-3,
+        w_smoothness: float = 1e-2,
+        rtol: float = 1e-6,
+        render_mode: str | None = None,
+        protocol_options: dict[str, Any] | None = None,
+    ):
+        if backend not in BACKENDS:
+            raise ValueError(f"backend = {backend!r} is invalid: expected one of {', '.join(BACKENDS)}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r} is invalid: expected None or 'rgb_array'")
+        if pattern is not None and pattern not in PATTERNS:
+            raise ValueError(f"pattern = {pattern!r} is invalid: expected None or one of {', '.join(PATTERNS)}")
+        self.control_dt = _pos("control_dt", control_dt, "s")
+        self.lookahead = _nonneg("lookahead", lookahead, "s")
+        self.target_noise = _nonneg("target_noise", target_noise, "output units (N or m)")
+        self.observation_noise = _nonneg("observation_noise", observation_noise, "output units (N or m)")
+        for name, w in (("w_tracking", w_tracking), ("w_effort", w_effort), ("w_smoothness", w_smoothness)):
+            _nonneg(name, w, "reward weight units")
+        if not (0.0 < float(max_level) <= 1.0):
+            raise ValueError(f"max_level = {max_level!r} is invalid: expected a stimulation level in (0, 1]")
+        self.w_tracking, self.w_effort, self.w_smoothness = float(w_tracking), float(w_effort), float(w_smoothness)
+        self.backend_name = backend
+        self.rig = rig
+        self.render_mode = render_mode
+        self.pattern = pattern
+        self.max_level = float(max_level)
+        self.rtol = float(rtol)
+        self.frame_skip = frame_skip
+        self.muscle: Muscle = hillmj.load_muscle(preset, activation=activation, **(muscle_parameters or {}))
+        self._options = dict(protocol_options or {})
+        # a recording fixes the target (and the window); otherwise targets are generated per episode
+        self.recording: Recording | None = None
+        if isinstance(target, Recording):
+            self.recording = target
+        elif isinstance(target, (str, Path)) and str(target) != "generated":
+            self.recording = read_recording(target)
+        elif str(target) != "generated":
+            raise ValueError(f"target = {target!r} is invalid: expected 'generated', a recording path or a Recording")
+        if self.recording is not None:
+            self._check_recording(self.recording)
+            t0, t1 = float(self.recording.t[0]), float(self.recording.t[-1])
+        else:
+            t0, t1 = 0.0, float(duration) if duration is not None else self.default_duration
+        if duration is not None and self.recording is not None and abs(float(duration) - (t1 - t0)) > 1e-9:
+            raise ValueError(
+                f"duration = {duration!r} conflicts with the recording's span {t1 - t0:g} s; omit duration"
+            )
+        _pos("duration", t1 - t0, "s")
+        self.n_steps = int(round((t1 - t0) / self.control_dt))
+        if self.n_steps < 2:
+            raise ValueError(
+                f"control_dt = {control_dt!r} is invalid: expected at most half the episode duration {t1 - t0:g} s"
+            )
+        self.times = t0 + self.control_dt * np.arange(self.n_steps + 1)
+        self.n_lookahead = int(round(self.lookahead / self.control_dt))
+        self.protocol: Protocol = self._make_protocol((t0, float(self.times[-1])))
+        self.scale = self.muscle.ce.f_max if self.output == "force" else 0.1 * self.muscle.l_mtc_ref
+        n_obs = 1 + (1 + self.n_lookahead) + len(self.extra_names) + 1 + self.n_muscles
+        # every entry is normalised to O(1); the bound only guards against a broken simulation
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n_obs,), dtype=np.float32)
+        self.action_space = spaces.Box(0.0, 1.0, shape=(self.n_muscles,), dtype=np.float32)
+        self.backend: Backend = self._make_backend()
+        self._obs = np.zeros(n_obs, dtype=np.float32)
+        self._target = np.zeros(self.n_steps + 1 + self.n_lookahead)
+        self._target_sigma: np.ndarray | None = None
+        self._prev = np.zeros(self.n_muscles)
+        self._k = 0
+
+    # -- hooks for subclasses ----------------------------------------------------------------
+
+    def _make_protocol(self, t_span: tuple[float, float]) -> Protocol:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _extras(self, m: dict[str, float]) -> tuple[float, ...]:
+        return ()
+
+    def _measured_output(self, m: dict[str, float]) -> float:
+        return m["F_MTC"] if self.output == "force" else m["l_MTC"]
+
+    def _make_backend(self) -> Backend:
+        if self.backend_name == "reference":
+            return ReferenceBackend(self.muscle, self.protocol, rtol=self.rtol)
+        from .mujoco_backend import MujocoBackend
+
+        return MujocoBackend(self, rig=self.rig, frame_skip=self.frame_skip)
+
+    def _check_recording(self, rec: Recording) -> None:
+        col = "force_N" if self.output == "force" else "l_mtc_m"
+        if (rec.force if self.output == "force" else rec.l_mtc) is None:
+            raise ValueError(
+                f"target recording {rec.source or ''} has no {col} column, which {type(self).__name__} tracks"
+            )
+
+    # -- targets -------------------------------------------------------------------------------
+
+    def _draw_target(self) -> tuple[np.ndarray, np.ndarray | None, str]:
+        times = self.times
+        n_total = self.n_steps + 1 + self.n_lookahead
+        if self.recording is not None:
+            rec = self.recording
+            values = np.interp(times, rec.t, self.recording.output())
+            sigma = np.interp(times, rec.t, rec.sigma) if rec.sigma is not None else None
+            desc = f"recording {rec.source}"
+        else:
+            stim, desc = random_stimulation(
+                self.np_random, (float(times[0]), float(times[-1])), self.pattern, self.max_level
+            )
+            proto = dataclasses.replace(self.protocol, stimulation=stim)
+            res = simulate(self.muscle, proto, t_eval=times, rtol=1e-8)
+            values = res.F_MTC if self.output == "force" else res.l_MTC
+            sigma = res.sigma
+            if self.target_noise:
+                values = values + self.np_random.normal(0.0, self.target_noise, values.shape)
+        full = np.empty(n_total)
+        full[: self.n_steps + 1] = values
+        full[self.n_steps + 1 :] = values[-1]  # hold the last value beyond the episode
+        return full, sigma, desc
+
+    # -- gym API --------------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._target, self._target_sigma, desc = self._draw_target()
+        self.backend.reset()
+        self._k = 0
+        self._prev[:] = 0.0
+        m = self.backend.measure()
+        info = {"target_description": desc, "target_sigma": self._target_sigma, "times": self.times.copy()}
+        return self._observe(m), info
+
+    def step(self, action):
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != (self.n_muscles,):
+            raise ValueError(f"action has shape {np.shape(action)}, expected ({self.n_muscles},)")
+        if not np.all(np.isfinite(a)) or a.min() < -1e-6 or a.max() > 1 + 1e-6:
+            raise ValueError(f"action {a.tolist()} is invalid: expected stimulations in [0, 1]")
+        a = np.minimum(np.maximum(a, 0.0), 1.0)  # only float32 round-off is removed here
+        if self._k >= self.n_steps:
+            raise RuntimeError("step() called after the episode ended; call reset()")
+        self._k += 1
+        self.backend.step(a, float(self.times[self._k]))
+        m = self.backend.measure()
+        err = (self._measured_output(m) - self._target[self._k]) / self.scale
+        r_track = -self.w_tracking * err * err
+        r_effort = -self.w_effort * float(np.mean(a * a))
+        r_smooth = -self.w_smoothness * float(np.mean((a - self._prev) ** 2))
+        self._prev[:] = a
+        reward = r_track + r_effort + r_smooth
+        terminated = self._k >= self.n_steps
+        info = {
+            "reward_tracking": r_track,
+            "reward_effort": r_effort,
+            "reward_smoothness": r_smooth,
+            "time": float(self.times[self._k]),
+            "target": float(self._target[self._k]),
+            "measured": float(self._measured_output(m)),
+            "sigma": a.copy(),
+        }
+        return self._observe(m), float(reward), bool(terminated), False, info
+
+    def _observe(self, m: dict[str, float]) -> np.ndarray:
+        k = self._k
+        y = self._measured_output(m)
+        if self.observation_noise:
+            y = y + self.np_random.normal(0.0, self.observation_noise)
+        obs = self._obs
+        obs[0] = self._normalise(y)
+        window = self._target[k : k + 1 + self.n_lookahead]
+        obs[1 : 2 + self.n_lookahead] = self._normalise(window)
+        j = 2 + self.n_lookahead
+        extras = self._extras(m)
+        obs[j : j + len(extras)] = extras
+        j += len(extras)
+        obs[j] = k / self.n_steps
+        obs[j + 1 : j + 1 + self.n_muscles] = self._prev
+        return obs.copy()
+
+    def _normalise(self, y):
+        if self.output == "force":
+            return np.asarray(y) / self.scale
+        return (np.asarray(y) - self.protocol.initial_length(self.muscle)) / self.scale
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return self.backend.render()
+
+    def close(self):
+        self.backend.close()

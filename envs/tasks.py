@@ -1,0 +1,218 @@
+"""The hillmj tracking environments (``HillIsometric-v0``, ``HillIsotonic-v0``, ...).
+
+All share :class:`~hillmj.envs.base.HillTrackingEnv`: read its arguments below once.
+
+Common arguments (keyword-only, with defaults):
+
+=====================  =================  ===========================================================
+argument               default            meaning
+=====================  =================  ===========================================================
+``preset``             "piglet_soleus"    muscle preset (:func:`hillmj.load_muscle`)
+``activation``         "start"            activation variant (hatze, zajac, model1..model5b, ...)
+``muscle_parameters``  None               dict of flat parameter overrides, e.g. {"f_max": 35.0}
+``backend``            "reference"        "reference" (hillmj model) or "mujoco" (the MJCF rig)
+``rig``                "ideal"            MuJoCo apparatus: "ideal" or "realistic"
+``target``             "generated"        "generated", a recording CSV path, or a Recording
+``pattern``            None               stimulation pattern of generated targets (pulse, ramp,
+                                          plateau, doublet, steps; None = random)
+``max_level``          1.0                largest stimulation of generated targets
+``target_noise``       0.0                std of measurement noise added to generated targets [N or m]
+``observation_noise``  0.0                std of noise on the measured output in observations
+``control_dt``         0.01               control interval [s] (σ is held over it)
+``frame_skip``         None               MuJoCo steps per control interval (default control_dt/timestep)
+``lookahead``          0.05               target window ahead of now [s] (covers the EMD, ~20-50 ms)
+``duration``           per task           episode length [s] (a recording sets it)
+``w_tracking``         1.0                weight of the squared normalised tracking error
+``w_effort``           1e-3               weight of mean σ²
+``w_smoothness``       1e-2               weight of mean (σ_k - σ_{k-1})²
+``rtol``               1e-6               integrator tolerance of the reference backend
+``render_mode``        None               None or "rgb_array"
+``protocol_options``   None               task options (l_mtc_rel, load, mass, ...; see each task)
+=====================  =================  ===========================================================
+
+Reward (per step): ``reward_tracking + reward_effort + reward_smoothness`` with
+``reward_tracking = -w_tracking·((y - ȳ)/s)²`` (s = F_max for force tasks, 0.1·l_MTC,ref for length
+tasks), ``reward_effort = -w_effort·mean(σ²)`` and ``reward_smoothness = -w_smoothness·mean(Δσ²)``;
+every term is also in ``info``.
+
+Start state: the passive (σ = 0) electro-mechanical equilibrium at the protocol's start length.
+Episode end: ``terminated`` after the last control interval of the trajectory (the elapsed
+fraction is observed, so the end is part of the task); never truncated by the environment.
+
+Version history: v0 — initial release.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from hillmj.protocols import Concentric, Isometric, Isotonic, QuickRelease
+
+from .base import HillTrackingEnv
+
+__all__ = ["HillIsometricEnv", "HillIsotonicEnv", "HillQuickReleaseEnv", "HillConcentricEnv"]
+
+
+def _rel_length(env: HillTrackingEnv, m) -> float:
+    return (m["l_MTC"] - env.protocol.initial_length(env.muscle)) / env.muscle.ce.l_ce_opt
+
+
+def _rel_velocity(env: HillTrackingEnv, m) -> float:
+    return m["v_MTC"] / (10.0 * env.muscle.ce.l_ce_opt)
+
+
+class HillIsometricEnv(HillTrackingEnv):
+    """Track a force with one Hill muscle clamped at a fixed MTC length (thesis Ch 4/7).
+
+    ## Description
+    The MTC is held between a fixed origin and a force transducer at ``l_mtc_rel``·l_MTC,ref.
+    The agent sets the stimulation every ``control_dt`` so that F_MTC follows the target.
+
+    ## Action space
+    ``Box(0, 1, (1,), float32)``: stimulation σ of the muscle for the next control interval.
+
+    ## Observation space
+    ``Box(-100, 100, (4 + L,), float32)``, L = round(lookahead/control_dt):
+
+    ===========  =====================================  ==========
+    index        observation                            unit
+    ===========  =====================================  ==========
+    0            measured F_MTC / F_max                 -
+    1            target F_MTC(t) / F_max                -
+    2 … 1+L      target F_MTC(t + k·control_dt)/F_max   -
+    2+L          elapsed fraction of the episode        -
+    3+L          previous σ                             -
+    ===========  =====================================  ==========
+
+    ## Arguments
+    Common arguments: see :mod:`hillmj.envs.tasks`. ``protocol_options``: ``l_mtc_rel``
+    (default 1.0) or ``l_mtc`` [m]. Default duration 1.6 s (the thesis' isometric cycle).
+    """
+
+    output: ClassVar[str] = "force"
+    default_duration: ClassVar[float] = 1.6
+
+    def _make_protocol(self, t_span):
+        opts = {"l_mtc_rel": 1.0, **self._options}
+        if self.recording is not None:
+            if "l_mtc" in self.recording.meta and "l_mtc_rel" not in self._options:
+                opts = {"l_mtc": float(self.recording.meta["l_mtc"])}
+            elif "l_mtc_rel" in self.recording.meta and "l_mtc_rel" not in self._options:
+                opts["l_mtc_rel"] = float(self.recording.meta["l_mtc_rel"])
+        return Isometric(t_span=t_span, **opts)
+
+
+class HillIsotonicEnv(HillTrackingEnv):
+    """Track a force against a servo lever with a set load (thesis Ch 5.1.2).
+
+    ## Description
+    A stop holds the initial length until F_MTC reaches ``load``; the MTC then shortens at
+    F_MTC = load; from ``t_ramp`` the lever lengthens the MTC back to the stop at ``v_ramp``.
+
+    ## Action space
+    ``Box(0, 1, (1,), float32)``: stimulation σ.
+
+    ## Observation space
+    ``Box(-100, 100, (6 + L,), float32)``:
+
+    ===========  ======================================  =============
+    index        observation                             unit
+    ===========  ======================================  =============
+    0            measured F_MTC / F_max                  -
+    1 … 1+L      target F_MTC(t + k·dt) / F_max          -
+    2+L          (l_MTC - l_MTC,0) / l_CE,opt            -
+    3+L          v_MTC / (10 l_CE,opt)                   s
+    4+L          elapsed fraction                        -
+    5+L          previous σ                              -
+    ===========  ======================================  =============
+
+    ## Arguments
+    ``protocol_options``: ``load`` [N] (default 10), ``l_mtc_rel`` (1.0), ``t_ramp`` [s] (1.1),
+    ``v_ramp`` [m/s] (0.05). Default duration 1.6 s.
+    """
+
+    output: ClassVar[str] = "force"
+    extra_names: ClassVar[tuple[str, ...]] = ("l_mtc_rel_change", "v_mtc_rel")
+    default_duration: ClassVar[float] = 1.6
+
+    def _make_protocol(self, t_span):
+        opts = {"load": 10.0, **self._options}
+        return Isotonic(t_span=t_span, **opts)
+
+    def _extras(self, m):
+        return (_rel_length(self, m), _rel_velocity(self, m))
+
+
+class HillQuickReleaseEnv(HillTrackingEnv):
+    """Track the MTC length after a quick release against a hanging mass (thesis Ch 5.1.3).
+
+    ## Description
+    A clamp holds the MTC until ``t_release``; then the mass hangs freely from it
+    (d²l_MTC/dt² = g - F_MTC/mass). The agent activates the muscle so that l_MTC (the mass
+    position) follows the target.
+
+    ## Action space
+    ``Box(0, 1, (1,), float32)``: stimulation σ.
+
+    ## Observation space
+    ``Box(-100, 100, (6 + L,), float32)``:
+
+    ===========  ==============================================  =====
+    index        observation                                     unit
+    ===========  ==============================================  =====
+    0            measured (l_MTC - l_MTC,0) / (0.1 l_MTC,ref)     -
+    1 … 1+L      target (l̄_MTC(t + k·dt) - l_MTC,0)/(0.1 l_ref)  -
+    2+L          (l_MTC - l_MTC,0) / l_CE,opt                     -
+    3+L          v_MTC / (10 l_CE,opt)                            s
+    4+L          elapsed fraction                                 -
+    5+L          previous σ                                       -
+    ===========  ==============================================  =====
+
+    ## Arguments
+    ``protocol_options``: ``mass`` [kg] (0.6), ``l_mtc_rel`` (1.0), ``t_release`` [s] (0.2).
+    Default duration 0.5 s.
+    """
+
+    output: ClassVar[str] = "length"
+    extra_names: ClassVar[tuple[str, ...]] = ("l_mtc_rel_change", "v_mtc_rel")
+    default_duration: ClassVar[float] = 0.5
+
+    def _make_protocol(self, t_span):
+        return QuickRelease(t_span=t_span, **self._options)
+
+    def _extras(self, m):
+        return (_rel_length(self, m), _rel_velocity(self, m))
+
+
+class HillConcentricEnv(HillTrackingEnv):
+    """Track the MTC length while lifting a mass from a table (thesis Ch 5.1.4, Ch 9).
+
+    ## Description
+    The mass rests on a table until F_MTC exceeds its weight; then it is lifted
+    (d²l_MTC/dt² = g - F_MTC/mass) and the table stops it again on the way down.
+
+    ## Action space
+    ``Box(0, 1, (1,), float32)``: stimulation σ.
+
+    ## Observation space
+    as :class:`HillQuickReleaseEnv`.
+
+    ## Arguments
+    ``protocol_options``: ``mass`` [kg] (0.1), ``l_mtc_rel`` (0.97). Default duration 1.0 s.
+    A recording target (``l_mtc_m`` column) sets the mass and length from its metadata.
+    """
+
+    output: ClassVar[str] = "length"
+    extra_names: ClassVar[tuple[str, ...]] = ("l_mtc_rel_change", "v_mtc_rel")
+    default_duration: ClassVar[float] = 1.0
+
+    def _make_protocol(self, t_span):
+        opts = dict(self._options)
+        if self.recording is not None:
+            for key in ("mass", "l_mtc_rel"):
+                if key in self.recording.meta and key not in opts:
+                    opts[key] = float(self.recording.meta[key])
+        return Concentric(t_span=t_span, **opts)
+
+    def _extras(self, m):
+        return (_rel_length(self, m), _rel_velocity(self, m))
