@@ -154,6 +154,10 @@ class HillTrackingEnv(gym.Env):
     def _extras(self, m: dict[str, float]) -> tuple[float, ...]:
         return ()
 
+    def _episode_protocol(self) -> Protocol:
+        """The protocol of the next episode (tasks with randomised set-ups override this)."""
+        return self.protocol
+
     def _measured_output(self, m: dict[str, float]) -> float:
         return m["F_MTC"] if self.output == "force" else m["l_MTC"]
 
@@ -200,6 +204,10 @@ class HillTrackingEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        protocol = self._episode_protocol()
+        if protocol is not self.protocol:
+            self.protocol = protocol
+            self.backend = self._make_backend()
         self._target, self._target_sigma, desc = self._draw_target()
         self.backend.reset()
         self._k = 0

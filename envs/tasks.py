@@ -44,6 +44,7 @@ Version history: v0 — initial release.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import ClassVar
 
 from hillmj.protocols import Concentric, Isometric, Isotonic, QuickRelease
@@ -72,7 +73,7 @@ class HillIsometricEnv(HillTrackingEnv):
     ``Box(0, 1, (1,), float32)``: stimulation σ of the muscle for the next control interval.
 
     ## Observation space
-    ``Box(-100, 100, (4 + L,), float32)``, L = round(lookahead/control_dt):
+    ``Box(-100, 100, (5 + L,), float32)``, L = round(lookahead/control_dt):
 
     ===========  =====================================  ==========
     index        observation                            unit
@@ -80,26 +81,45 @@ class HillIsometricEnv(HillTrackingEnv):
     0            measured F_MTC / F_max                 -
     1            target F_MTC(t) / F_max                -
     2 … 1+L      target F_MTC(t + k·control_dt)/F_max   -
-    2+L          elapsed fraction of the episode        -
-    3+L          previous σ                             -
+    2+L          l_MTC / l_MTC,ref - 1                  -
+    3+L          elapsed fraction of the episode        -
+    4+L          previous σ                             -
     ===========  =====================================  ==========
 
     ## Arguments
     Common arguments: see :mod:`hillmj.envs.tasks`. ``protocol_options``: ``l_mtc_rel``
-    (default 1.0) or ``l_mtc`` [m]. Default duration 1.6 s (the thesis' isometric cycle).
+    (default 1.0) or ``l_mtc`` [m], or ``l_mtc_rel_range=(lo, hi)`` to draw the length
+    uniformly per episode (one policy for all thesis lengths). Default duration 1.6 s (the
+    thesis' isometric cycle).
     """
 
     output: ClassVar[str] = "force"
+    extra_names: ClassVar[tuple[str, ...]] = ("l_mtc_rel_minus_one",)
     default_duration: ClassVar[float] = 1.6
 
     def _make_protocol(self, t_span):
         opts = {"l_mtc_rel": 1.0, **self._options}
+        self._range = opts.pop("l_mtc_rel_range", None)
+        if self._range is not None:
+            lo, hi = (float(x) for x in self._range)
+            if not (0 < lo <= hi):
+                raise ValueError(f"l_mtc_rel_range = {self._range!r} is invalid: expected (lo, hi) with 0 < lo <= hi")
+            self._range = (lo, hi)
+            opts["l_mtc_rel"] = 0.5 * (lo + hi)
         if self.recording is not None:
             if "l_mtc" in self.recording.meta and "l_mtc_rel" not in self._options:
                 opts = {"l_mtc": float(self.recording.meta["l_mtc"])}
             elif "l_mtc_rel" in self.recording.meta and "l_mtc_rel" not in self._options:
                 opts["l_mtc_rel"] = float(self.recording.meta["l_mtc_rel"])
         return Isometric(t_span=t_span, **opts)
+
+    def _episode_protocol(self):
+        if self._range is None:
+            return self.protocol
+        return dataclasses.replace(self.protocol, l_mtc_rel=float(self.np_random.uniform(*self._range)), l_mtc=None)
+
+    def _extras(self, m):
+        return (m["l_MTC"] / self.muscle.l_mtc_ref - 1.0,)
 
 
 class HillIsotonicEnv(HillTrackingEnv):

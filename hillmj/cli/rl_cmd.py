@@ -1,0 +1,89 @@
+"""``hillmj rl train`` / ``hillmj rl evaluate``: the stable-baselines3 (PPO) controller baseline."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+
+from ..io import OutputDir
+
+
+def _kv(items: list[str]) -> dict:
+    """--env-kw key=value pairs; values are parsed as JSON when possible (numbers, lists, dicts)."""
+    out: dict = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"--env-kw {item!r} is invalid: expected KEY=VALUE")
+        key, value = item.split("=", 1)
+        try:
+            out[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key.strip()] = value
+    return out
+
+
+def register(sub) -> None:
+    p = sub.add_parser("rl", help="train or evaluate the PPO baseline on a tracking environment")
+    rsub = p.add_subparsers(dest="rl_command", metavar="ACTION", required=True)
+    t = rsub.add_parser("train", help="train a PPO agent (seeded; checkpoints never overwrite without --force)")
+    t.add_argument("--env", default="HillIsometric-v0", help="environment id (default %(default)s)")
+    t.add_argument("--env-kw", action="append", default=[], metavar="KEY=VALUE",
+                   help='environment keyword, e.g. --env-kw activation=model5b --env-kw \'protocol_options={"l_mtc_rel_range": [0.85, 1.1]}\'')  # fmt: skip
+    t.add_argument("--timesteps", type=int, default=300_000)
+    t.add_argument("--n-envs", type=int, default=2, help="parallel environments, one per core (default %(default)s)")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--checkpoint-every", type=int, default=0, help="steps between checkpoints (0: final model only)")
+    t.add_argument("--name", default="policy")
+    t.add_argument("--out", required=True)
+    t.add_argument("--force", action="store_true")
+    t.add_argument("--no-progress", action="store_true")
+    t.set_defaults(func=run_train)
+    e = rsub.add_parser("evaluate", help="score a policy on held-out generated targets")
+    e.add_argument("--policy", required=True, help="policy .zip (or 'bundled:<name>')")
+    e.add_argument("--env", default="HillIsometric-v0")
+    e.add_argument("--env-kw", action="append", default=[], metavar="KEY=VALUE")
+    e.add_argument("--episodes", type=int, default=20)
+    e.add_argument("--seed", type=int, default=10_000, help="first held-out seed (training uses small seeds)")
+    e.add_argument("--out", required=True)
+    e.add_argument("--force", action="store_true")
+    e.set_defaults(func=run_evaluate)
+
+
+def run_train(args: argparse.Namespace) -> int:
+    from ..rl import TrainConfig, train
+
+    out = OutputDir(args.out, force=args.force)
+    cfg = TrainConfig(env_id=args.env, env_kwargs=_kv(args.env_kw), total_timesteps=args.timesteps, n_envs=args.n_envs,
+                      seed=args.seed, checkpoint_every=args.checkpoint_every)  # fmt: skip
+    _, res = train(cfg, out, name=args.name, progress=not args.no_progress)
+    out.write_json(
+        f"{args.name}.json",
+        {"config": dataclasses.asdict(cfg), "timesteps": res.timesteps, "wall_time_s": res.wall_time_s},
+    )
+    print(f"trained {res.timesteps} steps in {res.wall_time_s:.1f} s; wrote {res.policy_path}")
+    return 0
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    from ..rl import bundled_policy, evaluate, load_policy
+
+    out = OutputDir(args.out, force=args.force)
+    out.check(["evaluation.csv", "evaluation.json"])
+    model = (
+        bundled_policy(args.policy.split(":", 1)[1]) if args.policy.startswith("bundled:") else load_policy(args.policy)
+    )
+    ev = evaluate(model, args.env, _kv(args.env_kw), n_episodes=args.episodes, seed=args.seed)
+    out.write_csv("evaluation.csv", {
+        "episode": list(range(len(ev.episodes))),
+        "output_rmse": [e.output_rmse for e in ev.episodes],
+        "sigma_rmse": [float("nan") if e.sigma_rmse is None else e.sigma_rmse for e in ev.episodes],
+        "reward": [e.reward for e in ev.episodes],
+        "target": [e.description for e in ev.episodes],
+    })  # fmt: skip
+    out.write_json("evaluation.json", {"env": args.env, "policy": args.policy, "mean_output_rmse": ev.mean_output_rmse,
+                                       "mean_sigma_rmse": ev.mean_sigma_rmse, "episodes": len(ev.episodes)})  # fmt: skip
+    print(
+        f"mean output RMSE {ev.mean_output_rmse:.4f} (normalised), mean sigma RMSE {ev.mean_sigma_rmse}; wrote {out.root}"
+    )
+    return 0

@@ -1,0 +1,291 @@
+"""A stable-baselines3 agent as a controller baseline on the tracking environments.
+
+Algorithm: **PPO** (clipped policy gradient, Schulman et al. 2017) with a small MLP. Why PPO
+rather than SAC: an environment step costs tens of microseconds here, so on-policy sample
+inefficiency is cheap while PPO's clipped updates are robust to the reward scale and it
+parallelises naturally over vectorised environments (one per core); the deterministic
+policy mean gives a smooth σ(t) for evaluation and reconstruction.
+
+Everything here is seeded. Training writes checkpoints through :class:`hillmj.io.OutputDir`,
+so an existing file is never overwritten without ``force``.
+
+Requires the ``rl`` extra (``pip install torch==2.13.0`` first, then ``hillmj[rl]``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .io import OutputDir
+from .recordings import Recording
+
+__all__ = [
+    "PPO_HYPERPARAMETERS",
+    "TrainConfig",
+    "TrainResult",
+    "EpisodeScore",
+    "Evaluation",
+    "train",
+    "evaluate",
+    "load_policy",
+    "bundled_policy",
+    "policy_stimulation",
+]
+
+PPO_HYPERPARAMETERS: dict[str, Any] = {
+    "n_steps": 1024,  # per environment: 6.4 isometric episodes of 160 steps
+    "batch_size": 256,
+    "n_epochs": 10,
+    "learning_rate": 3e-4,
+    "gamma": 0.99,
+    "gae_lambda": 0.95,
+    "clip_range": 0.2,
+    "ent_coef": 0.0,
+    "vf_coef": 0.5,
+    "max_grad_norm": 0.5,
+    "policy_kwargs": {"net_arch": {"pi": [64, 64], "vf": [64, 64]}},
+}
+"""PPO settings (SB3 defaults except the rollout and batch sizes, sized for 160-step episodes)."""
+
+
+def _require_sb3():
+    try:
+        import stable_baselines3  # noqa: F401
+        import torch  # noqa: F401
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ImportError(
+            f"the RL baseline needs the 'rl' extra ({exc.name} is missing): "
+            "pip install torch==2.13.0 && pip install 'hillmj[rl]'"
+        ) from None
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What to train.
+
+    Attributes:
+        env_id: a hillmj environment id.
+        env_kwargs: keyword arguments of the environment.
+        total_timesteps: environment steps over all parallel environments.
+        n_envs: parallel environments (subprocesses when > 1, one per core).
+        seed: seed of the environments and the agent.
+        checkpoint_every: save a checkpoint every this many steps (0: only the final model).
+        hyperparameters: PPO settings (default :data:`PPO_HYPERPARAMETERS`).
+    """
+
+    env_id: str = "HillIsometric-v0"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    total_timesteps: int = 300_000
+    n_envs: int = 2
+    seed: int = 0
+    checkpoint_every: int = 0
+    hyperparameters: dict[str, Any] = field(default_factory=lambda: dict(PPO_HYPERPARAMETERS))
+
+    def __post_init__(self) -> None:
+        if self.total_timesteps < 1:
+            raise ValueError(
+                f"total_timesteps = {self.total_timesteps!r} is invalid: expected a positive number of steps"
+            )
+        if self.n_envs < 1:
+            raise ValueError(f"n_envs = {self.n_envs!r} is invalid: expected at least one environment")
+        if self.checkpoint_every < 0:
+            raise ValueError(f"checkpoint_every = {self.checkpoint_every!r} is invalid: expected >= 0")
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """Outcome of :func:`train`."""
+
+    config: TrainConfig
+    timesteps: int
+    wall_time_s: float
+    policy_path: Path | None
+    checkpoints: tuple[Path, ...]
+
+
+def _make_vec_env(config: TrainConfig):
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    import hillmj  # noqa: F401  (registers the environments in worker processes too)
+
+    cls = SubprocVecEnv if config.n_envs > 1 else DummyVecEnv
+    kwargs = {}
+    return make_vec_env(config.env_id, n_envs=config.n_envs, seed=config.seed, env_kwargs=config.env_kwargs,
+                        vec_env_cls=cls, vec_env_kwargs=kwargs)  # fmt: skip
+
+
+def train(
+    config: TrainConfig, out: OutputDir | None = None, name: str = "policy", progress: bool = False
+) -> tuple[Any, TrainResult]:
+    """Train a PPO agent; returns ``(model, result)``.
+
+    Args:
+        config: what to train.
+        out: where checkpoints and ``<name>.zip`` go (refused if they exist and ``out`` has no
+            force); None keeps the model in memory only.
+        name: base name of the saved policy.
+        progress: show a progress bar (tqdm) on stderr.
+    """
+    _require_sb3()
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    torch.set_num_threads(1)  # the cores go to the environment processes
+    if out is not None:
+        names = [f"{name}.zip"]
+        if config.checkpoint_every:
+            steps = range(config.checkpoint_every, config.total_timesteps + 1, config.checkpoint_every)
+            names += [f"{name}_checkpoint_{s}.zip" for s in steps]
+        out.check(names)
+    checkpoints: list[Path] = []
+
+    class _Callback(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.bar = None
+            self.next_ckpt = config.checkpoint_every or np.inf
+
+        def _on_training_start(self):
+            if progress:
+                from tqdm import tqdm
+
+                self.bar = tqdm(total=config.total_timesteps, unit="step", desc=f"PPO {config.env_id}")
+
+        def _on_step(self):
+            if self.bar is not None:
+                self.bar.update(self.training_env.num_envs)
+            if out is not None and self.num_timesteps >= self.next_ckpt:
+                step = int(self.next_ckpt)
+                checkpoints.append(out.write_bytes_from(f"{name}_checkpoint_{step}.zip", lambda p: self.model.save(p)))
+                self.next_ckpt += config.checkpoint_every
+            return True
+
+        def _on_training_end(self):
+            if self.bar is not None:
+                self.bar.close()
+
+    venv = _make_vec_env(config)
+    try:
+        model = PPO("MlpPolicy", venv, seed=config.seed, verbose=0, device="cpu", **config.hyperparameters)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=config.total_timesteps, callback=_Callback())
+        wall = time.perf_counter() - t0
+    finally:
+        venv.close()
+    path = out.write_bytes_from(f"{name}.zip", lambda p: model.save(p)) if out is not None else None
+    return model, TrainResult(config, int(model.num_timesteps), wall, path, tuple(checkpoints))
+
+
+def load_policy(path: str | Path):
+    """Load a saved PPO policy."""
+    _require_sb3()
+    from stable_baselines3 import PPO
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"policy file {path} does not exist")
+    return PPO.load(str(path), device="cpu")
+
+
+def bundled_policy(name: str = "ppo_isometric"):
+    """A policy trained by ``scripts/train_rl.py`` and shipped in ``hillmj/data/policies``."""
+    from importlib import resources
+
+    ref = resources.files("hillmj") / "data" / "policies" / f"{name}.zip"
+    if not ref.is_file():
+        raise FileNotFoundError(f"no bundled policy {name!r} (hillmj/data/policies/{name}.zip)")
+    return load_policy(Path(str(ref)))
+
+
+@dataclass(frozen=True)
+class EpisodeScore:
+    """Tracking quality of one deterministic episode."""
+
+    output_rmse: float  # normalised by the task scale (F_max or 0.1 l_ref)
+    sigma_rmse: float | None  # against the target's true stimulation, if known
+    reward: float
+    description: str
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Scores over held-out episodes."""
+
+    episodes: tuple[EpisodeScore, ...]
+
+    @property
+    def mean_output_rmse(self) -> float:
+        return float(np.mean([e.output_rmse for e in self.episodes]))
+
+    @property
+    def mean_sigma_rmse(self) -> float | None:
+        vals = [e.sigma_rmse for e in self.episodes if e.sigma_rmse is not None]
+        return float(np.mean(vals)) if vals else None
+
+
+def _run_episode(model, env, seed: int):
+    obs, info = env.reset(seed=seed)
+    sig, meas, targ, rew = [], [], [], 0.0
+    done = False
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        action = np.clip(action, 0.0, 1.0)
+        obs, r, term, trunc, step_info = env.step(action)
+        sig.append(step_info["sigma"][0])
+        meas.append(step_info["measured"])
+        targ.append(step_info["target"])
+        rew += r
+        done = term or trunc
+    return info, np.array(sig), np.array(meas), np.array(targ), rew
+
+
+def evaluate(
+    model, env_id: str, env_kwargs: dict[str, Any] | None = None, n_episodes: int = 20, seed: int = 10_000
+) -> Evaluation:
+    """Deterministic episodes on held-out generated targets (seeds ``seed``, ``seed+1``, ...).
+
+    σ RMSE compares the agent's σ on each control interval with the true stimulation at the
+    interval's start (the value held over it).
+    """
+    import gymnasium as gym
+
+    env = gym.make(env_id, **(env_kwargs or {})).unwrapped
+    scores = []
+    for i in range(n_episodes):
+        info, sig, meas, targ, rew = _run_episode(model, env, seed + i)
+        true_sigma = info.get("target_sigma")
+        s_rmse = float(np.sqrt(np.mean((sig - true_sigma[:-1]) ** 2))) if true_sigma is not None else None
+        scores.append(
+            EpisodeScore(
+                float(np.sqrt(np.mean((meas - targ) ** 2)) / env.scale), s_rmse, float(rew), info["target_description"]
+            )
+        )
+    env.close()
+    return Evaluation(tuple(scores))
+
+
+def policy_stimulation(
+    model, recording: Recording, env_id: str | None = None, env_kwargs: dict[str, Any] | None = None
+):
+    """σ(t) the policy produces while tracking a recording.
+
+    Returns ``(t, sigma, output)``: control times (σ[k] held on [t[k], t[k+1])) and the
+    environment's output under that σ.
+    """
+    import gymnasium as gym
+
+    env_id = env_id or ("HillIsometric-v0" if recording.mode == "isometric" else "HillConcentric-v0")
+    kwargs = dict(env_kwargs or {})
+    kwargs["target"] = recording
+    env = gym.make(env_id, **kwargs).unwrapped
+    _, sig, meas, _, _ = _run_episode(model, env, 0)
+    t = env.times
+    env.close()
+    return t[:-1], sig, meas

@@ -1,0 +1,63 @@
+"""The PPO baseline: a smoke training in the default suite (the real one is scripts/train_rl.py)."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from hillmj.cli import main  # noqa: E402
+from hillmj.io import OutputDir, OutputExistsError  # noqa: E402
+from hillmj.recordings import bundled_recordings, read_recording  # noqa: E402
+from hillmj.rl import TrainConfig, evaluate, load_policy, policy_stimulation, train  # noqa: E402
+
+SMALL = {"n_steps": 64, "batch_size": 32, "n_epochs": 2, "policy_kwargs": {"net_arch": [16]}}
+
+
+@pytest.mark.smoke
+def test_smoke_training_checkpoints_and_evaluation(tmp_path):
+    cfg = TrainConfig(total_timesteps=256, n_envs=1, seed=1, checkpoint_every=128, hyperparameters=SMALL)
+    out = OutputDir(tmp_path / "run")
+    model, res = train(cfg, out, name="p")
+    assert res.timesteps >= 256 and res.policy_path.is_file()
+    assert [c.name for c in res.checkpoints] == ["p_checkpoint_128.zip", "p_checkpoint_256.zip"]
+    with pytest.raises(OutputExistsError, match="p.zip"):
+        train(cfg, OutputDir(tmp_path / "run"), name="p")  # never clobbers
+    reloaded = load_policy(res.policy_path)
+    obs = np.zeros(model.observation_space.shape, np.float32)
+    np.testing.assert_allclose(model.predict(obs, deterministic=True)[0], reloaded.predict(obs, deterministic=True)[0])
+    ev = evaluate(reloaded, cfg.env_id, n_episodes=2)
+    assert len(ev.episodes) == 2 and ev.mean_sigma_rmse is not None and np.isfinite(ev.mean_output_rmse)
+    rec = read_recording(next(p for p in bundled_recordings() if p.stem == "iso_clean_1.00"))
+    t, sigma, force = policy_stimulation(reloaded, rec)
+    assert t.shape == sigma.shape == force.shape == (160,)
+    assert sigma.min() >= 0.0 and sigma.max() <= 1.0
+
+
+@pytest.mark.smoke
+def test_seeded_training_is_reproducible():
+    cfg = TrainConfig(total_timesteps=128, n_envs=1, seed=3, hyperparameters=SMALL)
+    a, _ = train(cfg)
+    b, _ = train(cfg)
+    obs = np.full(a.observation_space.shape, 0.1, np.float32)
+    np.testing.assert_array_equal(a.predict(obs, deterministic=True)[0], b.predict(obs, deterministic=True)[0])
+
+
+@pytest.mark.smoke
+def test_cli_rl_train_and_evaluate(tmp_path, capsys):
+    out = tmp_path / "cli"
+    argv = ["rl", "train", "--timesteps", "128", "--n-envs", "1", "--no-progress", "--out", str(out), "--name", "x",
+            "--env-kw", "activation=model5b"]  # fmt: skip
+    assert main(argv) == 0
+    assert (out / "x.zip").is_file() and (out / "x.json").is_file()
+    assert main(argv) == 2  # refuses to overwrite
+    assert "--force" in capsys.readouterr().err
+    assert main(["rl", "evaluate", "--policy", str(out / "x.zip"), "--episodes", "1", "--out", str(tmp_path / "ev"),
+                 "--env-kw", "activation=model5b"]) == 0  # fmt: skip
+    assert (tmp_path / "ev" / "evaluation.csv").is_file()
+
+
+def test_config_validation():
+    with pytest.raises(ValueError, match="total_timesteps = 0 is invalid"):
+        TrainConfig(total_timesteps=0)
+    with pytest.raises(ValueError, match="n_envs = 0 is invalid"):
+        TrainConfig(n_envs=0)
