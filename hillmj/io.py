@@ -60,6 +60,8 @@ class OutputDir:
         os.close(fd)
         try:
             write(tmp)
+            # mkstemp creates the file private (0600); results get the usual umask permissions
+            os.chmod(tmp, 0o666 & ~_umask())
             os.replace(tmp, target)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
@@ -82,6 +84,12 @@ class OutputDir:
     def write_bytes_from(self, name: str, writer) -> Path:
         """Call ``writer(tmp_path)`` and move the finished file into place."""
         return self._atomic(name, writer)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _json_default(o: Any):

@@ -83,3 +83,16 @@ def test_stability_writes_figures_and_tables(tmp_path):
 def test_module_entry_point_runs():
     res = subprocess.run([sys.executable, "-m", "hillmj", "--version"], capture_output=True, text=True, check=False)
     assert res.returncode == 0 and "hillmj" in res.stdout
+
+
+def test_outputs_get_umask_permissions(tmp_path):
+    import os
+
+    from hillmj.io import OutputDir
+
+    old = os.umask(0o022)
+    try:
+        p = OutputDir(tmp_path).write_text("a.txt", "x")
+    finally:
+        os.umask(old)
+    assert (p.stat().st_mode & 0o777) == 0o644
