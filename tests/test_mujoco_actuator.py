@@ -4,12 +4,12 @@ import ctypes
 import re
 from pathlib import Path
 
-import hillmj.models
 import mujoco
 import numpy as np
 import pytest
 
 import hillmj
+import hillmj.models
 from hillmj.mujoco import (
     HillDeclarationError,
     HillMuscles,

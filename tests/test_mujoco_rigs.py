@@ -73,11 +73,7 @@ def test_ideal_rigs_reproduce_the_reference_model(muscles, activation, protocol)
 @pytest.mark.slow
 @pytest.mark.parametrize("activation", ["start", "ch7_zajac"])
 @pytest.mark.parametrize("mode", ["isometric", "isotonic", "quick_release", "concentric"])
-def test_full_thesis_protocol_sets_agree(request, muscles, activation, mode):
-    # pyproject declares `slow` as excluded from the default suite; nothing deselects it
-    # there yet, so this test skips itself unless a marker expression was given (-m slow)
-    if "slow" not in (request.config.getoption("markexpr") or ""):
-        pytest.skip("slow: run with -m slow")
+def test_full_thesis_protocol_sets_agree(muscles, activation, mode):
     muscle = muscles[activation]
     rig = RIG_OF[mode](muscle)
     errors = [rms_rel(muscle, p, rig)[0] for p in thesis_protocols(mode)]
