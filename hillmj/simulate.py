@@ -158,7 +158,8 @@ class SimulationResult:
         }
 
 
-def _output_grid(t_span: tuple[float, float], t_eval, dt: float) -> np.ndarray:
+def output_grid(t_span: tuple[float, float], t_eval, dt: float) -> np.ndarray:
+    """The sample times of a simulation: ``t_eval`` (validated) or every ``dt`` over ``t_span``."""
     t0, t1 = float(t_span[0]), float(t_span[1])
     if t_eval is None:
         if not (np.isfinite(dt) and dt > 0):
@@ -386,7 +387,7 @@ def simulate(
         raise ValueError(f"options {sorted(options)} given together with a protocol object; set them on the protocol")
     protocol = mode if not isinstance(mode, str) else make_protocol(mode, **options)
     stim: Stimulation = protocol.get_stimulation()
-    t_out = _output_grid(protocol.t_span, t_eval, dt)
+    t_out = output_grid(protocol.t_span, t_eval, dt)
     run = ProtocolRun(muscle, protocol, rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps,
                       max_events=max_events, initial_state=initial_state)  # fmt: skip
     n_out = t_out.shape[0]

@@ -6,8 +6,8 @@ import argparse
 import os
 
 from ..io import OutputDir
-from .common import add_muscle_options, muscle_from_args
-from .simulate_cmd import add_mujoco_options, protocol_from_args
+from .common import add_muscle_options, add_protocol_options, muscle_from_args, protocol_from_args
+from .simulate_cmd import add_mujoco_options
 
 MODES = ("isometric", "isotonic", "quick_release", "concentric", "co_contraction")
 
@@ -26,18 +26,7 @@ def register(sub) -> None:
     p.add_argument("--mode", default="isometric", choices=MODES)
     add_muscle_options(p)
     add_mujoco_options(p, rigs=("isometric", "lever", "pulley", "antagonist"))
-    g = p.add_argument_group("protocol (as for hillmj simulate)")
-    g.add_argument("--l-mtc-rel", type=float, default=None, help="initial MTC length / l_mtc_ref")
-    g.add_argument("--l-mtc", type=float, default=None, help="initial MTC length [m] (overrides --l-mtc-rel)")
-    g.add_argument("--load", type=float, default=None, help="isotonic load F_ext [N]")
-    g.add_argument("--mass", type=float, default=None, help="quick-release / concentric mass [kg]")
-    g.add_argument("--t-on", type=float, default=None, help="stimulation onset [s]")
-    g.add_argument("--t-off", type=float, default=None, help="stimulation end [s] (isometric)")
-    g.add_argument("--sigma", type=float, default=1.0, help="stimulation amplitude in [0, 1] (default 1)")
-    g.add_argument("--t-release", type=float, default=None, help="quick-release time [s] (default 0.2)")
-    g.add_argument("--t-ramp", type=float, default=None, help="isotonic: end of stimulation and ramp start [s]")
-    g.add_argument("--v-ramp", type=float, default=None, help="isotonic ramp velocity [m/s]")
-    g.add_argument("--t-end", type=float, default=None, help="end of the window [s]")
+    add_protocol_options(p)
     v = p.add_argument_group("video")
     v.add_argument("--format", nargs="+", default=["mp4"], choices=("mp4", "gif"), help="file formats (default mp4)")
     v.add_argument("--fps", type=float, default=30.0, help="frames per second (default %(default)s)")

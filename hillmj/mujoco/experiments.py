@@ -42,7 +42,7 @@ from ..dynamics import CLAMPED, INERTIAL, ISOTONIC, PHASE_NAMES, PRESCRIBED
 from ..equilibrium import find_equilibrium
 from ..forces import mtc_forces
 from ..protocols import Concentric, Isometric, Isotonic, QuickRelease
-from ..simulate import Event, SimulationError, SimulationResult, SolverStats, SolverStatus, _output_grid
+from ..simulate import Event, SimulationError, SimulationResult, SolverStats, SolverStatus, output_grid
 from ..stimulation import Stimulation
 from .actuator import HillStateError
 from .rigs import AntagonistRig, IsometricRig, LeverRig, PulleyRig, Rig
@@ -425,7 +425,7 @@ def run(
     task = task_for(rig, protocol)
     t0, t1 = map(float, protocol.t_span)
     h = rig.timestep
-    t_out = _output_grid(protocol.t_span, t_eval, dt)
+    t_out = output_grid(protocol.t_span, t_eval, dt)
     steps_at = np.rint((t_out - t0) / h).astype(np.int64)
     off = np.abs(steps_at * h - (t_out - t0))
     if np.any(off > 1e-9 * max(1.0, abs(t1))):
