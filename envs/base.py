@@ -66,8 +66,9 @@ class HillTrackingEnv(gym.Env):
         preset: str = "piglet_soleus",
         activation: str = "start",
         muscle_parameters: dict[str, float] | None = None,
-        backend: str = "reference",
+        backend: str = "mujoco",
         rig: str = "ideal",
+        mujoco_timestep: float | None = None,
         target: str | Path | Recording = "generated",
         pattern: str | None = None,
         max_level: float = 1.0,
@@ -88,6 +89,10 @@ class HillTrackingEnv(gym.Env):
             raise ValueError(f"backend = {backend!r} is invalid: expected one of {', '.join(BACKENDS)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} is invalid: expected None or 'rgb_array'")
+        if render_mode == "rgb_array" and backend != "mujoco":
+            raise ValueError(
+                "render_mode = 'rgb_array' needs backend = 'mujoco': the reference model has no scene to render"
+            )
         if pattern is not None and pattern not in PATTERNS:
             raise ValueError(f"pattern = {pattern!r} is invalid: expected None or one of {', '.join(PATTERNS)}")
         self.control_dt = _pos("control_dt", control_dt, "s")
@@ -106,6 +111,7 @@ class HillTrackingEnv(gym.Env):
         self.max_level = float(max_level)
         self.rtol = float(rtol)
         self.frame_skip = frame_skip
+        self.mujoco_timestep = mujoco_timestep
         self.muscle: Muscle = hillmj.load_muscle(preset, activation=activation, **(muscle_parameters or {}))
         self._options = dict(protocol_options or {})
         # a recording fixes the target (and the window); otherwise targets are generated per episode
@@ -134,7 +140,7 @@ class HillTrackingEnv(gym.Env):
         self.times = t0 + self.control_dt * np.arange(self.n_steps + 1)
         self.n_lookahead = int(round(self.lookahead / self.control_dt))
         self.protocol: Protocol = self._make_protocol((t0, float(self.times[-1])))
-        self.scale = self.muscle.ce.f_max if self.output == "force" else 0.1 * self.muscle.l_mtc_ref
+        self.scale = {"force": self.muscle.ce.f_max, "length": 0.1 * self.muscle.l_mtc_ref}.get(self.output, 1.0)
         n_obs = 1 + (1 + self.n_lookahead) + len(self.extra_names) + 1 + self.n_muscles
         # every entry is normalised to O(1); the bound only guards against a broken simulation
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n_obs,), dtype=np.float32)
@@ -166,7 +172,7 @@ class HillTrackingEnv(gym.Env):
             return ReferenceBackend(self.muscle, self.protocol, rtol=self.rtol)
         from .mujoco_backend import MujocoBackend
 
-        return MujocoBackend(self, rig=self.rig, frame_skip=self.frame_skip)
+        return MujocoBackend(self, rig=self.rig, frame_skip=self.frame_skip, timestep=self.mujoco_timestep)
 
     def _check_recording(self, rec: Recording) -> None:
         col = "force_N" if self.output == "force" else "l_mtc_m"

@@ -7,6 +7,7 @@ ENV_IDS = {
     "HillIsotonic-v0": "hillmj.envs.tasks:HillIsotonicEnv",
     "HillQuickRelease-v0": "hillmj.envs.tasks:HillQuickReleaseEnv",
     "HillConcentric-v0": "hillmj.envs.tasks:HillConcentricEnv",
+    "HillAntagonist-v0": "hillmj.envs.tasks:HillAntagonistEnv",
 }
 
 

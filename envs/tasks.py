@@ -10,8 +10,10 @@ argument               default            meaning
 ``preset``             "piglet_soleus"    muscle preset (:func:`hillmj.load_muscle`)
 ``activation``         "start"            activation variant (hatze, zajac, model1..model5b, ...)
 ``muscle_parameters``  None               dict of flat parameter overrides, e.g. {"f_max": 35.0}
-``backend``            "reference"        "reference" (hillmj model) or "mujoco" (the MJCF rig)
-``rig``                "ideal"            MuJoCo apparatus: "ideal" or "realistic"
+``backend``            "mujoco"           "mujoco" (the MJCF rig) or "reference" (the hillmj model: faster,
+                                          for cross-checks and quick training)
+``rig``                "ideal"            MuJoCo apparatus: "ideal" (reproduces the reference) or "realistic"
+``mujoco_timestep``    per task           MuJoCo timestep [s] (see hillmj.envs.mujoco_backend)
 ``target``             "generated"        "generated", a recording CSV path, or a Recording
 ``pattern``            None               stimulation pattern of generated targets (pulse, ramp,
                                           plateau, doublet, steps; None = random)
@@ -47,11 +49,15 @@ from __future__ import annotations
 import dataclasses
 from typing import ClassVar
 
+import numpy as np
+
 from hillmj.protocols import Concentric, Isometric, Isotonic, QuickRelease
+from hillmj.stimulation import Stimulation
+from hillmj.targets import random_stimulation
 
 from .base import HillTrackingEnv
 
-__all__ = ["HillIsometricEnv", "HillIsotonicEnv", "HillQuickReleaseEnv", "HillConcentricEnv"]
+__all__ = ["HillIsometricEnv", "HillIsotonicEnv", "HillQuickReleaseEnv", "HillConcentricEnv", "HillAntagonistEnv"]
 
 
 def _rel_length(env: HillTrackingEnv, m) -> float:
@@ -236,3 +242,98 @@ class HillConcentricEnv(HillTrackingEnv):
 
     def _extras(self, m):
         return (_rel_length(self, m), _rel_velocity(self, m))
+
+
+class HillAntagonistEnv(HillTrackingEnv):
+    """Track an elbow angle with a flexor and an extensor Hill muscle (the antagonist rig).
+
+    ## Description
+    Two Hill muscles act on opposite sides of an elbow-like hinge carrying a forearm mass
+    (``models/antagonist.xml``). The agent sets both stimulations; the elbow angle should
+    follow the target. Co-contraction stiffens the joint: the same angle can be held with
+    different pairs (σ_flexor, σ_extensor).
+
+    Targets: a recording cannot be used (there is no recording format for angles); generated
+    targets draw one stimulation pattern per muscle (levels up to ``max_level``, default 0.3,
+    above the resting tone) and run them on the rig itself, because the reference model has no
+    hinge: this task exists on the MuJoCo backend only (``backend="reference"`` is refused).
+
+    ## Action space
+    ``Box(0, 1, (2,), float32)``: σ of (flexor, extensor).
+
+    ## Observation space
+    ``Box(-100, 100, (5 + L,), float32)``:
+
+    ===========  ======================================  =====
+    index        observation                             unit
+    ===========  ======================================  =====
+    0            measured elbow angle                    rad
+    1 … 1+L      target angle at t + k·dt                rad
+    2+L          angular velocity / 10                   rad/s
+    3+L          elapsed fraction                        -
+    4+L … 5+L    previous σ (flexor, extensor)           -
+    ===========  ======================================  =====
+
+    Reward: as the common reward with the angle error in radians (scale 1 rad).
+
+    ## Arguments
+    Common arguments (``backend`` must be "mujoco"); ``tone`` (0.04): both muscles' resting
+    stimulation at the start. Default duration 2.0 s, control interval 10 ms, MuJoCo RK4 at
+    1 ms (0.4 mrad from the 0.2 ms reference run of the rig).
+    """
+
+    output: ClassVar[str] = "angle"
+    n_muscles: ClassVar[int] = 2
+    extra_names: ClassVar[tuple[str, ...]] = ("angular_velocity_scaled",)
+    default_duration: ClassVar[float] = 2.0
+
+    def __init__(self, *, tone: float = 0.04, max_level: float = 0.3, **kwargs):
+        if kwargs.get("backend", "mujoco") != "mujoco":
+            raise ValueError(
+                f"backend = {kwargs['backend']!r} is invalid for HillAntagonistEnv: the reference model has no hinge, "
+                "so the antagonist task runs on the MuJoCo rig only (backend='mujoco')"
+            )
+        if not (0.0 <= float(tone) <= 1.0):
+            raise ValueError(f"tone = {tone!r} is invalid: expected a stimulation in [0, 1]")
+        if kwargs.get("target", "generated") != "generated":
+            raise ValueError("target is invalid for HillAntagonistEnv: only generated targets exist for joint angles")
+        self.tone = float(tone)
+        super().__init__(max_level=max_level, **kwargs)
+        self.scale = 1.0
+
+    def _make_protocol(self, t_span):
+        return None
+
+    def _make_backend(self):
+        from .mujoco_backend import AntagonistBackend
+
+        return AntagonistBackend(self, rig=self.rig, frame_skip=self.frame_skip, timestep=self.mujoco_timestep)
+
+    def _measured_output(self, m):
+        return m["angle"]
+
+    def _normalise(self, y):
+        return np.asarray(y)
+
+    def _extras(self, m):
+        return (m["angular_velocity"] / 10.0,)
+
+    def _draw_target(self):
+        times = self.times
+        stims, sigmas, descs = [], [], []
+        for _ in range(self.n_muscles):
+            stim, desc = random_stimulation(
+                self.np_random, (float(times[0]), float(times[-1])), self.pattern, self.max_level
+            )
+            # the pattern rides on the resting tone, within [0, 1]
+            stim = Stimulation(stim.kind, stim.times, np.clip(stim.values + self.tone, 0.0, 1.0))
+            stims.append(stim)
+            sigmas.append(stim(times))
+            descs.append(desc)
+        values = self.backend.trajectory(stims, times)
+        if self.target_noise:
+            values = values + self.np_random.normal(0.0, self.target_noise, values.shape)
+        full = np.empty(self.n_steps + 1 + self.n_lookahead)
+        full[: self.n_steps + 1] = values
+        full[self.n_steps + 1 :] = values[-1]
+        return full, np.stack(sigmas, axis=1), "flexor " + descs[0] + "; extensor " + descs[1]

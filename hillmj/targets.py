@@ -39,7 +39,8 @@ def random_stimulation(
     Patterns: ``pulse`` (a rectangular pulse of random onset, length and amplitude), ``ramp``
     (linear rise, hold, fall), ``plateau`` (a sub-maximal plateau on a ramped rise),
     ``doublet`` (two short pulses), ``steps`` (a staircase of levels). ``pattern=None`` picks
-    one at random. Returns the stimulation and a short description.
+    one at random. Amplitudes are fractions of ``max_level``. Returns the stimulation and a
+    short description.
     """
     t0, t1 = map(float, t_span)
     span = t1 - t0
@@ -50,14 +51,14 @@ def random_stimulation(
     if kind == "pulse":
         on = rng.uniform(lo, t0 + 0.3 * span)
         off = rng.uniform(on + 0.2 * span, t0 + 0.8 * span)
-        amp = rng.uniform(0.3, max_level)
+        amp = max_level * rng.uniform(0.3, 1.0)
         return Stimulation.pulse(on, off, amp), f"pulse {amp:.2f} on [{on:.3f}, {off:.3f}) s"
     if kind == "ramp":
         on = rng.uniform(lo, t0 + 0.25 * span)
         top = on + rng.uniform(0.05, 0.25) * span
         hold = top + rng.uniform(0.1, 0.3) * span
         off = min(hold + rng.uniform(0.05, 0.2) * span, t0 + 0.95 * span)
-        amp = rng.uniform(0.3, max_level)
+        amp = max_level * rng.uniform(0.3, 1.0)
         return Stimulation.piecewise_linear(
             [on, top, hold, off], [0.0, amp, amp, 0.0]
         ), f"ramp to {amp:.2f}, {on:.3f}-{off:.3f} s"
@@ -65,7 +66,7 @@ def random_stimulation(
         on = rng.uniform(lo, t0 + 0.2 * span)
         rise = on + rng.uniform(0.02, 0.1) * span
         off = rng.uniform(rise + 0.3 * span, t0 + 0.85 * span)
-        amp = rng.uniform(0.2, 0.7 * max_level)
+        amp = max_level * rng.uniform(0.2, 0.7)
         return (
             Stimulation.piecewise_linear([on, rise, off, off + 0.01 * span], [0.0, amp, amp, 0.0]),
             f"plateau {amp:.2f}, {on:.3f}-{off:.3f} s",
@@ -74,12 +75,12 @@ def random_stimulation(
         on = rng.uniform(lo, t0 + 0.3 * span)
         width = rng.uniform(0.02, 0.06) * span
         gap = rng.uniform(0.03, 0.15) * span
-        amp = rng.uniform(0.5, max_level)
+        amp = max_level * rng.uniform(0.5, 1.0)
         times = [on, on + width, on + width + gap, on + 2 * width + gap]
         return Stimulation.piecewise_constant(times, [0.0, amp, 0.0, amp, 0.0]), f"doublet {amp:.2f} at {on:.3f} s"
     n = int(rng.integers(2, 5))
     times = np.sort(rng.uniform(lo, t0 + 0.9 * span, n + 1))
-    levels = rng.uniform(0.0, max_level, n)
+    levels = max_level * rng.uniform(0.0, 1.0, n)
     return Stimulation.piecewise_constant(times, [0.0, *levels, 0.0]), f"{n} steps"
 
 

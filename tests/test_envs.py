@@ -11,7 +11,8 @@ import hillmj  # noqa: F401  (registers the environments)
 from hillmj.envs.registration import ENV_IDS
 from hillmj.recordings import bundled_recordings
 
-SINGLE = sorted(ENV_IDS)
+SINGLE = sorted(e for e in ENV_IDS if e != "HillAntagonist-v0")
+BACKENDS = ("reference", "mujoco")
 
 
 def _rollout(env, seed, policy):
@@ -27,11 +28,12 @@ def _rollout(env, seed, policy):
     return np.array(out), np.array(rewards)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("env_id", SINGLE)
-def test_gymnasium_and_sb3_check_env(env_id):
+def test_gymnasium_and_sb3_check_env(env_id, backend):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = gym.make(env_id, backend="reference").unwrapped
+    env = gym.make(env_id, backend=backend).unwrapped
     gym_check_env(env, skip_render_check=True)
     sb3_check_env(env, warn=True)
 
@@ -42,8 +44,9 @@ def test_registered_under_both_names(env_id):
     assert gym.make(f"hillmj:{env_id}").unwrapped.__class__.__name__.startswith("Hill")
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("env_id", SINGLE)
-def test_seeded_resets_give_identical_episodes(env_id):
+def test_seeded_resets_give_identical_episodes(env_id, backend):
     rng = np.random.default_rng(0)
     actions = rng.uniform(0, 1, (200, 1))
     k = iter(range(1000))
@@ -51,8 +54,8 @@ def test_seeded_resets_give_identical_episodes(env_id):
     def policy(obs, info, it=None):
         return actions[next(k) % 200].astype(np.float32)
 
-    e1 = gym.make(env_id, target_noise=0.01, observation_noise=0.001)
-    e2 = gym.make(env_id, target_noise=0.01, observation_noise=0.001)
+    e1 = gym.make(env_id, backend=backend, target_noise=0.01, observation_noise=0.001)
+    e2 = gym.make(env_id, backend=backend, target_noise=0.01, observation_noise=0.001)
     k = iter(range(1000))
     o1, r1 = _rollout(e1, 123, policy)
     k = iter(range(1000))
@@ -64,9 +67,10 @@ def test_seeded_resets_give_identical_episodes(env_id):
     assert not np.array_equal(o1[:, 1], o3[:, 1])  # another seed, another target
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("env_id", SINGLE)
-def test_reward_is_the_sum_of_its_terms(env_id):
-    env = gym.make(env_id, w_effort=0.3, w_smoothness=0.2)
+def test_reward_is_the_sum_of_its_terms(env_id, backend):
+    env = gym.make(env_id, backend=backend, w_effort=0.3, w_smoothness=0.2)
     env.reset(seed=1)
     rng = np.random.default_rng(1)
     for _ in range(20):
@@ -77,9 +81,10 @@ def test_reward_is_the_sum_of_its_terms(env_id):
         assert info["reward_effort"] < 0 or np.all(info["sigma"] == 0)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("env_id", SINGLE)
-def test_env_pickles_mid_episode(env_id):
-    env = gym.make(env_id)
+def test_env_pickles_mid_episode(env_id, backend):
+    env = gym.make(env_id, backend=backend)
     env.reset(seed=3)
     for _ in range(7):
         env.step(np.array([0.6], np.float32))
@@ -112,7 +117,7 @@ def test_replaying_the_true_stimulation_reproduces_the_target(env_id, proto):
         force_noise=0.0,
         length_noise=0.0,
     )
-    env = gym.make(env_id, target=rec, control_dt=0.002).unwrapped
+    env = gym.make(env_id, backend="reference", target=rec, control_dt=0.002).unwrapped
     _, info = env.reset(seed=0)
     errs = []
     for k in range(env.n_steps):
@@ -182,3 +187,63 @@ def test_invalid_actions_are_refused():
         env.step(np.array([1.5], np.float32))
     with pytest.raises(ValueError, match="expected \\(1,\\)"):
         env.step(np.array([0.5, 0.5], np.float32))
+
+
+@pytest.mark.parametrize("env_id", SINGLE)
+def test_mujoco_backend_agrees_with_the_reference_backend(env_id):
+    """The same actions on the MuJoCo rig and on the reference model give the same outputs."""
+    rng = np.random.default_rng(4)
+    envs = {b: gym.make(env_id, backend=b, rtol=1e-8).unwrapped for b in BACKENDS}
+    for e in envs.values():
+        e.reset(seed=4)
+    errs = []
+    switch = envs["reference"].protocol.switch_times()
+    for k in range(envs["reference"].n_steps):
+        a = rng.uniform(0, 1, 1).astype(np.float32)
+        out = {b: e.step(a)[4] for b, e in envs.items()}
+        # at a scheduled switch (the isotonic ramp) the reference's v_MTC jumps within the sample
+        if not any(abs(out["reference"]["time"] - s) < 1e-9 for s in switch):
+            errs.append(out["mujoco"]["measured"] - out["reference"]["measured"])
+    rms = np.sqrt(np.mean(np.square(errs))) / envs["reference"].scale
+    assert rms < 2e-3, rms
+    for e in envs.values():
+        e.close()
+
+
+@pytest.mark.parametrize("env_id", SINGLE + ["HillAntagonist-v0"])
+def test_rendering_gives_non_blank_frames(env_id):
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(np.full(env.action_space.shape, 0.8, np.float32))
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.std() > 5.0  # a scene, not a blank buffer
+    env.close()
+    with pytest.raises(ValueError, match="needs backend = 'mujoco'"):
+        gym.make(
+            env_id if env_id != "HillAntagonist-v0" else "HillIsometric-v0",
+            backend="reference",
+            render_mode="rgb_array",
+        )
+
+
+def test_antagonist_env():
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make("HillAntagonist-v0").unwrapped
+    gym_check_env(env, skip_render_check=True)
+    sb3_check_env(env)
+    obs, info = env.reset(seed=2)
+    assert env.action_space.shape == (2,) and info["target_sigma"].shape == (env.n_steps + 1, 2)
+    # the target was made on the rig itself: replaying its stimulation reproduces it exactly
+    errs = []
+    for k in range(env.n_steps):
+        _, r, _, _, inf = env.step(info["target_sigma"][k].astype(np.float32))
+        errs.append(inf["measured"] - inf["target"])
+        assert r == pytest.approx(inf["reward_tracking"] + inf["reward_effort"] + inf["reward_smoothness"], abs=1e-12)
+    assert np.max(np.abs(errs)) < 1e-9
+    clone = pickle.loads(pickle.dumps(env))
+    with pytest.raises(ValueError, match="reference model has no hinge"):
+        gym.make("HillAntagonist-v0", backend="reference")
+    clone.close()
+    env.close()

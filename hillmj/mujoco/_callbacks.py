@@ -47,6 +47,7 @@ the muscle and the time.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 
 import llvmlite.ir as llvm_ir
@@ -350,6 +351,21 @@ def unregister_model(row: int) -> None:
     _KEEP_ALIVE.pop(row, None)
     used = np.flatnonzero(_REGISTRY[1:, R_MODEL] != 0)
     _REGISTRY[0, H_NROWS] = int(used[-1]) + 1 if used.size else 0
+
+
+@contextlib.contextmanager
+def compiling():
+    """Do not count the callbacks' calls for an unregistered model inside this block.
+
+    Compiling a model (``MjSpec.compile``) evaluates its actuators before the model can be
+    registered; when another model's callbacks are installed those calls are expected, not a
+    sign of a copied model.
+    """
+    before = int(_REGISTRY[0, H_UNKNOWN])
+    try:
+        yield
+    finally:
+        _REGISTRY[0, H_UNKNOWN] = before
 
 
 def unknown_model_calls() -> int:

@@ -36,6 +36,7 @@ import numpy as np
 
 from .. import models
 from ..params import Muscle
+from . import _callbacks
 from .actuator import HillMuscles, MuscleState, declarations
 
 __all__ = [
@@ -330,7 +331,8 @@ class Rig:
                 raise ValueError(f"integrator {integrator!r} is invalid: expected one of {', '.join(INTEGRATORS)}")
             spec.option.integrator = INTEGRATORS[integrator]
         self.spec = spec
-        self.model = spec.compile()
+        with _callbacks.compiling():
+            self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         declared = tuple(declarations(self.model))
         if muscle is None:
