@@ -104,6 +104,28 @@ def pack(muscle: Muscle) -> tuple[np.ndarray, int, np.ndarray]:
 # force law: values
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def power(x, e):
+    """x**e for x >= 0, with multiplications for the exponents the presets use.
+
+    A float power costs tens of nanoseconds; the presets' exponents (ν_asc 4, ν_des 3 or 1.5,
+    ν_PEE and ν_SEE 2.5, ν 3) are exact or within rounding of small integers and halves,
+    which a multiplication and a square root give to machine precision.
+    """
+    if e == 3.0:
+        return x * x * x
+    if e == 4.0:
+        y = x * x
+        return y * y
+    if abs(e - 2.5) <= 1e-14:
+        return x * x * math.sqrt(x)
+    if e == 2.0:
+        return x * x
+    if abs(e - 1.5) <= 1e-14:
+        return x * math.sqrt(x)
+    return x**e
+
+
 @njit(cache=True, error_model="numpy")
 def _quadratic_root(c2, c1, c0, plus):
     """Root of c2 v^2 + c1 v + c0 = 0 with the sign of sqrt given by ``plus``.
@@ -131,8 +153,8 @@ def isometric_force(l_ce, p):
     """F_isom(l_CE) (Eq 7.4) and whether the descending limb applies (l_CE >= l_CE,opt)."""
     x = l_ce / p[L_OPT] - 1.0
     if l_ce >= p[L_OPT]:
-        return math.exp(-(abs(x / p[DW_DES]) ** p[NU_DES])), True
-    return math.exp(-(abs(x / p[DW_ASC]) ** p[NU_ASC])), False
+        return math.exp(-power(abs(x / p[DW_DES]), p[NU_DES])), True
+    return math.exp(-power(abs(x / p[DW_ASC]), p[NU_ASC])), False
 
 
 @njit(cache=True, error_model="numpy")
@@ -179,7 +201,7 @@ def force_law_full(l_ce, l_mtc, v_mtc, q, p):
     pee_on = l_ce >= l_pee0
     if pee_on:
         r = (l_ce - l_pee0) / (l_opt * (1.0 + p[DW_DES] - p[L_PEE0_REL]))
-        f_pee = f_max * p[F_PEE] * r ** p[NU_PEE]
+        f_pee = f_max * p[F_PEE] * power(r, p[NU_PEE])
     else:
         f_pee = 0.0
     # SEE, Eq 7.11 with argument l_SEE = l_MTC - l_CE
@@ -191,7 +213,7 @@ def force_law_full(l_ce, l_mtc, v_mtc, q, p):
         f_see = 0.0
     elif l_see < l_nll:
         see_regime = 1
-        f_see = p[DF_SEE0] * ((l_see - l_see0) / (p[DU_NLL] * l_see0)) ** (p[DU_NLL] / p[DU_L])
+        f_see = p[DF_SEE0] * power((l_see - l_see0) / (p[DU_NLL] * l_see0), p[DU_NLL] / p[DU_L])
     else:
         see_regime = 2
         f_see = p[DF_SEE0] * (1.0 + (l_see - l_nll) / (p[DU_L] * l_see0))
@@ -470,7 +492,7 @@ def activity(state, l_ce, l_opt, kind, a):
     if kind == ZAJAC:
         return state
     if kind == HATZE_COMPACT:
-        return a[Q0] + (state ** a[NU_HATZE] if state > 0.0 else 0.0)
+        return a[Q0] + (power(state, a[NU_HATZE]) if state > 0.0 else 0.0)
     rg = (rho(l_ce / l_opt, a) * state) ** a[NU_HATZE] if state > 0.0 else 0.0
     return (a[Q0] + rg) / (1.0 + rg)
 
@@ -503,7 +525,7 @@ def activation_rate(state, sigma, l_ce, l_opt, kind, a):
         return a[M_HATZE] * (sigma - state)
     nu = a[NU_HATZE]
     u = max(state, 0.0)
-    w = max(1.0 - q0 - u**nu, 0.0)
+    w = max(1.0 - q0 - power(u, nu), 0.0)
     return a[M_HATZE] / (1.0 - q0) * (sigma * rho(l_ce / l_opt, a) * w ** (1.0 + 1.0 / nu) - w * u)
 
 
