@@ -1,0 +1,40 @@
+"""Named errors and warnings of the reconstruction layer (all errors are ValueErrors, so the
+command line reports them as one line with exit code 2)."""
+
+from __future__ import annotations
+
+__all__ = [
+    "ReconstructionError",
+    "RecordingError",
+    "RecordingTooShortError",
+    "InvalidRegularisationError",
+    "TargetOutOfReachWarning",
+    "MissingDependencyError",
+]
+
+
+class ReconstructionError(ValueError):
+    """Base class of the input errors of :mod:`hillmj.control`."""
+
+
+class RecordingError(ReconstructionError):
+    """A recording is malformed: missing or non-numeric columns, NaN samples, non-increasing
+    time, too few samples, or no output to reconstruct from."""
+
+
+class RecordingTooShortError(RecordingError):
+    """The recording is shorter than the time the model needs to respond to a stimulation
+    step (its settling time), so the stimulation cannot be identified from it."""
+
+
+class InvalidRegularisationError(ReconstructionError):
+    """The regularisation weight α (Eq 6.2, 7.18) is not a positive finite number."""
+
+
+class MissingDependencyError(ImportError):
+    """An optional dependency of a method is not installed; the message names the extra."""
+
+
+class TargetOutOfReachWarning(UserWarning):
+    """Part of the recorded output lies outside what any σ ∈ [0, 1] can produce; the
+    reconstruction then follows the achievable bound (stored in the result) there."""

@@ -1,0 +1,272 @@
+"""The muscle optimal control problem of thesis Ch 7 (Eqs 7.18-7.23) and Ch 9's concentric case.
+
+Isometric (Eq 7.18/7.19): find σ(t) ∈ [0, 1] minimising
+    J = ½∫(F_MTC - F̄_MTC)² dt + α/2 ∫σ² dt
+subject to the activation dynamics (Zajac Eq 2.2 or Hatze Eq 7.7, in hillmj's integrated
+activation variable), the CE dynamics dl_CE/dt = f2 (Eq 7.13) at fixed l_MTC and the output
+F_MTC = f3 (Eq 7.3). The state is x = (a, l_CE). It starts from the passive (σ = 0)
+equilibrium at l_MTC, as Algorithm 2 does (q(0) = q0, l_CE,0 from Eq 7.3).
+
+Concentric (Ch 9.2.2): the measured output is l_MTC(t) of a muscle lifting a mass from a table.
+The state is x = (a, l_CE, l_MTC, v_MTC); while the mass rests on the table (l_MTC = l_MTC,0)
+and F_MTC <= m g the MTC is clamped, otherwise d²l_MTC/dt² = g - F_MTC/m (the core's INERTIAL
+phase), and a step that ends below the table (l_MTC > l_MTC,0) is projected back onto it
+(inelastic landing). The phase is chosen per step at its start node: at lift-off F_MTC = m g,
+so the switch is continuous. The objective uses (l_MTC - l̄_MTC)/ℓ_scale with ℓ_scale = 1 mm by
+default, so that α keeps the meaning it has for forces in N.
+
+The co-state system of Eqs 7.22/7.23 is not coded by hand: the discrete adjoint of the RK4
+scheme (:mod:`hillmj.control.ocp`) is built from the core's analytic Jacobians
+(:func:`hillmj.dynamics.phase_jacobian`), so every ∂f/∂q, ∂f/∂l_CE, ∂f3/∂... of Eq 7.22 is the
+tested core derivative, and the reduced gradient is that of the discretised J.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .. import dynamics as D
+from .. import kernels as K
+from ..equilibrium import find_equilibrium
+from ..params import Muscle
+from ..protocols import Concentric, Isometric
+from .ocp import adjoint_sweep, rk4_combine, rk4_condense, rk4_stage_control, rk4_stage_state, tangent_sweep
+
+__all__ = ["MuscleSystem", "ISOMETRIC", "CONCENTRIC", "DEFAULT_LENGTH_SCALE", "default_output_scale", "muscle_sweep"]
+
+ISOMETRIC, CONCENTRIC = 0, 1
+DEFAULT_LENGTH_SCALE = 1e-3
+"""ℓ_scale [m] of the concentric tracking term ½∫((l_MTC - l̄_MTC)/ℓ_scale)² dt."""
+
+_COLS_ISO = np.array([D.W_A, D.W_L_CE], dtype=np.int64)
+_COLS_CON = np.array([D.W_A, D.W_L_CE, D.W_L_MTC, D.W_V_MTC], dtype=np.int64)
+
+
+@njit(cache=True, error_model="numpy")
+def _stage(mode, phase, x, sigma, p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx, A, B, with_jac):
+    """One right-hand-side evaluation in the reduced state x; with Jacobians if ``with_jac``.
+
+    ``out[OUT_F_MTC, 0]`` receives F_MTC either way (its gradient only with Jacobians).
+    """
+    n = x.shape[0]
+    if mode == ISOMETRIC:
+        y4[0], y4[1], y4[2], y4[3] = x[0], x[1], l_mtc, 0.0
+    else:
+        for j in range(4):
+            y4[j] = x[j]
+    if with_jac:
+        st = D.phase_jacobian(phase, y4, sigma, p, kind, a, aux, dy4, jac, out)
+    else:
+        st = D.phase_rhs(phase, y4, sigma, p, kind, a, aux, dy4)
+        if st < 10:
+            q = K.activity(y4[0], y4[1], p[K.L_OPT], kind, a)
+            v_mtc = y4[3] if phase == D.INERTIAL else 0.0
+            out[K.OUT_F_MTC, 0] = K.force_law(y4[1], y4[2], v_mtc, q, p)[0]
+    if st >= 10:
+        return st
+    for r in range(n):
+        dx[r] = dy4[r]
+        if with_jac:
+            for c in range(n):
+                A[r, c] = jac[r, cols[c]]
+            B[r, 0] = jac[r, D.W_SIGMA]
+    return st
+
+
+@njit(cache=True, error_model="numpy")
+def _output(mode, x, out, cols, y, C, D_, with_jac):
+    """Output at a node from a stage-1 evaluation: F_MTC (isometric) or l_MTC (concentric)."""
+    n = x.shape[0]
+    D_[0, 0] = 0.0
+    if mode == ISOMETRIC:
+        y[0] = out[K.OUT_F_MTC, 0]
+        for c in range(n):
+            C[0, c] = out[K.OUT_F_MTC, 1 + cols[c]] if with_jac else 0.0
+    else:
+        y[0] = x[2]
+        for c in range(n):
+            C[0, c] = 1.0 if c == 2 else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def muscle_sweep(mode, p, kind, a, aux, l_mtc, t, x0, U, X, Y, F, PHI, GA, GB, OC, OD, with_jac):
+    """RK4 forward sweep of the muscle OCP storing the condensed step Jacobians (the layout of
+    :class:`hillmj.control.ocp.RK4System`). F receives F_MTC at the nodes. Returns (status, step).
+    """
+    N = t.shape[0] - 1
+    n = x0.shape[0]
+    cols = _COLS_ISO if mode == ISOMETRIC else _COLS_CON
+    k = np.empty((4, n))
+    z = np.empty(n)
+    dx = np.empty(n)
+    A = np.empty((4, n, n))
+    B = np.empty((4, n, 1))
+    Pj = np.empty((n, n))
+    um = np.empty(1)
+    y4 = np.empty(4)
+    dy4 = np.empty(4)
+    jac = np.empty((4, D.N_W))
+    out = np.empty((K.N_FORCE_OUT + 1, D.N_W + 1))
+    weight = aux[D.AUX_MASS] * aux[D.AUX_G]
+    X[0, :] = x0
+    for i in range(N + 1):
+        # the phase of this step: the isometric MTC is always clamped; the lifted mass is
+        # inertial unless it rests on the table with F_MTC <= m g
+        phase = D.CLAMPED
+        st = _stage(mode, phase, X[i], U[i, 0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx, A[0], B[0],
+                    with_jac)  # fmt: skip
+        if st >= 10:
+            return st, i
+        if mode == CONCENTRIC:
+            on_table = X[i, 2] >= l_mtc and X[i, 3] == 0.0
+            if not on_table or out[K.OUT_F_MTC, 0] > weight:
+                phase = D.INERTIAL
+                st = _stage(mode, phase, X[i], U[i, 0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx,
+                            A[0], B[0], with_jac)  # fmt: skip
+                if st >= 10:
+                    return st, i
+        F[i] = out[K.OUT_F_MTC, 0]
+        _output(mode, X[i], out, cols, Y[i], OC[i], OD[i], with_jac)
+        if i == N:
+            break
+        h = t[i + 1] - t[i]
+        k[0, :] = dx
+        for s in range(1, 4):
+            rk4_stage_state(X[i], k, s, h, z)
+            sg = rk4_stage_control(U, i, s, um)[0]
+            st = _stage(mode, phase, z, sg, p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx, A[s], B[s],
+                        with_jac)  # fmt: skip
+            if st >= 10:
+                return st, i
+            k[s, :] = dx
+        if not rk4_combine(X[i], k, h, z):
+            return 12, i
+        for r in range(n):
+            for c in range(n):
+                Pj[r, c] = 1.0 if r == c else 0.0
+        if mode == CONCENTRIC and z[2] > l_mtc:
+            # below the table: inelastic landing (or resting), Π(l_MTC, v_MTC) = (l_MTC,0, 0)
+            z[2] = l_mtc
+            z[3] = 0.0
+            Pj[2, 2] = 0.0
+            Pj[3, 3] = 0.0
+        if with_jac:
+            rk4_condense(A, B, h, Pj, PHI[i], GA[i], GB[i])
+        X[i + 1, :] = z
+    return 0, N
+
+
+class MuscleSystem:
+    """The discretised muscle OCP (RK4 on the recording grid) with its discrete adjoint.
+
+    Same interface as :class:`hillmj.control.ocp.RK4System` (``t``, ``n_controls``,
+    ``n_outputs``, ``simulate``, ``linearise``, ``adjoint``), so it plugs into
+    :class:`~hillmj.control.ocp.TrackingProblem`.
+
+    Args:
+        muscle: the muscle.
+        protocol: :class:`~hillmj.protocols.Isometric` (output F_MTC [N]) or
+            :class:`~hillmj.protocols.Concentric` (output l_MTC [m]); only its MTC length
+            (and mass, g) are used, the stimulation is the control.
+        t: the time grid [s] (the recording's), strictly increasing.
+    """
+
+    def __init__(self, muscle: Muscle, protocol: Isometric | Concentric, t):
+        self.muscle = muscle
+        self.protocol = protocol
+        self.t = np.ascontiguousarray(t, dtype=float)
+        if self.t.ndim != 1 or self.t.shape[0] < 2 or np.any(np.diff(self.t) <= 0):
+            raise ValueError("MuscleSystem: t must be a strictly increasing grid of at least 2 times [s]")
+        if isinstance(protocol, Isometric):
+            self.mode = ISOMETRIC
+        elif isinstance(protocol, Concentric):
+            self.mode = CONCENTRIC
+        else:
+            raise ValueError(
+                f"protocol {type(protocol).__name__} is not supported: expected Isometric (force recording) or "
+                "Concentric (MTC length recording)"
+            )
+        self.p, self.kind, self.a = K.pack(muscle)
+        self.aux = np.ascontiguousarray(protocol.aux(muscle), dtype=float)
+        self.l_mtc = float(protocol.initial_length(muscle))
+        eq = find_equilibrium(muscle, self.l_mtc, 0.0)
+        protocol.check_start(muscle, eq.f_mtc)
+        self.equilibrium = eq
+        y = eq.state
+        self.x0 = np.ascontiguousarray(y[:2] if self.mode == ISOMETRIC else y, dtype=float)
+        self.n_controls = 1
+        self.n_outputs = 1
+        self.output_name = "force_N" if self.mode == ISOMETRIC else "l_mtc_m"
+        self.state_names = ("activation_state", "l_ce_m") + (("l_mtc_m", "v_mtc_m_per_s") if self.mode else ())
+
+    @property
+    def n_states(self) -> int:
+        return int(self.x0.shape[0])
+
+    def _run(self, U, with_jac: bool):
+        U = np.asarray(U, dtype=float)
+        if U.ndim == 1:
+            U = U[:, None]
+        N1 = self.t.shape[0]
+        if U.shape != (N1, 1):
+            raise ValueError(f"stimulation has shape {U.shape}, expected ({N1},) or ({N1}, 1)")
+        U = np.ascontiguousarray(U)
+        n = self.n_states
+        nj = N1 - 1 if with_jac else 0
+        X = np.empty((N1, n))
+        Y = np.empty((N1, 1))
+        F = np.empty(N1)
+        PHI = np.empty((nj, n, n))
+        GA = np.empty((nj, n, 1))
+        GB = np.empty((nj, n, 1))
+        OC = np.empty((N1, 1, n))
+        OD = np.empty((N1, 1, 1))
+        st, i = muscle_sweep(self.mode, self.p, self.kind, self.a, self.aux, self.l_mtc, self.t, self.x0, U,
+                             X, Y, F, PHI, GA, GB, OC, OD, with_jac)  # fmt: skip
+        if st >= 10:
+            from .ocp import InvalidStateError
+
+            msg = D.STATUS_MESSAGES.get(st, f"status {st}")
+            raise InvalidStateError(f"muscle forward model failed in step {i} (t = {self.t[i]:.6g} s): {msg}")
+        return X, Y, F, PHI, GA, GB, OC, OD
+
+    def simulate(self, U) -> tuple[np.ndarray, np.ndarray]:
+        """States X (N+1, n) and output Y (N+1, 1) for stimulation samples U."""
+        X, Y, *_ = self._run(U, False)
+        return X, Y
+
+    def forces(self, U) -> np.ndarray:
+        """F_MTC on the grid for stimulation samples U [N]."""
+        return self._run(U, False)[2]
+
+    def linearise(self, U):
+        X, Y, F, PHI, GA, GB, OC, OD = self._run(U, True)
+        return X, Y, PHI, GA, GB, OC, OD
+
+    def adjoint(self, bufs, dJ_dY):
+        X, Y, PHI, GA, GB, OC, OD = bufs
+        G = np.empty((self.t.shape[0], 1))
+        P = np.empty_like(X)
+        adjoint_sweep(PHI, GA, GB, OC, OD, np.ascontiguousarray(dJ_dY, dtype=float), G, P)
+        return G, P
+
+    def tangent(self, bufs, dU):
+        X, Y, PHI, GA, GB, OC, OD = bufs
+        dY = np.empty((self.t.shape[0], 1))
+        tangent_sweep(PHI, GA, GB, OC, OD, np.ascontiguousarray(dU, dtype=float).reshape(-1, 1), dY)
+        return dY
+
+    def activity(self, X: np.ndarray) -> np.ndarray:
+        """q along states X (from the integrated activation variable)."""
+        l_opt = self.p[K.L_OPT]
+        return np.array([K.activity(float(x[0]), float(x[1]), l_opt, self.kind, self.a) for x in X])
+
+    def __repr__(self) -> str:
+        mode = "isometric" if self.mode == ISOMETRIC else "concentric"
+        return f"MuscleSystem({mode}, l_mtc={self.l_mtc:.6g} m, {self.t.shape[0]} nodes)"
+
+
+def default_output_scale(mode: int) -> float:
+    """Scale of the tracked output: 1 N for forces, ℓ_scale = 1 mm for lengths."""
+    return 1.0 if mode == ISOMETRIC else DEFAULT_LENGTH_SCALE

@@ -1,0 +1,702 @@
+"""Recover the neural stimulation σ(t) from a recording: the interface all methods share.
+
+A :class:`Recording` holds the measured output on its time grid: the MTC force F_MTC of an
+isometric contraction (thesis Ch 7, 9.2.1) or the MTC length l_MTC of a concentric lift
+(Ch 9.2.2), optionally with the true σ for scoring. The experiment (MTC length, mass) is a
+core protocol object, :class:`~hillmj.protocols.Isometric` or
+:class:`~hillmj.protocols.Concentric`; its stimulation is what is reconstructed and is ignored.
+
+Every method returns a :class:`ReconstructionResult` evaluated the same way: σ is replayed on
+a forward model (the *engine*: by default the reference model, :class:`ReferenceForwardModel`,
+with σ interpolated linearly between samples) and the objective of Eq 7.18,
+
+    J = ½∫((y - ȳ)/y_scale)² dt + α/2∫σ² dt   (trapezoidal rule on the recording grid),
+
+is computed from that replay, so that the methods' numbers are comparable whatever each one
+optimises internally. y_scale is 1 N for forces and 1 mm for lengths.
+
+The entry points with one signature are :func:`reconstruct_ocp` (here),
+:func:`hillmj.control.direct.reconstruct_direct` and :func:`hillmj.control.asm.reconstruct_asm`;
+:data:`RECONSTRUCTORS` maps the method names to them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+import warnings
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from ..equilibrium import find_equilibrium
+from ..params import Muscle
+from ..protocols import Concentric, Isometric
+from ..simulate import SimulationResult, simulate
+from ..stimulation import Stimulation
+from .errors import RecordingError, RecordingTooShortError, TargetOutOfReachWarning
+from .muscle_ocp import CONCENTRIC, ISOMETRIC, MuscleSystem, default_output_scale
+from .ocp import OptimizerStatus, TrackingProblem, solve_tracking, trapezoid_weights
+
+__all__ = [
+    "Recording",
+    "ObjectiveTerms",
+    "AchievableRange",
+    "ReconstructionResult",
+    "ForwardModel",
+    "ReferenceForwardModel",
+    "reconstruct_ocp",
+    "synthetic_recording",
+    "settling_time",
+    "achievable_range",
+    "estimate_noise_std",
+    "evaluate_stimulation",
+    "MAX_SAMPLE_INTERVAL",
+    "RECONSTRUCTORS",
+]
+
+MAX_SAMPLE_INTERVAL = 5e-3
+"""Coarsest accepted sampling interval [s]: the reconstructions discretise σ on the recording
+grid, and the activation time constants (τ = 25 ms, 1/m ≈ 70-100 ms) need >= 200 Hz."""
+
+OUTPUT_COLUMNS = {"force_N": "F_MTC [N]", "l_mtc_m": "l_MTC [m]"}
+
+
+# ------------------------------------------------------------------------------------------
+# recordings
+
+
+def _column(name: str, values, n: int | None) -> np.ndarray:
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise RecordingError(f"column {name!r} is not numeric") from None
+    if arr.ndim != 1:
+        raise RecordingError(f"column {name!r} must be one-dimensional, got shape {arr.shape}")
+    if n is not None and arr.shape[0] != n:
+        raise RecordingError(f"column {name!r} has {arr.shape[0]} samples but time_s has {n}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise RecordingError(f"column {name!r} has a non-finite sample ({arr[i]!r}) at row {i}")
+    arr = arr.copy()
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Recording:
+    """A measured contraction on its time grid (the format of ``hillmj reconstruct``).
+
+    Attributes:
+        t: time [s], strictly increasing (CSV column ``time_s``).
+        force: F_MTC [N] (``force_N``), the output of an isometric recording.
+        l_mtc: MTC length [m] (``l_mtc_m``), the output of a concentric lift.
+        sigma: the true stimulation, for scoring only (``sigma``).
+        source: where it came from (file name, "synthetic ...").
+        metadata: free-form, read-only (noise level, generating parameters, ...).
+    """
+
+    t: np.ndarray
+    force: np.ndarray | None = None
+    l_mtc: np.ndarray | None = None
+    sigma: np.ndarray | None = None
+    source: str = ""
+    metadata: Mapping = field(default_factory=lambda: MappingProxyType({}))
+
+    def __post_init__(self) -> None:
+        t = _column("time_s", self.t, None)
+        if t.shape[0] < 3:
+            raise RecordingError(f"the recording has {t.shape[0]} samples; at least 3 are needed")
+        d = np.diff(t)
+        if np.any(d <= 0):
+            i = int(np.flatnonzero(d <= 0)[0])
+            raise RecordingError(
+                f"time_s must be strictly increasing: row {i + 1} ({t[i + 1]!r} s) does not follow row {i} ({t[i]!r} s)"
+            )
+        object.__setattr__(self, "t", t)
+        n = t.shape[0]
+        for name, col in (("force", "force_N"), ("l_mtc", "l_mtc_m"), ("sigma", "sigma")):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _column(col, value, n))
+        if self.force is None and self.l_mtc is None:
+            raise RecordingError("the recording has neither force_N nor l_mtc_m: nothing to reconstruct from")
+        if self.sigma is not None and (np.any(self.sigma < 0) or np.any(self.sigma > 1)):
+            raise RecordingError("column 'sigma' (the true stimulation) must lie in [0, 1]")
+        if not isinstance(self.metadata, MappingProxyType):
+            object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
+
+    @classmethod
+    def from_columns(cls, columns: Mapping[str, object], source: str = "", metadata=None) -> Recording:
+        """A recording from named columns ``time_s`` and ``force_N`` and/or ``l_mtc_m``
+        (optional ``sigma``); other columns are ignored."""
+        if "time_s" not in columns:
+            raise RecordingError(f"the recording has no time_s column (columns: {', '.join(columns) or 'none'})")
+        return cls(
+            t=columns["time_s"],
+            force=columns.get("force_N"),
+            l_mtc=columns.get("l_mtc_m"),
+            sigma=columns.get("sigma"),
+            source=source,
+            metadata=metadata or {},
+        )
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Named columns in the CSV format."""
+        out = {"time_s": self.t}
+        for name, col in (("force", "force_N"), ("l_mtc", "l_mtc_m"), ("sigma", "sigma")):
+            if getattr(self, name) is not None:
+                out[col] = getattr(self, name)
+        return out
+
+    @property
+    def duration(self) -> float:
+        """t_N - t_0 [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def sample_interval(self) -> float:
+        """Largest sampling interval [s]."""
+        return float(np.max(np.diff(self.t)))
+
+    def output(self, name: str) -> np.ndarray:
+        """The column ``force_N`` or ``l_mtc_m``."""
+        value = {"force_N": self.force, "l_mtc_m": self.l_mtc}.get(name)
+        if value is None:
+            raise RecordingError(f"the recording has no {name} column, which this experiment needs")
+        return value
+
+
+# ------------------------------------------------------------------------------------------
+# forward models (engines)
+
+ForwardModel = Callable[[np.ndarray], np.ndarray]
+"""σ samples on the recording grid -> model output samples (F_MTC [N] or l_MTC [m]). The
+reference model is :class:`ReferenceForwardModel`; the MuJoCo rig plugs in with the same call."""
+
+
+def _experiment(protocol, t: np.ndarray, sigma: np.ndarray):
+    stim = Stimulation.samples(t, np.clip(sigma, 0.0, 1.0), hold="linear")
+    return dataclasses.replace(protocol, stimulation=stim, t_span=(float(t[0]), float(t[-1])))
+
+
+def _mode(protocol) -> int:
+    if isinstance(protocol, Isometric):
+        return ISOMETRIC
+    if isinstance(protocol, Concentric):
+        return CONCENTRIC
+    raise RecordingError(
+        f"experiment {type(protocol).__name__} is not supported: expected hillmj.Isometric (force recording) "
+        "or hillmj.Concentric (MTC length recording)"
+    )
+
+
+class ReferenceForwardModel:
+    """The reference model as a forward map σ -> output, for replay and as ASM's fine model.
+
+    σ is interpolated linearly between the samples (as in the adjoint discretisation) and the
+    experiment integrated by :func:`hillmj.simulate` (adaptive DOPRI5, located events) from
+    the passive equilibrium at the experiment's MTC length.
+
+    Args:
+        muscle: the muscle.
+        protocol: Isometric or Concentric experiment.
+        t: the recording grid [s].
+        rtol: integrator tolerance.
+    """
+
+    name = "reference"
+
+    def __init__(self, muscle: Muscle, protocol, t, *, rtol: float = 1e-8):
+        self.muscle = muscle
+        self.protocol = protocol
+        self.t = np.asarray(t, dtype=float)
+        self.rtol = rtol
+        self.mode = _mode(protocol)
+        self.n_calls = 0
+        # every method starts the experiment at rest, whatever σ(t_0) is (Algorithm 2: q(0) = q0,
+        # l_CE(0) from Eq 7.3 at σ = 0); simulate() alone would start from the equilibrium at σ(t_0)
+        eq = find_equilibrium(muscle, protocol.initial_length(muscle), 0.0)
+        self.initial_state = np.array([eq.q, eq.l_ce, eq.l_mtc, 0.0])
+
+    def simulate(self, sigma: np.ndarray) -> SimulationResult:
+        """The full trajectory for σ samples on the grid, from the passive equilibrium."""
+        self.n_calls += 1
+        return simulate(self.muscle, _experiment(self.protocol, self.t, np.asarray(sigma, float)), t_eval=self.t,
+                        rtol=self.rtol, initial_state=self.initial_state)  # fmt: skip
+
+    def __call__(self, sigma: np.ndarray) -> np.ndarray:
+        r = self.simulate(sigma)
+        return r.F_MTC if self.mode == ISOMETRIC else r.l_MTC
+
+
+def evaluate_stimulation(
+    forward: ForwardModel, t: np.ndarray, sigma: np.ndarray, target: np.ndarray, alpha: float, output_scale: float
+) -> tuple[np.ndarray, ObjectiveTerms]:
+    """Replay σ on ``forward`` and compute the objective terms on the grid."""
+    y = np.asarray(forward(sigma), dtype=float)
+    w = trapezoid_weights(t)
+    r = (y - target) / output_scale
+    track = 0.5 * float(np.sum(w * r * r))
+    reg = 0.5 * alpha * float(np.sum(w * sigma * sigma))
+    return y, ObjectiveTerms(
+        tracking=track, regularisation=reg, total=track + reg, alpha=alpha, output_scale=output_scale
+    )
+
+
+# ------------------------------------------------------------------------------------------
+# results
+
+
+@dataclass(frozen=True)
+class ObjectiveTerms:
+    """J = tracking + regularisation (Eq 7.18), trapezoidal on the recording grid.
+
+    Attributes:
+        tracking: ½∫((y - ȳ)/y_scale)² dt.
+        regularisation: α/2 ∫σ² dt.
+        total: their sum.
+        alpha: α.
+        output_scale: y_scale (1 N for forces, 1e-3 m for lengths).
+    """
+
+    tracking: float
+    regularisation: float
+    total: float
+    alpha: float
+    output_scale: float
+
+
+@dataclass(frozen=True, eq=False)
+class AchievableRange:
+    """The band of outputs σ ∈ [0, 1] can produce on the grid.
+
+    Isometric: lower = F_MTC for σ ≡ 0 (passive), upper = F_MTC for σ ≡ 1. Concentric: lower =
+    l_MTC for σ ≡ 1 (fastest lift), upper = l_MTC,0 (the mass stays on the table).
+
+    Attributes:
+        lower, upper: bounds on the grid.
+        tolerance: how far outside counts as out of reach (noise allowance).
+        fraction_outside: share of samples beyond the tolerance.
+        max_excess: largest distance beyond the band.
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    tolerance: float
+    fraction_outside: float
+    max_excess: float
+
+    @property
+    def reachable(self) -> bool:
+        return self.fraction_outside == 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class ReconstructionResult:
+    """A reconstructed stimulation, evaluated uniformly (see the module docstring).
+
+    Attributes:
+        method: "ocp", "direct", "asm", ... ; mode: "isometric" or "concentric".
+        t: grid [s]; sigma: reconstructed σ.
+        output_name: "force_N" or "l_mtc_m"; output: σ replayed on the engine; target: the
+            recorded output.
+        objective: :class:`ObjectiveTerms` of the replay.
+        output_rmse: RMS of output - target (N or m).
+        sigma_rmse: RMS of σ - true σ, when the recording has it.
+        iterations: outer iterations of the method; n_model_evaluations: forward sweeps.
+        wall_time_s: seconds spent in the method (without the uniform replay).
+        status: "converged", "max_iterations", "failed", ...; converged: status == converged.
+        message: why it stopped.
+        log: per-iteration records (method-specific dataclasses with ``objective``).
+        internal_objective: the objective the method itself minimised, on its own
+            discretisation.
+        engine: the replay engine's name.
+        achievable: the reachable output band and how much of the target lies outside.
+        noise_std: estimated noise of the target (MAD of second differences).
+        details: method-specific read-only extras (co-state, coarse σ̂*, grid, ...).
+        raw: the method's own result object.
+    """
+
+    method: str
+    mode: str
+    t: np.ndarray
+    sigma: np.ndarray
+    output_name: str
+    output: np.ndarray
+    target: np.ndarray
+    objective: ObjectiveTerms
+    output_rmse: float
+    sigma_rmse: float | None
+    iterations: int
+    n_model_evaluations: int
+    wall_time_s: float
+    status: str
+    message: str
+    log: tuple
+    internal_objective: float
+    engine: str
+    achievable: AchievableRange | None
+    noise_std: float
+    details: Mapping = field(default_factory=lambda: MappingProxyType({}))
+    raw: object = None
+
+    @property
+    def converged(self) -> bool:
+        return self.status == OptimizerStatus.CONVERGED.value
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """CSV columns: ``time_s, sigma, <output>, <output>_recorded``."""
+        return {
+            "time_s": self.t,
+            "sigma": self.sigma,
+            self.output_name: self.output,
+            f"{self.output_name}_recorded": self.target,
+        }
+
+    def summary(self) -> dict:
+        """A JSON-ready summary (objective terms, errors, work, status)."""
+        return {
+            "method": self.method,
+            "mode": self.mode,
+            "engine": self.engine,
+            "objective": dataclasses.asdict(self.objective),
+            "internal_objective": self.internal_objective,
+            "output": self.output_name,
+            "output_rmse": self.output_rmse,
+            "sigma_rmse": self.sigma_rmse,
+            "noise_std_estimate": self.noise_std,
+            "iterations": self.iterations,
+            "n_model_evaluations": self.n_model_evaluations,
+            "wall_time_s": self.wall_time_s,
+            "status": self.status,
+            "message": self.message,
+            "target_within_reach": None if self.achievable is None else self.achievable.reachable,
+            "target_fraction_out_of_reach": None if self.achievable is None else self.achievable.fraction_outside,
+        }
+
+
+# ------------------------------------------------------------------------------------------
+# input checks shared by the methods
+
+
+def estimate_noise_std(y: np.ndarray) -> float:
+    """Noise standard deviation from the median absolute second difference.
+
+    For white noise of std s, Δ²y has std s√6; the median absolute value of a normal
+    variable is 0.6745 of its std. Smooth signal content contributes O(h²) and is ignored.
+    """
+    y = np.asarray(y, dtype=float)
+    if y.shape[0] < 3:
+        return 0.0
+    d2 = y[2:] - 2.0 * y[1:-1] + y[:-2]
+    return float(np.median(np.abs(d2)) / (0.6745 * math.sqrt(6.0)))
+
+
+def settling_time(muscle: Muscle, protocol, *, fraction: float = 0.95, horizon: float = 3.0) -> float:
+    """Time [s] the model needs after a full stimulation step from rest until its isometric
+    force at the experiment's initial MTC length has risen by ``fraction`` of the full rise
+    (0.25-0.46 s for the piglet soleus at 0.85-1.10 l_ref).
+
+    A recording shorter than this cannot show the response to σ, so σ is not identifiable.
+    """
+    t_on = 0.05  # after t0, so that the start is the passive equilibrium
+    l_mtc = protocol.initial_length(muscle)
+    r = simulate(muscle, Isometric(l_mtc=l_mtc, stimulation=Stimulation.step(t_on), t_span=(0.0, horizon)), dt=1e-3)
+    rise = r.F_MTC - r.F_MTC[0]
+    final = rise[-1]
+    if final <= 0.0:
+        return 0.0
+    return float(r.t[int(np.argmax(rise >= fraction * final))] - t_on)
+
+
+def achievable_range(muscle: Muscle, protocol, t: np.ndarray, target: np.ndarray, noise_std: float) -> AchievableRange:
+    """The output band σ ∈ [0, 1] can produce, and how far the target leaves it."""
+    system = MuscleSystem(muscle, protocol, t)
+    y0 = system.simulate(np.zeros(t.shape[0]))[1][:, 0]
+    y1 = system.simulate(np.ones(t.shape[0]))[1][:, 0]
+    lower, upper = np.minimum(y0, y1), np.maximum(y0, y1)
+    span = float(np.max(upper) - np.min(lower))
+    tol = max(4.0 * noise_std, 0.02 * span)
+    excess = np.maximum(target - upper, lower - target)
+    outside = excess > tol
+    return AchievableRange(
+        lower=lower,
+        upper=upper,
+        tolerance=tol,
+        fraction_outside=float(np.mean(outside)),
+        max_excess=float(max(np.max(excess), 0.0)),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Prepared:
+    """Validated inputs of a reconstruction."""
+
+    muscle: Muscle
+    protocol: object
+    mode: int
+    t: np.ndarray
+    target: np.ndarray
+    output_name: str
+    output_scale: float
+    alpha: float
+    noise_std: float
+    achievable: AchievableRange
+    engine: ForwardModel
+
+
+def prepare(
+    muscle: Muscle,
+    protocol,
+    recording: Recording,
+    *,
+    alpha: float,
+    output_scale: float | None = None,
+    engine: ForwardModel | None = None,
+    check_reach: bool = True,
+) -> Prepared:
+    """Validate a reconstruction's inputs; raise the named errors, warn if out of reach."""
+    from .errors import InvalidRegularisationError
+
+    if not isinstance(recording, Recording):
+        raise RecordingError(f"recording must be a hillmj.control.Recording, got {type(recording).__name__}")
+    mode = _mode(protocol)
+    if not (isinstance(alpha, (int, float, np.floating)) and math.isfinite(alpha) and alpha > 0):
+        raise InvalidRegularisationError(
+            f"alpha = {alpha!r} is invalid: expected a regularisation weight α > 0 (Eq 7.18); "
+            "without it the reconstruction is unbounded"
+        )
+    output_name = "force_N" if mode == ISOMETRIC else "l_mtc_m"
+    target = recording.output(output_name)
+    t = recording.t
+    if recording.sample_interval > MAX_SAMPLE_INTERVAL * (1 + 1e-9):
+        raise RecordingError(
+            f"sampling too coarse: the largest interval is {recording.sample_interval * 1e3:.3g} ms; the "
+            f"reconstruction needs at most {MAX_SAMPLE_INTERVAL * 1e3:g} ms (>= {1 / MAX_SAMPLE_INTERVAL:g} Hz)"
+        )
+    t_settle = settling_time(muscle, protocol)
+    if recording.duration < t_settle:
+        raise RecordingTooShortError(
+            f"the recording lasts {recording.duration:.4g} s, shorter than the model's settling time "
+            f"{t_settle:.4g} s (95 % of the isometric force rise after a full stimulation step at this length)"
+        )
+    scale = default_output_scale(mode) if output_scale is None else float(output_scale)
+    if not (math.isfinite(scale) and scale > 0):
+        raise ValueError(f"output_scale = {output_scale!r} is invalid: expected a positive scale")
+    noise = estimate_noise_std(target)
+    reach = achievable_range(muscle, protocol, t, target, noise)
+    if check_reach and reach.fraction_outside > 0.0:
+        unit = "N" if mode == ISOMETRIC else "m"
+        warnings.warn(
+            f"{100 * reach.fraction_outside:.1f} % of the recorded {OUTPUT_COLUMNS[output_name]} lies outside what "
+            f"any σ in [0, 1] can produce (by up to {reach.max_excess:.4g} {unit}; achievable band "
+            f"{float(np.min(reach.lower)):.4g}..{float(np.max(reach.upper)):.4g} {unit}); the reconstruction follows "
+            "the achievable bound there",
+            TargetOutOfReachWarning,
+            stacklevel=3,
+        )
+    fwd = engine if engine is not None else ReferenceForwardModel(muscle, protocol, t)
+    return Prepared(muscle, protocol, mode, t, target, output_name, scale, float(alpha), noise, reach, fwd)
+
+
+def finish(
+    prep: Prepared,
+    recording: Recording,
+    *,
+    method: str,
+    sigma: np.ndarray,
+    iterations: int,
+    n_model_evaluations: int,
+    wall_time_s: float,
+    status: str,
+    message: str,
+    log: tuple,
+    internal_objective: float,
+    details: Mapping | None = None,
+    raw: object = None,
+) -> ReconstructionResult:
+    """Replay σ on the engine and assemble the uniform result."""
+    sigma = np.clip(np.asarray(sigma, dtype=float).ravel(), 0.0, 1.0)
+    y, terms = evaluate_stimulation(prep.engine, prep.t, sigma, prep.target, prep.alpha, prep.output_scale)
+    sig_rmse = None if recording.sigma is None else float(np.sqrt(np.mean((sigma - recording.sigma) ** 2)))
+    return ReconstructionResult(
+        method=method,
+        mode="isometric" if prep.mode == ISOMETRIC else "concentric",
+        t=prep.t,
+        sigma=sigma,
+        output_name=prep.output_name,
+        output=y,
+        target=prep.target,
+        objective=terms,
+        output_rmse=float(np.sqrt(np.mean((y - prep.target) ** 2))),
+        sigma_rmse=sig_rmse,
+        iterations=int(iterations),
+        n_model_evaluations=int(n_model_evaluations),
+        wall_time_s=float(wall_time_s),
+        status=status,
+        message=message,
+        log=tuple(log),
+        internal_objective=float(internal_objective),
+        engine=getattr(prep.engine, "name", type(prep.engine).__name__),
+        achievable=prep.achievable,
+        noise_std=prep.noise_std,
+        details=MappingProxyType(dict(details or {})),
+        raw=raw,
+    )
+
+
+# ------------------------------------------------------------------------------------------
+# the indirect method
+
+
+def reconstruct_ocp(
+    muscle: Muscle,
+    protocol,
+    recording: Recording,
+    *,
+    alpha: float = 0.1,
+    sigma0: float | np.ndarray = 0.5,
+    method: str = "gauss_newton",
+    max_iterations: int = 200,
+    gtol: float = 1e-4,
+    ftol: float = 1e-6,
+    output_scale: float | None = None,
+    engine: ForwardModel | None = None,
+) -> ReconstructionResult:
+    """σ*(t) by the indirect (adjoint) method: Eqs 7.18-7.23 discretised consistently.
+
+    The state and co-state systems are the RK4 discretisation on the recording grid and its
+    exact discrete adjoint (:mod:`hillmj.control.muscle_ocp`); σ is optimised by projected
+    Gauss-Newton (default), L-BFGS-B or the thesis' projected gradient update
+    (:func:`hillmj.control.ocp.solve_tracking`).
+
+    Args:
+        muscle: the muscle (activation Zajac or Hatze).
+        protocol: ``Isometric(l_mtc=...)`` for a force recording, ``Concentric(mass=...,
+            l_mtc=...)`` for an MTC length recording.
+        recording: the :class:`Recording`.
+        alpha: α of Eq 7.18 (thesis Ch 7: 0.1).
+        sigma0: initial guess (thesis: 0.5).
+        method: ``"gauss_newton"``, ``"lbfgsb"`` or ``"projected_gradient"``.
+        max_iterations, gtol, ftol: stopping criteria (see :func:`solve_tracking`).
+        output_scale: y_scale of the tracking term (default 1 N, or 1 mm for lengths).
+        engine: forward model for the uniform replay (default: the reference model).
+
+    Returns:
+        A :class:`ReconstructionResult`; ``details`` holds the co-state λ (thesis sign) and
+        ``raw`` the :class:`~hillmj.control.ocp.TrackingSolution`.
+
+    Raises:
+        RecordingError, RecordingTooShortError, InvalidRegularisationError: bad input.
+    """
+    prep = prepare(muscle, protocol, recording, alpha=alpha, output_scale=output_scale, engine=engine)
+    wall0 = time.perf_counter()
+    system = MuscleSystem(muscle, protocol, prep.t)
+    problem = TrackingProblem(
+        system, prep.target, alpha=prep.alpha, lower=0.0, upper=1.0, output_weights=[1.0 / prep.output_scale**2]
+    )
+    sol = solve_tracking(problem, sigma0, method=method, max_iterations=max_iterations, gtol=gtol, ftol=ftol)
+    wall = time.perf_counter() - wall0
+    return finish(
+        prep,
+        recording,
+        method="ocp",
+        sigma=sol.controls[:, 0],
+        iterations=sol.iterations,
+        n_model_evaluations=sol.n_evaluations,
+        wall_time_s=wall,
+        status=sol.status.value,
+        message=sol.message,
+        log=sol.log,
+        internal_objective=sol.objective,
+        details={
+            "optimizer": method,
+            "discretisation": f"RK4 on the recording grid ({prep.t.shape[0] - 1} steps), σ linear between samples",
+            "costate": sol.costate,
+            "state_names": system.state_names,
+            "states": sol.states,
+            "projected_gradient_norm": sol.projected_gradient_norm,
+        },
+        raw=sol,
+    )
+
+
+# ------------------------------------------------------------------------------------------
+# synthetic recordings (MODEL.md §5, twin experiment)
+
+
+def synthetic_recording(
+    muscle: Muscle,
+    protocol,
+    *,
+    rate_hz: float = 500.0,
+    noise_std: float | None = None,
+    seed: int = 0,
+) -> Recording:
+    """A recording generated by the reference model with known stimulation (twin experiment).
+
+    Args:
+        muscle: the muscle generating the data.
+        protocol: the experiment with its true stimulation (defaults: Eq 7.17's pulse for
+            ``Isometric``, a step at ``t_stim`` for ``Concentric``); its ``t_span`` is the window.
+        rate_hz: sampling rate (thesis data: 500 Hz).
+        noise_std: Gaussian noise added to the output (default 0.05 N for forces, 0 for lengths).
+        seed: random seed of the noise.
+    """
+    mode = _mode(protocol)
+    t0, t1 = map(float, protocol.t_span)
+    n = int(math.floor((t1 - t0) * rate_hz + 1e-9)) + 1
+    t = t0 + np.arange(n) / rate_hz
+    res = simulate(muscle, protocol, t_eval=t)
+    y = res.F_MTC if mode == ISOMETRIC else res.l_MTC
+    if noise_std is None:
+        noise_std = 0.05 if mode == ISOMETRIC else 0.0
+    rng = np.random.default_rng(seed)
+    noisy = y + noise_std * rng.standard_normal(n) if noise_std > 0 else y.copy()
+    kw = {"force": noisy} if mode == ISOMETRIC else {"l_mtc": noisy}
+    return Recording(
+        t=t,
+        sigma=res.sigma,
+        source=f"synthetic: {muscle.name}/{muscle.variant}, {protocol.mode}, {rate_hz:g} Hz, noise {noise_std:g}",
+        metadata={
+            "noise_std": float(noise_std),
+            "seed": int(seed),
+            "rate_hz": float(rate_hz),
+            "preset": muscle.name,
+            "activation": muscle.variant,
+            "mode": protocol.mode,
+            "l_mtc_m": float(protocol.initial_length(muscle)),
+            "stimulation": repr(protocol.get_stimulation()),
+            **({"mass_kg": float(protocol.mass)} if mode == CONCENTRIC else {}),
+        },
+        **kw,
+    )
+
+
+def _reconstructors() -> dict[str, Callable[..., ReconstructionResult]]:
+    from .asm import reconstruct_asm
+    from .direct import reconstruct_direct
+
+    return {"ocp": reconstruct_ocp, "direct": reconstruct_direct, "asm": reconstruct_asm}
+
+
+class _Registry(Mapping):
+    """Lazy mapping so that importing this module does not import CasADi."""
+
+    def __getitem__(self, key):
+        return _reconstructors()[key]
+
+    def __iter__(self):
+        return iter(("ocp", "direct", "asm"))
+
+    def __len__(self):
+        return 3
+
+
+RECONSTRUCTORS: Mapping[str, Callable[..., ReconstructionResult]] = _Registry()
+"""Method name -> ``f(muscle, protocol, recording, *, alpha=..., engine=..., ...) -> ReconstructionResult``."""

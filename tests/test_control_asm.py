@@ -1,0 +1,124 @@
+"""Aggressive space mapping (Ch 9, Algorithm 3 with the corrections of MODEL.md §4N)."""
+
+import numpy as np
+import pytest
+
+import hillmj
+from hillmj.control import (
+    ConcentricCoarseModel,
+    IsometricCoarseModel,
+    aggressive_space_mapping,
+    linear_system_example,
+    reconstruct_asm,
+    synthetic_recording,
+)
+
+
+def test_sherman_morrison_inverse_equals_the_inverse_of_the_broyden_matrix():
+    # run Broyden with an explicit B next to ASM's inverse and compare after each step
+    rng = np.random.default_rng(0)
+    n = 6
+    A = rng.uniform(-50, 50, (n, n))
+    y = rng.uniform(-5, 5, n)
+    d = np.diag(A).copy()
+    xs = y / d
+    x, B, f = xs.copy(), np.eye(n), A @ xs / d - xs
+    xs_iter = []
+    for _ in range(8):
+        h = -np.linalg.solve(B, f)
+        x_new = x + h
+        f_new = A @ x_new / d - xs
+        B = B + np.outer(f_new - f - B @ h, h) / (h @ h)
+        x, f = x_new, f_new
+        xs_iter.append(x.copy())
+    sol = aggressive_space_mapping(lambda v: A @ v, lambda v: v / d, y, tol=1e-300, max_iterations=8)
+    np.testing.assert_allclose(sol.x, xs_iter[-1], rtol=1e-8)
+
+
+@pytest.mark.parametrize("n, median, lo, hi", [(10, 17, 12, 24), (100, 198, 180, 215)])
+def test_random_linear_system_iteration_counts(n, median, lo, hi):
+    counts, errors = [], []
+    for seed in range(20 if n == 10 else 8):
+        sol, exact = linear_system_example(n, seed)
+        assert sol.converged
+        counts.append(sol.iterations)
+        errors.append(np.abs(sol.x - exact).max())
+    # MODEL.md §4N: median 17 (14-20) for n = 10, about 198 (187-205, near the 2n bound) for n = 100
+    assert lo <= np.median(counts) <= hi
+    assert max(counts) <= 2 * n + 2
+    assert max(errors) < 0.02
+
+
+def test_algorithm_3_as_printed_does_not_converge():
+    # the thesis' x_{k+1} = x_k + h/‖h‖ with h = +B⁻¹(P(x_k) - x̂*)
+    results = [linear_system_example(10, seed, max_iterations=2000, variant="thesis")[0] for seed in range(5)]
+    assert not any(r.converged for r in results)
+
+
+def test_linear_iterates_residual_reported_in_log():
+    sol, _ = linear_system_example(10, 0)
+    assert sol.log[0].iteration == 0 and sol.log[-1].residual_norm <= 1e-2
+    assert len(sol.log) == sol.iterations + 1 == sol.n_fine_evaluations
+
+
+def test_isometric_coarse_model_inverts_itself():
+    m = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    t = np.arange(801) * 0.002
+    sig = np.clip(np.sin(3 * t) + 0.3, 0, 1)
+    for kind in ("linear", "static"):
+        c = IsometricCoarseModel.for_muscle(m, m.l_mtc_ref, t, kind=kind)
+        assert c.f_act > c.f_pas > 0
+        ok = t < t[-1] - 0.03  # the shift leaves the last δ of the window undetermined
+        np.testing.assert_allclose(c.extract(c(sig))[ok], sig[ok], atol=1e-9)
+    # F_act is the σ = 1 equilibrium force at the length, not the parameter F_max
+    assert c.f_act == pytest.approx(hillmj.find_equilibrium(m, m.l_mtc_ref, 1.0).f_mtc)
+    assert c.f_act < m.ce.f_max
+
+
+def test_concentric_coarse_model_inverse_has_the_weight_term():
+    m = hillmj.load_muscle("piglet_soleus")
+    proto = hillmj.Concentric(mass=0.1, l_mtc_rel=0.97, t_stim=0.034, t_span=(0.0, 0.5))
+    t = np.arange(251) * 0.002
+    c = ConcentricCoarseModel.for_muscle(m, proto, t)
+    sig = np.full(t.size, 0.6)
+    np.testing.assert_allclose(c.extract(c(sig))[1:], sig[1:], atol=1e-12)  # t = t0 is undetermined
+    # with the mass held still (l = l0) the coarse σ̂ is mg/F_max, the corrected term
+    np.testing.assert_allclose(c.extract(np.full(t.size, c.l0)), 0.1 * 9.81 / 30.0)
+
+
+def test_asm_isometric_zajac_recovers_the_stimulation():
+    m = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    proto = hillmj.Isometric(l_mtc_rel=1.0)
+    rec = synthetic_recording(m, proto, noise_std=0.05, seed=1)
+    res = reconstruct_asm(m, proto, rec)
+    assert res.method == "asm" and res.iterations <= 30
+    assert res.output_rmse < 2 * 0.05
+    assert res.sigma_rmse < 0.06
+    coarse_only = res.details["sigma_coarse_optimum"]
+    first = res.log[0].fine_cost
+    assert res.raw.fine_cost < 0.1 * first  # ASM improves a lot on the coarse optimum
+    assert coarse_only.shape == rec.t.shape
+
+
+def test_asm_concentric_lift_fits_the_length():
+    m = hillmj.load_muscle("piglet_soleus")
+    proto = hillmj.Concentric(mass=0.1, l_mtc_rel=0.97, t_stim=0.034, t_span=(0.0, 0.5))
+    rec = synthetic_recording(m, proto)
+    res = reconstruct_asm(m, proto, rec)
+    assert res.mode == "concentric"
+    assert res.output_rmse < 1e-3  # m, against a lift of ~9 mm
+    assert res.log[res.details["returned_iterate"]].fine_cost < 0.5 * res.log[0].fine_cost
+
+
+def test_asm_accepts_a_pluggable_fine_model():
+    m = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    proto = hillmj.Isometric(l_mtc_rel=1.0)
+    rec = synthetic_recording(m, proto, noise_std=0.0)
+    calls = []
+
+    def fine(sigma):
+        calls.append(1)
+        return hillmj.control.ReferenceForwardModel(m, proto, rec.t)(sigma)
+
+    res = reconstruct_asm(m, proto, rec, fine=fine, max_iterations=4)
+    assert len(calls) == res.n_model_evaluations == 5
