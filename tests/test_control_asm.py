@@ -104,10 +104,15 @@ def test_asm_concentric_lift_fits_the_length():
     m = hillmj.load_muscle("piglet_soleus")
     proto = hillmj.Concentric(mass=0.1, l_mtc_rel=0.97, t_stim=0.034, t_span=(0.0, 0.5))
     rec = synthetic_recording(m, proto)
-    res = reconstruct_asm(m, proto, rec)
-    assert res.mode == "concentric"
-    assert res.output_rmse < 1e-3  # m, against a lift of ~9 mm
-    assert res.log[res.details["returned_iterate"]].fine_cost < 0.5 * res.log[0].fine_cost
+    res = reconstruct_asm(m, proto, rec)  # with the 20 ms EMD shift in the coarse model
+    assert res.mode == "concentric" and res.converged
+    assert res.output_rmse < 5e-5  # m, against a lift of ~9 mm
+    assert res.sigma_rmse < 0.1
+    # the thesis' coarse model (no delay) cannot advance the lift-off: ASM stalls with the
+    # lift-off late, at an L2 misfit close to the thesis' 4.2e-4
+    thesis = reconstruct_asm(m, proto, rec, concentric_delay=0.0)
+    assert 2e-4 < thesis.details["fine_l2_misfit"] < 1e-3
+    assert thesis.output_rmse > 10 * res.output_rmse
 
 
 def test_asm_accepts_a_pluggable_fine_model():

@@ -25,7 +25,9 @@ Muscle cases (Ch 9.2), σ on the recording grid as the control:
 * concentric lift of a mass m from l_MTC,0 (thesis: 100 g, 0.97 l_ref): the linear Hill
   coarse model C(σ̂)(t) = l_MTC,0 + t b_rel,0 l_CE,opt (1 - (σ̂ + a_rel,0)/(mg/F_max + a_rel,0)),
   inverted pointwise with the corrected σ̂ = mg/F_max + (F_max a_rel,0 + mg)(l_MTC,0 - l)/(t F_max
-  b_rel,0 l_CE,opt) (the thesis' L2868 lacks the +mg/F_max term, MODEL.md §5).
+  b_rel,0 l_CE,opt) (the thesis' L2868 lacks the +mg/F_max term, MODEL.md §5); by default with the
+  isometric EMD shift as well, without which ASM cannot advance the lift-off (see
+  :class:`ConcentricCoarseModel`).
 """
 
 from __future__ import annotations
@@ -340,11 +342,17 @@ class IsometricCoarseModel:
 class ConcentricCoarseModel:
     """The linear Hill coarse model of Ch 9.2.2 for lifting a mass from l_MTC,0.
 
-    C(σ̂)(t) = l0 + (t - t0) b_rel,0 l_CE,opt (1 - (σ̂ + a_rel,0)/(mg/F_max + a_rel,0)).
+    C(σ̂)(t) = l0 + (t - t0) b_rel,0 l_CE,opt (1 - (σ̂(t - δ) + a_rel,0)/(mg/F_max + a_rel,0)).
+
+    The thesis' model has no delay (δ = 0). Before lift-off l = l0 whatever σ was, so its
+    extraction is blind to the stimulation that produces the lift-off, and ASM (with B_0 = I,
+    "σ acts at once") cannot move the onset earlier: it stalls with the lift-off late (L2 misfit
+    ≈ 4.5e-4 on the synthetic 100 g lift, close to the thesis' 4.2e-4). The isometric EMD shift
+    δ = 20 ms (a hillmj option, the default of :func:`reconstruct_asm`) fixes this.
 
     Attributes:
         t: grid [s]; l0: l_MTC,0 [m]; mass [kg]; g [m/s²]; f_max [N]; a_rel0 [-];
-        b_rel0 [1/s]; l_ce_opt [m].
+        b_rel0 [1/s]; l_ce_opt [m]; delay: δ [s].
     """
 
     t: np.ndarray
@@ -355,12 +363,13 @@ class ConcentricCoarseModel:
     a_rel0: float
     b_rel0: float
     l_ce_opt: float
+    delay: float = 0.0
 
     @classmethod
-    def for_muscle(cls, muscle: Muscle, protocol, t: np.ndarray):
+    def for_muscle(cls, muscle: Muscle, protocol, t: np.ndarray, delay: float = 0.0):
         ce = muscle.ce
         return cls(np.asarray(t, dtype=float), float(protocol.initial_length(muscle)), float(protocol.mass),
-                   float(protocol.g), ce.f_max, ce.a_rel0, ce.b_rel0, ce.l_ce_opt)  # fmt: skip
+                   float(protocol.g), ce.f_max, ce.a_rel0, ce.b_rel0, ce.l_ce_opt, float(delay))  # fmt: skip
 
     @property
     def sigma_static(self) -> float:
@@ -370,20 +379,20 @@ class ConcentricCoarseModel:
     def __call__(self, sigma_hat: np.ndarray) -> np.ndarray:
         tau = self.t - self.t[0]
         w = self.sigma_static
-        return self.l0 + tau * self.b_rel0 * self.l_ce_opt * (
-            1.0 - (np.asarray(sigma_hat) + self.a_rel0) / (w + self.a_rel0)
-        )
+        s = np.interp(self.t - self.delay, self.t, np.asarray(sigma_hat, dtype=float))
+        return self.l0 + tau * self.b_rel0 * self.l_ce_opt * (1.0 - (s + self.a_rel0) / (w + self.a_rel0))
 
     def extract(self, l_mtc: np.ndarray) -> np.ndarray:
         """σ̂ = mg/F_max + (F_max a_rel,0 + mg)(l0 - l)/(t F_max b_rel,0 l_CE,opt), pointwise
-        (corrected, MODEL.md §5); at t = t0, where l = l0, the limit mg/F_max."""
+        (corrected, MODEL.md §5) and shifted by δ; at t = t0, where l = l0, the limit mg/F_max."""
         tau = self.t - self.t[0]
         mg = self.mass * self.g
         with np.errstate(divide="ignore", invalid="ignore"):
             s = self.sigma_static + (self.f_max * self.a_rel0 + mg) * (self.l0 - np.asarray(l_mtc, dtype=float)) / (
                 tau * self.f_max * self.b_rel0 * self.l_ce_opt
             )
-        return np.where(tau > 0.0, s, self.sigma_static)
+        s = np.where(tau > 0.0, s, self.sigma_static)
+        return np.interp(self.t + self.delay, self.t, s) if self.delay else s
 
 
 # ------------------------------------------------------------------------------------------
@@ -399,6 +408,7 @@ def reconstruct_asm(
     tol: float | None = None,
     max_iterations: int = 30,
     delay: float = EMD_DELAY,
+    concentric_delay: float = EMD_DELAY,
     coarse: str = "linear",
     keep: str = "best",
     fine: ForwardModel | None = None,
@@ -416,6 +426,8 @@ def reconstruct_asm(
             mapped into σ̂ units, at least 1e-3.
         max_iterations: step budget (thesis: 10 for isometric, 8 for concentric).
         delay: the EMD δ of the isometric coarse model [s].
+        concentric_delay: δ of the concentric coarse model [s]; 0 is the thesis' model (see
+            :class:`ConcentricCoarseModel`).
         coarse: isometric coarse model, ``"linear"`` (thesis) or ``"static"`` (the model's
             static σ -> force curve, see :class:`IsometricCoarseModel`).
         keep: ``"best"`` (default: the iterate with the least fine misfit) or ``"last"``.
@@ -434,11 +446,13 @@ def reconstruct_asm(
             "linear scaling F_pas + σ̂(F_act - F_pas)" if coarse == "linear" else "static equilibrium curve F_eq(σ̂)"
         ) + f", EMD delay {delay * 1e3:g} ms"
     else:
-        model = ConcentricCoarseModel.for_muscle(muscle, protocol, t)
+        model = ConcentricCoarseModel.for_muscle(muscle, protocol, t, concentric_delay)
         tau = np.maximum(t - t[0], t[1] - t[0])
         gain = (model.f_max * model.a_rel0 + model.mass * model.g) / (model.f_max * model.b_rel0 * model.l_ce_opt)
         noise_sigma = prep.noise_std * gain * float(np.sqrt(np.mean(1.0 / tau**2)))
-        coarse_name = "linear Hill model with rigid tendon (Ch 9.2.2), corrected inverse"
+        coarse_name = (
+            f"linear Hill model with rigid tendon (Ch 9.2.2), corrected inverse, delay {concentric_delay * 1e3:g} ms"
+        )
     w = trapezoid_weights(t)
     duration = float(t[-1] - t[0])
 

@@ -224,8 +224,13 @@ def solve_direct(
             "ipopt.tol": tol,
             "ipopt.max_iter": int(max_iterations),
             "ipopt.linear_solver": "mumps",
-            "ipopt.mu_strategy": "adaptive",
             "ipopt.hessian_approximation": hessian,
+            # measured on the ten lengths × two activations: with the default L-BFGS memory (6)
+            # and the adaptive barrier, IPOPT stalled at 0.88 l_ref (Hatze) for 3000 iterations;
+            # memory 20 and a monotone barrier from μ = 1e-2 converged everywhere
+            "ipopt.limited_memory_max_history": 20,
+            "ipopt.mu_strategy": "monotone",
+            "ipopt.mu_init": 1e-2,
         },
     )
     # bounds: x_0 fixed at the passive equilibrium, σ in [0, 1], states in their physical ranges

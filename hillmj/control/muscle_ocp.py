@@ -12,7 +12,7 @@ The state is x = (a, l_CE, l_MTC, v_MTC); while the mass rests on the table (l_M
 and F_MTC <= m g the MTC is clamped, otherwise d²l_MTC/dt² = g - F_MTC/m (the core's INERTIAL
 phase), and a step that ends below the table (l_MTC > l_MTC,0) is projected back onto it
 (inelastic landing). The phase is chosen per step at its start node: at lift-off F_MTC = m g,
-so the switch is continuous. The objective uses (l_MTC - l̄_MTC)/ℓ_scale with ℓ_scale = 1 mm by
+so the switch is continuous. The objective uses (l_MTC - l̄_MTC)/ℓ_scale with ℓ_scale = 0.1 mm by
 default, so that α keeps the meaning it has for forces in N.
 
 The co-state system of Eqs 7.22/7.23 is not coded by hand: the discrete adjoint of the RK4
@@ -36,7 +36,7 @@ from .ocp import adjoint_sweep, rk4_combine, rk4_condense, rk4_stage_control, rk
 __all__ = ["MuscleSystem", "ISOMETRIC", "CONCENTRIC", "DEFAULT_LENGTH_SCALE", "default_output_scale", "muscle_sweep"]
 
 ISOMETRIC, CONCENTRIC = 0, 1
-DEFAULT_LENGTH_SCALE = 1e-3
+DEFAULT_LENGTH_SCALE = 1e-4
 """ℓ_scale [m] of the concentric tracking term ½∫((l_MTC - l̄_MTC)/ℓ_scale)² dt."""
 
 _COLS_ISO = np.array([D.W_A, D.W_L_CE], dtype=np.int64)
@@ -268,5 +268,5 @@ class MuscleSystem:
 
 
 def default_output_scale(mode: int) -> float:
-    """Scale of the tracked output: 1 N for forces, ℓ_scale = 1 mm for lengths."""
+    """Scale of the tracked output: 1 N for forces, ℓ_scale = 0.1 mm for lengths."""
     return 1.0 if mode == ISOMETRIC else DEFAULT_LENGTH_SCALE

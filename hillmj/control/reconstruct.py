@@ -13,7 +13,8 @@ with σ interpolated linearly between samples) and the objective of Eq 7.18,
     J = ½∫((y - ȳ)/y_scale)² dt + α/2∫σ² dt   (trapezoidal rule on the recording grid),
 
 is computed from that replay, so that the methods' numbers are comparable whatever each one
-optimises internally. y_scale is 1 N for forces and 1 mm for lengths.
+optimises internally. y_scale is 1 N for forces and 0.1 mm for lengths (a length transducer's
+resolution; with 1 mm, α = 0.1 leaves length errors of 0.1 mm).
 
 The entry points with one signature are :func:`reconstruct_ocp` (here),
 :func:`hillmj.control.direct.reconstruct_direct` and :func:`hillmj.control.asm.reconstruct_asm`;
@@ -261,7 +262,7 @@ class ObjectiveTerms:
         regularisation: α/2 ∫σ² dt.
         total: their sum.
         alpha: α.
-        output_scale: y_scale (1 N for forces, 1e-3 m for lengths).
+        output_scale: y_scale (1 N for forces, 1e-4 m for lengths).
     """
 
     tracking: float
@@ -584,7 +585,7 @@ def reconstruct_ocp(
         sigma0: initial guess (thesis: 0.5).
         method: ``"gauss_newton"``, ``"lbfgsb"`` or ``"projected_gradient"``.
         max_iterations, gtol, ftol: stopping criteria (see :func:`solve_tracking`).
-        output_scale: y_scale of the tracking term (default 1 N, or 1 mm for lengths).
+        output_scale: y_scale of the tracking term (default 1 N, or 0.1 mm for lengths).
         engine: forward model for the uniform replay (default: the reference model).
 
     Returns:

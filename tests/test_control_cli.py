@@ -1,0 +1,127 @@
+"""``hillmj ocp`` and ``hillmj asm``: outputs, refusal to overwrite, one-line named errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+import hillmj
+from hillmj.cli import main
+from hillmj.control import synthetic_recording
+from hillmj.io import read_csv_columns, write_csv
+
+
+def _run(argv, capsys):
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    return code, capsys.readouterr()
+
+
+@pytest.fixture()
+def recording_csv(tmp_path):
+    m = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    rec = synthetic_recording(m, hillmj.Isometric(l_mtc_rel=1.0), noise_std=0.05, seed=4)
+    path = tmp_path / "rec.csv"
+    write_csv(path, rec.columns())
+    return path
+
+
+def test_ocp_reads_a_recording_and_writes_results(tmp_path, capsys, recording_csv):
+    out = tmp_path / "ocp"
+    code, cap = _run(["ocp", str(recording_csv), "--activation", "zajac", "--out", str(out)], capsys)
+    assert code == 0, cap.err
+    cols = read_csv_columns(out / "ocp.csv")
+    assert list(cols) == ["time_s", "sigma", "force_N", "force_N_recorded"]
+    assert np.all((cols["sigma"] >= 0) & (cols["sigma"] <= 1))
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["methods"]["ocp"]["status"] == "converged"
+    assert summary["methods"]["ocp"]["sigma_rmse"] < 0.1  # the CSV's sigma column is the truth
+    assert summary["logs"]["ocp"][0]["iteration"] == 0
+    assert (out / "reconstruction.png").stat().st_size > 20_000
+    assert "| ocp |" in (out / "report.md").read_text()
+    before = (out / "ocp.csv").read_bytes()
+    code, cap = _run(["ocp", str(recording_csv), "--activation", "zajac", "--out", str(out)], capsys)
+    assert code == 2 and "already contains" in cap.err and cap.err.count("\n") == 1
+    assert (out / "ocp.csv").read_bytes() == before
+
+
+def test_asm_synthetic_concentric_and_linear_example(tmp_path, capsys):
+    out = tmp_path / "asm"
+    code, cap = _run(["asm", "--synthetic", "--mode", "concentric", "--out", str(out)], capsys)
+    assert code == 0, cap.err
+    cols = read_csv_columns(out / "asm.csv")
+    assert "l_mtc_m" in cols and cols["time_s"][-1] == pytest.approx(0.5)
+    lin = tmp_path / "lin"
+    code, cap = _run(["asm", "--linear-example", "--seeds", "3", "--out", str(lin)], capsys)
+    assert code == 0 and "| 10 | 3 |" in (lin / "linear_system.md").read_text()
+
+
+def test_ocp_examples_writes_the_chapter_6_and_8_tables(tmp_path, capsys):
+    out = tmp_path / "ex"
+    code, cap = _run(["ocp", "--examples", "--out", str(out)], capsys)
+    assert code == 0, cap.err
+    text = (out / "examples.md").read_text()
+    assert "0.112291" in text and "0.0663856" in text and "0.159872" in text  # MODEL.md §4M
+    assert {"example_6_2_2.png", "example_6_2_3.png", "dengue.png"} <= {p.name for p in out.iterdir()}
+
+
+def _bad_csv(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    "content, match",
+    [
+        ("time_s,force_N\n0,1\n0.002,1\n0.001,1\n", "strictly increasing"),
+        ("time_s,force_N\n0,1\n0.002,abc\n0.004,1\n", "'abc' is not a number"),
+        ("time_s,force_N\n0,1\n0.002\n0.004,1\n", "row 3 has 1 fields"),
+        ("t,force_N\n0,1\n0.002,1\n0.004,1\n", "no time_s column"),
+        ("time_s,sigma\n0,1\n0.002,1\n0.004,1\n", "neither force_N nor l_mtc_m"),
+        ("time_s,force_N\n0,1\n0.002,nan\n0.004,1\n", "non-finite"),
+        ("time_s,force_N\n0,1\n0.01,1\n0.02,1\n", "sampling too coarse"),
+    ],
+)
+def test_bad_recordings_exit_2_with_one_line(tmp_path, capsys, content, match):
+    path = _bad_csv(tmp_path, "bad.csv", content)
+    code, cap = _run(["ocp", path, "--out", str(tmp_path / "o")], capsys)
+    assert code == 2
+    assert match in cap.err and cap.err.strip().count("\n") == 0
+    assert not (tmp_path / "o" / "ocp.csv").exists()
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["ocp", "--synthetic", "--alpha", "0"], "alpha = 0.0 is invalid"),
+        (["ocp", "--synthetic", "--engine", "mujoco"], "--engine 'mujoco' is not available"),
+        (["ocp"], "give either a RECORDING.csv or --synthetic"),
+        (["ocp", "missing.csv"], "does not exist"),
+        (["ocp", "--synthetic", "--mode", "concentric", "--direct"], "isometric recordings only"),
+    ],
+)
+def test_bad_options_exit_2_with_one_line(tmp_path, capsys, argv, match):
+    code, cap = _run(argv + ["--out", str(tmp_path / "o")], capsys)
+    assert code == 2
+    assert match in cap.err and cap.err.strip().count("\n") == 0
+
+
+def test_short_recording_is_a_named_error(tmp_path, capsys, recording_csv):
+    cols = read_csv_columns(recording_csv)
+    short = tmp_path / "short.csv"
+    write_csv(short, {k: v[:100] for k, v in cols.items()})
+    code, cap = _run(["ocp", str(short), "--out", str(tmp_path / "o")], capsys)
+    assert code == 2 and "settling time" in cap.err
+
+
+def test_out_of_reach_target_is_a_warning_not_a_failure(tmp_path, capsys, recording_csv):
+    cols = read_csv_columns(recording_csv)
+    cols["force_N"] = cols["force_N"] + 20.0 * ((cols["time_s"] > 0.5) & (cols["time_s"] < 1.0))
+    path = tmp_path / "big.csv"
+    write_csv(path, cols)
+    code, cap = _run(["ocp", str(path), "--activation", "zajac", "--out", str(tmp_path / "o")], capsys)
+    assert code == 0
+    assert "warning:" in cap.err and "achievable band" in cap.err
