@@ -150,6 +150,7 @@ def _linear(rows: list[str]) -> None:
 
 
 def _toys(rows: list[str]) -> None:
+    toy.solve_example_6_2_2(1.0, 20)  # compile the generic sweep before timing
     rows += ["### Chapter 6 toy problems (J as integrals)", "",
              "| example | ω | J | method | time |", "|---|---|---|---|---|"]  # fmt: skip
     for om in toy.EXAMPLE_6_2_2_OMEGAS:

@@ -243,3 +243,32 @@ def test_noise_estimate_from_second_differences():
     t = np.linspace(0, 1, 2001)
     y = 10 * np.sin(3 * t) + 0.07 * rng.standard_normal(t.size)
     assert estimate_noise_std(y) == pytest.approx(0.07, rel=0.1)
+
+
+def test_reconstruct_ocp_optimises_through_a_pluggable_system(zajac):
+    # the hook the MuJoCo rig will use: any object with the sweep interface
+    proto = hillmj.Isometric(l_mtc_rel=1.0)
+    rec = synthetic_recording(zajac, proto)
+    inner = MuscleSystem(zajac, proto, rec.t)
+    calls = []
+
+    class Counting:
+        t, n_controls, n_outputs = inner.t, 1, 1
+
+        def simulate(self, U):
+            calls.append("simulate")
+            return inner.simulate(U)
+
+        def linearise(self, U):
+            calls.append("linearise")
+            return inner.linearise(U)
+
+        def adjoint(self, bufs, R):
+            return inner.adjoint(bufs, R)
+
+        def tangent(self, bufs, dU):
+            return inner.tangent(bufs, dU)
+
+    res = reconstruct_ocp(zajac, proto, rec, system=Counting(), max_iterations=5)
+    ref = reconstruct_ocp(zajac, proto, rec, max_iterations=5)
+    assert "linearise" in calls and res.objective.total == pytest.approx(ref.objective.total, rel=1e-12)

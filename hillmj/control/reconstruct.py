@@ -568,6 +568,7 @@ def reconstruct_ocp(
     ftol: float = 1e-6,
     output_scale: float | None = None,
     engine: ForwardModel | None = None,
+    system=None,
 ) -> ReconstructionResult:
     """σ*(t) by the indirect (adjoint) method: Eqs 7.18-7.23 discretised consistently.
 
@@ -587,6 +588,12 @@ def reconstruct_ocp(
         max_iterations, gtol, ftol: stopping criteria (see :func:`solve_tracking`).
         output_scale: y_scale of the tracking term (default 1 N, or 0.1 mm for lengths).
         engine: forward model for the uniform replay (default: the reference model).
+        system: the discretised model to optimise through (default:
+            :class:`~hillmj.control.muscle_ocp.MuscleSystem` on the recording grid). Anything
+            with ``t``, ``n_controls = 1``, ``n_outputs = 1``, ``simulate(U)``, ``linearise(U)``
+            (returning the sweep buffers ``(X, Y, Φ, Γ_a, Γ_b, C, D)`` of
+            :mod:`hillmj.control.ocp`), ``adjoint`` and ``tangent`` works, e.g. a MuJoCo rig
+            linearised along its own trajectory.
 
     Returns:
         A :class:`ReconstructionResult`; ``details`` holds the co-state λ (thesis sign) and
@@ -597,7 +604,8 @@ def reconstruct_ocp(
     """
     prep = prepare(muscle, protocol, recording, alpha=alpha, output_scale=output_scale, engine=engine)
     wall0 = time.perf_counter()
-    system = MuscleSystem(muscle, protocol, prep.t)
+    if system is None:
+        system = MuscleSystem(muscle, protocol, prep.t)
     problem = TrackingProblem(
         system, prep.target, alpha=prep.alpha, lower=0.0, upper=1.0, output_weights=[1.0 / prep.output_scale**2]
     )
@@ -619,7 +627,7 @@ def reconstruct_ocp(
             "optimizer": method,
             "discretisation": f"RK4 on the recording grid ({prep.t.shape[0] - 1} steps), σ linear between samples",
             "costate": sol.costate,
-            "state_names": system.state_names,
+            "state_names": getattr(system, "state_names", ()),
             "states": sol.states,
             "projected_gradient_norm": sol.projected_gradient_norm,
         },
