@@ -13,7 +13,8 @@ and F_MTC <= m g the MTC is clamped, otherwise d²l_MTC/dt² = g - F_MTC/m (the 
 phase), and a step that ends below the table (l_MTC > l_MTC,0) is projected back onto it
 (inelastic landing). The phase is chosen per step at its start node: at lift-off F_MTC = m g,
 so the switch is continuous. The objective uses (l_MTC - l̄_MTC)/ℓ_scale with ℓ_scale = 0.1 mm by
-default, so that α keeps the meaning it has for forces in N.
+default (a length transducer's resolution), so that α = 0.1 weighs 0.1 mm of length error as it
+weighs 1 N of force error.
 
 The co-state system of Eqs 7.22/7.23 is not coded by hand: the discrete adjoint of the RK4
 scheme (:mod:`hillmj.control.ocp`) is built from the core's analytic Jacobians

@@ -14,9 +14,13 @@ control interpolated linearly between grid values, and Π an optional projection
 the unilateral table contact of the concentric experiment).
 
 The reduced gradient dJ/dσ is computed by the discrete adjoint of exactly this scheme: one
-forward sweep storing the stage Jacobians A = ∂f/∂x and B = ∂f/∂σ, one backward sweep. It
-therefore equals the derivative of the discretised J (finite differences of J agree to
-rounding), which is what makes a quasi-Newton method with line search converge reliably.
+forward sweep evaluating the stage Jacobians A = ∂f/∂x and B = ∂f/∂σ and condensing them per
+step into δx_{i+1} = Φ_i δx_i + Γ_a,i δσ_i + Γ_b,i δσ_{i+1} (:func:`rk4_condense`), one
+backward sweep. It therefore equals the derivative of the discretised J (finite differences of
+J agree to rounding), which is what makes Newton-type methods with line searches converge
+reliably. The same buffers give tangent-linear sweeps, so Gauss-Newton Hessian products cost
+two cheap sweeps and no model evaluation. The sweep buffers ``(X, Y, Φ, Γ_a, Γ_b, C, D)`` are
+the interface between a system and the solver.
 The adjoint at grid node i, p_i = ∂J/∂x_i, is the discrete analogue of minus the thesis'
 co-state λ(t_i) (Theorem 6.2.1: λ̇ = -λ∂_x f + ∂_x j, λ(T) = 0, ∂_σ j = λ∂_σ f); results
 report λ = -p in the thesis' sign convention.
@@ -32,8 +36,7 @@ where ``theta`` is a float64 parameter array. The forward loop takes these funct
 arguments (numba compiles one specialisation per system and process).
 
 Three optimisers work on the discretised control, all monotone in J: projected Gauss-Newton
-with conjugate gradients (the default; the stored Jacobians make Hessian products cheap, so it
-needs a handful of model evaluations), projected L-BFGS-B (scipy), and a projected gradient
+with conjugate gradients (the default: 10-40 iterations on the muscle problems), projected L-BFGS-B (scipy), and a projected gradient
 method with Barzilai-Borwein steps and an Armijo line search, which is the thesis' update made
 convergent (Algorithm 2's σ ← (1-ε)σ + (ε/α)λ_q∂_σf1 is a gradient step of length ε/α;
 Ch 8's Step 4 is the same with step δ).
