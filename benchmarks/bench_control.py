@@ -23,10 +23,10 @@ from hillmj.control import (
     reconstruct_asm,
     reconstruct_direct,
     reconstruct_ocp,
-    synthetic_recording,
     toy,
 )
 from hillmj.protocols import ISOMETRIC_LENGTHS
+from hillmj.targets import synthesize
 
 ALPHA = 0.1
 
@@ -43,7 +43,7 @@ def _median_wall(fn, repeats: int):
 def _ice(variant: str, rel: float = 1.0, seed: int = 1):
     m = hillmj.load_muscle("piglet_soleus", activation=variant)
     proto = hillmj.Isometric(l_mtc_rel=rel)
-    return m, proto, synthetic_recording(m, proto, noise_std=0.05, seed=seed)
+    return m, proto, synthesize(m, proto, seed, force_noise=0.05)
 
 
 def _headline(rows: list[str]) -> None:
@@ -121,11 +121,11 @@ def _asm_cases(rows: list[str]) -> None:
     cases = []
     m = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
     proto = hillmj.Isometric(l_mtc_rel=1.0)
-    cases.append(("isometric l_ref, Zajac", m, proto, synthetic_recording(m, proto, noise_std=0.05, seed=1), {}))
+    cases.append(("isometric l_ref, Zajac", m, proto, synthesize(m, proto, 1, force_noise=0.05), {}))
     conc = hillmj.Concentric(mass=0.1, l_mtc_rel=0.97, t_stim=0.034, t_span=(0.0, 0.5))
     for variant in ("start", "ch7_zajac"):
         mm = hillmj.load_muscle("piglet_soleus", activation=variant)
-        rec = synthetic_recording(mm, conc)
+        rec = synthesize(mm, conc, length_noise=0.0)
         cases.append((f"concentric 100 g from 0.97 l_ref, {variant}", mm, conc, rec, {}))
         cases.append((f"concentric 100 g, {variant}, thesis coarse model (δ = 0)", mm, conc, rec,
                       {"concentric_delay": 0.0}))  # fmt: skip

@@ -72,7 +72,8 @@ class OutputDir:
         return self._atomic(name, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
 
     def write_json(self, name: str, obj: Any) -> Path:
-        return self.write_text(name, json.dumps(obj, indent=2, default=_json_default) + "\n")
+        # strict JSON: a non-finite number (a failed method's objective) is written as null
+        return self.write_text(name, json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False) + "\n")
 
     def write_csv(self, name: str, columns: Mapping[str, Any], float_format: str = "%.10g") -> Path:
         return self._atomic(name, lambda tmp: write_csv(tmp, columns, float_format))
@@ -90,6 +91,18 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def _finite(o: Any):
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return _finite(o.tolist())
+    if isinstance(o, (float, np.floating)):
+        return float(o) if np.isfinite(o) else None
+    return o
 
 
 def _json_default(o: Any):

@@ -21,7 +21,6 @@ __all__ = [
     "plot_slope_fields",
     "plot_phi_curves",
     "plot_equilibrium_map",
-    "plot_reconstructions",
 ]
 
 _KIND_STYLE = {"stable": ("tab:green", "-"), "unstable": ("tab:red", "--"), "semi-stable": ("tab:orange", ":")}
@@ -137,36 +136,4 @@ def plot_equilibrium_map(emap: EquilibriumMap, title: str = "Equilibrium CE leng
     ax.set_ylabel("l_CE* / l_CE,opt")
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
-    return fig
-
-
-def plot_reconstructions(cases: dict, title: str = "Stimulation reconstruction") -> Figure:
-    """Recorded vs reconstructed outputs (left) and σ of every method vs truth (right).
-
-    ``cases`` maps a name to ``(recording, setup, [Reconstruction, ...])``.
-    """
-    n = len(cases)
-    fig = Figure(figsize=(12, 2.6 * n + 0.8), constrained_layout=True)
-    axs = fig.subplots(n, 2, squeeze=False)
-    for row, (name, (rec, setup, results)) in enumerate(cases.items()):
-        ax_y, ax_s = axs[row]
-        iso = setup.mode == "isometric"
-        ybar = rec.force if iso else rec.l_mtc
-        scale = 1.0 if iso else 1e3
-        ax_y.plot(rec.t, ybar * scale, color="0.6", lw=2.5, label="recording")
-        for r in results:
-            ax_y.plot(r.t, r.output * scale, lw=1.1, label=f"{r.method} (J={r.objective['total']:.3g})")
-            ax_s.plot(r.t, r.sigma, lw=1.1, label=r.method)
-        if rec.sigma is not None:
-            ax_s.plot(rec.t, rec.sigma, color="k", ls="--", lw=1.2, label="true σ")
-        ax_y.set_ylabel("F_MTC [N]" if iso else "l_MTC [mm]")
-        ax_s.set_ylabel("σ")
-        ax_s.set_ylim(-0.05, 1.05)
-        ax_y.set_title(f"{name}: {setup.mode}, {setup.muscle.variant}", fontsize=9)
-        ax_y.legend(fontsize=7)
-        if row == 0:
-            ax_s.legend(fontsize=7, ncol=3)
-    axs[-1, 0].set_xlabel("t [s]")
-    axs[-1, 1].set_xlabel("t [s]")
-    fig.suptitle(title, fontsize=10)
     return fig

@@ -1,271 +1,323 @@
-"""Reconstruct the neural stimulation behind a recorded force or length, and score it.
+"""The main job: reconstruct the neural stimulation behind recorded forces or lengths with
+several methods and score them alike.
 
-Methods (each maps a :class:`~hillmj.recordings.Recording` to σ(t)):
+Methods (:data:`hillmj.control.RECONSTRUCTORS`):
 
 =========  ==================================================================================
-``ocp``    indirect optimal control (adjoint gradient, thesis Ch 7)
+``ocp``    indirect optimal control (discrete adjoint, Gauss-Newton; thesis Ch 7)
 ``asm``    aggressive space mapping with a coarse surrogate (thesis Ch 9)
-``direct`` direct collocation with CasADi + IPOPT (the thesis' PROPT comparator)
+``direct`` direct collocation with CasADi + IPOPT (the thesis' PROPT comparator; isometric)
 ``rl``     the shipped PPO policy tracking the recording (the Gymnasium baseline)
 =========  ==================================================================================
 
-Whatever a method optimises internally, every σ(t) is scored the same way: the reference
-model is simulated with it on the recording's time grid and compared with the recording,
-giving the objective J = ½∫(y - ȳ)² dt + α/2 ∫σ² dt (thesis Eq 7.18; y is F_MTC [N] or l_MTC [m]),
-the output RMSE, and — when the recording's truth is known — the σ RMSE.
+Whatever a method optimises internally, its σ(t) is replayed on one forward model (the
+reference model by default, or the MuJoCo rig) on the recording's grid and scored with the
+objective of thesis Eq 7.18, J = ½∫((y - ȳ)/y_scale)² dt + α/2 ∫σ² dt (y_scale 1 N for forces,
+0.1 mm for lengths), the output RMSE and, when the recording's truth is known, the σ RMSE
+(:class:`hillmj.control.ReconstructionResult`).
+
+This module resolves the experiment behind a recording (muscle, isometric length or lifted
+mass: from arguments, else from the recording's sidecar) and runs the methods;
+``hillmj reconstruct`` is its command line.
 """
 
 from __future__ import annotations
 
-import dataclasses
+import importlib.util
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .control.errors import MissingDependencyError
+from .control.reconstruct import (
+    METHOD_NAMES,
+    RECONSTRUCTORS,
+    AlphaChoice,
+    ForwardModel,
+    ObjectiveTerms,
+    Prepared,
+    ReconstructionResult,
+    discrepancy_alpha,
+    prepare,
+)
 from .params import Muscle
 from .presets import load_muscle
 from .protocols import Concentric, Isometric
 from .recordings import Recording, RecordingError
-from .simulate import simulate
-from .stimulation import Stimulation
+from .simulate import SimulationError
 
 __all__ = [
-    "METHODS",
-    "Reconstruction",
-    "MethodOutput",
     "ReconstructionSetup",
     "setup_for",
-    "evaluate_sigma",
-    "reconstruct",
     "method_available",
+    "check_inputs",
+    "reconstruct",
+    "ReconstructionRun",
+    "METHOD_DEFAULTS",
+    "DEFAULT_ALPHA",
+    "StimulationFeatures",
+    "stimulation_features",
 ]
+
+DEFAULT_ALPHA = "auto"
+"""α of ``hillmj reconstruct``: ``"auto"`` chooses it per recording by the discrepancy principle
+(:func:`hillmj.control.reconstruct.discrepancy_alpha`). No fixed α serves all the bundled
+recordings: the thesis' α = 0.1 (Ch 7) biases a full stimulation low (σ RMSE 0.12, force RMSE
+1.6× the noise at l_ref), α = 1e-3 fits the noise with oscillating σ at sub-maximal plateaus
+(σ RMSE 0.19); the discrepancy principle keeps both below 0.08."""
+
+_EXTRAS = {"direct": (("casadi",), "direct"), "rl": (("stable_baselines3", "torch"), "rl")}
 
 
 @dataclass(frozen=True)
 class ReconstructionSetup:
-    """The experiment a recording comes from, resolved from its metadata and options."""
-
-    muscle: Muscle
-    mode: str  # "isometric" or "concentric"
-    protocol: Isometric | Concentric
-    alpha: float
-
-
-@dataclass(frozen=True)
-class MethodOutput:
-    """What a method returns before scoring: σ on its own grid (held piecewise linear)."""
-
-    t: np.ndarray
-    sigma: np.ndarray
-    iterations: int | None = None
-    status: str = "success"
-    message: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
-    hold: str = "linear"  # how σ between its samples is meant: "linear" or "zero_order"
-
-
-@dataclass(frozen=True)
-class Reconstruction:
-    """A scored reconstruction.
+    """The experiment a recording comes from.
 
     Attributes:
-        method: method name.
-        t: the recording's times [s].
-        sigma: reconstructed σ on ``t``.
-        output: reference-model output under ``sigma`` on ``t`` (F_MTC [N] or l_MTC [m]).
-        objective: ``tracking`` = ½∫(y-ȳ)², ``regularisation`` = α/2∫σ², ``total``.
-        output_rmse: RMS of y - ȳ (same unit as the output).
-        sigma_rmse: RMS of σ - σ_true, or None without truth.
-        iterations, wall_time_s, status, message: how the method ran.
-        extra: method-specific details (iteration log, ...).
+        muscle: the model muscle used to reconstruct.
+        mode: ``"isometric"`` (force recording) or ``"concentric"`` (MTC length recording).
+        protocol: :class:`hillmj.Isometric` (MTC length) or :class:`hillmj.Concentric` (mass,
+            initial length); its stimulation is what is reconstructed and is not used.
     """
 
-    method: str
-    t: np.ndarray
-    sigma: np.ndarray
-    output: np.ndarray
-    objective: dict[str, float]
-    output_rmse: float
-    sigma_rmse: float | None
-    iterations: int | None
-    wall_time_s: float
-    status: str
-    message: str
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def summary(self) -> dict[str, Any]:
-        """JSON-ready numbers (no arrays)."""
-        return {
-            "objective": self.objective,
-            "output_rmse": self.output_rmse,
-            "sigma_rmse": self.sigma_rmse,
-            "iterations": self.iterations,
-            "wall_time_s": self.wall_time_s,
-            "status": self.status,
-            "message": self.message,
-        }
+    muscle: Muscle
+    mode: str
+    protocol: Isometric | Concentric
 
 
 def setup_for(
     recording: Recording,
+    muscle: Muscle | None = None,
     *,
     mode: str | None = None,
-    preset: str | None = None,
-    activation: str | None = None,
     l_mtc: float | None = None,
     mass: float | None = None,
-    alpha: float = 1e-3,
 ) -> ReconstructionSetup:
-    """Resolve muscle and protocol from options, falling back to the recording's sidecar.
+    """Resolve muscle and experiment from the arguments, falling back to the recording's sidecar.
+
+    Args:
+        recording: the recording (its ``meta`` holds the sidecar).
+        muscle: the model muscle (default: the sidecar's ``preset``/``activation``, else
+            piglet_soleus with its default activation).
+        mode: ``"isometric"`` or ``"concentric"`` (default: sidecar, else by the columns).
+        l_mtc: MTC length [m] (isometric) or initial length (concentric; default: sidecar
+            ``l_mtc``/``l_mtc_rel``, else the first recorded length).
+        mass: lifted mass [kg] (concentric; default: sidecar ``mass``).
 
     Raises:
-        RecordingError: if the mode, MTC length or mass cannot be determined.
-        ValueError: for an unknown preset or activation, or α <= 0.
+        RecordingError: the mode, MTC length or mass cannot be determined, or the tracked
+            column is missing.
+        ValueError: unknown preset or activation in the sidecar.
     """
     meta = recording.meta
+    where = recording.source or "recording"
     mode = mode or meta.get("mode") or ("isometric" if recording.force is not None else "concentric")
     if mode not in ("isometric", "concentric"):
-        raise RecordingError(f"{recording.source}: mode {mode!r} is invalid: expected 'isometric' or 'concentric'")
-    if not (np.isfinite(alpha) and alpha > 0):
-        raise ValueError(f"alpha = {alpha!r} is invalid: expected a positive regularisation weight")
-    muscle = load_muscle(preset or meta.get("preset", "piglet_soleus"), activation=activation or meta.get("activation"))
-    _output_for(recording, mode)  # the tracked column must exist
+        raise RecordingError(f"{where}: mode {mode!r} is invalid: expected 'isometric' or 'concentric'")
+    if muscle is None:
+        muscle = load_muscle(meta.get("preset", "piglet_soleus"), activation=meta.get("activation"))
+    recording.output(mode)  # the tracked column must exist
     t_span = (float(recording.t[0]), float(recording.t[-1]))
     length = l_mtc if l_mtc is not None else meta.get("l_mtc")
-    rel = meta.get("l_mtc_rel")
+    rel = None if length is not None else meta.get("l_mtc_rel")
     if mode == "isometric":
         if length is None and rel is None:
-            raise RecordingError(
-                f"{recording.source}: the MTC length is unknown; pass --l-mtc or add l_mtc to the sidecar"
-            )
-        proto: Isometric | Concentric = (
-            Isometric(l_mtc=float(length), t_span=t_span)
-            if length is not None
-            else Isometric(l_mtc_rel=float(rel), t_span=t_span)
-        )
-    else:
-        m = mass if mass is not None else meta.get("mass")
-        if m is None:
-            raise RecordingError(
-                f"{recording.source}: the lifted mass is unknown; pass --mass-kg or add mass to the sidecar"
-            )
-        if length is None and rel is None:
-            length = float(recording.l_mtc[0])  # the mass rests on the table at the start
-        proto = (
-            Concentric(mass=float(m), l_mtc=float(length), t_span=t_span)
-            if length is not None
-            else Concentric(mass=float(m), l_mtc_rel=float(rel), t_span=t_span)
-        )
-    return ReconstructionSetup(muscle, mode, proto, float(alpha))
-
-
-def _output_for(recording: Recording, mode: str) -> np.ndarray:
-    col = recording.force if mode == "isometric" else recording.l_mtc
-    if col is None:
-        need = "force_N" if mode == "isometric" else "l_mtc_m"
-        raise RecordingError(f"{recording.source}: a {mode} reconstruction needs a {need} column")
-    return col
-
-
-def evaluate_sigma(
-    setup: ReconstructionSetup, recording: Recording, out: MethodOutput, method: str, wall: float
-) -> Reconstruction:
-    """Score a method's σ(t) by simulating the reference model with it (see module docstring)."""
-    t = recording.t
-    ybar = _output_for(recording, setup.mode)
-    sig_t = np.asarray(out.t, float)
-    sig = np.clip(np.asarray(out.sigma, float), 0.0, 1.0)
-    stim = Stimulation.samples(sig_t, sig, hold="zero_order" if out.hold == "zero_order" else "linear")
-    proto = dataclasses.replace(setup.protocol, stimulation=stim)
-    res = simulate(setup.muscle, proto, t_eval=t, throw=False)
-    sigma_t = np.asarray(stim(t), float)
-    if not res.success:
-        nan = float("nan")
-        return Reconstruction(method, t, sigma_t, np.full_like(t, np.nan), {"tracking": nan, "regularisation": nan, "total": nan},
-                              nan, None, out.iterations, wall, "failed", f"{out.message}; replay failed: {res.message}", dict(out.extra))  # fmt: skip
-    y = res.F_MTC if setup.mode == "isometric" else res.l_MTC
-    tracking = 0.5 * float(np.trapezoid((y - ybar) ** 2, t))
-    reg = 0.5 * setup.alpha * float(np.trapezoid(sigma_t**2, t))
-    s_rmse = float(np.sqrt(np.mean((sigma_t - recording.sigma) ** 2))) if recording.sigma is not None else None
-    return Reconstruction(
-        method=method,
-        t=t,
-        sigma=sigma_t,
-        output=y,
-        objective={"tracking": tracking, "regularisation": reg, "total": tracking + reg},
-        output_rmse=float(np.sqrt(np.mean((y - ybar) ** 2))),
-        sigma_rmse=s_rmse,
-        iterations=out.iterations,
-        wall_time_s=wall,
-        status=out.status,
-        message=out.message,
-        extra=dict(out.extra),
-    )
-
-
-# ------------------------------------------------------------------------------------------
-# methods
-
-
-def _rl(setup: ReconstructionSetup, recording: Recording, options: dict[str, Any]) -> MethodOutput:
-    from .rl import bundled_policy, load_policy, policy_stimulation
-
-    name = "ppo_isometric" if setup.mode == "isometric" else "ppo_concentric"
-    path = options.get("policy")
-    model = load_policy(path) if path else bundled_policy(name)
-    env_id = "HillIsometric-v0" if setup.mode == "isometric" else "HillConcentric-v0"
-    muscle = setup.muscle
-    kwargs = {"preset": muscle.name, "activation": muscle.variant}
-    if setup.mode == "concentric":
-        kwargs["protocol_options"] = {"mass": setup.protocol.mass, "l_mtc": setup.protocol.initial_length(muscle)}
-    else:
-        kwargs["protocol_options"] = {"l_mtc": setup.protocol.initial_length(muscle)}
-    t, sigma, _ = policy_stimulation(model, recording, env_id, kwargs)
-    # σ[k] is held over [t[k], t[k+1]): append the end of the last interval
-    dt = t[1] - t[0]
-    return MethodOutput(np.append(t, t[-1] + dt), np.append(sigma, sigma[-1]), None, "success",
-                        f"policy {path or name}, control interval {dt * 1e3:.0f} ms", hold="zero_order")  # fmt: skip
-
-
-METHODS: dict[str, Callable[[ReconstructionSetup, Recording, dict[str, Any]], MethodOutput]] = {"rl": _rl}
-"""Method name -> function(setup, recording, options) -> MethodOutput (see the module docstring)."""
-
-_REQUIRES = {"rl": ("stable_baselines3", "rl"), "direct": ("casadi", "direct")}
+            raise RecordingError(f"{where}: the MTC length is unknown; pass --l-mtc or add l_mtc to the sidecar")
+        where_len = {"l_mtc": float(length)} if length is not None else {"l_mtc_rel": float(rel)}
+        return ReconstructionSetup(muscle, mode, Isometric(t_span=t_span, **where_len))
+    m = mass if mass is not None else meta.get("mass")
+    if m is None:
+        raise RecordingError(f"{where}: the lifted mass is unknown; pass --mass-kg or add mass to the sidecar")
+    if length is None and rel is None:
+        length = float(recording.l_mtc[0])  # the mass rests on the table at the start
+    where_len = {"l_mtc": float(length)} if length is not None else {"l_mtc_rel": float(rel)}
+    return ReconstructionSetup(muscle, mode, Concentric(mass=float(m), t_span=t_span, **where_len))
 
 
 def method_available(name: str) -> None:
-    """Raise ImportError naming the extra to install if a method's optional dependency is missing."""
-    if name not in METHODS:
-        raise ValueError(f"unknown method {name!r}: expected one of {', '.join(sorted(METHODS))} or 'all'")
-    if name in _REQUIRES:
-        module, extra = _REQUIRES[name]
-        import importlib.util
+    """Raise if ``name`` is not a method, or its optional dependency is not installed.
 
-        if importlib.util.find_spec(module) is None:
-            raise ImportError(
-                f"method {name!r} needs the {extra!r} extra ({module} is not installed): pip install 'hillmj[{extra}]'"
-            )
+    Raises:
+        ValueError: unknown method.
+        MissingDependencyError: the extra to install is named in the message.
+    """
+    if name not in METHOD_NAMES:
+        raise ValueError(f"unknown method {name!r}: expected one of {', '.join(METHOD_NAMES)} or 'all'")
+    modules, extra = _EXTRAS.get(name, ((), ""))
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise MissingDependencyError(
+            f"method {name!r} needs the {extra!r} extra ({', '.join(missing)} not installed): "
+            f"pip install 'hillmj[{extra}]'" + ("  (install torch==2.13.0 first)" if extra == "rl" else "")
+        )
+
+
+def check_inputs(
+    setup: ReconstructionSetup,
+    recording: Recording,
+    *,
+    alpha: float | str = DEFAULT_ALPHA,
+    engine: ForwardModel | None = None,
+) -> Prepared:
+    """Validate a reconstruction's inputs before anything runs or is written: the regularisation
+    weight, the recording against the model (settling time, a passive equilibrium at the MTC
+    length) and how much of it any σ ∈ [0, 1] can reach (warns if not all).
+
+    Raises:
+        RecordingTooShortError, InvalidRegularisationError, hillmj.NoEquilibriumError: see
+            :func:`hillmj.control.reconstruct.prepare`.
+    """
+    return prepare(setup.muscle, setup.protocol, recording, alpha=_alpha_value(alpha, 1.0), engine=engine)
+
+
+def _alpha_value(alpha: float | str, placeholder: float) -> float:
+    if isinstance(alpha, str):
+        if alpha != "auto":
+            raise ValueError(f"alpha = {alpha!r} is invalid: expected a positive number or 'auto'")
+        return placeholder
+    return alpha
+
+
+@dataclass(frozen=True, eq=False)
+class ReconstructionRun:
+    """All methods on one recording.
+
+    Attributes:
+        results: one :class:`~hillmj.control.ReconstructionResult` per method, in order.
+        alpha: the α every method was scored with.
+        alpha_choice: how α was chosen (``alpha="auto"``), else None.
+    """
+
+    results: list[ReconstructionResult]
+    alpha: float
+    alpha_choice: AlphaChoice | None = None
+
+
+METHOD_DEFAULTS: dict[str, dict[str, Any]] = {"ocp": {"sigma0": "coarse"}, "direct": {"sigma0": "coarse"}}
+"""Options of the main job that differ from the methods' thesis defaults: the optimisers start
+from the coarse-model σ̂ (:func:`hillmj.control.asm.coarse_sigma` says why)."""
 
 
 def reconstruct(
     recording: Recording,
-    methods: list[str],
     setup: ReconstructionSetup,
+    methods: list[str] | tuple[str, ...] = METHOD_NAMES,
+    *,
+    alpha: float | str = DEFAULT_ALPHA,
+    engine: ForwardModel | None = None,
     options: dict[str, dict[str, Any]] | None = None,
-) -> list[Reconstruction]:
-    """Run and score each method on one recording."""
-    options = options or {}
+) -> ReconstructionRun:
+    """Run each method on one recording and score it on the same forward model.
+
+    A method that fails numerically (an integration failure or a solver exception) yields a
+    result with ``status = "failed"`` and the reason, so that one failure does not lose the
+    other methods' results; bad input raises before any method runs.
+
+    Args:
+        recording, setup: the recording and its experiment (:func:`setup_for`).
+        methods: names from :data:`hillmj.control.RECONSTRUCTORS`.
+        alpha: α of the objective, or ``"auto"``: chosen by the discrepancy principle with the
+            adjoint method, whose result at that α is then the ``ocp`` result.
+        engine: forward model for the replay (default: the reference model).
+        options: per-method keyword arguments, e.g. ``{"ocp": {"max_iterations": 50}}``, on top
+            of :data:`METHOD_DEFAULTS`.
+    """
     for m in methods:
         method_available(m)
+    opts = {m: {**METHOD_DEFAULTS.get(m, {}), **(options or {}).get(m, {})} for m in methods}
+    prep = check_inputs(setup, recording, alpha=alpha, engine=engine)
+    choice = None
+    if isinstance(alpha, str):
+        ocp_opts = opts.get("ocp", METHOD_DEFAULTS["ocp"])
+        choice = discrepancy_alpha(setup.muscle, setup.protocol, recording, engine=prep.engine, **ocp_opts)
+        alpha = choice.alpha
     results = []
     for m in methods:
-        t0 = time.perf_counter()
+        if m == "ocp" and choice is not None:
+            results.append(choice.result)
+            continue
+        wall0 = time.perf_counter()
         try:
-            out = METHODS[m](setup, recording, options.get(m, {}))
-        except (RuntimeError, FloatingPointError) as exc:
-            out = MethodOutput(recording.t, np.zeros_like(recording.t), None, "failed", f"{type(exc).__name__}: {exc}")
-        results.append(evaluate_sigma(setup, recording, out, m, time.perf_counter() - t0))
-    return results
+            results.append(
+                RECONSTRUCTORS[m](setup.muscle, setup.protocol, recording, alpha=alpha, engine=prep.engine, **opts[m])
+            )  # fmt: skip
+        except NotImplementedError as exc:
+            results.append(_failed(prep, recording, m, "unsupported", str(exc), alpha, time.perf_counter() - wall0))
+        except (SimulationError, FloatingPointError, RuntimeError, np.linalg.LinAlgError) as exc:
+            msg = f"{type(exc).__name__}: {exc}"
+            results.append(_failed(prep, recording, m, "failed", msg, alpha, time.perf_counter() - wall0))
+    return ReconstructionRun(results, float(alpha), choice)
+
+
+def _failed(
+    prep: Prepared, recording: Recording, method: str, status: str, message: str, alpha: float, wall: float
+) -> ReconstructionResult:
+    nan = np.full(prep.t.shape, np.nan)
+    return ReconstructionResult(
+        method=method,
+        mode="isometric" if prep.output_name == "force_N" else "concentric",
+        t=prep.t,
+        sigma=nan,
+        output_name=prep.output_name,
+        output=nan,
+        target=prep.target,
+        objective=ObjectiveTerms(np.nan, np.nan, np.nan, alpha, prep.output_scale),
+        output_rmse=float("nan"),
+        sigma_rmse=None,
+        iterations=0,
+        n_model_evaluations=0,
+        wall_time_s=wall,
+        status=status,
+        message=message,
+        log=(),
+        internal_objective=float("nan"),
+        engine=getattr(prep.engine, "name", type(prep.engine).__name__),
+        achievable=prep.achievable,
+        noise_std=prep.noise_std,
+    )
+
+
+@dataclass(frozen=True)
+class StimulationFeatures:
+    """What the thesis discusses about a reconstructed isometric σ(t) (Ch 7.4, Figs 7.2/7.4).
+
+    Attributes:
+        plateau: mean σ over the plateau window (default 0.3-0.7 s: after the rise, before a
+            fatigue-like decline matters); the thesis' "σ* < 0.6 at short lengths with Zajac".
+        onset_s: first time σ reaches half the plateau [s]; earlier than the true onset is the
+            thesis' "early rise".
+        offset_s: last time σ is at or above half the plateau [s] (the switch-off).
+        peak: largest σ in the late window (default 0.8-1.2 s).
+        peak_time_s: when it occurs [s]; a peak above the plateau near 1 s is the thesis'
+            "local peak of σ* at t ≈ 1 s".
+    """
+
+    plateau: float
+    onset_s: float
+    offset_s: float
+    peak: float
+    peak_time_s: float
+
+
+def stimulation_features(
+    t: np.ndarray,
+    sigma: np.ndarray,
+    *,
+    plateau_window: tuple[float, float] = (0.3, 0.7),
+    peak_window: tuple[float, float] = (0.8, 1.2),
+) -> StimulationFeatures | None:
+    """Features of an isometric pulse-like σ(t) (None if σ is not finite or the windows lie
+    outside ``t``)."""
+    t, sigma = np.asarray(t, float), np.asarray(sigma, float)
+    in_plateau = (t >= plateau_window[0]) & (t <= plateau_window[1])
+    in_peak = (t >= peak_window[0]) & (t <= peak_window[1])
+    if not (np.all(np.isfinite(sigma)) and in_plateau.any() and in_peak.any()):
+        return None
+    plateau = float(np.mean(sigma[in_plateau]))
+    above = np.flatnonzero(sigma >= 0.5 * plateau)
+    nan = float("nan")
+    onset, offset = (float(t[above[0]]), float(t[above[-1]])) if plateau > 0 and above.size else (nan, nan)
+    k = int(np.argmax(np.where(in_peak, sigma, -np.inf)))
+    return StimulationFeatures(plateau, onset, offset, float(sigma[k]), float(t[k]))

@@ -40,15 +40,19 @@ from .stimulation import Stimulation
 __all__ = [
     "Recording",
     "RecordingError",
+    "MAX_SAMPLE_INTERVAL",
     "read_recording",
     "write_recording",
     "recording_columns",
     "bundled_recordings",
+    "bundled_sets",
     "stimulation_from_truth",
 ]
 
-MIN_SAMPLE_RATE_HZ = 100.0
-"""Coarsest sampling accepted: the electro-mechanical delay (~10-50 ms) must be resolved."""
+MAX_SAMPLE_INTERVAL = 5e-3
+"""Coarsest sampling accepted [s]: the reconstructions discretise σ on the recording grid, and
+the activation time constants (τ = 25 ms, 1/m ≈ 70-100 ms) and the electro-mechanical delay
+(10-50 ms) need at least 200 Hz."""
 
 
 class RecordingError(ValueError):
@@ -70,15 +74,20 @@ class Recording:
     """
 
     t: np.ndarray
-    force: np.ndarray | None
-    l_mtc: np.ndarray | None
+    force: np.ndarray | None = None
+    l_mtc: np.ndarray | None = None
     sigma: np.ndarray | None = None
     meta: dict[str, Any] = field(default_factory=dict)
     truth: dict[str, Any] = field(default_factory=dict)
     source: str = ""
 
     def __post_init__(self) -> None:
-        _validate(self.t, self.force, self.l_mtc, self.sigma, self.source or "recording")
+        where = self.source or "recording"
+        for name, col in (("t", "time_s"), ("force", "force_N"), ("l_mtc", "l_mtc_m"), ("sigma", "sigma")):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _float_column(value, col, where))
+        _validate(self.t, self.force, self.l_mtc, self.sigma, where)
 
     @property
     def mode(self) -> str:
@@ -89,12 +98,24 @@ class Recording:
         """Mean sampling rate [Hz]."""
         return (len(self.t) - 1) / (self.t[-1] - self.t[0])
 
-    def output(self) -> np.ndarray:
-        """The tracked output: force for isometric, MTC length for concentric recordings."""
-        out = self.force if self.mode == "isometric" else self.l_mtc
+    @property
+    def sample_interval(self) -> float:
+        """Largest sampling interval [s]."""
+        return float(np.max(np.diff(self.t)))
+
+    @property
+    def duration(self) -> float:
+        """t_N - t_0 [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    def output(self, mode: str | None = None) -> np.ndarray:
+        """The tracked output of a ``mode`` experiment (default: the recording's own mode):
+        the force for isometric, the MTC length for concentric recordings."""
+        mode = mode or self.mode
+        out = self.force if mode == "isometric" else self.l_mtc
         if out is None:
-            col = "force_N" if self.mode == "isometric" else "l_mtc_m"
-            raise RecordingError(f"{self.source or 'recording'}: a {self.mode} recording needs a {col} column")
+            col = "force_N" if mode == "isometric" else "l_mtc_m"
+            raise RecordingError(f"{self.source or 'recording'}: a {mode} reconstruction needs the {col} column")
         return out
 
     def with_meta(self, **changes: Any) -> Recording:
@@ -104,9 +125,20 @@ class Recording:
         return dataclasses.replace(self, meta=meta)
 
 
+def _float_column(value, name: str, where: str) -> np.ndarray:
+    """A read-only float copy: a recording is shared by every method that reconstructs from it."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise RecordingError(f"{where}: column {name} is not numeric") from None
+    if arr.ndim != 1:
+        raise RecordingError(f"{where}: column {name} must be one-dimensional, got shape {arr.shape}")
+    arr.setflags(write=False)
+    return arr
+
+
 def _validate(t, force, l_mtc, sigma, where: str) -> None:
-    t = np.asarray(t)
-    if t.ndim != 1 or t.size < 3:
+    if t.size < 3:
         raise RecordingError(f"{where}: needs at least 3 samples, got {t.size}")
     if not np.all(np.isfinite(t)):
         i = int(np.flatnonzero(~np.isfinite(t))[0])
@@ -117,17 +149,17 @@ def _validate(t, force, l_mtc, sigma, where: str) -> None:
         raise RecordingError(
             f"{where}: time_s must be strictly increasing, but row {i + 2} ({t[i + 1]!r} s) does not exceed row {i + 1} ({t[i]!r} s)"
         )
-    rate = (t.size - 1) / (t[-1] - t[0])
-    if rate < MIN_SAMPLE_RATE_HZ:
+    if d.max() > MAX_SAMPLE_INTERVAL * (1 + 1e-9):
+        i = int(np.argmax(d))
         raise RecordingError(
-            f"{where}: sampling too coarse ({rate:.4g} Hz); at least {MIN_SAMPLE_RATE_HZ:g} Hz is needed to resolve the electro-mechanical delay"
+            f"{where}: sampling too coarse: {d[i] * 1e3:.4g} ms between rows {i + 1} and {i + 2}; at most "
+            f"{MAX_SAMPLE_INTERVAL * 1e3:g} ms (>= {1 / MAX_SAMPLE_INTERVAL:g} Hz) resolves the activation dynamics"
         )
     if force is None and l_mtc is None:
         raise RecordingError(f"{where}: needs a force_N or an l_mtc_m column")
     for name, col in (("force_N", force), ("l_mtc_m", l_mtc), ("sigma", sigma)):
         if col is None:
             continue
-        col = np.asarray(col)
         if col.shape != t.shape:
             raise RecordingError(f"{where}: column {name} has {col.size} samples but time_s has {t.size}")
         if not np.all(np.isfinite(col)):
@@ -216,14 +248,29 @@ def write_recording(out: OutputDir, name: str, rec: Recording, include_truth: bo
     return csv_path, json_path
 
 
-def bundled_recordings() -> list[Path]:
-    """CSV files of the recordings shipped with hillmj (``hillmj/data/recordings``)."""
+def _bundled_root() -> Path:
     from importlib import resources
 
-    root = resources.files("hillmj") / "data" / "recordings"
-    if not root.is_dir():
-        return []
-    return sorted(Path(str(p)) for p in root.iterdir() if p.name.endswith(".csv"))
+    return Path(str(resources.files("hillmj") / "data" / "recordings"))
+
+
+def bundled_sets() -> dict[str, list[str]]:
+    """The named sets of bundled recordings (``index.json``): ``clean``, ``artefact``,
+    ``pattern``, ``concentric`` and ``default`` (what ``make demo`` reconstructs)."""
+    index = json.loads((_bundled_root() / "index.json").read_text(encoding="utf-8"))
+    return {**index["sets"], "default": list(index["default"])}
+
+
+def bundled_recordings(name: str | None = None) -> list[Path]:
+    """CSV files of the recordings shipped with hillmj (``hillmj/data/recordings``): all of
+    them (sorted), or those of a set of :func:`bundled_sets` in the set's order."""
+    root = _bundled_root()
+    if name is None:
+        return sorted(p for p in root.iterdir() if p.name.endswith(".csv"))
+    sets = bundled_sets()
+    if name not in sets:
+        raise ValueError(f"unknown set of bundled recordings {name!r}: expected one of {', '.join(sets)}")
+    return [root / f"{stem}.csv" for stem in sets[name]]
 
 
 def stimulation_from_truth(truth: dict[str, Any]) -> Stimulation:

@@ -112,7 +112,7 @@ class Artefacts:
 def synthesize(
     muscle: Muscle,
     protocol: Isometric | Concentric,
-    rng: np.random.Generator,
+    rng: np.random.Generator | int = 0,
     *,
     sample_rate: float = 500.0,
     force_noise: float = 0.05,
@@ -126,8 +126,10 @@ def synthesize(
     noise of standard deviation ``force_noise`` [N] / ``length_noise`` [m] is added, and for
     isometric recordings the ``artefacts``: the active force F_MTC - F_MTC(0) declines by
     ``decline_per_s`` per second from ``decline_start`` until the stimulation ends (and stays
-    reduced while it decays), and ``passive_offset`` shifts the whole trace.
+    reduced while it decays), and ``passive_offset`` shifts the whole trace. ``rng`` is a
+    generator or a seed.
     """
+    rng = np.random.default_rng(rng)
     t0, t1 = protocol.t_span
     n = int(round((t1 - t0) * sample_rate)) + 1
     t = t0 + np.arange(n) / sample_rate
@@ -172,5 +174,5 @@ def synthesize(
         sigma=sigma,
         meta={**base_meta, **(meta or {})},
         truth=truth,
-        source="synthetic",
+        source=f"synthetic {muscle.name}/{muscle.variant} {protocol.mode}",
     )

@@ -10,8 +10,8 @@ from hillmj.control import (
     aggressive_space_mapping,
     linear_system_example,
     reconstruct_asm,
-    synthetic_recording,
 )
+from hillmj.targets import synthesize
 
 
 def test_sherman_morrison_inverse_equals_the_inverse_of_the_broyden_matrix():
@@ -89,7 +89,7 @@ def test_concentric_coarse_model_inverse_has_the_weight_term():
 def test_asm_isometric_zajac_recovers_the_stimulation():
     m = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
     proto = hillmj.Isometric(l_mtc_rel=1.0)
-    rec = synthetic_recording(m, proto, noise_std=0.05, seed=1)
+    rec = synthesize(m, proto, 1, force_noise=0.05)
     res = reconstruct_asm(m, proto, rec)
     assert res.method == "asm" and res.iterations <= 30
     assert res.output_rmse < 2 * 0.05
@@ -103,7 +103,7 @@ def test_asm_isometric_zajac_recovers_the_stimulation():
 def test_asm_concentric_lift_fits_the_length():
     m = hillmj.load_muscle("piglet_soleus")
     proto = hillmj.Concentric(mass=0.1, l_mtc_rel=0.97, t_stim=0.034, t_span=(0.0, 0.5))
-    rec = synthetic_recording(m, proto)
+    rec = synthesize(m, proto, length_noise=0.0)
     res = reconstruct_asm(m, proto, rec)  # with the 20 ms EMD shift in the coarse model
     assert res.mode == "concentric" and res.converged
     assert res.output_rmse < 5e-5  # m, against a lift of ~9 mm
@@ -118,7 +118,7 @@ def test_asm_concentric_lift_fits_the_length():
 def test_asm_accepts_a_pluggable_fine_model():
     m = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
     proto = hillmj.Isometric(l_mtc_rel=1.0)
-    rec = synthetic_recording(m, proto, noise_std=0.0)
+    rec = synthesize(m, proto, force_noise=0.0)
     calls = []
 
     def fine(sigma):

@@ -7,8 +7,9 @@ import pytest
 
 import hillmj
 from hillmj.cli import main
-from hillmj.control import synthetic_recording
 from hillmj.io import read_csv_columns, write_csv
+from hillmj.recordings import recording_columns
+from hillmj.targets import synthesize
 
 
 def _run(argv, capsys):
@@ -22,15 +23,17 @@ def _run(argv, capsys):
 @pytest.fixture()
 def recording_csv(tmp_path):
     m = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
-    rec = synthetic_recording(m, hillmj.Isometric(l_mtc_rel=1.0), noise_std=0.05, seed=4)
+    rec = synthesize(m, hillmj.Isometric(l_mtc_rel=1.0), 4, force_noise=0.05)
     path = tmp_path / "rec.csv"
-    write_csv(path, rec.columns())
+    write_csv(path, recording_columns(rec))
     return path
 
 
 def test_ocp_reads_a_recording_and_writes_results(tmp_path, capsys, recording_csv):
     out = tmp_path / "ocp"
-    code, cap = _run(["ocp", str(recording_csv), "--activation", "zajac", "--out", str(out)], capsys)
+    code, cap = _run(
+        ["ocp", str(recording_csv), "--activation", "zajac", "--l-mtc-rel", "1", "--out", str(out)], capsys
+    )
     assert code == 0, cap.err
     cols = read_csv_columns(out / "ocp.csv")
     assert list(cols) == ["time_s", "sigma", "force_N", "force_N_recorded"]
@@ -42,7 +45,9 @@ def test_ocp_reads_a_recording_and_writes_results(tmp_path, capsys, recording_cs
     assert (out / "reconstruction.png").stat().st_size > 20_000
     assert "| ocp |" in (out / "report.md").read_text()
     before = (out / "ocp.csv").read_bytes()
-    code, cap = _run(["ocp", str(recording_csv), "--activation", "zajac", "--out", str(out)], capsys)
+    code, cap = _run(
+        ["ocp", str(recording_csv), "--activation", "zajac", "--l-mtc-rel", "1", "--out", str(out)], capsys
+    )
     assert code == 2 and "already contains" in cap.err and cap.err.count("\n") == 1
     assert (out / "ocp.csv").read_bytes() == before
 
@@ -78,10 +83,10 @@ def _bad_csv(tmp_path, name, text):
     [
         ("time_s,force_N\n0,1\n0.002,1\n0.001,1\n", "strictly increasing"),
         ("time_s,force_N\n0,1\n0.002,abc\n0.004,1\n", "'abc' is not a number"),
-        ("time_s,force_N\n0,1\n0.002\n0.004,1\n", "row 3 has 1 fields"),
-        ("t,force_N\n0,1\n0.002,1\n0.004,1\n", "no time_s column"),
-        ("time_s,sigma\n0,1\n0.002,1\n0.004,1\n", "neither force_N nor l_mtc_m"),
-        ("time_s,force_N\n0,1\n0.002,nan\n0.004,1\n", "non-finite"),
+        ("time_s,force_N\n0,1\n0.002\n0.004,1\n", "line 3 has 1 fields"),
+        ("t,force_N\n0,1\n0.002,1\n0.004,1\n", "missing column time_s"),
+        ("time_s,sigma\n0,1\n0.002,1\n0.004,1\n", "needs a force_N or an l_mtc_m column"),
+        ("time_s,force_N\n0,1\n0.002,nan\n0.004,1\n", "NaN or infinite sample"),
         ("time_s,force_N\n0,1\n0.01,1\n0.02,1\n", "sampling too coarse"),
     ],
 )
@@ -97,7 +102,6 @@ def test_bad_recordings_exit_2_with_one_line(tmp_path, capsys, content, match):
     "argv, match",
     [
         (["ocp", "--synthetic", "--alpha", "0"], "alpha = 0.0 is invalid"),
-        (["ocp", "--synthetic", "--engine", "mujoco"], "--engine 'mujoco' is not available"),
         (["ocp"], "give either a RECORDING.csv or --synthetic"),
         (["ocp", "missing.csv"], "does not exist"),
         (["ocp", "--synthetic", "--mode", "concentric", "--direct"], "isometric recordings only"),
@@ -113,7 +117,7 @@ def test_short_recording_is_a_named_error(tmp_path, capsys, recording_csv):
     cols = read_csv_columns(recording_csv)
     short = tmp_path / "short.csv"
     write_csv(short, {k: v[:100] for k, v in cols.items()})
-    code, cap = _run(["ocp", str(short), "--out", str(tmp_path / "o")], capsys)
+    code, cap = _run(["ocp", str(short), "--l-mtc-rel", "1", "--out", str(tmp_path / "o")], capsys)
     assert code == 2 and "settling time" in cap.err
 
 
@@ -122,6 +126,8 @@ def test_out_of_reach_target_is_a_warning_not_a_failure(tmp_path, capsys, record
     cols["force_N"] = cols["force_N"] + 20.0 * ((cols["time_s"] > 0.5) & (cols["time_s"] < 1.0))
     path = tmp_path / "big.csv"
     write_csv(path, cols)
-    code, cap = _run(["ocp", str(path), "--activation", "zajac", "--out", str(tmp_path / "o")], capsys)
+    code, cap = _run(
+        ["ocp", str(path), "--activation", "zajac", "--l-mtc-rel", "1", "--out", str(tmp_path / "o")], capsys
+    )
     assert code == 0
     assert "warning:" in cap.err and "achievable band" in cap.err

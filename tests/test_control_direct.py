@@ -6,7 +6,8 @@ import pytest
 
 import hillmj
 from hillmj import kernels as K
-from hillmj.control import reconstruct_direct, reconstruct_ocp, synthetic_recording
+from hillmj.control import reconstruct_direct, reconstruct_ocp
+from hillmj.targets import synthesize
 
 casadi = pytest.importorskip("casadi", reason="the direct method needs the 'direct' extra (CasADi)")
 
@@ -55,7 +56,7 @@ def test_direct_and_adjoint_methods_agree_on_a_coarse_collocation_grid():
     # a quick version of the Table 7.1 comparison: 201 collocation nodes (8 ms), Zajac
     m = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
     proto = hillmj.Isometric(l_mtc_rel=1.0)
-    rec = synthetic_recording(m, proto, noise_std=0.05, seed=2)
+    rec = synthesize(m, proto, 2, force_noise=0.05)
     direct = reconstruct_direct(m, proto, rec, n_nodes=201)
     adjoint = reconstruct_ocp(m, proto, rec)
     assert direct.converged, direct.message
@@ -71,7 +72,7 @@ def test_direct_and_adjoint_methods_agree_on_a_coarse_collocation_grid():
 def test_direct_method_on_the_recording_grid_matches_the_adjoint_objective(variant):
     m = hillmj.load_muscle("piglet_soleus", activation=variant)
     proto = hillmj.Isometric(l_mtc_rel=1.0)
-    rec = synthetic_recording(m, proto, noise_std=0.05, seed=1)
+    rec = synthesize(m, proto, 1, force_noise=0.05)
     direct = reconstruct_direct(m, proto, rec)
     adjoint = reconstruct_ocp(m, proto, rec)
     assert direct.converged
@@ -82,6 +83,6 @@ def test_direct_method_on_the_recording_grid_matches_the_adjoint_objective(varia
 def test_direct_method_refuses_concentric_recordings():
     m = hillmj.load_muscle("piglet_soleus")
     proto = hillmj.Concentric(mass=0.1, l_mtc_rel=0.97, t_stim=0.034, t_span=(0.0, 0.5))
-    rec = synthetic_recording(m, proto)
+    rec = synthesize(m, proto)
     with pytest.raises(NotImplementedError, match="isometric recordings only"):
         reconstruct_direct(m, proto, rec)

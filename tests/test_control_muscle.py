@@ -11,16 +11,15 @@ import hillmj
 from hillmj.control import (
     InvalidRegularisationError,
     MuscleSystem,
-    Recording,
-    RecordingError,
     RecordingTooShortError,
     ReferenceForwardModel,
     TargetOutOfReachWarning,
     TrackingProblem,
     reconstruct_ocp,
-    synthetic_recording,
 )
 from hillmj.control.reconstruct import estimate_noise_std, settling_time
+from hillmj.recordings import Recording, RecordingError
+from hillmj.targets import synthesize
 
 T_500HZ = np.arange(801) * 0.002
 CONCENTRIC = hillmj.Concentric(mass=0.1, l_mtc_rel=0.97, t_stim=0.034, t_span=(0.0, 0.5))
@@ -105,7 +104,7 @@ def test_concentric_reduced_gradient_matches_central_differences(hatze):
 
 def test_ocp_recovers_rectangular_stimulation_zajac(zajac):
     proto = hillmj.Isometric(l_mtc_rel=1.0)
-    rec = synthetic_recording(zajac, proto, noise_std=0.0)
+    rec = synthesize(zajac, proto, force_noise=0.0)
     res = reconstruct_ocp(zajac, proto, rec, alpha=0.1)
     assert res.converged
     assert res.sigma_rmse < 0.06
@@ -123,7 +122,7 @@ def test_ocp_recovers_rectangular_stimulation_hatze_with_small_alpha(hatze, rel)
     # the plateau of σ* below 1 at little cost in force (to 0.66 at 1.1 l_ref); α = 2e-4
     # (≈ the thesis' α = 0.1 with the tracking term summed over 500 Hz samples) recovers σ
     proto = hillmj.Isometric(l_mtc_rel=rel)
-    rec = synthetic_recording(hatze, proto, noise_std=0.0)
+    rec = synthesize(hatze, proto, force_noise=0.0)
     small = reconstruct_ocp(hatze, proto, rec, alpha=2e-4)
     assert small.sigma_rmse < 0.08 and small.output_rmse < 0.01
     big = reconstruct_ocp(hatze, proto, rec, alpha=0.1)
@@ -134,7 +133,7 @@ def test_ocp_recovers_rectangular_stimulation_hatze_with_small_alpha(hatze, rel)
 
 def test_ocp_fits_noisy_recording_to_the_noise_level(zajac):
     proto = hillmj.Isometric(l_mtc_rel=0.94)
-    rec = synthetic_recording(zajac, proto, noise_std=0.05, seed=3)
+    rec = synthesize(zajac, proto, 3, force_noise=0.05)
     res = reconstruct_ocp(zajac, proto, rec)
     assert res.converged
     assert 0.8 * 0.05 < res.output_rmse < 1.2 * 0.05
@@ -145,7 +144,7 @@ def test_ocp_fits_noisy_recording_to_the_noise_level(zajac):
 @pytest.mark.parametrize("method", ["lbfgsb", "projected_gradient"])
 def test_other_optimisers_reach_the_same_objective(zajac, method):
     proto = hillmj.Isometric(l_mtc_rel=1.0)
-    rec = synthetic_recording(zajac, proto, noise_std=0.05, seed=1)
+    rec = synthesize(zajac, proto, 1, force_noise=0.05)
     ref = reconstruct_ocp(zajac, proto, rec)
     other = reconstruct_ocp(zajac, proto, rec, method=method, max_iterations=2000)
     assert other.objective.total == pytest.approx(ref.objective.total, rel=1e-2)
@@ -154,7 +153,7 @@ def test_other_optimisers_reach_the_same_objective(zajac, method):
 
 
 def test_concentric_ocp_tracks_the_lift(hatze):
-    rec = synthetic_recording(hatze, CONCENTRIC)
+    rec = synthesize(hatze, CONCENTRIC, length_noise=0.0)
     res = reconstruct_ocp(hatze, CONCENTRIC, rec)
     assert res.mode == "concentric" and res.output_name == "l_mtc_m"
     assert res.output_rmse < 2e-4  # m
@@ -164,7 +163,7 @@ def test_concentric_ocp_tracks_the_lift(hatze):
 
 def test_result_columns_and_summary_are_serialisable(zajac):
     proto = hillmj.Isometric(l_mtc_rel=1.0)
-    rec = synthetic_recording(zajac, proto)
+    rec = synthesize(zajac, proto)
     res = reconstruct_ocp(zajac, proto, rec, max_iterations=3)
     cols = res.columns()
     assert list(cols) == ["time_s", "sigma", "force_N", "force_N_recorded"]
@@ -180,35 +179,16 @@ def test_result_columns_and_summary_are_serialisable(zajac):
 # bad input
 
 
-def test_recording_validation_errors():
-    t = np.arange(10) * 0.002
-    with pytest.raises(RecordingError, match="strictly increasing"):
-        Recording(t=t[::-1], force=np.ones(10))
-    with pytest.raises(RecordingError, match="non-finite"):
-        Recording(t=t, force=np.where(t > 0.01, np.nan, 1.0))
-    with pytest.raises(RecordingError, match="neither force_N nor l_mtc_m"):
-        Recording(t=t)
-    with pytest.raises(RecordingError, match="has 9 samples"):
-        Recording(t=t, force=np.ones(9))
-    with pytest.raises(RecordingError, match="no time_s"):
-        Recording.from_columns({"force_N": np.ones(3)})
-    with pytest.raises(RecordingError, match="not numeric"):
-        Recording.from_columns({"time_s": t, "force_N": ["a"] * 10})
-
-
 def test_bad_alpha_short_recording_and_coarse_sampling_are_named_errors(zajac):
     proto = hillmj.Isometric(l_mtc_rel=1.0)
-    rec = synthetic_recording(zajac, proto)
+    rec = synthesize(zajac, proto)
     for alpha in (0.0, -0.1):
         with pytest.raises(InvalidRegularisationError, match="alpha"):
             reconstruct_ocp(zajac, proto, rec, alpha=alpha)
     short = Recording(t=rec.t[:50], force=rec.force[:50])
     with pytest.raises(RecordingTooShortError, match="settling time"):
         reconstruct_ocp(zajac, proto, short)
-    coarse = Recording(t=rec.t[::5], force=rec.force[::5])
-    with pytest.raises(RecordingError, match="sampling too coarse"):
-        reconstruct_ocp(zajac, proto, coarse)
-    with pytest.raises(RecordingError, match="no l_mtc_m"):
+    with pytest.raises(RecordingError, match="needs the l_mtc_m column"):
         reconstruct_ocp(zajac, CONCENTRIC, rec)
 
 
@@ -222,7 +202,7 @@ def test_settling_time_is_the_95_percent_rise_time(zajac):
 
 def test_target_out_of_reach_warns_and_follows_the_bound(zajac):
     proto = hillmj.Isometric(l_mtc_rel=1.0)
-    rec = synthetic_recording(zajac, proto, noise_std=0.0)
+    rec = synthesize(zajac, proto, force_noise=0.0)
     too_big = Recording(t=rec.t, force=rec.force + np.where((rec.t > 0.5) & (rec.t < 1.0), 15.0, 0.0))
     with pytest.warns(TargetOutOfReachWarning, match="achievable band"):
         res = reconstruct_ocp(zajac, proto, too_big)
@@ -248,7 +228,7 @@ def test_noise_estimate_from_second_differences():
 def test_reconstruct_ocp_optimises_through_a_pluggable_system(zajac):
     # the hook the MuJoCo rig will use: any object with the sweep interface
     proto = hillmj.Isometric(l_mtc_rel=1.0)
-    rec = synthetic_recording(zajac, proto)
+    rec = synthesize(zajac, proto)
     inner = MuscleSystem(zajac, proto, rec.t)
     calls = []
 

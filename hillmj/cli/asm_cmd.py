@@ -13,15 +13,7 @@ import argparse
 import numpy as np
 
 from ..io import OutputDir
-from .common import muscle_from_args
-from .ocp_cmd import (
-    add_recording_options,
-    engine_from_args,
-    experiment_from_args,
-    recording_from_args,
-    run_quietly,
-    write_results,
-)
+from .ocp_cmd import add_recording_options, engine_from_args, recording_from_args, run_quietly, write_results
 
 
 def register(sub) -> None:
@@ -58,12 +50,10 @@ def run(args: argparse.Namespace) -> int:
     out = OutputDir(args.out, force=args.force)
     if args.linear_example:
         return _linear_example(out, args.seeds)
-    muscle = muscle_from_args(args)
-    engine = engine_from_args(args)
-    protocol = experiment_from_args(args, muscle)
     methods = ["asm"] + (["ocp"] if args.compare_ocp else [])
     out.check([f"{m}.csv" for m in methods] + ["summary.json", "reconstruction.png", "report.md"])
-    recording = recording_from_args(args, muscle, protocol)
+    muscle, protocol, recording = recording_from_args(args)
+    engine = engine_from_args(args, muscle, protocol, recording.t)
     results = [
         run_quietly(reconstruct_asm, muscle, protocol, recording, alpha=args.alpha, tol=args.tol,
                     max_iterations=args.max_iterations, delay=args.delay_ms * 1e-3, coarse=args.coarse, engine=engine)

@@ -11,15 +11,22 @@ from ..protocols import make_protocol
 from ..stimulation import Stimulation
 
 
-def add_muscle_options(p: argparse.ArgumentParser) -> None:
+def add_muscle_options(p: argparse.ArgumentParser, from_recording: bool = False) -> None:
+    """``--preset``, ``--activation``, ``--hatze-form``, ``--set``. With ``from_recording``, the
+    preset and activation default to the recording's sidecar (see :func:`muscle_from_args`)."""
     g = p.add_argument_group("muscle")
+    default = "the recording's sidecar, else piglet_soleus" if from_recording else "%(default)s"
     g.add_argument(
-        "--preset", default="piglet_soleus", choices=sorted(list_presets()), help="base muscle (default: %(default)s)"
+        "--preset",
+        default=None if from_recording else "piglet_soleus",
+        choices=sorted(list_presets()),
+        help=f"base muscle (default: {default})",
     )
     g.add_argument(
         "--activation",
         default=None,
-        help="activation variant: hatze, zajac, model1..model5b, start, ch7_zajac, ch7_hatze (piglet) or haeufle (mus01)",
+        help="activation variant: hatze, zajac, model1..model5b, start, ch7_zajac, ch7_hatze (piglet) or haeufle (mus01)"
+        + ("; default: the sidecar's when the preset is too" if from_recording else ""),
     )
     g.add_argument(
         "--hatze-form", choices=("compact", "gamma"), default=None, help="Hatze ODE form (default compact, Eq 3.5)"
@@ -33,7 +40,14 @@ def add_muscle_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def muscle_from_args(args: argparse.Namespace) -> Muscle:
+def muscle_from_args(args: argparse.Namespace, meta: dict | None = None) -> Muscle:
+    """The muscle of the options; a missing ``--preset`` is taken from a recording's sidecar
+    ``meta`` (with its activation unless ``--activation`` is given), else piglet_soleus."""
+    preset, activation = args.preset, args.activation
+    if preset is None:
+        meta = meta or {}
+        preset = meta.get("preset", "piglet_soleus")
+        activation = activation or meta.get("activation")
     overrides: dict[str, float | str] = {}
     for item in args.set:
         if "=" not in item:
@@ -45,7 +59,7 @@ def muscle_from_args(args: argparse.Namespace) -> Muscle:
             raise ValueError(f"--set {item!r} is invalid: {value!r} is not a number") from None
     if args.hatze_form:
         overrides["hatze_form"] = args.hatze_form
-    return load_muscle(args.preset, activation=args.activation, **overrides)
+    return load_muscle(preset, activation=activation, **overrides)
 
 
 def add_protocol_options(p: argparse.ArgumentParser) -> None:

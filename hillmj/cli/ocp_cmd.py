@@ -10,18 +10,13 @@ with ``hillmj asm``.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import warnings
-from pathlib import Path
 
 import numpy as np
 
 from ..io import OutputDir
 from .common import add_muscle_options, muscle_from_args
-
-ENGINES = ("reference",)
-
 
 # ------------------------------------------------------------------------------------------
 # shared with asm_cmd
@@ -29,83 +24,79 @@ ENGINES = ("reference",)
 
 def add_recording_options(p: argparse.ArgumentParser) -> None:
     """The recording and experiment options of ``ocp`` and ``asm``."""
+    from ..control.reconstruct import ENGINES
+
     p.add_argument(
         "recording", nargs="?", help="CSV with time_s and force_N (isometric) or l_mtc_m (concentric); optional sigma"
     )
-    g = p.add_argument_group("experiment")
-    g.add_argument("--mode", default="isometric", choices=("isometric", "concentric"))
+    g = p.add_argument_group("experiment (default for a recording: its sidecar)")
+    g.add_argument("--mode", default=None, choices=("isometric", "concentric"), help="default isometric")
     g.add_argument(
         "--l-mtc", type=float, default=None, help="MTC length [m] (isometric) or initial length (concentric)"
     )
     g.add_argument("--l-mtc-rel", type=float, default=None,
-                   help="the same in units of l_mtc_ref (default 1.0 isometric, 0.97 concentric)")  # fmt: skip
-    g.add_argument("--mass-kg", type=float, default=0.1, help="lifted mass for --mode concentric (default 0.1)")
-    g.add_argument("--engine", default="reference", help="forward model for the replay (default: %(default)s)")
+                   help="the same in units of l_mtc_ref (synthetic default 1.0 isometric, 0.97 concentric)")  # fmt: skip
+    g.add_argument("--mass-kg", type=float, default=None, help="lifted mass for --mode concentric (synthetic: 0.1)")
+    g.add_argument("--engine", default="reference", choices=ENGINES,
+                   help="forward model for the replay (default: %(default)s)")  # fmt: skip
     s = p.add_argument_group("synthetic recording (twin experiment, MODEL.md §5)")
     s.add_argument("--synthetic", action="store_true",
                    help="generate the recording from the model: σ = 1 on [0.1, 1.1) s in [0, 1.6] s (isometric) or "
                         "σ = 1 from 0.034 s in [0, 0.5] s (concentric)")  # fmt: skip
-    s.add_argument("--noise", type=float, default=None, help="noise std (default 0.05 N; 0 m for lengths)")
+    s.add_argument("--noise", type=float, default=None, help="noise std (default 0.05 N or 5 µm)")
     s.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     s.add_argument("--rate-hz", type=float, default=500.0, help="sampling rate (default 500)")
-    add_muscle_options(p)
-
-
-def read_recording(path: str):
-    """Read a recording CSV (header row; ``time_s`` and ``force_N`` and/or ``l_mtc_m``)."""
-    from ..control import Recording, RecordingError
-
-    file = Path(path)
-    if not file.is_file():
-        raise FileNotFoundError(f"recording {path} does not exist")
-    with open(file, newline="", encoding="utf-8") as fh:
-        rows = [row for row in csv.reader(fh) if row and any(cell.strip() for cell in row)]
-    if len(rows) < 2:
-        raise RecordingError(f"{path}: expected a header row and data rows")
-    header = [h.strip() for h in rows[0]]
-    columns: dict[str, list[float]] = {h: [] for h in header}
-    for i, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):
-            raise RecordingError(f"{path}: row {i} has {len(row)} fields, the header has {len(header)}")
-        for name, cell in zip(header, row):
-            try:
-                columns[name].append(float(cell))
-            except ValueError:
-                raise RecordingError(f"{path}: column {name!r}, row {i}: {cell.strip()!r} is not a number") from None
-    try:
-        return Recording.from_columns({k: np.array(v) for k, v in columns.items()}, source=str(path))
-    except RecordingError as exc:
-        raise RecordingError(f"{path}: {exc}") from None
+    add_muscle_options(p, from_recording=True)
 
 
 def experiment_from_args(args: argparse.Namespace, muscle):
-    """The Isometric/Concentric protocol of the options (with the synthetic truth as stimulation)."""
+    """The Isometric/Concentric protocol of a synthetic recording (with its true stimulation)."""
     import hillmj
 
-    if args.mode == "isometric":
+    if args.mode in (None, "isometric"):
         opts = {"l_mtc": args.l_mtc} if args.l_mtc is not None else {"l_mtc_rel": args.l_mtc_rel or 1.0}
         return hillmj.Isometric(**opts)
     opts = {"l_mtc": args.l_mtc} if args.l_mtc is not None else {"l_mtc_rel": args.l_mtc_rel or 0.97}
-    return hillmj.Concentric(mass=args.mass_kg, t_stim=0.034, t_span=(0.0, 0.5), **opts)
+    mass = 0.1 if args.mass_kg is None else args.mass_kg
+    return hillmj.Concentric(mass=mass, t_stim=0.034, t_span=(0.0, 0.5), **opts)
 
 
-def recording_from_args(args: argparse.Namespace, muscle, protocol):
-    from ..control import synthetic_recording
+def synthetic_from_args(args: argparse.Namespace, muscle, protocol):
+    """The twin-experiment recording of the options."""
+    from ..targets import synthesize
+
+    noise = {} if args.noise is None else {"force_noise": args.noise, "length_noise": args.noise}
+    return synthesize(muscle, protocol, args.seed, sample_rate=args.rate_hz, **noise)
+
+
+def recording_from_args(args: argparse.Namespace):
+    """(muscle, protocol, recording): read (experiment from the options, else the sidecar) or
+    synthesised."""
+    from ..reconstruct import setup_for
+    from ..recordings import read_recording
 
     if args.synthetic == (args.recording is not None):
         raise ValueError("give either a RECORDING.csv or --synthetic")
     if args.synthetic:
-        return synthetic_recording(muscle, protocol, rate_hz=args.rate_hz, noise_std=args.noise, seed=args.seed)
-    return read_recording(args.recording)
+        muscle = muscle_from_args(args)
+        protocol = experiment_from_args(args, muscle)
+        return muscle, protocol, synthetic_from_args(args, muscle, protocol)
+    rec = read_recording(args.recording)
+    muscle = muscle_from_args(args, rec.meta)
+    l_mtc = (
+        args.l_mtc
+        if args.l_mtc is not None
+        else (None if args.l_mtc_rel is None else args.l_mtc_rel * muscle.l_mtc_ref)
+    )
+    setup = setup_for(rec, muscle, mode=args.mode, l_mtc=l_mtc, mass=args.mass_kg)
+    return muscle, setup.protocol, rec
 
 
-def engine_from_args(args: argparse.Namespace):
-    if args.engine not in ENGINES:
-        raise ValueError(
-            f"--engine {args.engine!r} is not available: expected one of {', '.join(ENGINES)} "
-            "(the MuJoCo rig is added by the MuJoCo layer)"
-        )
-    return None  # the reference model is every method's default
+def engine_from_args(args: argparse.Namespace, muscle, protocol, t):
+    """The replay engine (None: the methods' default, the reference model)."""
+    from ..control.reconstruct import forward_model
+
+    return None if args.engine == "reference" else forward_model(args.engine, muscle, protocol, t)
 
 
 def run_quietly(fn, *a, **kw):
@@ -205,14 +196,12 @@ def run(args: argparse.Namespace) -> int:
     out = OutputDir(args.out, force=args.force)
     if args.examples:
         return _examples(out)
-    muscle = muscle_from_args(args)
-    engine = engine_from_args(args)
     if args.thesis_lengths:
-        return _thesis_lengths(out, args, muscle, engine)
-    protocol = experiment_from_args(args, muscle)
+        return _thesis_lengths(out, args, muscle_from_args(args))
     methods = ["ocp"] + (["direct"] if args.direct else [])
     out.check([f"{m}.csv" for m in methods] + ["summary.json", "reconstruction.png", "report.md"])
-    recording = recording_from_args(args, muscle, protocol)
+    muscle, protocol, recording = recording_from_args(args)
+    engine = engine_from_args(args, muscle, protocol, recording.t)
     results = [_ocp(args, muscle, protocol, recording, engine)]
     if args.direct:
         results.append(_direct(args, muscle, protocol, recording, engine))
@@ -243,12 +232,12 @@ def _direct(args, muscle, protocol, recording, engine):
         raise UsageError(str(exc)) from None
 
 
-def _thesis_lengths(out: OutputDir, args, muscle, engine) -> int:
+def _thesis_lengths(out: OutputDir, args, muscle) -> int:
     import hillmj
 
-    from ..control import ReferenceForwardModel, synthetic_recording
+    from ..control import ReferenceForwardModel
     from ..control.ocp import trapezoid_weights
-    from ..control.plots import plot_reconstructions_by_length
+    from ..control.plots import plot_reconstruction_grid
     from ..control.reconstruct import evaluate_stimulation
     from ..protocols import ISOMETRIC_LENGTHS
 
@@ -258,7 +247,8 @@ def _thesis_lengths(out: OutputDir, args, muscle, engine) -> int:
     rows = []
     for rel in ISOMETRIC_LENGTHS:
         proto = hillmj.Isometric(l_mtc_rel=rel)
-        rec = synthetic_recording(muscle, proto, rate_hz=args.rate_hz, noise_std=args.noise, seed=args.seed)
+        rec = synthetic_from_args(args, muscle, proto)
+        engine = engine_from_args(args, muscle, proto, rec.t)
         res = [_ocp(args, muscle, proto, rec, engine)]
         if args.direct:
             res.append(_direct(args, muscle, proto, rec, engine))
@@ -321,8 +311,10 @@ def _thesis_lengths(out: OutputDir, args, muscle, engine) -> int:
     lines.append("| " + " | ".join(total) + " |")
     out.write_text("table_7_1.md", "\n".join(lines) + "\n")
     out.write_csv("table_7_1.csv", csv_cols)
-    out.write_figure("fig_7_3_7_4_by_length.png", plot_reconstructions_by_length(
-        results, recordings, title=f"Reconstructions at the thesis lengths ({muscle.name}/{muscle.variant})"))  # fmt: skip
+    labels = {rel: f"{rel:g} l_ref" for rel in results}
+    out.write_figure("fig_7_3_7_4_by_length.png", plot_reconstruction_grid(
+        {labels[k]: v for k, v in results.items()}, {labels[k]: v for k, v in recordings.items()},
+        title=f"Reconstructions at the thesis lengths ({muscle.name}/{muscle.variant})"))  # fmt: skip
     print(f"wrote {', '.join(str(out.root / n) for n in names)}")
     return 0
 

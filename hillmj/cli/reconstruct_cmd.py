@@ -1,139 +1,421 @@
-"""``hillmj reconstruct``: recover σ(t) behind recorded forces/lengths with several methods."""
+"""``hillmj reconstruct``: recover σ(t) behind recorded forces/lengths with several methods,
+and report them side by side (the main job; ``make demo`` runs it on the bundled default set)."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import os
+import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..io import OutputDir
-
-ALL = ("ocp", "asm", "direct", "rl")
+from .common import add_muscle_options, muscle_from_args
 
 
 def register(sub) -> None:
+    from ..control.reconstruct import ENGINES
+    from ..reconstruct import DEFAULT_ALPHA
+
     p = sub.add_parser(
         "reconstruct",
-        help="reconstruct the stimulation behind a recording (ocp, asm, rl, direct) and report",
+        help="reconstruct the stimulation behind recordings (ocp, asm, direct, rl) and report",
         description=(
-            "Reconstruct σ(t) from a recording (CSV: time_s, force_N and/or l_mtc_m; sidecar JSON with metadata) "
-            "or every recording in a directory; write one CSV per method, summary.json, report.md, report.png."
+            "Reconstruct σ(t) from a recording (CSV: time_s, force_N and/or l_mtc_m, optional sigma; metadata from "
+            "the options or a JSON sidecar with the same stem), every recording in a directory, or a bundled set. "
+            "Every method's σ is replayed on one forward model and scored alike. Writes <method>.csv per "
+            "recording, summary.json, report.md, report.png and with --video an MP4 of the MuJoCo rig replaying "
+            "the best reconstruction beside the recording."
         ),
     )
-    p.add_argument("recording", help="recording CSV, or a directory of recordings")
-    p.add_argument("--mode", choices=("isometric", "concentric"), default=None, help="default: from the sidecar")
-    p.add_argument("--l-mtc", type=float, default=None, help="MTC length [m] (isometric; default: sidecar)")
-    p.add_argument("--mass-kg", type=float, default=None, help="lifted mass [kg] (concentric; default: sidecar)")
-    p.add_argument("--method", default="all", help="ocp, asm, rl, direct, a comma list, or all (default)")
-    p.add_argument(
-        "--activation", default=None, help="activation variant (hatze, zajac, model5b, ...; default: sidecar)"
-    )
-    p.add_argument("--preset", default=None, help="muscle preset (default: sidecar, else piglet_soleus)")
-    p.add_argument(
-        "--engine", choices=("reference", "mujoco"), default="reference", help="forward model (default %(default)s)"
-    )
-    p.add_argument("--alpha", type=float, default=1e-3, help="regularisation weight α of J (default %(default)s)")
-    p.add_argument("--out", required=True)
-    p.add_argument("--force", action="store_true")
-    p.add_argument("--video", action="store_true", help="also render the MuJoCo rig replaying the best reconstruction")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("recording", nargs="?", help="recording CSV, or a directory of recordings")
+    src.add_argument("--bundled", metavar="SET", help="a bundled set: default, clean, artefact, pattern, concentric")
+    g = p.add_argument_group("experiment (default: the sidecar)")
+    g.add_argument("--mode", choices=("isometric", "concentric"), default=None)
+    g.add_argument("--l-mtc", type=float, default=None, help="MTC length [m] (isometric) or initial length")
+    g.add_argument("--mass-kg", type=float, default=None, help="lifted mass [kg] (concentric)")
+    add_muscle_options(p, from_recording=True)
+    m = p.add_argument_group("reconstruction")
+    m.add_argument("--method", default="all", help="ocp, asm, direct, rl, a comma list, or all (default)")
+    m.add_argument("--engine", choices=ENGINES, default="reference",
+                   help="forward model the σ are replayed and scored on (default %(default)s)")  # fmt: skip
+    m.add_argument("--alpha", type=_alpha, default=DEFAULT_ALPHA,
+                   help="regularisation weight α of J (Eq 7.18), or auto: per recording by the discrepancy "
+                        "principle (default %(default)s)")  # fmt: skip
+    o = p.add_argument_group("output")
+    o.add_argument("--out", required=True, help="output directory")
+    o.add_argument("--force", action="store_true", help="overwrite existing result files")
+    o.add_argument("--video", action="store_true", help="render the MuJoCo rig replaying the best reconstruction")
+    o.add_argument("--video-of", metavar="STEM", default=None,
+                   help="which recording to film in a multi-recording run (default: the first)")  # fmt: skip
+    o.add_argument("--no-progress", action="store_true", help="no progress output")
     p.set_defaults(func=run)
 
 
+def _alpha(text: str) -> float | str:
+    if text == "auto":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number or 'auto'") from None
+    return value
+
+
 def _methods(spec: str) -> list[str]:
-    names = list(ALL) if spec == "all" else [s.strip() for s in spec.split(",") if s.strip()]
+    from ..control.reconstruct import METHOD_NAMES
+
+    names = list(METHOD_NAMES) if spec == "all" else [s.strip() for s in spec.split(",") if s.strip()]
     if not names:
-        raise ValueError(f"--method {spec!r} is invalid: expected ocp, asm, rl, direct, a comma list or all")
-    return names
+        raise ValueError(f"--method {spec!r} is invalid: expected ocp, asm, direct, rl, a comma list or all")
+    return list(dict.fromkeys(names))
+
+
+def _files(args) -> list[Path]:
+    from ..recordings import bundled_recordings
+
+    if args.bundled:
+        return bundled_recordings(args.bundled)
+    src = Path(args.recording)
+    if src.is_dir():
+        files = sorted(src.glob("*.csv"))
+        if not files:
+            raise ValueError(f"no recordings (*.csv) in {src}")
+        return files
+    if not src.is_file():
+        raise FileNotFoundError(f"recording {src} does not exist")
+    return [src]
+
+
+@dataclasses.dataclass
+class _Job:
+    stem: str
+    recording: object
+    setup: object
+    warnings: list[str]
+    results: list = dataclasses.field(default_factory=list)
+    alpha: float = float("nan")
+    alpha_choice: object = None
+
+
+def _captured(fn, *a, **kw):
+    """Call fn, returning (result, unique warning texts of the reconstruction layer)."""
+    from ..control import TargetOutOfReachWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TargetOutOfReachWarning)
+        value = fn(*a, **kw)
+    texts = [str(w.message) for w in caught if issubclass(w.category, TargetOutOfReachWarning)]
+    return value, list(dict.fromkeys(texts))
 
 
 def run(args: argparse.Namespace) -> int:
     from .. import reconstruct as R
+    from ..control.reconstruct import forward_model
     from ..recordings import read_recording
 
-    src = Path(args.recording)
-    files = sorted(src.glob("*.csv")) if src.is_dir() else [src]
-    if not files:
-        raise ValueError(f"no recordings (*.csv) in {src}")
+    files = _files(args)
     methods = _methods(args.method)
-    for m in methods:
-        R.method_available(m)
+    for name in methods:
+        R.method_available(name)
     if args.engine == "mujoco" or args.video:
         import importlib.util
 
-        if importlib.util.find_spec("hillmj.mujoco.rigs") is None:
-            raise ImportError("the MuJoCo engine is not available in this installation")
-    # everything is read and resolved before anything is written
-    jobs = []
+        if importlib.util.find_spec("mujoco") is None:
+            raise ImportError("--engine mujoco and --video need mujoco: pip install mujoco")
+    # everything is read, resolved and checked against the model before anything is written
+    jobs: list[_Job] = []
     for f in files:
         rec = read_recording(f)
-        setup = R.setup_for(rec, mode=args.mode, preset=args.preset, activation=args.activation, l_mtc=args.l_mtc,
-                            mass=args.mass_kg, alpha=args.alpha)  # fmt: skip
-        jobs.append((f.stem, rec, setup))
+        setup = R.setup_for(rec, muscle_from_args(args, rec.meta), mode=args.mode, l_mtc=args.l_mtc,
+                            mass=args.mass_kg)  # fmt: skip
+        _, texts = _captured(R.check_inputs, setup, rec, alpha=args.alpha)
+        jobs.append(_Job(f.stem, rec, setup, texts))
     multi = len(jobs) > 1
+    video_job = _video_job(args, jobs) if args.video else None
     out = OutputDir(args.out, force=args.force)
-    names = ["summary.json", "report.md", "report.png"] + [
-        (f"{stem}/" if multi else "") + f"{m}.csv" for stem, _, _ in jobs for m in methods
-    ]
+    prefix = {j.stem: (f"{j.stem}/" if multi else "") for j in jobs}
+    names = ["summary.json", "report.md", "report.png"] + [f"{prefix[j.stem]}{m}.csv" for j in jobs for m in methods]
+    if multi:
+        names += [f"{j.stem}/reconstruction.png" for j in jobs]
+    if video_job is not None:
+        names.append("video.mp4")
+        _preflight_video()
     out.check(names)
-    summary: dict = {}
-    figures = {}
-    for stem, rec, setup in jobs:
-        results = R.reconstruct(rec, methods, setup)
-        prefix = f"{stem}/" if multi else ""
-        col = "force_N" if setup.mode == "isometric" else "l_mtc_m"
-        for r in results:
-            out.write_csv(f"{prefix}{r.method}.csv", {"time_s": r.t, "sigma": r.sigma, col: r.output})
-        summary[stem] = {"mode": setup.mode, "muscle": f"{setup.muscle.name}/{setup.muscle.variant}",
-                         "alpha": setup.alpha, "methods": {r.method: r.summary() for r in results}}  # fmt: skip
-        figures[stem] = (rec, setup, results)
-    from ..plotting import plot_reconstructions
 
-    out.write_json("summary.json", summary)
-    out.write_text("report.md", _markdown(summary))
-    out.write_figure("report.png", plot_reconstructions(figures))
+    for j in jobs:
+        for w in j.warnings:
+            print(f"hillmj reconstruct: warning: {j.stem}: {w}", file=sys.stderr)
+        engine = forward_model(args.engine, j.setup.muscle, j.setup.protocol, j.recording.t)
+        done, _ = _captured(R.reconstruct, j.recording, j.setup, methods, alpha=args.alpha, engine=engine)
+        j.results, j.alpha, j.alpha_choice = done.results, done.alpha, done.alpha_choice
+        if not args.no_progress:
+            print(f"{j.stem} (α = {j.alpha:.3g}): " + ", ".join(
+                f"{r.method} J = {r.objective.total:.4g} ({r.wall_time_s:.2f} s, {r.status})" for r in j.results),
+                flush=True)  # fmt: skip
+
+    from ..control.plots import plot_reconstruction, plot_reconstruction_grid
+
+    written = []
+    for j in jobs:
+        for r in j.results:
+            written.append(out.write_csv(f"{prefix[j.stem]}{r.method}.csv", r.columns()))
+        if multi:
+            written.append(out.write_figure(f"{j.stem}/reconstruction.png", plot_reconstruction(
+                j.results, j.recording, title=_title(j))))  # fmt: skip
+    summary = _summary(args, jobs)
+    written.append(out.write_json("summary.json", summary))
+    written.append(out.write_text("report.md", _markdown(summary, multi)))
+    fig = (
+        plot_reconstruction_grid({j.stem: j.results for j in jobs}, {j.stem: j.recording for j in jobs},
+                                 title=f"Stimulation reconstruction ({len(jobs)} recordings, engine {args.engine})")
+        if multi
+        else plot_reconstruction(jobs[0].results, jobs[0].recording, title=_title(jobs[0]))
+    )  # fmt: skip
+    written.append(out.write_figure("report.png", fig))
+    if video_job is not None:
+        written.append(_render(out, video_job, args))
     print(f"reconstructed {len(jobs)} recording(s) with {', '.join(methods)}; report: {out.root / 'report.md'}")
+    if video_job is not None:
+        print(f"video: {out.root / 'video.mp4'}")
     return 0
 
 
-def _fmt(x, spec=".3g"):
+def _title(job: _Job) -> str:
+    m = job.setup.muscle
+    return f"{job.stem}: {job.setup.mode}, {m.name}/{m.variant}"
+
+
+# ------------------------------------------------------------------------------------------
+# video
+
+
+def _video_job(args, jobs: list[_Job]) -> _Job:
+    if args.video_of is None:
+        return jobs[0]
+    for j in jobs:
+        if j.stem == args.video_of:
+            return j
+    raise ValueError(f"--video-of {args.video_of!r} is not among the recordings ({', '.join(j.stem for j in jobs)})")
+
+
+def _preflight_video() -> None:
+    """Fail before the reconstructions run if offscreen rendering is impossible here."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import mujoco
+
+    try:
+        renderer = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), height=16, width=16)
+    except Exception as exc:  # the GL back ends raise assorted types
+        raise ImportError(
+            f"--video cannot render offscreen ({type(exc).__name__}: {exc}); set MUJOCO_GL=egl or osmesa"
+        ) from None
+    renderer.close()
+
+
+def _render(out: OutputDir, job: _Job, args) -> Path:
+    from ..mujoco import apparatus_for, default_rig_for, make_rig
+    from ..mujoco.video import Overlay, VideoSettings, render_video
+    from ..stimulation import Stimulation
+
+    finite = [r for r in job.results if np.isfinite(r.objective.total)]
+    if not finite:
+        raise ValueError(f"--video: no method produced a finite result for {job.stem}")
+    best = min(finite, key=lambda r: r.objective.total)
+    protocol = dataclasses.replace(
+        job.setup.protocol, stimulation=Stimulation.samples(best.t, best.sigma, hold="linear")
+    )
+    rig_name = default_rig_for(protocol)
+    rig = make_rig(rig_name, job.setup.muscle, apparatus_for(rig_name, "ideal"))
+    overlays = []
+    if best.output_name == "force_N":
+        overlays.append(Overlay("recording", job.recording.t, job.recording.force, "force"))
+    if job.recording.sigma is not None:
+        overlays.append(Overlay("true σ", job.recording.t, job.recording.sigma, "sigma"))
+    files = render_video(rig, protocol, out, "video", ("mp4",), VideoSettings(), progress=not args.no_progress,
+                         overlays=overlays, title=f"{job.stem}: {best.method} σ (J = {best.objective.total:.3g}) "
+                                                  f"on the {rig_name} rig")  # fmt: skip
+    return files["mp4"]
+
+
+# ------------------------------------------------------------------------------------------
+# summary and report
+
+
+def _summary(args, jobs: list[_Job]) -> dict:
+    from ..reconstruct import stimulation_features
+
+    recs = {}
+    for j in jobs:
+        rec, setup = j.recording, j.setup
+        truth_noise = (rec.truth.get("noise") or {}) if rec.truth else {}
+        noise = truth_noise.get("force_N_sd", truth_noise.get("l_mtc_m_sd"))
+        entry = {
+            "source": rec.source,
+            "mode": setup.mode,
+            "family": rec.meta.get("family"),
+            "muscle": f"{setup.muscle.name}/{setup.muscle.variant}",
+            "experiment": {k: v for k, v in dataclasses.asdict(setup.protocol).items() if k != "stimulation"},
+            "l_mtc_m": setup.protocol.initial_length(setup.muscle),
+            "noise_std_true": noise,
+            "artefacts": (rec.truth or {}).get("artefacts"),
+            "warnings": j.warnings,
+            "alpha": j.alpha,
+            "methods": {},
+        }
+        if j.alpha_choice is not None:
+            c = j.alpha_choice
+            entry["alpha_choice"] = {"rule": "discrepancy principle (largest α with output RMSE <= target)",
+                                     "target_rmse": c.target_rmse, "noise_std_estimate": c.noise_std,
+                                     "trials": [{"alpha": a, "output_rmse": e} for a, e in c.trials],
+                                     "wall_time_s": c.wall_time_s}  # fmt: skip
+        if setup.mode == "isometric" and rec.sigma is not None:
+            f = stimulation_features(rec.t, rec.sigma)
+            entry["truth_features"] = None if f is None else dataclasses.asdict(f)
+        for r in j.results:
+            s = r.summary()
+            if noise:
+                s["output_rmse_over_noise"] = r.output_rmse / noise
+            if setup.mode == "isometric":
+                f = stimulation_features(r.t, r.sigma)
+                s["features"] = None if f is None else dataclasses.asdict(f)
+            entry["methods"][r.method] = s
+        recs[j.stem] = entry
+    return {
+        "engine": args.engine,
+        "alpha": args.alpha,
+        "methods": list(dict.fromkeys(r.method for j in jobs for r in j.results)),
+        "objective": "J = ½∫((y - ȳ)/y_scale)² dt + α/2 ∫σ² dt (Eq 7.18), y_scale 1 N (force) or 0.1 mm (length)",
+        "recordings": recs,
+    }
+
+
+def _fmt(x, spec=".3g") -> str:
     return "–" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
 
 
-def _markdown(summary: dict) -> str:
-    methods = sorted({m for s in summary.values() for m in s["methods"]})
-    lines = ["# Stimulation reconstruction", ""]
-    lines.append(
-        "Objective J = ½∫(y − ȳ)² dt + α/2 ∫σ² dt of the reference model under each σ(t); output RMSE in N (isometric) or m (concentric)."
-    )
-    lines.append("")
-    header = (
-        "| recording | "
+def _markdown(summary: dict, multi: bool) -> str:
+    recs = summary["recordings"]
+    methods = list(dict.fromkeys(m for s in recs.values() for m in s["methods"]))
+    lines = [
+        "# Stimulation reconstruction",
+        "",
+        f"Every method's σ(t) is replayed on the **{summary['engine']}** model and scored with {summary['objective']}, "
+        + (
+            "α chosen per recording by the discrepancy principle (the largest α whose adjoint reconstruction fits "
+            "to the estimated noise level; the ocp row is that reconstruction)"
+            if summary["alpha"] == "auto"
+            else f"α = {summary['alpha']:g}"
+        )
+        + ". Output RMSE in N (isometric) or mm (concentric); σ RMSE against the true stimulation of the sidecar "
+        "(synthetic recordings only).",
+        "",
+        "## Objective J and σ RMSE (Table 7.1 layout)",
+        "",
+        "| recording | α | "
         + " | ".join(f"J {m}" for m in methods)
         + " | "
         + " | ".join(f"σ RMSE {m}" for m in methods)
-        + " |"
-    )
-    lines += [header, "|" + "---|" * (1 + 2 * len(methods))]
-    totals = {m: 0.0 for m in methods}
-    for stem, s in summary.items():
-        row = [stem]
-        for m in methods:
-            j = s["methods"].get(m, {}).get("objective", {}).get("total")
-            totals[m] += j if j is not None and np.isfinite(j) else np.nan
-            row.append(_fmt(j))
-        row += [_fmt(s["methods"].get(m, {}).get("sigma_rmse")) for m in methods]
-        lines.append("| " + " | ".join(row) + " |")
-    if len(summary) > 1:
-        lines.append("| Σ | " + " | ".join(_fmt(totals[m]) for m in methods) + " |" + " |" * len(methods))
+        + " |",
+        "|---|---|" + "---|" * (2 * len(methods)),
+    ]
+    totals = dict.fromkeys(methods, 0.0)
+    for stem, s in recs.items():
+        js = [s["methods"].get(m, {}).get("objective", {}).get("total") for m in methods]
+        for m, j in zip(methods, js):
+            totals[m] += j if j is not None else np.nan
+        sig = [s["methods"].get(m, {}).get("sigma_rmse") for m in methods]
+        lines.append(f"| {stem} | {_fmt(s['alpha'])} | " + " | ".join(_fmt(j) for j in js) + " | "
+                     + " | ".join(_fmt(x, ".3f") for x in sig) + " |")  # fmt: skip
+    if multi:
+        lines.append("| Σ | | " + " | ".join(_fmt(totals[m]) for m in methods) + " |" + " |" * len(methods))
     lines += [
         "",
-        "| recording | method | output RMSE | σ RMSE | iterations | wall time [s] | status |",
-        "|---|---|---|---|---|---|---|",
+        "## Per method",
+        "",
+        "| recording | method | J | ½∫(Δy/y_scale)² | α/2∫σ² | output RMSE | RMSE / noise | σ RMSE | iterations "
+        "| model runs | wall time | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for stem, s in summary.items():
+    for stem, s in recs.items():
+        scale, unit = (1.0, "N") if s["mode"] == "isometric" else (1e3, "mm")
         for m, r in s["methods"].items():
+            o = r["objective"]
+            rmse = r["output_rmse"]
             lines.append(
-                f"| {stem} | {m} | {_fmt(r['output_rmse'])} | {_fmt(r['sigma_rmse'])} | {_fmt(r['iterations'], 'd') if r['iterations'] is not None else '–'} | {_fmt(r['wall_time_s'], '.2f')} | {r['status']} |"
+                f"| {stem} | {m} | {_fmt(o['total'])} | {_fmt(o['tracking'])} | {_fmt(o['regularisation'])} "
+                f"| {_fmt(None if rmse is None else rmse * scale)} {unit} | {_fmt(r.get('output_rmse_over_noise'), '.2f')} "
+                f"| {_fmt(r['sigma_rmse'], '.3f')} | {r['iterations']} | {r['n_model_evaluations']} "
+                f"| {r['wall_time_s']:.2f} s | {r['status']} |"
             )
+    lines += _quality(recs) + _features(recs)
+    notes = [f"- {stem}: {w}" for stem, s in recs.items() for w in s["warnings"]]
+    notes += [f"- {stem}, {m}: {r['message']}" for stem, s in recs.items() for m, r in s["methods"].items()
+              if r["status"] not in ("converged", "completed")]  # fmt: skip
+    if notes:
+        lines += ["", "## Warnings and non-converged methods", ""] + notes
     return "\n".join(lines) + "\n"
+
+
+def _quality(recs: dict) -> list[str]:
+    """The quality bar on recordings without artefacts: OCP σ RMSE <= 0.10 and output RMSE
+    <= 1.5× the noise."""
+    rows = []
+    for stem, s in recs.items():
+        art = s.get("artefacts") or {}
+        clean = s.get("noise_std_true") and not any(art.get(k) for k in ("decline_per_s", "passive_offset"))
+        if not (clean and s["mode"] == "isometric" and "ocp" in s["methods"]):
+            continue
+        r = s["methods"]["ocp"]
+        ok = (r["sigma_rmse"] is not None and r["sigma_rmse"] <= 0.10) and (
+            r.get("output_rmse_over_noise") is not None and r["output_rmse_over_noise"] <= 1.5
+        )
+        rows.append(f"| {stem} | {_fmt(r['sigma_rmse'], '.3f')} | {_fmt(r.get('output_rmse_over_noise'), '.2f')} "
+                    f"| {'pass' if ok else 'FAIL'} |")  # fmt: skip
+    if not rows:
+        return []
+    return ["", "## Quality bar (isometric recordings without artefacts, OCP)", "",
+            "σ RMSE ≤ 0.10 against the truth and force RMSE ≤ 1.5× the noise level.", "",
+            "| recording | σ RMSE | force RMSE / noise | |", "|---|---|---|---|"] + rows  # fmt: skip
+
+
+def _features(recs: dict) -> list[str]:
+    rows = []
+    for stem, s in recs.items():
+        tf = s.get("truth_features")
+        for m, r in s["methods"].items():
+            f = r.get("features")
+            if not f:
+                continue
+            early = None if not tf else (tf["onset_s"] - f["onset_s"]) * 1e3
+            rows.append(
+                f"| {stem} | {m} | {_fmt(f['plateau'], '.2f')} | {_fmt(f['onset_s'], '.3f')} "
+                f"| {_fmt(early, '.0f')} | {_fmt(f['peak'], '.2f')} at {_fmt(f['peak_time_s'], '.2f')} s "
+                f"| {_fmt(f['offset_s'], '.3f')} | {_fmt(tf and tf['offset_s'], '.3f')} |"
+            )
+    if not rows:
+        return []
+    return [
+        "",
+        "## What the reconstructed σ shows (thesis Ch 7.4)",
+        "",
+        "Plateau: mean σ over 0.3-0.7 s. Onset/offset: first/last time σ is at half the plateau; *early* is how "
+        "much sooner than the true onset σ rises. Peak: largest σ in 0.8-1.2 s.",
+        "",
+        "| recording | method | plateau σ | onset [s] | early [ms] | late peak | offset [s] | true offset [s] |",
+        "|---|---|---|---|---|---|---|---|",
+        *rows,
+        "",
+        "How to read it, with the thesis' explanations: a **fatigue-like force decline** during stimulation (the "
+        "`artefact` recordings) makes the optimum lower σ from about 0.8 s and then raise it again to match the "
+        "force decay at switch-off, a **local peak near 1 s** (Ch 7.4.1); a recorded rise that is steeper than the "
+        "model's makes σ **rise before the true onset**; a **passive-force offset** shows as σ > 0 before the "
+        "onset where the recorded passive force exceeds the model's (long lengths, Fig 7.4); and a **switch-off "
+        "later than the nominal 1.1 s** moves the offset with it. Reconstructing with **Zajac** activation, which "
+        "lacks Hatze's length dependence, recovers a **lower plateau σ at short lengths** (thesis: σ* < 0.6 at "
+        "0.85 l_ref; `make demo` compares both activations on the artefact set).",
+    ]

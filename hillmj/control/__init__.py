@@ -3,13 +3,15 @@
 Recover the neural stimulation σ(t) from a recorded MTC force (isometric) or MTC length
 (concentric lift). The three reconstructions share one signature and one result type::
 
-    from hillmj.control import Recording, reconstruct_ocp, reconstruct_direct, reconstruct_asm
-    result = reconstruct_ocp(muscle, hillmj.Isometric(l_mtc=0.0615), recording, alpha=0.1)
+    from hillmj.control import reconstruct_ocp, reconstruct_direct, reconstruct_asm
+    from hillmj.recordings import read_recording
+    recording = read_recording("my_recording.csv")      # time_s, force_N [, sigma]
+    result = reconstruct_ocp(muscle, hillmj.Isometric(l_mtc=0.0615), recording, alpha=1e-3)
     result.sigma, result.output, result.objective.total, result.sigma_rmse, result.status
 
 Modules: :mod:`.ocp` (the general tracking-problem solver with discrete adjoints),
-:mod:`.muscle_ocp` (Eqs 7.18-7.23 on the reference model), :mod:`.reconstruct` (recordings,
-results, synthetic data, input checks, the indirect method), :mod:`.direct` (CasADi/IPOPT
+:mod:`.muscle_ocp` (Eqs 7.18-7.23 on the reference model), :mod:`.reconstruct` (forward
+models, results, input checks, the indirect method), :mod:`.direct` (CasADi/IPOPT
 collocation), :mod:`.asm` (Algorithm 3), :mod:`.toy` (Ch 6 examples), :mod:`.dengue` (Ch 8),
 :mod:`.plots` (figures).
 """
@@ -27,7 +29,6 @@ from .errors import (
     InvalidRegularisationError,
     MissingDependencyError,
     ReconstructionError,
-    RecordingError,
     RecordingTooShortError,
     TargetOutOfReachWarning,
 )
@@ -39,14 +40,11 @@ from .reconstruct import (
     ForwardModel,
     ObjectiveTerms,
     ReconstructionResult,
-    Recording,
     ReferenceForwardModel,
     reconstruct_ocp,
-    synthetic_recording,
 )
 
 __all__ = [
-    "Recording",
     "ReconstructionResult",
     "ObjectiveTerms",
     "AchievableRange",
@@ -56,7 +54,6 @@ __all__ = [
     "reconstruct_ocp",
     "reconstruct_direct",
     "reconstruct_asm",
-    "synthetic_recording",
     "RK4System",
     "MuscleSystem",
     "TrackingProblem",
@@ -69,7 +66,6 @@ __all__ = [
     "IsometricCoarseModel",
     "ConcentricCoarseModel",
     "ReconstructionError",
-    "RecordingError",
     "RecordingTooShortError",
     "InvalidRegularisationError",
     "MissingDependencyError",

@@ -41,9 +41,11 @@ import numpy as np
 
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
+from ..protocols import Isometric
+from ..recordings import Recording
 from .muscle_ocp import ISOMETRIC
 from .ocp import OptimizerStatus, trapezoid_weights
-from .reconstruct import ForwardModel, ReconstructionResult, Recording, finish, prepare
+from .reconstruct import ForwardModel, ReconstructionResult, finish, prepare
 
 __all__ = [
     "ASMIteration",
@@ -55,6 +57,9 @@ __all__ = [
     "reconstruct_asm",
     "EMD_DELAY",
 ]
+
+COARSE_FLOOR = 0.05
+"""Lower clip of :func:`coarse_sigma` (see there)."""
 
 EMD_DELAY = 0.020
 """δ of the isometric coarse model [s] (Ch 9.2.1: 20 ms, chosen by trial and error)."""
@@ -393,6 +398,27 @@ class ConcentricCoarseModel:
             )
         s = np.where(tau > 0.0, s, self.sigma_static)
         return np.interp(self.t + self.delay, self.t, s) if self.delay else s
+
+
+def coarse_sigma(
+    muscle: Muscle, protocol, t: np.ndarray, target: np.ndarray, floor: float = COARSE_FLOOR
+) -> np.ndarray:
+    """σ̂ read off the recording through a coarse model, clipped to [floor, 1]: a start for the
+    optimisers that already has the stimulation's timing and level.
+
+    Isometric: the static equilibrium curve with the 20 ms EMD shift; concentric: the linear
+    Hill model, shifted likewise. Why not the thesis' σ0 = 0.5: with Hatze activation the
+    sensitivity of q to σ vanishes at rest (dq/du = ν u^(ν-1) = 0 at u = 0), so a first
+    Gauss-Newton step that overshoots a weak target to σ ≡ 0 lands on a stationary point with
+    zero gradient (measured on the bundled ramp and doublet recordings: F RMSE 10 N after one
+    step). ``floor`` keeps the start off that point.
+    """
+    t = np.asarray(t, dtype=float)
+    if isinstance(protocol, Isometric):
+        model = IsometricCoarseModel.for_muscle(muscle, protocol.initial_length(muscle), t, EMD_DELAY, "static")
+    else:
+        model = ConcentricCoarseModel.for_muscle(muscle, protocol, t, EMD_DELAY)
+    return np.clip(model.extract(np.asarray(target, dtype=float)), floor, 1.0)
 
 
 # ------------------------------------------------------------------------------------------

@@ -42,9 +42,10 @@ import numpy as np
 from .. import kernels as K
 from ..params import Muscle
 from ..protocols import Isometric
+from ..recordings import Recording
 from .errors import MissingDependencyError
 from .muscle_ocp import ISOMETRIC, MuscleSystem
-from .reconstruct import ReconstructionResult, Recording, finish, prepare
+from .reconstruct import ReconstructionResult, finish, initial_sigma, prepare
 
 __all__ = ["reconstruct_direct", "smoothed_model", "SMOOTHING_K", "DirectSolution"]
 
@@ -166,7 +167,7 @@ def solve_direct(
     target: np.ndarray,
     *,
     alpha: float,
-    sigma0: float = 0.5,
+    sigma0: float | np.ndarray = 0.5,
     k: float = SMOOTHING_K,
     tol: float = 1e-6,
     max_iterations: int = 3000,
@@ -242,7 +243,7 @@ def solve_direct(
     lbx[0] = ubx[0] = x0[0]
     lbx[N1] = ubx[N1] = x0[1] / l_opt
     # initial guess: the model's response to σ0 (a feasible start, like the adjoint method's)
-    U0 = np.full(N1, float(sigma0))
+    U0 = np.broadcast_to(np.asarray(sigma0, dtype=float).ravel(), (N1,)).astype(float)
     X0, _ = system.simulate(U0)
     V0 = np.array([K.force_law(xx[1], l_mtc, 0.0, K.activity(xx[0], xx[1], l_opt, system.kind, system.a),
                                system.p)[1] for xx in X0])  # fmt: skip
@@ -319,7 +320,9 @@ def reconstruct_direct(
             raise ValueError(f"n_nodes = {n_nodes!r} is invalid: expected at least 3 collocation nodes")
         grid = np.linspace(t[0], t[-1], int(n_nodes))
         target = np.interp(grid, t, prep.target)
-    sol = solve_direct(muscle, protocol, grid, target, alpha=prep.alpha, sigma0=sigma0, k=k, tol=tol,
+    s0 = initial_sigma(sigma0, muscle, protocol, prep)
+    s0 = s0 if n_nodes is None else np.interp(grid, t, s0)
+    sol = solve_direct(muscle, protocol, grid, target, alpha=prep.alpha, sigma0=s0, k=k, tol=tol,
                        max_iterations=max_iterations, output_scale=prep.output_scale, hessian=hessian)  # fmt: skip
     sigma = sol.sigma if n_nodes is None else np.interp(t, grid, sol.sigma)
     status = "converged" if sol.success else ("max_iterations" if "Maximum_Iterations" in sol.status else "failed")

@@ -1,11 +1,13 @@
 """Named errors and warnings of the reconstruction layer (all errors are ValueErrors, so the
-command line reports them as one line with exit code 2)."""
+command line reports them as one line with exit code 2). Malformed recordings raise
+:class:`hillmj.recordings.RecordingError`."""
 
 from __future__ import annotations
 
+from ..recordings import RecordingError
+
 __all__ = [
     "ReconstructionError",
-    "RecordingError",
     "RecordingTooShortError",
     "InvalidRegularisationError",
     "TargetOutOfReachWarning",
@@ -15,11 +17,6 @@ __all__ = [
 
 class ReconstructionError(ValueError):
     """Base class of the input errors of :mod:`hillmj.control`."""
-
-
-class RecordingError(ReconstructionError):
-    """A recording is malformed: missing or non-numeric columns, NaN samples, non-increasing
-    time, too few samples, or no output to reconstruct from."""
 
 
 class RecordingTooShortError(RecordingError):

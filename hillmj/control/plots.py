@@ -8,22 +8,28 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..recordings import Recording
 from .dengue import DengueSolution
-from .reconstruct import ReconstructionResult, Recording
+from .reconstruct import ReconstructionResult
 from .toy import ToySolution
 
 __all__ = [
     "plot_reconstruction",
-    "plot_reconstructions_by_length",
+    "plot_reconstruction_grid",
     "plot_toy_solutions",
     "plot_dengue",
 ]
 
-_STYLE = {"ocp": ("k", "-", 1.6), "direct": ("tab:blue", "--", 1.2), "asm": ("tab:red", "-.", 1.2)}
+_STYLE = {
+    "ocp": ("k", "-", 1.6),
+    "direct": ("tab:blue", "--", 1.2),
+    "asm": ("tab:red", "-.", 1.2),
+    "rl": ("tab:green", ":", 1.4),
+}
 
 
 def _style(method: str):
-    return _STYLE.get(method, ("tab:green", ":", 1.2))
+    return _STYLE.get(method, ("tab:purple", ":", 1.2))
 
 
 def plot_reconstruction(
@@ -66,34 +72,37 @@ def plot_reconstruction(
     return fig
 
 
-def plot_reconstructions_by_length(
-    results: Mapping[float, Sequence[ReconstructionResult]],
-    recordings: Mapping[float, Recording] | None = None,
+def plot_reconstruction_grid(
+    results: Mapping[str, Sequence[ReconstructionResult]],
+    recordings: Mapping[str, Recording] | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Forces and σ* for several MTC lengths side by side (Figs 7.3/7.4, 7.5/7.6, 8.7/8.8):
-    one column per length, force above, σ below."""
-    lengths = sorted(results)
-    fig = Figure(figsize=(2.1 * len(lengths) + 1, 5.2), constrained_layout=True)
-    axs = fig.subplots(2, len(lengths), sharex=True, squeeze=False)
-    for j, rel in enumerate(lengths):
-        res = list(results[rel])
+    """Outputs and σ* of several recordings side by side (Figs 7.3/7.4, 7.5/7.6, 8.7/8.8): one
+    column per recording (labelled by its key), recorded vs replayed output above, σ of every
+    method against the truth (grey) below."""
+    labels = list(results)
+    fig = Figure(figsize=(2.3 * len(labels) + 1, 5.4), constrained_layout=True)
+    axs = fig.subplots(2, len(labels), sharex=False, squeeze=False)
+    for j, label in enumerate(labels):
+        res = list(results[label])
         r0 = res[0]
-        axs[0, j].plot(r0.t, r0.target, color="0.65", lw=2.0)
-        if recordings is not None and recordings[rel].sigma is not None:
-            axs[1, j].plot(r0.t, recordings[rel].sigma, color="0.65", lw=2.0)
+        scale, unit = (1.0, "F_MTC [N]") if r0.output_name == "force_N" else (1e3, "l_MTC [mm]")
+        axs[0, j].plot(r0.t, r0.target * scale, color="0.65", lw=2.0, label="recorded")
+        if recordings is not None and recordings[label].sigma is not None:
+            axs[1, j].plot(r0.t, recordings[label].sigma, color="0.65", lw=2.0, label="true σ")
         for r in res:
             c, ls, lw = _style(r.method)
-            axs[0, j].plot(r.t, r.output, color=c, ls=ls, lw=lw, label=r.method)
-            axs[1, j].plot(r.t, r.sigma, color=c, ls=ls, lw=lw)
-        axs[0, j].set_title(f"{rel:g} l_ref", fontsize=8)
+            axs[0, j].plot(r.t, r.output * scale, color=c, ls=ls, lw=lw, label=r.method)
+            axs[1, j].plot(r.t, r.sigma, color=c, ls=ls, lw=lw, label=r.method)
+        axs[0, j].set_title(label, fontsize=8)
+        axs[0, j].set_ylabel(unit, fontsize=8)
         axs[1, j].set_ylim(-0.05, 1.1)
         axs[1, j].set_xlabel("t [s]", fontsize=8)
         for ax in axs[:, j]:
             ax.tick_params(labelsize=7)
-    axs[0, 0].set_ylabel("F_MTC [N]")
     axs[1, 0].set_ylabel("σ")
-    axs[0, 0].legend(fontsize=7)
+    axs[0, 0].legend(fontsize=6)
+    axs[1, 0].legend(fontsize=6)
     if title:
         fig.suptitle(title, fontsize=10)
     return fig

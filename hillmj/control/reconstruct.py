@@ -1,9 +1,9 @@
 """Recover the neural stimulation σ(t) from a recording: the interface all methods share.
 
-A :class:`Recording` holds the measured output on its time grid: the MTC force F_MTC of an
-isometric contraction (thesis Ch 7, 9.2.1) or the MTC length l_MTC of a concentric lift
-(Ch 9.2.2), optionally with the true σ for scoring. The experiment (MTC length, mass) is a
-core protocol object, :class:`~hillmj.protocols.Isometric` or
+A :class:`hillmj.recordings.Recording` holds the measured output on its time grid: the MTC
+force F_MTC of an isometric contraction (thesis Ch 7, 9.2.1) or the MTC length l_MTC of a
+concentric lift (Ch 9.2.2), optionally with the true σ for scoring. The experiment (MTC
+length, mass) is a core protocol object, :class:`~hillmj.protocols.Isometric` or
 :class:`~hillmj.protocols.Concentric`; its stimulation is what is reconstructed and is ignored.
 
 Every method returns a :class:`ReconstructionResult` evaluated the same way: σ is replayed on
@@ -17,8 +17,9 @@ optimises internally. y_scale is 1 N for forces and 0.1 mm for lengths (a length
 resolution; with 1 mm, α = 0.1 leaves length errors of 0.1 mm).
 
 The entry points with one signature are :func:`reconstruct_ocp` (here),
-:func:`hillmj.control.direct.reconstruct_direct` and :func:`hillmj.control.asm.reconstruct_asm`;
-:data:`RECONSTRUCTORS` maps the method names to them.
+:func:`hillmj.control.direct.reconstruct_direct`, :func:`hillmj.control.asm.reconstruct_asm`
+and :func:`hillmj.control.policy.reconstruct_rl`; :data:`RECONSTRUCTORS` maps the method
+names to them.
 """
 
 from __future__ import annotations
@@ -36,140 +37,33 @@ import numpy as np
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
 from ..protocols import Concentric, Isometric
+from ..recordings import Recording, RecordingError
 from ..simulate import SimulationResult, simulate
 from ..stimulation import Stimulation
-from .errors import RecordingError, RecordingTooShortError, TargetOutOfReachWarning
+from .errors import InvalidRegularisationError, RecordingTooShortError, TargetOutOfReachWarning
 from .muscle_ocp import CONCENTRIC, ISOMETRIC, MuscleSystem, default_output_scale
 from .ocp import OptimizerStatus, TrackingProblem, solve_tracking, trapezoid_weights
 
 __all__ = [
-    "Recording",
     "ObjectiveTerms",
     "AchievableRange",
     "ReconstructionResult",
     "ForwardModel",
     "ReferenceForwardModel",
     "reconstruct_ocp",
-    "synthetic_recording",
     "settling_time",
     "achievable_range",
     "estimate_noise_std",
     "evaluate_stimulation",
-    "MAX_SAMPLE_INTERVAL",
     "RECONSTRUCTORS",
+    "METHOD_NAMES",
+    "ENGINES",
+    "forward_model",
+    "AlphaChoice",
+    "discrepancy_alpha",
 ]
 
-MAX_SAMPLE_INTERVAL = 5e-3
-"""Coarsest accepted sampling interval [s]: the reconstructions discretise σ on the recording
-grid, and the activation time constants (τ = 25 ms, 1/m ≈ 70-100 ms) need >= 200 Hz."""
-
 OUTPUT_COLUMNS = {"force_N": "F_MTC [N]", "l_mtc_m": "l_MTC [m]"}
-
-
-# ------------------------------------------------------------------------------------------
-# recordings
-
-
-def _column(name: str, values, n: int | None) -> np.ndarray:
-    try:
-        arr = np.asarray(values, dtype=float)
-    except (TypeError, ValueError):
-        raise RecordingError(f"column {name!r} is not numeric") from None
-    if arr.ndim != 1:
-        raise RecordingError(f"column {name!r} must be one-dimensional, got shape {arr.shape}")
-    if n is not None and arr.shape[0] != n:
-        raise RecordingError(f"column {name!r} has {arr.shape[0]} samples but time_s has {n}")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise RecordingError(f"column {name!r} has a non-finite sample ({arr[i]!r}) at row {i}")
-    arr = arr.copy()
-    arr.setflags(write=False)
-    return arr
-
-
-@dataclass(frozen=True, eq=False)
-class Recording:
-    """A measured contraction on its time grid (the format of ``hillmj reconstruct``).
-
-    Attributes:
-        t: time [s], strictly increasing (CSV column ``time_s``).
-        force: F_MTC [N] (``force_N``), the output of an isometric recording.
-        l_mtc: MTC length [m] (``l_mtc_m``), the output of a concentric lift.
-        sigma: the true stimulation, for scoring only (``sigma``).
-        source: where it came from (file name, "synthetic ...").
-        metadata: free-form, read-only (noise level, generating parameters, ...).
-    """
-
-    t: np.ndarray
-    force: np.ndarray | None = None
-    l_mtc: np.ndarray | None = None
-    sigma: np.ndarray | None = None
-    source: str = ""
-    metadata: Mapping = field(default_factory=lambda: MappingProxyType({}))
-
-    def __post_init__(self) -> None:
-        t = _column("time_s", self.t, None)
-        if t.shape[0] < 3:
-            raise RecordingError(f"the recording has {t.shape[0]} samples; at least 3 are needed")
-        d = np.diff(t)
-        if np.any(d <= 0):
-            i = int(np.flatnonzero(d <= 0)[0])
-            raise RecordingError(
-                f"time_s must be strictly increasing: row {i + 1} ({t[i + 1]!r} s) does not follow row {i} ({t[i]!r} s)"
-            )
-        object.__setattr__(self, "t", t)
-        n = t.shape[0]
-        for name, col in (("force", "force_N"), ("l_mtc", "l_mtc_m"), ("sigma", "sigma")):
-            value = getattr(self, name)
-            if value is not None:
-                object.__setattr__(self, name, _column(col, value, n))
-        if self.force is None and self.l_mtc is None:
-            raise RecordingError("the recording has neither force_N nor l_mtc_m: nothing to reconstruct from")
-        if self.sigma is not None and (np.any(self.sigma < 0) or np.any(self.sigma > 1)):
-            raise RecordingError("column 'sigma' (the true stimulation) must lie in [0, 1]")
-        if not isinstance(self.metadata, MappingProxyType):
-            object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
-
-    @classmethod
-    def from_columns(cls, columns: Mapping[str, object], source: str = "", metadata=None) -> Recording:
-        """A recording from named columns ``time_s`` and ``force_N`` and/or ``l_mtc_m``
-        (optional ``sigma``); other columns are ignored."""
-        if "time_s" not in columns:
-            raise RecordingError(f"the recording has no time_s column (columns: {', '.join(columns) or 'none'})")
-        return cls(
-            t=columns["time_s"],
-            force=columns.get("force_N"),
-            l_mtc=columns.get("l_mtc_m"),
-            sigma=columns.get("sigma"),
-            source=source,
-            metadata=metadata or {},
-        )
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """Named columns in the CSV format."""
-        out = {"time_s": self.t}
-        for name, col in (("force", "force_N"), ("l_mtc", "l_mtc_m"), ("sigma", "sigma")):
-            if getattr(self, name) is not None:
-                out[col] = getattr(self, name)
-        return out
-
-    @property
-    def duration(self) -> float:
-        """t_N - t_0 [s]."""
-        return float(self.t[-1] - self.t[0])
-
-    @property
-    def sample_interval(self) -> float:
-        """Largest sampling interval [s]."""
-        return float(np.max(np.diff(self.t)))
-
-    def output(self, name: str) -> np.ndarray:
-        """The column ``force_N`` or ``l_mtc_m``."""
-        value = {"force_N": self.force, "l_mtc_m": self.l_mtc}.get(name)
-        if value is None:
-            raise RecordingError(f"the recording has no {name} column, which this experiment needs")
-        return value
 
 
 # ------------------------------------------------------------------------------------------
@@ -462,10 +356,8 @@ def prepare(
     check_reach: bool = True,
 ) -> Prepared:
     """Validate a reconstruction's inputs; raise the named errors, warn if out of reach."""
-    from .errors import InvalidRegularisationError
-
     if not isinstance(recording, Recording):
-        raise RecordingError(f"recording must be a hillmj.control.Recording, got {type(recording).__name__}")
+        raise RecordingError(f"recording must be a hillmj.recordings.Recording, got {type(recording).__name__}")
     mode = _mode(protocol)
     if not (isinstance(alpha, (int, float, np.floating)) and math.isfinite(alpha) and alpha > 0):
         raise InvalidRegularisationError(
@@ -473,13 +365,8 @@ def prepare(
             "without it the reconstruction is unbounded"
         )
     output_name = "force_N" if mode == ISOMETRIC else "l_mtc_m"
-    target = recording.output(output_name)
+    target = recording.output("isometric" if mode == ISOMETRIC else "concentric")
     t = recording.t
-    if recording.sample_interval > MAX_SAMPLE_INTERVAL * (1 + 1e-9):
-        raise RecordingError(
-            f"sampling too coarse: the largest interval is {recording.sample_interval * 1e3:.3g} ms; the "
-            f"reconstruction needs at most {MAX_SAMPLE_INTERVAL * 1e3:g} ms (>= {1 / MAX_SAMPLE_INTERVAL:g} Hz)"
-        )
     t_settle = settling_time(muscle, protocol)
     if recording.duration < t_settle:
         raise RecordingTooShortError(
@@ -551,6 +438,20 @@ def finish(
     )
 
 
+def initial_sigma(sigma0, muscle: Muscle, protocol, prep: Prepared) -> np.ndarray:
+    """The optimisers' start on the grid: a number, samples, or ``"coarse"``."""
+    if isinstance(sigma0, str):
+        if sigma0 != "coarse":
+            raise ValueError(f"sigma0 = {sigma0!r} is invalid: expected a number in [0, 1], samples or 'coarse'")
+        from .asm import coarse_sigma
+
+        return coarse_sigma(muscle, protocol, prep.t, prep.target)
+    s0 = np.broadcast_to(np.asarray(sigma0, dtype=float).ravel(), prep.t.shape).astype(float)
+    if not np.all(np.isfinite(s0)):
+        raise ValueError("sigma0 has non-finite values: expected numbers in [0, 1]")
+    return np.clip(s0, 0.0, 1.0)
+
+
 # ------------------------------------------------------------------------------------------
 # the indirect method
 
@@ -561,7 +462,7 @@ def reconstruct_ocp(
     recording: Recording,
     *,
     alpha: float = 0.1,
-    sigma0: float | np.ndarray = 0.5,
+    sigma0: float | np.ndarray | str = 0.5,
     method: str = "gauss_newton",
     max_iterations: int = 200,
     gtol: float = 1e-4,
@@ -583,7 +484,9 @@ def reconstruct_ocp(
             l_mtc=...)`` for an MTC length recording.
         recording: the :class:`Recording`.
         alpha: α of Eq 7.18 (thesis Ch 7: 0.1).
-        sigma0: initial guess (thesis: 0.5).
+        sigma0: initial guess: a number (thesis: 0.5), samples on the grid, or ``"coarse"``
+            (:func:`~hillmj.control.asm.coarse_sigma`, read off the recording by a coarse
+            model; robust where 0.5 is not, see there).
         method: ``"gauss_newton"``, ``"lbfgsb"`` or ``"projected_gradient"``.
         max_iterations, gtol, ftol: stopping criteria (see :func:`solve_tracking`).
         output_scale: y_scale of the tracking term (default 1 N, or 0.1 mm for lengths).
@@ -609,7 +512,14 @@ def reconstruct_ocp(
     problem = TrackingProblem(
         system, prep.target, alpha=prep.alpha, lower=0.0, upper=1.0, output_weights=[1.0 / prep.output_scale**2]
     )
-    sol = solve_tracking(problem, sigma0, method=method, max_iterations=max_iterations, gtol=gtol, ftol=ftol)
+    sol = solve_tracking(
+        problem,
+        initial_sigma(sigma0, muscle, protocol, prep)[:, None],
+        method=method,
+        max_iterations=max_iterations,
+        gtol=gtol,
+        ftol=ftol,
+    )
     wall = time.perf_counter() - wall0
     return finish(
         prep,
@@ -636,76 +546,139 @@ def reconstruct_ocp(
 
 
 # ------------------------------------------------------------------------------------------
-# synthetic recordings (MODEL.md §5, twin experiment)
+# choosing α
 
 
-def synthetic_recording(
+@dataclass(frozen=True, eq=False)
+class AlphaChoice:
+    """α chosen by the discrepancy principle, and the adjoint reconstruction at that α.
+
+    Attributes:
+        alpha: the largest α tried whose reconstruction fits the recording to ``target_rmse``.
+        target_rmse: the output RMSE aimed at: τ × the noise estimate, or just above the best
+            fit when the model cannot reach the noise level (artefacts it cannot represent).
+        noise_std: noise estimate of the recording (MAD of second differences).
+        trials: (α, output RMSE) of every reconstruction tried, in order.
+        result: the reconstruction at ``alpha``.
+        wall_time_s: time of the whole search.
+    """
+
+    alpha: float
+    target_rmse: float
+    noise_std: float
+    trials: tuple[tuple[float, float], ...]
+    result: ReconstructionResult
+    wall_time_s: float
+
+
+def discrepancy_alpha(
     muscle: Muscle,
     protocol,
+    recording: Recording,
     *,
-    rate_hz: float = 500.0,
-    noise_std: float | None = None,
-    seed: int = 0,
-) -> Recording:
-    """A recording generated by the reference model with known stimulation (twin experiment).
+    tau: float = 1.0,
+    bounds: tuple[float, float] = (1e-4, 1.0),
+    bisections: int = 6,
+    engine: ForwardModel | None = None,
+    **ocp_options,
+) -> AlphaChoice:
+    """Choose α by Morozov's discrepancy principle: the largest α whose adjoint reconstruction
+    still fits the recording as well as its noise allows (output RMSE <= τ × noise).
+
+    Why: α trades bias for noise. A fixed α cannot serve every recording: on the bundled data
+    α = 1e-3 fits the noise with oscillating σ at sub-maximal plateaus (σ RMSE 0.19), while
+    α = 0.1 biases a full stimulation low (σ RMSE 0.12); the discrepancy principle picks
+    0.01-0.1 per recording from the data alone. The output RMSE grows monotonically with α,
+    so the search is a bisection in log α between ``bounds``, each solve warm-started.
 
     Args:
-        muscle: the muscle generating the data.
-        protocol: the experiment with its true stimulation (defaults: Eq 7.17's pulse for
-            ``Isometric``, a step at ``t_stim`` for ``Concentric``); its ``t_span`` is the window.
-        rate_hz: sampling rate (thesis data: 500 Hz).
-        noise_std: Gaussian noise added to the output (default 0.05 N for forces, 0 for lengths).
-        seed: random seed of the noise.
+        muscle, protocol, recording, engine: as :func:`reconstruct_ocp`.
+        tau: τ >= 1 (1 for an unbiased noise estimate).
+        bounds: the α range searched.
+        bisections: halvings of the log α bracket (6: within a factor 1.16 for 1e-4..1).
+        **ocp_options: passed to :func:`reconstruct_ocp` (``sigma0`` defaults to "coarse").
     """
-    mode = _mode(protocol)
-    t0, t1 = map(float, protocol.t_span)
-    n = int(math.floor((t1 - t0) * rate_hz + 1e-9)) + 1
-    t = t0 + np.arange(n) / rate_hz
-    res = simulate(muscle, protocol, t_eval=t)
-    y = res.F_MTC if mode == ISOMETRIC else res.l_MTC
-    if noise_std is None:
-        noise_std = 0.05 if mode == ISOMETRIC else 0.0
-    rng = np.random.default_rng(seed)
-    noisy = y + noise_std * rng.standard_normal(n) if noise_std > 0 else y.copy()
-    kw = {"force": noisy} if mode == ISOMETRIC else {"l_mtc": noisy}
-    return Recording(
-        t=t,
-        sigma=res.sigma,
-        source=f"synthetic: {muscle.name}/{muscle.variant}, {protocol.mode}, {rate_hz:g} Hz, noise {noise_std:g}",
-        metadata={
-            "noise_std": float(noise_std),
-            "seed": int(seed),
-            "rate_hz": float(rate_hz),
-            "preset": muscle.name,
-            "activation": muscle.variant,
-            "mode": protocol.mode,
-            "l_mtc_m": float(protocol.initial_length(muscle)),
-            "stimulation": repr(protocol.get_stimulation()),
-            **({"mass_kg": float(protocol.mass)} if mode == CONCENTRIC else {}),
-        },
-        **kw,
-    )
+    from .asm import COARSE_FLOOR
+
+    lo_a, hi_a = map(float, bounds)
+    if not (0 < lo_a < hi_a and math.isfinite(hi_a)):
+        raise ValueError(f"bounds = {bounds!r} are invalid: expected 0 < α_min < α_max")
+    if not (math.isfinite(tau) and tau >= 1.0):
+        raise ValueError(f"tau = {tau!r} is invalid: expected τ >= 1")
+    wall0 = time.perf_counter()
+    trials: list[tuple[float, float]] = []
+    start = ocp_options.pop("sigma0", "coarse")
+
+    def solve(alpha, sigma0):
+        r = reconstruct_ocp(muscle, protocol, recording, alpha=alpha, sigma0=sigma0, engine=engine, **ocp_options)
+        trials.append((alpha, r.output_rmse))
+        return r
+
+    def warm(r):
+        return np.maximum(r.sigma, COARSE_FLOOR)
+
+    low = solve(lo_a, start)
+    target = max(tau * low.noise_std, 1.02 * low.output_rmse)
+    high = solve(hi_a, warm(low))
+    if high.output_rmse <= target:
+        best, best_a = high, hi_a
+    else:
+        best, best_a = low, lo_a
+        a, b = math.log(lo_a), math.log(hi_a)
+        for _ in range(bisections):
+            mid = math.exp(0.5 * (a + b))
+            r = solve(mid, warm(best))
+            if r.output_rmse <= target:
+                best, best_a, a = r, mid, math.log(mid)
+            else:
+                b = math.log(mid)
+    return AlphaChoice(best_a, target, low.noise_std, tuple(trials), best, time.perf_counter() - wall0)
 
 
 def _reconstructors() -> dict[str, Callable[..., ReconstructionResult]]:
     from .asm import reconstruct_asm
     from .direct import reconstruct_direct
+    from .policy import reconstruct_rl
 
-    return {"ocp": reconstruct_ocp, "direct": reconstruct_direct, "asm": reconstruct_asm}
+    return {"ocp": reconstruct_ocp, "asm": reconstruct_asm, "direct": reconstruct_direct, "rl": reconstruct_rl}
+
+
+METHOD_NAMES = ("ocp", "asm", "direct", "rl")
 
 
 class _Registry(Mapping):
-    """Lazy mapping so that importing this module does not import CasADi."""
+    """Lazy mapping so that importing this module imports neither CasADi nor torch."""
 
     def __getitem__(self, key):
         return _reconstructors()[key]
 
     def __iter__(self):
-        return iter(("ocp", "direct", "asm"))
+        return iter(METHOD_NAMES)
 
     def __len__(self):
-        return 3
+        return len(METHOD_NAMES)
 
 
 RECONSTRUCTORS: Mapping[str, Callable[..., ReconstructionResult]] = _Registry()
-"""Method name -> ``f(muscle, protocol, recording, *, alpha=..., engine=..., ...) -> ReconstructionResult``."""
+"""Method name -> ``f(muscle, protocol, recording, *, alpha=..., engine=..., ...) -> ReconstructionResult``:
+``ocp`` (adjoint, :func:`reconstruct_ocp`), ``asm`` (space mapping,
+:func:`~hillmj.control.asm.reconstruct_asm`), ``direct`` (CasADi collocation,
+:func:`~hillmj.control.direct.reconstruct_direct`), ``rl`` (a trained policy,
+:func:`~hillmj.control.policy.reconstruct_rl`)."""
+
+
+ENGINES = ("reference", "mujoco")
+"""Forward models the methods' σ can be replayed on (:func:`forward_model`)."""
+
+
+def forward_model(name: str, muscle: Muscle, protocol, t, **options) -> ForwardModel:
+    """The forward model ``name`` on the grid ``t``: ``"reference"``
+    (:class:`ReferenceForwardModel`) or ``"mujoco"`` (the ideal MuJoCo rig,
+    :class:`hillmj.control.mujoco_engine.MujocoForwardModel`; needs mujoco)."""
+    if name == "reference":
+        return ReferenceForwardModel(muscle, protocol, t, **options)
+    if name == "mujoco":
+        from .mujoco_engine import MujocoForwardModel
+
+        return MujocoForwardModel(muscle, protocol, t, **options)
+    raise ValueError(f"engine {name!r} is invalid: expected one of {', '.join(ENGINES)}")

@@ -28,7 +28,7 @@ from ..simulate import SimulationResult
 from .experiments import run
 from .rigs import Rig
 
-__all__ = ["VideoSettings", "render_frames", "render_video", "activation_rgba"]
+__all__ = ["VideoSettings", "Overlay", "render_frames", "render_video", "activation_rgba"]
 
 _REST = np.array([0.55, 0.62, 0.75, 1.0])
 _ACTIVE = np.array([0.85, 0.08, 0.08, 1.0])
@@ -91,10 +91,37 @@ class VideoSettings:
         return t0 + step * np.arange(int(np.floor((t1 - t0) / step + 1e-9)) + 1)
 
 
+@dataclass(frozen=True, eq=False)
+class Overlay:
+    """An extra trace in the panel, e.g. the recording a replayed reconstruction should match.
+
+    Attributes:
+        label: legend entry.
+        t: times [s]; y: values (N on the ``"force"`` axis, σ on the ``"sigma"`` axis).
+        axis: ``"force"`` or ``"sigma"``.
+    """
+
+    label: str
+    t: np.ndarray
+    y: np.ndarray
+    axis: str = "force"
+
+    def __post_init__(self) -> None:
+        if self.axis not in ("force", "sigma"):
+            raise ValueError(f"Overlay.axis = {self.axis!r} is invalid: expected 'force' or 'sigma'")
+
+
 class _Panel:
     """The trace panel: drawn once, then a cursor per frame (matplotlib blitting)."""
 
-    def __init__(self, results: dict[str, SimulationResult], width: int, height: int, title: str):
+    def __init__(
+        self,
+        results: dict[str, SimulationResult],
+        width: int,
+        height: int,
+        title: str,
+        overlays: Sequence[Overlay] = (),
+    ):
         dpi = 100
         self.fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
         self.canvas = FigureCanvasAgg(self.fig)
@@ -112,19 +139,22 @@ class _Panel:
             ax_f.plot(r.t, r.F_MTC, color=c, lw=1.4, label=(f"F_MTC {name}" if lab else "F_MTC"))
         if "transducer_force_N" in first.extra:
             ax_f.plot(first.t, first.extra["transducer_force_N"], color="0.35", lw=0.9, ls="--", label="transducer")
+        for ov in overlays:
+            ax = ax_f if ov.axis == "force" else ax_s
+            ax.plot(ov.t, ov.y, color="0.55", lw=2.2, alpha=0.7, zorder=0, label=ov.label)
         ax_s.set_ylabel("σ (dotted), q", fontsize=8)
         ax_s.set_ylim(-0.05, 1.05)
         ax_f.set_ylabel("force [N]", fontsize=8)
         ax_f.set_xlabel("t [s]", fontsize=8)
         ax_f.legend(fontsize=7, loc="upper right")
-        if len(results) > 1:
+        if len(results) > 1 or any(ov.axis == "sigma" for ov in overlays):
             ax_s.legend(fontsize=7, loc="upper right")
         for ax in (ax_s, ax_f):
             ax.grid(alpha=0.3)
             ax.tick_params(labelsize=7)
         ax_f.set_xlim(first.t[0], first.t[-1])
         # scale to the muscle forces: a transducer's transients must not squash them
-        f_all = np.concatenate([r.F_MTC for r in results.values()])
+        f_all = np.concatenate([r.F_MTC for r in results.values()] + [ov.y for ov in overlays if ov.axis == "force"])
         lo, hi = float(np.nanmin(f_all)), float(np.nanmax(f_all))
         pad = 0.08 * max(hi - lo, 1e-6)
         ax_f.set_ylim(lo - pad, hi + pad)
@@ -175,8 +205,12 @@ def render_frames(
     on_frame: Callable[[np.ndarray, float], None],
     settings: VideoSettings = VideoSettings(),
     progress: bool = True,
+    overlays: Sequence[Overlay] = (),
+    title: str | None = None,
 ) -> SimulationResult:
     """Render ``protocol`` on ``rig`` and hand each RGB frame (uint8, H×W×3) to ``on_frame(frame, t)``.
+
+    ``overlays`` are drawn into the trace panel; ``title`` replaces its default title.
 
     Returns:
         The result of the traced run.
@@ -192,8 +226,8 @@ def render_frames(
         )
     result = run(rig, protocol, dt=settings.trace_dt)
     results = result.extra.get("muscles", {rig.muscle_names[0]: result})
-    title = f"{protocol.mode} on the {rig.name} rig ({rig.muscle().name}/{rig.muscle().variant})"
-    panel = _Panel(results, panel_w, height, title) if panel_w else None
+    title = title or f"{protocol.mode} on the {rig.name} rig ({rig.muscle().name}/{rig.muscle().variant})"
+    panel = _Panel(results, panel_w, height, title, overlays) if panel_w else None
     times = settings.frame_times(protocol.t_span)
     tendons = [int(t) for t in rig.hill.tendon_ids]
     original_rgba = m.tendon_rgba[tendons].copy()
@@ -263,6 +297,8 @@ def render_video(
     force: bool = False,
     progress: bool = True,
     gif_scale: float = 0.5,
+    overlays: Sequence[Overlay] = (),
+    title: str | None = None,
 ) -> dict[str, Path]:
     """Render ``protocol`` on ``rig`` to ``<out>/<name>.mp4`` and/or ``.gif``.
 
@@ -275,6 +311,7 @@ def render_video(
         force: overwrite existing files.
         progress: show a progress bar.
         gif_scale: the GIF's frames are scaled by this factor (GIFs of full-size frames are large).
+        overlays, title: extra traces and the title of the panel (see :func:`render_frames`).
 
     Returns:
         The written files by format.
@@ -302,7 +339,7 @@ def render_video(
                 for f, w in writers.items():
                     w.append_data(img if f == "mp4" else img[::step, ::step])
 
-            render_frames(rig, protocol, on_frame, settings, progress)
+            render_frames(rig, protocol, on_frame, settings, progress, overlays, title)
         finally:
             for w in writers.values():
                 w.close()

@@ -1,0 +1,90 @@
+"""The reinforcement-learning baseline as a reconstruction method: a trained policy tracks the
+recording in its Gymnasium environment, and the σ(t) it applies is the reconstruction.
+
+Unlike the optimisers, the policy never sees the whole recording: it acts every control
+interval (10 ms) on the current output and the next ``lookahead`` of the target, so its σ is
+piecewise constant and lags where the target changes quickly. It is scored like every other
+method (:func:`hillmj.control.reconstruct.finish`).
+
+Requires the ``rl`` extra (stable-baselines3 and torch).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..params import Muscle
+from ..recordings import Recording
+from .muscle_ocp import ISOMETRIC
+from .reconstruct import ForwardModel, ReconstructionResult, finish, prepare
+
+__all__ = ["reconstruct_rl", "BUNDLED_POLICIES"]
+
+BUNDLED_POLICIES = {"isometric": "ppo_isometric", "concentric": "ppo_concentric"}
+"""The shipped policy per experiment (``hillmj/data/policies``, trained by scripts/train_rl.py)."""
+
+_ENV_IDS = {"isometric": "HillIsometric-v0", "concentric": "HillConcentric-v0"}
+
+
+def reconstruct_rl(
+    muscle: Muscle,
+    protocol,
+    recording: Recording,
+    *,
+    alpha: float = 1e-3,
+    policy: str | Path | None = None,
+    output_scale: float | None = None,
+    engine: ForwardModel | None = None,
+) -> ReconstructionResult:
+    """σ(t) applied by a trained PPO policy tracking the recording.
+
+    Args:
+        muscle, protocol, recording: as for :func:`~hillmj.control.reconstruct_ocp`.
+        alpha: α of the reported objective (the policy does not use it).
+        policy: a saved policy file (default: the bundled policy for the experiment).
+        output_scale, engine: as for :func:`~hillmj.control.reconstruct_ocp`.
+
+    Returns:
+        A :class:`ReconstructionResult` with ``iterations = 0`` (one deterministic episode)
+        and ``n_model_evaluations`` = the environment steps.
+    """
+    from ..rl import bundled_policy, load_policy, policy_stimulation
+
+    prep = prepare(muscle, protocol, recording, alpha=alpha, output_scale=output_scale, engine=engine)
+    mode = "isometric" if prep.mode == ISOMETRIC else "concentric"
+    wall0 = time.perf_counter()
+    model = load_policy(policy) if policy is not None else bundled_policy(BUNDLED_POLICIES[mode])
+    options: dict = {"l_mtc": protocol.initial_length(muscle)}
+    if mode == "concentric":
+        options["mass"] = protocol.mass
+    env_kwargs = {
+        "preset": muscle.name,
+        "activation": muscle.variant,
+        "muscle_parameters": dict(zip(muscle.parameter_names, muscle.to_array().tolist())),
+        # the bundled policies were trained on the reference backend
+        "backend": "reference",
+        "protocol_options": options,
+    }
+    t_ctrl, sigma_ctrl, _ = policy_stimulation(model, recording, _ENV_IDS[mode], env_kwargs)
+    # σ[k] is held over [t_ctrl[k], t_ctrl[k+1]); the last value to the end of the recording
+    index = np.clip(np.searchsorted(t_ctrl, prep.t + 1e-12, side="right") - 1, 0, len(sigma_ctrl) - 1)
+    sigma = np.asarray(sigma_ctrl, float)[index]
+    wall = time.perf_counter() - wall0
+    dt = float(t_ctrl[1] - t_ctrl[0])
+    return finish(
+        prep,
+        recording,
+        method="rl",
+        sigma=sigma,
+        iterations=0,
+        n_model_evaluations=len(sigma_ctrl),
+        wall_time_s=wall,
+        status="completed",
+        message=f"one deterministic episode of policy {policy or BUNDLED_POLICIES[mode]}, control interval {dt * 1e3:.0f} ms",
+        log=(),
+        internal_objective=float("nan"),
+        details={"control_times": t_ctrl, "control_sigma": sigma_ctrl},
+    )

@@ -1,0 +1,271 @@
+"""The main job: ``hillmj reconstruct`` and :mod:`hillmj.reconstruct` on the bundled recordings.
+
+The quality bar of the issue (OCP σ RMSE <= 0.10 against the truth and force RMSE <= 1.5× the
+noise on recordings without artefacts) is asserted on bundled recordings; the errors are one
+line with exit code 2 and leave nothing behind.
+"""
+
+import importlib.util
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+import hillmj
+from hillmj.cli import main
+from hillmj.control import IsometricCoarseModel, reconstruct_ocp
+from hillmj.control.asm import coarse_sigma
+from hillmj.control.errors import MissingDependencyError
+from hillmj.control.reconstruct import discrepancy_alpha
+from hillmj.io import read_csv_columns
+from hillmj.reconstruct import method_available, reconstruct, setup_for, stimulation_features
+from hillmj.recordings import RecordingError, bundled_recordings, bundled_sets, read_recording
+
+BUNDLED = {p.stem: p for p in bundled_recordings()}
+
+
+def _run(argv, capsys):
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    return code, capsys.readouterr()
+
+
+def _bundled(stem):
+    return read_recording(BUNDLED[stem])
+
+
+# ------------------------------------------------------------------------------------------
+# the experiment behind a recording
+
+
+def test_setup_comes_from_the_sidecar_and_options_override_it():
+    rec = _bundled("iso_clean_0.94")
+    s = setup_for(rec)
+    assert s.mode == "isometric" and s.muscle.variant == "model5b"
+    assert s.protocol.initial_length(s.muscle) == pytest.approx(0.94 * s.muscle.l_mtc_ref)
+    s2 = setup_for(rec, hillmj.load_muscle("piglet_soleus", activation="ch7_zajac"), l_mtc=0.06)
+    assert s2.muscle.variant == "ch7_zajac" and s2.protocol.initial_length(s2.muscle) == 0.06
+    conc = setup_for(_bundled("conc_100g"))
+    assert conc.mode == "concentric" and conc.protocol.mass == 0.1
+    bare = rec.with_meta()
+    object.__setattr__(bare, "meta", {})  # a recording without a sidecar
+    with pytest.raises(RecordingError, match="MTC length is unknown"):
+        setup_for(bare)
+
+
+def test_bundled_sets_name_existing_recordings():
+    sets = bundled_sets()
+    assert set(sets) >= {"clean", "artefact", "pattern", "concentric", "default"}
+    assert len(sets["clean"]) == len(sets["artefact"]) == 10
+    for name in sets:
+        assert all(p.is_file() for p in bundled_recordings(name))
+    with pytest.raises(ValueError, match="unknown set of bundled recordings 'nope'"):
+        bundled_recordings("nope")
+
+
+# ------------------------------------------------------------------------------------------
+# numbers
+
+
+def test_stimulation_features_of_a_rectangular_pulse():
+    t = np.arange(801) * 0.002
+    sigma = np.where((t >= 0.1) & (t < 1.1), 0.8, 0.0)
+    f = stimulation_features(t, sigma)
+    assert f.plateau == pytest.approx(0.8)
+    assert f.onset_s == pytest.approx(0.1) and f.offset_s == pytest.approx(1.098)
+    assert f.peak == pytest.approx(0.8) and 0.8 <= f.peak_time_s < 1.1
+    assert stimulation_features(t, np.full_like(t, np.nan)) is None
+
+
+def test_coarse_sigma_inverts_the_static_force_curve():
+    m = hillmj.load_muscle("piglet_soleus", activation="model5b")
+    l_mtc = 0.94 * m.l_mtc_ref
+    t = np.arange(801) * 0.002
+    f_eq = hillmj.find_equilibrium(m, l_mtc, 0.6).f_mtc  # the force a constant σ = 0.6 holds
+    s = coarse_sigma(m, hillmj.Isometric(l_mtc=l_mtc), t, np.full_like(t, f_eq))
+    # 41-point table, linear interpolation: σ recovered to the table's accuracy
+    assert s == pytest.approx(np.full_like(t, 0.6), abs=0.01)
+    model = IsometricCoarseModel.for_muscle(m, l_mtc, t, 0.02, "static")
+    assert model(s)[-1] == pytest.approx(f_eq, rel=1e-3)
+
+
+def test_the_coarse_start_avoids_hatze_s_degenerate_rest_point():
+    """With Hatze activation dq/dσ vanishes at rest, so σ ≡ 0 is a stationary point. From the
+    thesis' σ0 = 0.5 the first Gauss-Newton step on the weak ramp target lands there."""
+    rec = _bundled("iso_ramp_1.00")
+    s = setup_for(rec)
+    stuck = reconstruct_ocp(s.muscle, s.protocol, rec, alpha=0.01, sigma0=0.5)
+    assert stuck.iterations <= 2 and stuck.output_rmse > 5.0  # N: the whole contraction missed
+    good = reconstruct_ocp(s.muscle, s.protocol, rec, alpha=0.01, sigma0="coarse")
+    noise = rec.truth["noise"]["force_N_sd"]
+    assert good.output_rmse < 1.2 * noise and good.sigma_rmse < 0.10
+
+
+def test_discrepancy_alpha_brackets_the_noise_level():
+    rec = _bundled("iso_plateau_0.94")
+    s = setup_for(rec)
+    c = discrepancy_alpha(s.muscle, s.protocol, rec)
+    assert c.result.output_rmse <= c.target_rmse
+    assert c.target_rmse == pytest.approx(rec.truth["noise"]["force_N_sd"], rel=0.1)  # the MAD noise estimate
+    # every α tried above the chosen one misfits: it is the largest feasible α of the search
+    above = [e for a, e in c.trials if a > c.alpha]
+    assert above and min(above) > c.target_rmse
+    assert c.trials[0][0] == 1e-4 and c.alpha > 1e-2  # a sub-maximal plateau needs strong smoothing
+    assert c.result.sigma_rmse < 0.05
+
+
+@pytest.mark.parametrize("stem", ["iso_clean_0.94", "iso_clean_1.00", "iso_plateau_0.94", "iso_doublet_1.03"])
+def test_quality_bar_on_recordings_without_artefacts(stem):
+    rec = _bundled(stem)
+    run = reconstruct(rec, setup_for(rec), ["ocp"])
+    r = run.results[0]
+    noise = rec.truth["noise"]["force_N_sd"]
+    assert r.method == "ocp" and r.converged
+    assert r.sigma_rmse <= 0.10
+    assert r.output_rmse <= 1.5 * noise
+    assert r.objective.alpha == run.alpha == run.alpha_choice.alpha
+
+
+def test_every_method_is_scored_alike_and_unsupported_ones_are_reported():
+    rec = _bundled("conc_100g")
+    run = reconstruct(rec, setup_for(rec), ["ocp", "asm", "direct"], alpha=0.01)
+    ocp, asm, direct = run.results
+    assert {r.objective.alpha for r in run.results} == {0.01}
+    assert ocp.output_name == "l_mtc_m" and ocp.output_rmse < 2 * rec.truth["noise"]["l_mtc_m_sd"]
+    assert asm.status in ("converged", "max_iterations") and np.isfinite(asm.objective.total)
+    assert direct.status == "unsupported" and "isometric recordings only" in direct.message
+    assert np.isnan(direct.objective.total)
+    # J is recomputed from the replayed output: check it independently
+    w = np.diff(rec.t)
+    r = (ocp.output - rec.l_mtc) / 1e-4
+    track = 0.5 * np.sum(0.5 * w * (r[1:] ** 2 + r[:-1] ** 2))
+    assert ocp.objective.tracking == pytest.approx(track, rel=1e-12)
+
+
+def test_missing_optional_dependency_names_the_extra(monkeypatch):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "casadi" else real(name, *a))
+    with pytest.raises(MissingDependencyError, match=r"pip install 'hillmj\[direct\]'"):
+        method_available("direct")
+    with pytest.raises(ValueError, match="unknown method 'foo'"):
+        method_available("foo")
+
+
+# ------------------------------------------------------------------------------------------
+# the command
+
+
+def test_cli_writes_the_report_and_refuses_to_overwrite(tmp_path, capsys):
+    out = tmp_path / "r"
+    code, cap = _run(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp,asm", "--out", str(out),
+                      "--no-progress"], capsys)  # fmt: skip
+    assert code == 0, cap.err
+    cols = read_csv_columns(out / "ocp.csv")
+    assert list(cols)[:3] == ["time_s", "sigma", "force_N"] and len(cols["time_s"]) == 801
+    summary = json.loads((out / "summary.json").read_text())
+    entry = summary["recordings"]["iso_clean_0.94"]
+    ocp = entry["methods"]["ocp"]
+    assert ocp["sigma_rmse"] <= 0.10 and ocp["output_rmse_over_noise"] <= 1.5
+    assert set(ocp["objective"]) == {"tracking", "regularisation", "total", "alpha", "output_scale"}
+    assert {"iterations", "wall_time_s", "status"} <= set(ocp) and entry["alpha_choice"]["trials"]
+    report = (out / "report.md").read_text()
+    assert "| iso_clean_0.94 | ocp |" in report and "Quality bar" in report and "| pass |" in report
+    assert (out / "report.png").stat().st_size > 20_000
+    before = (out / "summary.json").read_bytes()
+    code, cap = _run(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp", "--out", str(out)], capsys)
+    assert code == 2 and "already contains" in cap.err and cap.err.count("\n") == 1
+    assert (out / "summary.json").read_bytes() == before
+
+
+def test_cli_directory_mode_makes_one_table(tmp_path, capsys):
+    src = tmp_path / "recs"
+    src.mkdir()
+    for stem in ("iso_clean_0.94", "conc_100g"):
+        shutil.copy(BUNDLED[stem], src / f"{stem}.csv")
+        shutil.copy(BUNDLED[stem].with_suffix(".json"), src / f"{stem}.json")
+    out = tmp_path / "r"
+    code, cap = _run(["reconstruct", str(src), "--method", "ocp", "--alpha", "0.01", "--out", str(out),
+                      "--no-progress"], capsys)  # fmt: skip
+    assert code == 0, cap.err
+    assert (out / "conc_100g" / "ocp.csv").is_file() and (out / "iso_clean_0.94" / "reconstruction.png").is_file()
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["recordings"]) == {"iso_clean_0.94", "conc_100g"} and summary["alpha"] == 0.01
+    table = (out / "report.md").read_text()
+    assert "| Σ |" in table and "| conc_100g | 0.01 |" in table
+
+
+def _bad(tmp_path, text, sidecar=None):
+    p = tmp_path / "bad.csv"
+    p.write_text(text)
+    if sidecar is not None:
+        p.with_suffix(".json").write_text(json.dumps(sidecar))
+    return str(p)
+
+
+_GOOD = "time_s,force_N\n" + "".join(f"{i * 0.002:.3f},1.6\n" for i in range(801))
+_SHORT = "time_s,force_N\n" + "".join(f"{i * 0.002:.3f},1.6\n" for i in range(50))
+
+
+@pytest.mark.parametrize(
+    "text, sidecar, extra, match",
+    [
+        ("time_s,force_N\n0,1\n0.002,x\n0.004,1\n", None, [], "'x' is not a number"),
+        ("t,force_N\n0,1\n0.002,1\n0.004,1\n", None, [], "missing column time_s"),
+        ("time_s,force_N\n0,1\n0.002,1\n0.001,1\n", None, [], "strictly increasing"),
+        ("time_s,force_N\n0,1\n0.002,nan\n0.004,1\n", None, [], "NaN or infinite sample"),
+        ("time_s,force_N\n0,1\n0.01,1\n0.02,1\n", None, [], "sampling too coarse"),
+        (_GOOD, None, [], "MTC length is unknown"),
+        (_GOOD, {"mode": "isometric", "l_mtc": 0.04}, [], "no equilibrium at l_mtc = 0.04 m"),
+        (_GOOD, {"mode": "isometric", "l_mtc_rel": 1.0}, ["--alpha", "-1"], "alpha = -1.0 is invalid"),
+        (_GOOD, {"mode": "isometric", "l_mtc_rel": 1.0}, ["--method", "foo"], "unknown method 'foo'"),
+        (_SHORT, {"mode": "isometric", "l_mtc_rel": 1.0}, [], "shorter than the model's settling time"),
+    ],
+)
+def test_cli_errors_are_one_line_with_exit_2_and_write_nothing(tmp_path, capsys, text, sidecar, extra, match):
+    out = tmp_path / "o"
+    code, cap = _run(["reconstruct", _bad(tmp_path, text, sidecar), "--out", str(out)] + extra, capsys)
+    assert code == 2
+    assert match in cap.err and cap.err.strip().count("\n") == 0
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_cli_missing_extra_exits_2_naming_it(tmp_path, capsys, monkeypatch):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "casadi" else real(name, *a))
+    out = tmp_path / "o"
+    code, cap = _run(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "direct", "--out", str(out)], capsys)
+    assert code == 2 and "hillmj[direct]" in cap.err and not out.exists()
+
+
+@pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is None, reason="needs the rl extra")
+def test_rl_method_uses_the_shipped_policy():
+    rec = _bundled("iso_clean_0.94")
+    run = reconstruct(rec, setup_for(rec), ["rl"], alpha=0.01)
+    r = run.results[0]
+    assert r.status == "completed" and r.n_model_evaluations == 160  # 1.6 s at 10 ms control steps
+    # the policy tracks, but worse than the optimisers: within 10 % F_max, σ plateau near 1
+    assert r.output_rmse < 0.1 * 30.0
+    assert stimulation_features(r.t, r.sigma).plateau > 0.7
+
+
+def test_cli_video_replays_the_best_reconstruction(tmp_path, capsys):
+    import imageio.v3 as iio
+
+    out = tmp_path / "v"
+    code, cap = _run(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp", "--alpha", "0.01",
+                      "--video", "--no-progress", "--out", str(out)], capsys)  # fmt: skip
+    assert code == 0, cap.err
+    frames = iio.imread(out / "video.mp4", plugin="pyav") if importlib.util.find_spec("av") else None
+    if frames is None:
+        import imageio.v2 as imageio
+
+        reader = imageio.get_reader(out / "video.mp4", format="FFMPEG")
+        n = reader.count_frames()
+        reader.close()
+    else:
+        n = len(frames)
+    assert n == 193  # 1.6 s at a quarter of real time, 30 fps, both ends included
+    assert "video:" in cap.out
