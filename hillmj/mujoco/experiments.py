@@ -121,13 +121,18 @@ class Task:
     rig_type: ClassVar[type[Rig]] = Rig
     protocol_type: ClassVar[type] = object
 
-    def __init__(self, rig: Rig, protocol):
+    def __init__(self, rig: Rig, protocol, *, initial_sigma: float | None = None):
         self.rig = rig
         self.protocol = protocol
         self.muscle = rig.muscle()
         self.stimulation = protocol.get_stimulation()
         self.t0 = float(protocol.t_span[0])
         self._sigma: np.ndarray | None = None
+        if initial_sigma is not None and not (np.isfinite(initial_sigma) and 0.0 <= initial_sigma <= 1.0):
+            raise ValueError(f"initial_sigma = {initial_sigma!r} is invalid: expected a stimulation in [0, 1]")
+        self.initial_sigma = None if initial_sigma is None else float(initial_sigma)
+        # the stimulation of the starting equilibrium: σ(t0) unless given
+        self.sigma0 = float(self.stimulation(self.t0)) if initial_sigma is None else float(initial_sigma)
 
     def schedule(self, t_steps: np.ndarray) -> None:
         """Precompute what depends on time only (σ at the start of every step)."""
@@ -166,7 +171,7 @@ class IsometricTask(Task):
     def setup(self) -> None:
         rig = self.rig
         l0 = self.protocol.initial_length(self.muscle)
-        sigma0 = float(self.stimulation(self.t0))
+        sigma0 = self.sigma0
         eq = self._equilibrium(l0, sigma0)
         j = rig.model.joint("transducer").id
         k = float(rig.model.jnt_stiffness[j])
@@ -186,7 +191,7 @@ class IsotonicTask(Task):
         rig: LeverRig = self.rig  # type: ignore[assignment]
         p: Isotonic = self.protocol
         l0 = p.initial_length(self.muscle)
-        sigma0 = float(self.stimulation(self.t0))
+        sigma0 = self.sigma0
         self._equilibrium(l0, sigma0)
         rig.place_origin(l0, 0.0)
         rig.set_stop(0.6 * l0)
@@ -239,7 +244,7 @@ class _PulleyTask(Task):
         rig: PulleyRig = self.rig  # type: ignore[assignment]
         p = self.protocol
         l0 = p.initial_length(self.muscle)
-        sigma0 = float(self.stimulation(self.t0))
+        sigma0 = self.sigma0
         eq = self._equilibrium(l0, sigma0)
         rig.set_mass(p.mass)
         rig.set_table(table)
@@ -312,7 +317,10 @@ class CoContractionTask(Task):
                 f"(muscles: {', '.join(rig.muscle_names)})"
             )
         rig.set_elbow_angle(p.initial_angle)
-        sig = {n: float(p.get_stimulation(n)(self.t0)) for n in rig.muscle_names}
+        sig = {
+            n: float(p.get_stimulation(n)(self.t0)) if self.initial_sigma is None else self.initial_sigma
+            for n in rig.muscle_names
+        }
         for n, s in sig.items():
             rig.set_stimulation(s, n)
         rig.hill.set_equilibrium(rig.data, sig)
@@ -336,11 +344,11 @@ class CoContractionTask(Task):
 _TASKS: tuple[type[Task], ...] = (IsometricTask, IsotonicTask, QuickReleaseTask, ConcentricTask, CoContractionTask)
 
 
-def task_for(rig: Rig, protocol) -> Task:
-    """The task that runs ``protocol`` on ``rig``."""
+def task_for(rig: Rig, protocol, *, initial_sigma: float | None = None) -> Task:
+    """The task that runs ``protocol`` on ``rig`` (``initial_sigma``: see :func:`run`)."""
     for cls in _TASKS:
         if isinstance(rig, cls.rig_type) and isinstance(protocol, cls.protocol_type):
-            return cls(rig, protocol)
+            return cls(rig, protocol, initial_sigma=initial_sigma)
     supported = "; ".join(f"{c.rig_type.__name__}: {c.protocol_type.__name__}" for c in _TASKS)
     raise ValueError(f"protocol {type(protocol).__name__} cannot run on {type(rig).__name__} (supported: {supported})")
 
@@ -396,6 +404,7 @@ def run(
     on_frame: Callable[[Rig, float], None] | None = None,
     throw: bool = True,
     muscle: str | None = None,
+    initial_sigma: float | None = None,
 ) -> SimulationResult:
     """Run a protocol on a MuJoCo rig.
 
@@ -411,6 +420,11 @@ def run(
             returning a truncated result with a failure status.
         muscle: whose trajectory the result holds (default: the first muscle); all muscles'
             results are in ``result.extra["muscles"]``.
+        initial_sigma: the stimulation whose isometric equilibrium the muscle(s) start from
+            (default σ(t0) of the protocol's stimulation, as :func:`hillmj.simulate`). The
+            stimulation itself still follows the protocol from the first step; e.g. 0 starts
+            at rest whatever σ(t0) is, as the stimulation reconstructions do (the counterpart
+            of ``initial_state`` = the passive equilibrium in :func:`hillmj.simulate`).
 
     Returns:
         A :class:`hillmj.SimulationResult` with ``engine="mujoco"``; ``extra`` holds the rig
@@ -422,7 +436,7 @@ def run(
             message names the muscle and the time) or MuJoCo issued a warning.
     """
     wall0 = _time.perf_counter()
-    task = task_for(rig, protocol)
+    task = task_for(rig, protocol, initial_sigma=initial_sigma)
     t0, t1 = map(float, protocol.t_span)
     h = rig.timestep
     t_out = output_grid(protocol.t_span, t_eval, dt)
