@@ -91,9 +91,13 @@ def _output(mode, x, out, cols, y, C, D_, with_jac):
 
 
 @njit(cache=True, error_model="numpy")
-def muscle_sweep(mode, p, kind, a, aux, l_mtc, t, x0, U, X, Y, F, PHI, GA, GB, OC, OD, with_jac):
+def muscle_sweep(mode, p, kind, a, aux, l_mtc, t, x0, U, X, Y, F, PHI, GA, GB, OC, OD, with_jac, along=False):
     """RK4 forward sweep of the muscle OCP storing the condensed step Jacobians (the layout of
     :class:`hillmj.control.ocp.RK4System`). F receives F_MTC at the nodes. Returns (status, step).
+
+    With ``along`` the states X are given (another model's trajectory, e.g. a MuJoCo rig's) and
+    left unchanged: every step is taken and linearised from X[i] instead of from the previous
+    step's result, and x0 is ignored.
     """
     N = t.shape[0] - 1
     n = x0.shape[0]
@@ -110,7 +114,8 @@ def muscle_sweep(mode, p, kind, a, aux, l_mtc, t, x0, U, X, Y, F, PHI, GA, GB, O
     jac = np.empty((4, D.N_W))
     out = np.empty((K.N_FORCE_OUT + 1, D.N_W + 1))
     weight = aux[D.AUX_MASS] * aux[D.AUX_G]
-    X[0, :] = x0
+    if not along:
+        X[0, :] = x0
     for i in range(N + 1):
         # the phase of this step: the isometric MTC is always clamped; the lifted mass is
         # inertial unless it rests on the table with F_MTC <= m g
@@ -154,7 +159,8 @@ def muscle_sweep(mode, p, kind, a, aux, l_mtc, t, x0, U, X, Y, F, PHI, GA, GB, O
             Pj[3, 3] = 0.0
         if with_jac:
             rk4_condense(A, B, h, Pj, PHI[i], GA[i], GB[i])
-        X[i + 1, :] = z
+        if not along:
+            X[i + 1, :] = z
     return 0, N
 
 
@@ -205,7 +211,7 @@ class MuscleSystem:
     def n_states(self) -> int:
         return int(self.x0.shape[0])
 
-    def _run(self, U, with_jac: bool):
+    def _run(self, U, with_jac: bool, X_along=None):
         U = np.asarray(U, dtype=float)
         if U.ndim == 1:
             U = U[:, None]
@@ -215,7 +221,12 @@ class MuscleSystem:
         U = np.ascontiguousarray(U)
         n = self.n_states
         nj = N1 - 1 if with_jac else 0
-        X = np.empty((N1, n))
+        if X_along is None:
+            X = np.empty((N1, n))
+        else:
+            X = np.array(X_along, dtype=float, order="C")
+            if X.shape != (N1, n) or not np.all(np.isfinite(X)):
+                raise ValueError(f"states to linearise along must be {N1} x {n} finite numbers, got shape {X.shape}")
         Y = np.empty((N1, 1))
         F = np.empty(N1)
         PHI = np.empty((nj, n, n))
@@ -224,7 +235,7 @@ class MuscleSystem:
         OC = np.empty((N1, 1, n))
         OD = np.empty((N1, 1, 1))
         st, i = muscle_sweep(self.mode, self.p, self.kind, self.a, self.aux, self.l_mtc, self.t, self.x0, U,
-                             X, Y, F, PHI, GA, GB, OC, OD, with_jac)  # fmt: skip
+                             X, Y, F, PHI, GA, GB, OC, OD, with_jac, X_along is not None)  # fmt: skip
         if st >= 10:
             from .ocp import InvalidStateError
 
@@ -243,6 +254,19 @@ class MuscleSystem:
 
     def linearise(self, U):
         X, Y, F, PHI, GA, GB, OC, OD = self._run(U, True)
+        return X, Y, PHI, GA, GB, OC, OD
+
+    def linearise_along(self, U, X):
+        """The sweep buffers of :meth:`linearise` along given states X (N+1, n) instead of this
+        model's own trajectory.
+
+        Φ_i, Γ_a,i, Γ_b,i are the Jacobians of one RK4 step of this model started at X[i] with
+        σ_i, σ_i+1, and C_i that of its output at X[i] (the concentric phase of step i is
+        chosen at X[i] as in :meth:`simulate`: on the table if l_MTC >= l_MTC,0 and v_MTC = 0
+        and F_MTC <= m g). The returned Y is this model's output at X. Used to optimise through
+        another model of the same muscle (:class:`hillmj.control.mujoco_engine.MujocoSystem`).
+        """
+        X, Y, F, PHI, GA, GB, OC, OD = self._run(U, True, X_along=X)
         return X, Y, PHI, GA, GB, OC, OD
 
     def adjoint(self, bufs, dJ_dY):
