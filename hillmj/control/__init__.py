@@ -11,7 +11,9 @@ Modules: :mod:`.ocp` (the general tracking-problem solver with discrete adjoints
 :mod:`.muscle_ocp` (Eqs 7.18-7.23 on the reference model), :mod:`.reconstruct` (recordings,
 results, synthetic data, input checks, the indirect method), :mod:`.direct` (CasADi/IPOPT
 collocation), :mod:`.asm` (Algorithm 3), :mod:`.toy` (Ch 6 examples), :mod:`.dengue` (Ch 8),
-:mod:`.plots` (figures).
+:mod:`.plots` (figures), :mod:`.mujoco_engine` (the MuJoCo rig as engine, fine model and OCP
+system; ``MujocoForwardModel`` and ``MujocoSystem`` are importable from here, and MuJoCo is
+imported only when they are first used).
 """
 
 from .asm import (
@@ -24,6 +26,7 @@ from .asm import (
 )
 from .direct import reconstruct_direct
 from .errors import (
+    EngineError,
     InvalidRegularisationError,
     MissingDependencyError,
     ReconstructionError,
@@ -72,6 +75,20 @@ __all__ = [
     "RecordingError",
     "RecordingTooShortError",
     "InvalidRegularisationError",
+    "EngineError",
     "MissingDependencyError",
     "TargetOutOfReachWarning",
+    "MujocoForwardModel",
+    "MujocoSystem",
 ]
+
+_MUJOCO_ENGINE = ("MujocoForwardModel", "MujocoSystem")
+
+
+def __getattr__(name: str):
+    # the MuJoCo engine on first use: importing hillmj.control must not import mujoco
+    if name in _MUJOCO_ENGINE:
+        from . import mujoco_engine
+
+        return getattr(mujoco_engine, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

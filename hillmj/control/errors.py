@@ -8,6 +8,7 @@ __all__ = [
     "RecordingError",
     "RecordingTooShortError",
     "InvalidRegularisationError",
+    "EngineError",
     "TargetOutOfReachWarning",
     "MissingDependencyError",
 ]
@@ -29,6 +30,12 @@ class RecordingTooShortError(RecordingError):
 
 class InvalidRegularisationError(ReconstructionError):
     """The regularisation weight α (Eq 6.2, 7.18) is not a positive finite number."""
+
+
+class EngineError(ReconstructionError):
+    """A forward model (engine, or the system optimised through) cannot run the experiment as
+    asked: e.g. a MuJoCo rig whose timestep does not divide the recording's sampling intervals,
+    a rig that does not fit the experiment or the muscle, or σ samples of the wrong length."""
 
 
 class MissingDependencyError(ImportError):
