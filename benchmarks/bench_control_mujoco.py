@@ -18,9 +18,10 @@ import time
 import numpy as np
 
 import hillmj
-from hillmj.control import ReferenceForwardModel, reconstruct_asm, reconstruct_ocp, synthetic_recording
+from hillmj.control import ReferenceForwardModel, reconstruct_asm, reconstruct_ocp
 from hillmj.control.mujoco_engine import MujocoForwardModel, MujocoSystem
 from hillmj.control.reconstruct import evaluate_stimulation
+from hillmj.targets import synthesize
 
 F_MAX = 30.0
 ALPHA = 0.1
@@ -42,8 +43,8 @@ def _cases():
     out = []
     for variant in ("start", "ch7_zajac"):
         m = hillmj.load_muscle("piglet_soleus", activation=variant)
-        out.append((f"isometric, {variant}", m, ISO, synthetic_recording(m, ISO, noise_std=0.05, seed=1)))
-        out.append((f"concentric 100 g, {variant}", m, CONC, synthetic_recording(m, CONC)))
+        out.append((f"isometric, {variant}", m, ISO, synthesize(m, ISO, 1, force_noise=0.05)))
+        out.append((f"concentric 100 g, {variant}", m, CONC, synthesize(m, CONC, length_noise=0.0)))
     return out
 
 

@@ -131,3 +131,19 @@ def test_out_of_reach_target_is_a_warning_not_a_failure(tmp_path, capsys, record
     )
     assert code == 0
     assert "warning:" in cap.err and "achievable band" in cap.err
+
+
+def test_ocp_through_the_rig_from_the_command_line(tmp_path, capsys):
+    out = tmp_path / "rig"
+    argv = ["ocp", "--synthetic", "--activation", "ch7_zajac", "--engine", "mujoco", "--through-rig",
+            "--timestep", "5e-4", "--out", str(out)]  # fmt: skip
+    code, cap = _run(argv, capsys)
+    assert code == 0, cap.err
+    s = json.loads((out / "summary.json").read_text())["methods"]["ocp"]
+    assert s["engine"] == "mujoco" and s["status"] == "converged"
+    # the reference-model optimum of the same twin experiment (test_control_mujoco: J 0.05162 at 0.1 ms)
+    assert s["objective"]["total"] == pytest.approx(0.05162, rel=2e-3)
+    code, cap = _run(["ocp", "--synthetic", "--through-rig", "--out", str(tmp_path / "x")], capsys)
+    assert code == 2 and "--through-rig needs --engine mujoco" in cap.err
+    code, cap = _run(["ocp", "--synthetic", "--timestep", "1e-3", "--out", str(tmp_path / "y")], capsys)
+    assert code == 2 and "--timestep needs --engine mujoco" in cap.err

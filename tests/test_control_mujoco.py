@@ -20,13 +20,13 @@ from hillmj.control import (
     ReferenceForwardModel,
     reconstruct_asm,
     reconstruct_ocp,
-    synthetic_recording,
 )
 from hillmj.control.mujoco_engine import MujocoForwardModel, MujocoSystem
 from hillmj.control.ocp import TrackingProblem
 from hillmj.control.reconstruct import evaluate_stimulation
 from hillmj.mujoco import IsometricRig, PulleyRig, callbacks_installed, run
 from hillmj.stimulation import Stimulation
+from hillmj.targets import synthesize
 
 F_MAX = 30.0
 ISO = hillmj.Isometric(l_mtc_rel=1.0)
@@ -45,12 +45,12 @@ def hatze():
 
 @pytest.fixture(scope="module")
 def iso_rec(zajac):
-    return synthetic_recording(zajac, ISO, noise_std=0.05, seed=1)
+    return synthesize(zajac, ISO, 1, force_noise=0.05)
 
 
 @pytest.fixture(scope="module")
 def conc_rec(hatze):
-    return synthetic_recording(hatze, CONC)
+    return synthesize(hatze, CONC, length_noise=0.0)
 
 
 def rms(a, b):

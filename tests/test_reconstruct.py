@@ -269,3 +269,15 @@ def test_cli_video_replays_the_best_reconstruction(tmp_path, capsys):
         n = len(frames)
     assert n == 193  # 1.6 s at a quarter of real time, 30 fps, both ends included
     assert "video:" in cap.out
+
+
+def test_cli_mujoco_engine_scores_on_the_rig(tmp_path, capsys):
+    out = tmp_path / "mj"
+    code, cap = _run(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp", "--alpha", "0.01",
+                      "--engine", "mujoco", "--timestep", "5e-4", "--no-progress", "--out", str(out)], capsys)  # fmt: skip
+    assert code == 0, cap.err
+    rig = json.loads((out / "summary.json").read_text())["recordings"]["iso_clean_0.94"]["methods"]["ocp"]
+    ref = reconstruct(_bundled("iso_clean_0.94"), setup_for(_bundled("iso_clean_0.94")), ["ocp"], alpha=0.01)
+    assert rig["engine"] == "mujoco"
+    # the ideal rig replays σ like the reference model: 0.0015 % F_max at 0.5 ms moves J (~noise²) by 0.1 %
+    assert rig["objective"]["total"] == pytest.approx(ref.results[0].objective.total, rel=3e-3)

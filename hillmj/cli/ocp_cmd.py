@@ -39,6 +39,7 @@ def add_recording_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--mass-kg", type=float, default=None, help="lifted mass for --mode concentric (synthetic: 0.1)")
     g.add_argument("--engine", default="reference", choices=ENGINES,
                    help="forward model for the replay (default: %(default)s)")  # fmt: skip
+    g.add_argument("--timestep", type=float, default=None, help="MuJoCo timestep [s] for --engine mujoco")
     s = p.add_argument_group("synthetic recording (twin experiment, MODEL.md §5)")
     s.add_argument("--synthetic", action="store_true",
                    help="generate the recording from the model: σ = 1 on [0.1, 1.1) s in [0, 1.6] s (isometric) or "
@@ -96,7 +97,12 @@ def engine_from_args(args: argparse.Namespace, muscle, protocol, t):
     """The replay engine (None: the methods' default, the reference model)."""
     from ..control.reconstruct import forward_model
 
-    return None if args.engine == "reference" else forward_model(args.engine, muscle, protocol, t)
+    if args.engine == "reference":
+        if args.timestep is not None:
+            raise ValueError("--timestep needs --engine mujoco")
+        return None
+    opts = {} if args.timestep is None else {"timestep": args.timestep}
+    return forward_model(args.engine, muscle, protocol, t, **opts)
 
 
 def run_quietly(fn, *a, **kw):
@@ -177,9 +183,13 @@ def register(sub) -> None:
     add_recording_options(p)
     o = p.add_argument_group("optimal control")
     o.add_argument("--alpha", type=float, default=0.1, help="regularisation weight α of Eq 7.18 (default 0.1)")
-    o.add_argument("--sigma0", type=float, default=0.5, help="initial guess (default 0.5)")
+    o.add_argument("--sigma0", type=_sigma0, default=0.5,
+                   help="initial guess: a number (default 0.5, the thesis') or coarse (read off the recording)")  # fmt: skip
     o.add_argument("--optimizer", default="gauss_newton", choices=("gauss_newton", "lbfgsb", "projected_gradient"))
     o.add_argument("--max-iterations", type=int, default=200)
+    o.add_argument("--through-rig", action="store_true",
+                   help="optimise through the MuJoCo rig itself (needs --engine mujoco): J and line searches on the "
+                        "rig's outputs, gradients from the reference Jacobians along the rig's trajectory")  # fmt: skip
     o.add_argument("--direct", action="store_true", help="also run the direct method (CasADi + IPOPT)")
     o.add_argument("--direct-nodes", type=int, default=None,
                    help="collocation nodes of the direct method (default: every sample)")  # fmt: skip
@@ -190,6 +200,15 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.set_defaults(func=run)
+
+
+def _sigma0(text: str) -> float | str:
+    if text == "coarse":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number or 'coarse'") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -217,8 +236,16 @@ def run(args: argparse.Namespace) -> int:
 def _ocp(args, muscle, protocol, recording, engine):
     from ..control import reconstruct_ocp
 
+    system = None
+    if args.through_rig:
+        if engine is None:
+            raise ValueError("--through-rig needs --engine mujoco")
+        from ..control.mujoco_engine import MujocoSystem
+
+        system = MujocoSystem(muscle, protocol, recording.t, forward=engine)
     return run_quietly(reconstruct_ocp, muscle, protocol, recording, alpha=args.alpha, sigma0=args.sigma0,
-                       method=args.optimizer, max_iterations=args.max_iterations, engine=engine)  # fmt: skip
+                       method=args.optimizer, max_iterations=args.max_iterations, engine=engine,
+                       system=system)  # fmt: skip
 
 
 def _direct(args, muscle, protocol, recording, engine):

@@ -43,6 +43,9 @@ def register(sub) -> None:
     m.add_argument("--method", default="all", help="ocp, asm, direct, rl, a comma list, or all (default)")
     m.add_argument("--engine", choices=ENGINES, default="reference",
                    help="forward model the σ are replayed and scored on (default %(default)s)")  # fmt: skip
+    m.add_argument("--timestep", type=float, default=None,
+                   help="MuJoCo timestep [s] for --engine mujoco (default: the rig's 0.1 ms; 0.5 ms is 2-5x faster "
+                        "at about 0.002 %% F_max)")  # fmt: skip
     m.add_argument("--alpha", type=_alpha, default=DEFAULT_ALPHA,
                    help="regularisation weight α of J (Eq 7.18), or auto: per recording by the discrepancy "
                         "principle (default %(default)s)")  # fmt: skip
@@ -135,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
                             mass=args.mass_kg)  # fmt: skip
         _, texts = _captured(R.check_inputs, setup, rec, alpha=args.alpha)
         jobs.append(_Job(f.stem, rec, setup, texts))
+    _engine_options(args)  # its errors before any work
     multi = len(jobs) > 1
     video_job = _video_job(args, jobs) if args.video else None
     out = OutputDir(args.out, force=args.force)
@@ -150,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
     for j in jobs:
         for w in j.warnings:
             print(f"hillmj reconstruct: warning: {j.stem}: {w}", file=sys.stderr)
-        engine = forward_model(args.engine, j.setup.muscle, j.setup.protocol, j.recording.t)
+        engine = forward_model(args.engine, j.setup.muscle, j.setup.protocol, j.recording.t, **_engine_options(args))
         done, _ = _captured(R.reconstruct, j.recording, j.setup, methods, alpha=args.alpha, engine=engine)
         j.results, j.alpha, j.alpha_choice = done.results, done.alpha, done.alpha_choice
         if not args.no_progress:
@@ -183,6 +187,14 @@ def run(args: argparse.Namespace) -> int:
     if video_job is not None:
         print(f"video: {out.root / 'video.mp4'}")
     return 0
+
+
+def _engine_options(args) -> dict:
+    if args.timestep is None:
+        return {}
+    if args.engine != "mujoco":
+        raise ValueError("--timestep needs --engine mujoco")
+    return {"timestep": args.timestep}
 
 
 def _title(job: _Job) -> str:
@@ -236,9 +248,10 @@ def _render(out: OutputDir, job: _Job, args) -> Path:
         overlays.append(Overlay("recording", job.recording.t, job.recording.force, "force"))
     if job.recording.sigma is not None:
         overlays.append(Overlay("true σ", job.recording.t, job.recording.sigma, "sigma"))
+    # from rest, as every method's replay starts (the σ = 0 equilibrium)
     files = render_video(rig, protocol, out, "video", ("mp4",), VideoSettings(), progress=not args.no_progress,
                          overlays=overlays, title=f"{job.stem}: {best.method} σ (J = {best.objective.total:.3g}) "
-                                                  f"on the {rig_name} rig")  # fmt: skip
+                                                  f"on the {rig_name} rig", initial_sigma=0.0)  # fmt: skip
     return files["mp4"]
 
 

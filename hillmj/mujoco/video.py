@@ -207,10 +207,12 @@ def render_frames(
     progress: bool = True,
     overlays: Sequence[Overlay] = (),
     title: str | None = None,
+    initial_sigma: float | None = None,
 ) -> SimulationResult:
     """Render ``protocol`` on ``rig`` and hand each RGB frame (uint8, H×W×3) to ``on_frame(frame, t)``.
 
-    ``overlays`` are drawn into the trace panel; ``title`` replaces its default title.
+    ``overlays`` are drawn into the trace panel; ``title`` replaces its default title;
+    ``initial_sigma`` is passed to :func:`hillmj.mujoco.run`.
 
     Returns:
         The result of the traced run.
@@ -224,7 +226,7 @@ def render_frames(
             f"video size {width}x{height} exceeds the model's offscreen buffer "
             f"{m.vis.global_.offwidth}x{m.vis.global_.offheight} (<visual><global offwidth/offheight>)"
         )
-    result = run(rig, protocol, dt=settings.trace_dt)
+    result = run(rig, protocol, dt=settings.trace_dt, initial_sigma=initial_sigma)
     results = result.extra.get("muscles", {rig.muscle_names[0]: result})
     title = title or f"{protocol.mode} on the {rig.name} rig ({rig.muscle().name}/{rig.muscle().variant})"
     panel = _Panel(results, panel_w, height, title, overlays) if panel_w else None
@@ -248,7 +250,7 @@ def render_frames(
         bar.update(1)
 
     try:
-        run(rig, protocol, dt=settings.trace_dt, frame_times=times, on_frame=frame)
+        run(rig, protocol, dt=settings.trace_dt, frame_times=times, on_frame=frame, initial_sigma=initial_sigma)
     finally:
         bar.close()
         renderer.close()
@@ -299,6 +301,7 @@ def render_video(
     gif_scale: float = 0.5,
     overlays: Sequence[Overlay] = (),
     title: str | None = None,
+    initial_sigma: float | None = None,
 ) -> dict[str, Path]:
     """Render ``protocol`` on ``rig`` to ``<out>/<name>.mp4`` and/or ``.gif``.
 
@@ -311,7 +314,7 @@ def render_video(
         force: overwrite existing files.
         progress: show a progress bar.
         gif_scale: the GIF's frames are scaled by this factor (GIFs of full-size frames are large).
-        overlays, title: extra traces and the title of the panel (see :func:`render_frames`).
+        overlays, title, initial_sigma: see :func:`render_frames`.
 
     Returns:
         The written files by format.
@@ -339,7 +342,7 @@ def render_video(
                 for f, w in writers.items():
                     w.append_data(img if f == "mp4" else img[::step, ::step])
 
-            render_frames(rig, protocol, on_frame, settings, progress, overlays, title)
+            render_frames(rig, protocol, on_frame, settings, progress, overlays, title, initial_sigma)
         finally:
             for w in writers.values():
                 w.close()
