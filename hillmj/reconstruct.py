@@ -59,6 +59,7 @@ __all__ = [
     "DEFAULT_ALPHA",
     "StimulationFeatures",
     "stimulation_features",
+    "saturation_sigma",
 ]
 
 DEFAULT_ALPHA = "auto"
@@ -292,6 +293,9 @@ class StimulationFeatures:
         peak: largest σ in the late window (default 0.8-1.2 s).
         peak_time_s: when it occurs [s]; a peak above the plateau near 1 s is the thesis'
             "local peak of σ* at t ≈ 1 s".
+        before_peak: mean σ over 0.75-0.85 s, what the late peak rises from.
+        pre_onset: mean σ up to ``pre_onset_end`` (default 0.05 s, half-way to the onset): σ > 0
+            there is the thesis' answer to a recorded passive force above the model's (Fig 7.4).
     """
 
     plateau: float
@@ -299,6 +303,8 @@ class StimulationFeatures:
     offset_s: float
     peak: float
     peak_time_s: float
+    before_peak: float
+    pre_onset: float
 
 
 def stimulation_features(
@@ -307,6 +313,8 @@ def stimulation_features(
     *,
     plateau_window: tuple[float, float] = (0.3, 0.7),
     peak_window: tuple[float, float] = (0.8, 1.2),
+    before_peak_window: tuple[float, float] = (0.75, 0.85),
+    pre_onset_end: float = 0.05,
 ) -> StimulationFeatures | None:
     """Features of an isometric pulse-like σ(t) (None if σ is not finite or the windows lie
     outside ``t``)."""
@@ -320,4 +328,33 @@ def stimulation_features(
     nan = float("nan")
     onset, offset = (float(t[above[0]]), float(t[above[-1]])) if plateau > 0 and above.size else (nan, nan)
     k = int(np.argmax(np.where(in_peak, sigma, -np.inf)))
-    return StimulationFeatures(plateau, onset, offset, float(sigma[k]), float(t[k]))
+    before = (t >= before_peak_window[0]) & (t <= before_peak_window[1])
+    pre = t <= pre_onset_end
+    return StimulationFeatures(
+        plateau,
+        onset,
+        offset,
+        float(sigma[k]),
+        float(t[k]),
+        float(np.mean(sigma[before])) if before.any() else nan,
+        float(np.mean(sigma[pre])) if pre.any() else nan,
+    )
+
+
+def saturation_sigma(muscle: Muscle, l_mtc: float, fraction: float = 0.99) -> float:
+    """The smallest constant σ whose isometric equilibrium force at ``l_mtc`` reaches
+    ``fraction`` of the active range F(σ = 1) - F(σ = 0).
+
+    Above it σ hardly changes the force, so a reconstruction cannot tell σ from 1 and the
+    regularisation settles near it. With Hatze activation it falls with length (the activity
+    saturates earlier at long CE lengths): 0.97 at 0.85 l_ref but 0.59 at 1.10 l_ref for
+    Model 5b (99 %); with Zajac (ch7_zajac) it is 0.98-1.0 everywhere.
+    """
+    from .equilibrium import find_equilibrium
+
+    if not 0.0 < fraction < 1.0:
+        raise ValueError(f"fraction = {fraction!r} is invalid: expected a number in (0, 1)")
+    sig = np.linspace(0.0, 1.0, 101)
+    force = np.array([find_equilibrium(muscle, l_mtc, float(x)).f_mtc for x in sig])
+    reached = force >= force[0] + fraction * (force[-1] - force[0])
+    return float(sig[int(np.argmax(reached))])

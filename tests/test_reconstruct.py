@@ -19,7 +19,7 @@ from hillmj.control.asm import coarse_sigma
 from hillmj.control.errors import MissingDependencyError
 from hillmj.control.reconstruct import discrepancy_alpha
 from hillmj.io import read_csv_columns
-from hillmj.reconstruct import method_available, reconstruct, setup_for, stimulation_features
+from hillmj.reconstruct import method_available, reconstruct, saturation_sigma, setup_for, stimulation_features
 from hillmj.recordings import RecordingError, bundled_recordings, bundled_sets, read_recording
 
 BUNDLED = {p.stem: p for p in bundled_recordings()}
@@ -77,7 +77,20 @@ def test_stimulation_features_of_a_rectangular_pulse():
     assert f.plateau == pytest.approx(0.8)
     assert f.onset_s == pytest.approx(0.1) and f.offset_s == pytest.approx(1.098)
     assert f.peak == pytest.approx(0.8) and 0.8 <= f.peak_time_s < 1.1
+    assert f.before_peak == pytest.approx(0.8) and f.pre_onset == 0.0
     assert stimulation_features(t, np.full_like(t, np.nan)) is None
+
+
+def test_saturation_sigma_falls_with_length_under_hatze_only():
+    hatze = hillmj.load_muscle("piglet_soleus", activation="model5b")
+    zajac = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    s_short, s_long = (saturation_sigma(hatze, r * hatze.l_mtc_ref) for r in (0.85, 1.10))
+    assert s_short > 0.9 and s_long < 0.65
+    # at that σ the equilibrium force has 99 % of the active range, 0.01 less has not
+    l_mtc = 1.10 * hatze.l_mtc_ref
+    f = [hillmj.find_equilibrium(hatze, l_mtc, x).f_mtc for x in (0.0, s_long - 0.01, s_long, 1.0)]
+    assert f[1] < f[0] + 0.99 * (f[3] - f[0]) <= f[2]
+    assert saturation_sigma(zajac, 1.10 * zajac.l_mtc_ref) >= 0.98
 
 
 def test_coarse_sigma_inverts_the_static_force_curve():

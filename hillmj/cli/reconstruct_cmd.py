@@ -260,7 +260,7 @@ def _render(out: OutputDir, job: _Job, args) -> Path:
 
 
 def _summary(args, jobs: list[_Job]) -> dict:
-    from ..reconstruct import stimulation_features
+    from ..reconstruct import saturation_sigma, stimulation_features
 
     recs = {}
     for j in jobs:
@@ -274,6 +274,7 @@ def _summary(args, jobs: list[_Job]) -> dict:
             "muscle": f"{setup.muscle.name}/{setup.muscle.variant}",
             "experiment": {k: v for k, v in dataclasses.asdict(setup.protocol).items() if k != "stimulation"},
             "l_mtc_m": setup.protocol.initial_length(setup.muscle),
+            "l_mtc_rel": setup.protocol.initial_length(setup.muscle) / setup.muscle.l_mtc_ref,
             "noise_std_true": noise,
             "artefacts": (rec.truth or {}).get("artefacts"),
             "warnings": j.warnings,
@@ -286,9 +287,17 @@ def _summary(args, jobs: list[_Job]) -> dict:
                                      "target_rmse": c.target_rmse, "noise_std_estimate": c.noise_std,
                                      "trials": [{"alpha": a, "output_rmse": e} for a, e in c.trials],
                                      "wall_time_s": c.wall_time_s}  # fmt: skip
-        if setup.mode == "isometric" and rec.sigma is not None:
-            f = stimulation_features(rec.t, rec.sigma)
-            entry["truth_features"] = None if f is None else dataclasses.asdict(f)
+        reach = next((r.achievable for r in j.results if r.achievable is not None), None)
+        if setup.mode == "isometric" and reach is not None:
+            rest = rec.t <= rec.t[0] + 0.05  # before any stimulation of the bundled protocols
+            entry["passive_excess_N"] = float(np.mean(rec.force[rest] - reach.lower[rest]))
+        if setup.mode == "isometric":
+            entry["saturation_sigma"] = saturation_sigma(setup.muscle, entry["l_mtc_m"])
+            truth_muscle = (rec.truth or {}).get("muscle") or {}
+            entry["generated_by"] = truth_muscle.get("variant")
+            if rec.sigma is not None:
+                f = stimulation_features(rec.t, rec.sigma)
+                entry["truth_features"] = None if f is None else dataclasses.asdict(f)
         for r in j.results:
             s = r.summary()
             if noise:
@@ -423,12 +432,59 @@ def _features(recs: dict) -> list[str]:
         "|---|---|---|---|---|---|---|---|",
         *rows,
         "",
-        "How to read it, with the thesis' explanations: a **fatigue-like force decline** during stimulation (the "
-        "`artefact` recordings) makes the optimum lower σ from about 0.8 s and then raise it again to match the "
-        "force decay at switch-off, a **local peak near 1 s** (Ch 7.4.1); a recorded rise that is steeper than the "
-        "model's makes σ **rise before the true onset**; a **passive-force offset** shows as σ > 0 before the "
-        "onset where the recorded passive force exceeds the model's (long lengths, Fig 7.4); and a **switch-off "
-        "later than the nominal 1.1 s** moves the offset with it. Reconstructing with **Zajac** activation, which "
-        "lacks Hatze's length dependence, recovers a **lower plateau σ at short lengths** (thesis: σ* < 0.6 at "
-        "0.85 l_ref; `make demo` compares both activations on the artefact set).",
+        *_observations(recs),
     ]
+
+
+def _observations(recs: dict) -> list[str]:
+    """What the adjoint reconstruction shows on each recording with known truth, in the thesis'
+    terms (Ch 7.4): each effect is stated only where the numbers show it, with its cause."""
+    lines = ["", "Observations (adjoint method):", ""]
+    for stem, s in recs.items():
+        tf = s.get("truth_features")
+        method = "ocp" if "ocp" in s["methods"] else next(iter(s["methods"]))
+        f = s["methods"][method].get("features")
+        if not (tf and f):
+            continue
+        art = s.get("artefacts") or {}
+        notes = []
+        early = (tf["onset_s"] - f["onset_s"]) * 1e3
+        if early > 4 and f["pre_onset"] < 0.5 * f["plateau"]:
+            notes.append(f"σ* rises {early:.0f} ms before the true onset (the thesis' early rise: a recorded rise "
+                         "steeper than the model's)")  # fmt: skip
+        excess = s.get("passive_excess_N")
+        if excess is not None and excess > 0.1:
+            notes.append(f"the recorded passive force exceeds the model's by {excess:.2f} N and σ* = {f['pre_onset']:.2f} "
+                         "before the onset produces it (thesis Fig 7.4 at 1.1 l_ref)")  # fmt: skip
+        elif excess is not None and excess < -0.1:
+            notes.append(f"the recorded passive force lies {-excess:.2f} N below what the model produces at σ = 0: "
+                         "σ* stays 0 there and the fit follows the achievable bound (thesis at 1.06 l_ref)")  # fmt: skip
+        gap = tf["plateau"] - f["plateau"]
+        if gap > 0.1:
+            why = []
+            if s.get("generated_by") and s["generated_by"] != s["muscle"].split("/")[-1]:
+                why.append(f"the data come from activation {s['generated_by']}, the model uses "
+                           f"{s['muscle'].split('/')[-1]}")  # fmt: skip
+            if art.get("decline_per_s"):
+                why.append("the fatigue-like force decline lowers the force the model must produce")
+            if (s.get("saturation_sigma") or 1.0) < 0.95:
+                why.append(f"the model's force saturates from σ ≈ {s['saturation_sigma']:.2f} at this length, so σ above "
+                           "it is not identifiable and the regularisation picks the smallest σ that fits")  # fmt: skip
+            notes.append(f"plateau σ* = {f['plateau']:.2f} against the true {tf['plateau']:.2f}"
+                         + (": " + "; ".join(why) if why else ""))  # fmt: skip
+        rise = f["peak"] - f["before_peak"]
+        if rise > 0.05 and 0.9 <= f["peak_time_s"] <= 1.15:
+            notes.append(f"a local peak σ* = {f['peak']:.2f} at {f['peak_time_s']:.2f} s, {rise:.2f} above σ* at 0.8 s "
+                         "(the thesis' peak near 1 s, Ch 7.4.1)")  # fmt: skip
+        elif f["plateau"] - f["before_peak"] > 0.02:
+            notes.append(f"σ* follows the decline (from {f['plateau']:.2f} to {f['before_peak']:.2f} at 0.8 s) without a "
+                         "local peak near 1 s: in these synthetic data the force decays after switch-off as the model's "
+                         "does at the lowered σ; the thesis' peak came from real data whose decay it could not match "
+                         "otherwise")  # fmt: skip
+        late = tf["offset_s"] - 1.1
+        if late > 0.003:
+            notes.append(f"the true switch-off {tf['offset_s']:.3f} s is later than the nominal 1.1 s; σ* ends at "
+                         f"{f['offset_s']:.3f} s")  # fmt: skip
+        if notes:
+            lines.append(f"- **{stem}**: " + "; ".join(notes) + ".")
+    return lines if len(lines) > 3 else []
