@@ -191,7 +191,8 @@ def run_sweep(
 
 
 def _run_dask(model, x, bounds, todo, scheduler, finish) -> None:
-    from dask.distributed import Client, as_completed as dask_completed
+    from dask.distributed import Client
+    from dask.distributed import as_completed as dask_completed
 
     own = not isinstance(scheduler, Client)
     client = Client(scheduler) if own else scheduler
