@@ -128,7 +128,10 @@ def run_sweep(
             module-level function or a frozen dataclass) when run on workers.
         x: sample matrix (n, d).
         chunk_size: rows per task (and per stored file).
-        workers: local worker processes (default: one per core; 1 runs in this process).
+        workers: local worker processes (default: one per core; 1 runs in this process). The
+            workers are spawned (forking a process that holds numba/BLAS threads is unsafe), so
+            a script that runs a sweep on workers needs the ``if __name__ == "__main__":``
+            guard.
         scheduler: a Dask scheduler address (``"tcp://127.0.0.1:8786"``) or a
             ``dask.distributed.Client``: run the chunks on that cluster instead.
         store: directory for the finished chunks; an interrupted sweep resumes from it.
