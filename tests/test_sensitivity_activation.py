@@ -144,6 +144,16 @@ def test_hatze_first_order_identities_and_the_thesis_ratios():
             np.testing.assert_allclose(ratio_l_rho, 3.8, rtol=1e-6)
 
 
+def test_hatze_m_sensitivity_is_never_negative_on_the_rise():
+    """[!] The thesis reads S̃_m < 0 at low activity (rows i, ii). In the exact solution
+    q = q_H(γ), γ = σ + (γ0 - σ)e^{-mt}, a larger m raises q sooner whenever γ0 < σ, so S̃_m >= 0 in
+    all four rising rows; a negative S̃_m can only be a numerical artefact of the start at q0 + eps."""
+    for variant in A.CH3_HATZE:
+        for row in range(4):
+            res = A.chapter3_sensitivities("hatze", variant, row)
+            assert res.S_rel[:, res.index("m")].min() > -1e-6, (variant, row)
+
+
 def test_chapter3_rows_and_bad_input():
     res = A.chapter3_sensitivities("hatze", "nu=3", 0)
     assert res.parameter_values[0] == pytest.approx(0.005 + 2**-52)

@@ -148,8 +148,10 @@ def switching_times(
     """
     t = np.asarray(t, dtype=float)
     f = np.asarray(force, dtype=float)
-    if t.size < MIN_SAMPLES or f.shape != t.shape:
-        raise ValueError(f"a recording needs at least {MIN_SAMPLES} samples of t and force, got {t.size}, {f.size}")
+    if f.shape != t.shape:
+        raise ValueError(f"t and force must have the same length, got {t.size} and {f.size}")
+    if t.size < MIN_SAMPLES:
+        raise ValueError(f"the recording has {t.size} samples: too few, expected at least {MIN_SAMPLES}")
     if not (np.isfinite(f_max) and f_max > 0):
         raise ValueError(f"f_max = {f_max!r} is invalid: expected a positive force in N")
     if smooth is not None:

@@ -72,8 +72,14 @@ COLUMN_LABELS = MappingProxyType(
 )
 
 
-def group_of(name: str) -> str:
-    """The Ch 5 parameter group (SEE, PEE, isom, Hill, damping, eccentric, Hatze/Zajac) of a name."""
+def group_of(name: str, activation: str = "hatze") -> str:
+    """The Ch 5 parameter group (SEE, PEE, isom, Hill, damping, eccentric, Hatze/Zajac) of a name.
+
+    ``activation`` decides the group of q0, which both activation models have.
+    """
+    own = "Hatze" if activation == "hatze" else "Zajac"
+    if name in PARAMETER_GROUPS[own]:
+        return own
     for group, names in PARAMETER_GROUPS.items():
         if name in names:
             return group
