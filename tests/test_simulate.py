@@ -179,6 +179,22 @@ def test_bad_input_gives_named_errors(piglet, kwargs, match):
         hillmj.simulate(piglet, mode, **kwargs)
 
 
+def test_callable_and_sampled_stimulation(piglet):
+    """A callable σ(t) or a (t, σ) pair is accepted and gives the same run as the explicit signal."""
+    f = lambda t: 0.5 * (1 - np.cos(2 * np.pi * np.clip(t - 0.1, 0, 1)))  # noqa: E731
+    grid = np.linspace(0.0, 1.6, 1601)
+    r_call = hillmj.simulate(piglet, "isometric", stimulation=f)
+    r_pair = hillmj.simulate(piglet, "isometric", stimulation=(grid, f(grid)))
+    r_expl = hillmj.simulate(piglet, "isometric", stimulation=Stimulation.piecewise_linear(grid, f(grid)))
+    np.testing.assert_allclose(r_call.F_MTC, r_expl.F_MTC, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(r_pair.F_MTC, r_expl.F_MTC, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(r_call.sigma, f(r_call.t), atol=2e-6)
+    with pytest.raises(ValueError, match="Isometric.stimulation = 3 is invalid"):
+        Isometric(stimulation=3)
+    with pytest.raises(ValueError, match="stimulation value 2.0"):
+        hillmj.simulate(piglet, "isometric", stimulation=lambda t: 2.0 + 0 * t)
+
+
 def test_stimulation_validation():
     with pytest.raises(ValueError, match="stimulation value 1.5 at index 1"):
         Stimulation.piecewise_constant([0.1], [0.0, 1.5])
@@ -214,3 +230,22 @@ def test_result_is_frozen_and_columns_complete(piglet):
     cols = r.columns()
     assert list(cols)[:2] == ["time_s", "sigma"] and "force_N" in cols and "l_mtc_m" in cols
     assert len(r) == 161 and r.t[-1] == 1.6
+
+
+@pytest.mark.parametrize(
+    "proto", [Isometric(l_mtc_rel=0.94), Isotonic(load=6.0), QuickRelease(mass=0.4), Concentric(mass=0.2)]
+)
+def test_incremental_run_matches_one_shot(piglet, proto):
+    """ProtocolRun advanced in 10 ms control intervals (as the environments do) equals simulate()."""
+    from hillmj.simulate import ProtocolRun
+
+    ref = hillmj.simulate(piglet, proto, dt=0.01, rtol=1e-10)
+    stim = proto.get_stimulation()
+    run = ProtocolRun(piglet, proto, rtol=1e-10)
+    forces = [run.outputs()[2]]
+    for t in ref.t[1:]:
+        run.advance(float(t), stim.code, stim.times, stim.values)
+        forces.append(run.outputs()[2])
+    assert not run.failed
+    np.testing.assert_allclose(forces, ref.F_MTC, atol=1e-6 * piglet.ce.f_max)
+    assert [e.description for e in run.events] == [e.description for e in ref.events]
