@@ -12,29 +12,21 @@
 
 from __future__ import annotations
 
-import statistics
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_core import _median_time  # noqa: E402  (benchmarks/ is on the path, as run.py sets it)
 
 import hillmj  # noqa: E402
 from hillmj.sensitivity import global_sa as G  # noqa: E402
 from hillmj.sensitivity.local import finite_difference_sensitivities, forward_sensitivities  # noqa: E402
 from hillmj.sensitivity.sweep import default_workers  # noqa: E402
 from hillmj.sensitivity.tables import chapter5_muscle, sensitivity_table  # noqa: E402
-
-
-def _median_time(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def _error(res, ref) -> float:

@@ -82,19 +82,21 @@ def test_twin_experiment_quick():
 
 @pytest.mark.slow
 def test_twin_experiment_full():
-    """Models 1-5b on the ten lengths; recovery of Λ_D,H plus R_SE and ν_des (MODEL.md §5)."""
+    """Models 1-5b on the bundled ten-length Model 5b set; recovery of Λ_D,H plus R_SE and ν_des."""
     tw = E.twin_experiment()
     sums = {k: v[-1] for k, v in tw.table_4_1().items() if k != "l_mtc_rel"}
-    assert sums["model5b"] == pytest.approx(0.05 * np.sqrt(T500.size) * 10, rel=0.1)
-    assert sums["model1"] > sums["model2"] > sums["model3"] > sums["model4"]  # the thesis' order
-    rec = tw.recovery()
-    rel_se = dict(zip(rec["parameter"], rec["relative_standard_error"]))
-    # R_SE is the one the isometric data cannot pin down (its sensitivity is ~0.01-0.1)
+    assert sums["model5b"] == pytest.approx(0.05 * np.sqrt(T500.size) * 10, rel=0.1)  # the noise floor
+    assert sums["model1"] > sums["model2"] > sums["model3"] > sums["model4"] > sums["model5b"]  # the thesis' order
+    rel_se = dict(zip(tw.recovery()["parameter"], tw.recovery()["relative_standard_error"]))
+    # R_SE is the one noise-only isometric data cannot pin down (its L∞ sensitivity is ≤ 0.1)
     assert rel_se["r_se"] > 0.3 and max(v for k, v in rel_se.items() if k != "r_se") < 0.05
-    # with model errors in the data (fatigue, passive offsets) the insensitive ones drift most
-    bad = E.twin_experiment(E.twin_recordings(noise=0.1, artefacts=True), models=("model5b",))
-    err = dict(zip(bad.recovery()["parameter"], np.abs(bad.recovery()["relative_error"])))
-    assert err["r_se"] > 1.0 and err["s_e"] > 0.05 and err["nu"] < 0.01 and err["m"] < 0.06
+    # with the model errors of the artefact set (fatigue, passive offsets) the insensitive ones drift
+    bad = E.twin_experiment(E.bundled_experiments("artefact"), models=("model5b",))
+    rec = bad.recovery()
+    err = dict(zip(rec["parameter"], np.abs(rec["relative_error"])))
+    assert err["r_se"] > 0.5 and err["s_e"] > 0.1
+    # ... but ν_des, despite its small normalised sensitivity, and b_rel,0 are recovered
+    assert err["nu_des"] < 0.02 and err["b_rel0"] < 0.05
 
 
 @pytest.mark.parametrize(
@@ -114,15 +116,34 @@ def test_bad_fit_input(kwargs, match):
 
 
 def test_bad_recordings():
+    from hillmj.recordings import Recording, RecordingError
+
     p = hillmj.Isometric()
-    with pytest.raises(ValueError, match="5 samples: too few"):
-        E.Recording(np.linspace(0, 1, 5), np.zeros(5), p, "short")
-    with pytest.raises(ValueError, match="times must increase"):
-        E.Recording(np.r_[np.linspace(0, 1, 30), 0.5], np.zeros(31), p, "bad")
-    with pytest.raises(ValueError, match="outside its protocol's window"):
-        E.Recording(np.linspace(0, 2.0, 30), np.zeros(30), p, "long")
+    short = Recording(np.linspace(0, 0.04, 5), np.zeros(5), None, meta={"mode": "isometric", "l_mtc_rel": 1.0},
+                      source="short.csv")  # fmt: skip
+    with pytest.raises(RecordingError, match="short.csv has 5 samples: too few"):
+        E.Experiment(short, p)
+    long = Recording(np.linspace(0, 2.0, 300), np.zeros(300), None, source="long.csv")
+    with pytest.raises(RecordingError, match="outside its protocol's window"):
+        E.Experiment(long, p)
+    with pytest.raises(RecordingError, match="MTC length is unknown"):
+        E.experiment_from_recording(long)
     recs = E.twin_recordings(M5B, (1.0, 1.0), noise=0.0)
     with pytest.raises(ValueError, match="labels must be unique"):
         E.fit_parameters(M5B, recs, ["m"])
     with pytest.raises(ValueError, match="no recordings"):
         E.fit_parameters(M5B, [], ["m"])
+
+
+def test_bundled_recordings_and_their_truth():
+    """The shipped Model 5b set: the true stimulation from the sidecar, the curvature method's estimate."""
+    clean = E.bundled_experiments("clean")
+    assert [e.label for e in clean] == ["0.85", "0.88", "0.91", "0.94", "0.97", "1.00", "1.03", "1.06", "1.08", "1.10"]
+    artefact = E.bundled_experiments("artefact")
+    assert artefact[0].protocol.get_stimulation().times[1] == pytest.approx(E.TWIN_T_END[0.85])  # 1.054 s
+    res = E.residual_norms(M5B, clean[:2])
+    assert res["0.85"] == pytest.approx(0.05 * np.sqrt(clean[0].t.size), rel=0.15)  # the noise floor
+    est = E.experiment_from_recording(clean[3].recording, stimulation="curvature", smooth=0.02)
+    assert abs(est.protocol.get_stimulation().times[0] - 0.1) < 0.01
+    with pytest.raises(ValueError, match="family 'dirty'"):
+        E.bundled_experiments("dirty")

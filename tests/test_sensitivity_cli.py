@@ -64,8 +64,9 @@ def test_twin_then_fit_its_recordings(tmp_path, capsys):
     table = read_csv_columns(out / "table_4_1.csv")
     assert table["model5b"][-1] < table["model3"][-1] / 10
     rec = out / "recordings" / "recording_1.00.csv"
+    assert (out / "recordings" / "recording_1.00.json").exists()  # the project's sidecar format
     fit_out = tmp_path / "fit"
-    argv = ["estimate", "fit", "--recording", f"{rec}@1.0", "--params", "m", "--stimulation", "nominal",
+    argv = ["estimate", "fit", "--recording", str(rec), "--params", "m", "--stimulation", "truth",
             "--activation", "model5b", "--set", "m=18", "--out", str(fit_out)]  # fmt: skip
     assert main(argv) == 0
     fit = read_csv_columns(fit_out / "fit_parameters.csv")
@@ -75,7 +76,7 @@ def test_twin_then_fit_its_recordings(tmp_path, capsys):
     assert main(argv[:-2] + ["--bound", "m=19:30", "--out", str(tmp_path / "f2")]) == 2
     assert "exclude its start value 18.0" in capsys.readouterr().err
     short = tmp_path / "short.csv"
-    short.write_text("time_s,force_N\n" + "\n".join(f"{0.01 * k},{k}" for k in range(5)) + "\n")
+    short.write_text("time_s,force_N\n" + "\n".join(f"{0.005 * k},{k}" for k in range(5)) + "\n")
     assert main(["estimate", "fit", "--recording", f"{short}@1.0", "--out", str(tmp_path / "f3")]) == 2
     assert "too few" in capsys.readouterr().err
 

@@ -4,13 +4,13 @@ Analyses (the first argument):
 
 * ``switching``  t*_start, t*_end and the EMDs of force recordings (curvature method, §4.2.2)
 * ``fit``        least-squares estimate of a parameter subset from isometric recordings (Eq 4.8)
-* ``twin``       synthetic recordings of Model 5b, refits of Models 1-5b (Table 4.1 analogue),
-                 and the recovery of Λ_D,H plus R_SE and ν_des
+* ``twin``       refits of Models 1-5b to the bundled Model 5b recordings (or new synthetic ones;
+                 Table 4.1 analogue), and the recovery of Λ_D,H plus R_SE and ν_des
 * ``design``     rectangle-wave stimulations maximising the S_e sensitivity (§4.3.4)
 
-A recording is a CSV file with the columns ``time_s`` and ``force_N`` (what ``hillmj simulate``
-and ``hillmj estimate twin`` write); for ``fit`` give its relative MTC length as
-``FILE@L_MTC_REL``.
+A recording is the project's format (:mod:`hillmj.recordings`): a CSV with ``time_s`` and
+``force_N`` and a JSON sidecar with the MTC length (``hillmj estimate twin`` writes such pairs);
+``FILE@L_MTC_REL`` gives or overrides the relative length.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import OutputDir, read_csv_columns
+from ..io import OutputDir
 from .common import add_muscle_options, muscle_from_args
 
 ANALYSES = ("switching", "fit", "twin", "design")
@@ -41,16 +41,21 @@ def register(sub) -> None:
                    help="a recording CSV (time_s, force_N); repeat for several")  # fmt: skip
     g.add_argument("--f-max", type=float, default=None, help="F_max for the EMD threshold [N] (default: the muscle's)")
     g.add_argument("--smooth", type=float, default=None, help="Savitzky-Golay window before differentiating [s]")
-    g.add_argument("--stimulation", default="curvature", choices=("curvature", "nominal"),
-                   help="fit: switching times from the curvature method or the nominal 0.1-1.1 s")  # fmt: skip
+    g.add_argument("--stimulation", default="curvature", choices=("curvature", "truth", "nominal"),
+                   help="fit: switching times by the curvature method, from a synthetic recording's sidecar "
+                        "(truth), or the nominal 0.1-1.1 s")  # fmt: skip
     f = p.add_argument_group("fit")
     f.add_argument("--params", default="a_rel0,b_rel0,f_e,s_e,l_rho,rho_c,nu,m,q0",
                    help="parameters to fit, names or groups (default Λ_D,H of Eq 4.6)")  # fmt: skip
     f.add_argument("--bound", action="append", default=[], metavar="NAME=LO:HI", help="bounds of a parameter")
     f.add_argument("--max-nfev", type=int, default=60, help="model evaluations (default %(default)s)")
     t = p.add_argument_group("twin")
+    t.add_argument("--synthetic", action="store_true",
+                   help="generate new recordings (--noise, --seed) instead of the bundled Model 5b set")  # fmt: skip
     t.add_argument("--noise", type=float, default=0.05, help="Gaussian noise [N] (default %(default)s)")
-    t.add_argument("--artefacts", action="store_true", help="add fatigue and passive offsets (model errors)")
+    t.add_argument(
+        "--artefacts", action="store_true", help="recordings with fatigue and passive offsets (model errors)"
+    )
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--quick", action="store_true", help="twin: three lengths; design: a coarse grid")
     d = p.add_argument_group("design")
@@ -69,17 +74,22 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read(spec: str) -> tuple[Path, float | None, np.ndarray, np.ndarray]:
+def _read(spec: str):
+    """A recording from ``FILE[@L_MTC_REL]`` (the length overrides the sidecar's)."""
+    from ..recordings import read_recording
+
     path, _, rel = spec.partition("@")
-    cols = read_csv_columns(path)
-    missing = [c for c in ("time_s", "force_N") if c not in cols]
-    if missing:
-        raise ValueError(f"recording {path!r} lacks the column(s) {missing}: expected time_s and force_N")
     try:
         l_rel = float(rel) if rel else None
     except ValueError:
         raise ValueError(f"--recording {spec!r} is invalid: {rel!r} is not a relative length") from None
-    return Path(path), l_rel, cols["time_s"], cols["force_N"]
+    rec = read_recording(path, l_mtc_rel=l_rel)
+    if rel:  # an explicit relative length wins over an absolute one in the sidecar
+        rec = rec.with_meta(mode="isometric")
+        rec.meta.pop("l_mtc", None)
+    if rec.force is None:
+        raise ValueError(f"recording {path!r} has no force_N column")
+    return Path(path), rec
 
 
 def _switching(args, out: OutputDir) -> list[str]:
@@ -93,10 +103,10 @@ def _switching(args, out: OutputDir) -> list[str]:
     f_max = args.f_max if args.f_max is not None else muscle_from_args(args).ce.f_max
     rows = []
     for spec, fig_name in zip(args.recording, names[1:]):
-        path, _, t, force = _read(spec)
-        st = switching_times(t, force, f_max=f_max, smooth=args.smooth)
+        path, rec = _read(spec)
+        st = switching_times(rec.t, rec.force, f_max=f_max, smooth=args.smooth)
         rows.append((path.name, st))
-        out.write_figure(fig_name, plot_switching_times(t, force, st))
+        out.write_figure(fig_name, plot_switching_times(rec.t, rec.force, st))
     out.write_csv("switching_times.csv", {
         "recording": [r[0] for r in rows],
         "t_start_s": np.array([r[1].t_on for r in rows]), "t_end_s": np.array([r[1].t_off for r in rows]),
@@ -119,28 +129,20 @@ def _bounds(items) -> dict[str, tuple[float, float]]:
 
 
 def _fit(args, out: OutputDir) -> list[str]:
-    from ..protocols import Isometric
-    from ..sensitivity.estimation import Recording, fit_parameters, isometric_recording
+    from ..sensitivity.estimation import experiment_from_recording, fit_parameters
     from ..sensitivity.plots import plot_recordings
     from ..simulate import simulate
 
     if not args.recording:
-        raise ValueError("no recordings given: pass --recording FILE@L_MTC_REL")
+        raise ValueError("no recordings given: pass --recording FILE[@L_MTC_REL]")
     names = ["fit_parameters.csv", "fit_residuals.csv", "fit.json", "fit.png"]
     out.check(names)
     muscle = muscle_from_args(args)
     f_max = args.f_max if args.f_max is not None else muscle.ce.f_max
     recs = []
     for spec in args.recording:
-        path, rel, t, force = _read(spec)
-        if rel is None:
-            raise ValueError(f"--recording {spec!r} lacks its relative length: write FILE@L_MTC_REL")
-        span = (min(0.0, float(t[0])), float(t[-1]))
-        if args.stimulation == "curvature":
-            recs.append(isometric_recording(t, force, rel, f_max=f_max, label=f"{rel:g}", t_span=span,
-                                            smooth=args.smooth))  # fmt: skip
-        else:
-            recs.append(Recording(t, force, Isometric(l_mtc_rel=rel, t_span=span), f"{rel:g}"))
+        _, rec = _read(spec)
+        recs.append(experiment_from_recording(rec, stimulation=args.stimulation, f_max=f_max, smooth=args.smooth))
     params = [p.strip() for p in args.params.split(",") if p.strip()]
     from tqdm.auto import tqdm
 
@@ -167,14 +169,19 @@ def _fit(args, out: OutputDir) -> list[str]:
 
 
 def _twin(args, out: OutputDir) -> list[str]:
-    from ..sensitivity.estimation import twin_experiment, twin_recordings
+    from ..recordings import write_recording
+    from ..sensitivity.estimation import bundled_experiments, twin_experiment, twin_recordings
     from ..sensitivity.plots import plot_recordings
     from ..simulate import simulate
 
-    lengths = (0.91, 1.0, 1.06) if args.quick else (0.85, 0.88, 0.91, 0.94, 0.97, 1.0, 1.03, 1.06, 1.08, 1.1)
-    recs = twin_recordings(lengths=lengths, noise=args.noise, seed=args.seed, artefacts=args.artefacts)
+    if args.synthetic:
+        recs = twin_recordings(noise=args.noise, seed=args.seed, artefacts=args.artefacts)
+    else:
+        recs = bundled_experiments("artefact" if args.artefacts else "clean")
+    if args.quick:
+        recs = [r for r in recs if r.label in ("0.91", "1.00", "1.06")]
     names = ["table_4_1.csv", "table_4_1.md", "recovery.csv", "recovery_model5b.csv", "twin_fits.png"]
-    names += [f"recordings/recording_{r.label}.csv" for r in recs]
+    names += [f"recordings/recording_{r.label}.{ext}" for r in recs for ext in ("csv", "json")]
     out.check(names)
     from tqdm.auto import tqdm
 
@@ -190,7 +197,7 @@ def _twin(args, out: OutputDir) -> list[str]:
     out.write_csv("recovery.csv", tw.recovery("recovery"))
     out.write_csv("recovery_model5b.csv", tw.recovery("model5b"))
     for rec in recs:
-        out.write_csv(f"recordings/recording_{rec.label}.csv", {"time_s": rec.t, "force_N": rec.force})
+        write_recording(out, f"recordings/recording_{rec.label}", rec.recording)
     fitted = {k: [simulate(f.muscle, r.protocol, t_eval=r.t).F_MTC for r in recs] for k, f in tw.fits.items()
               if k != "recovery"}  # fmt: skip
     out.write_figure("twin_fits.png", plot_recordings(recs, fitted))

@@ -16,7 +16,7 @@ import argparse
 import numpy as np
 
 from ..io import OutputDir
-from .common import add_muscle_options, muscle_from_args
+from .common import add_muscle_options, add_protocol_options, muscle_from_args, protocol_from_args
 
 ANALYSES = ("local", "tables", "portraits", "activation", "global")
 
@@ -30,11 +30,9 @@ def register(sub) -> None:
     )
     p.add_argument("analysis", choices=ANALYSES)
     add_muscle_options(p)
-    g = p.add_argument_group("experiment (local, global muscle)")
-    g.add_argument("--mode", default="isometric", choices=("isometric", "isotonic", "quick_release", "concentric"))
-    g.add_argument("--l-mtc-rel", type=float, default=None, help="initial MTC length / l_mtc_ref")
-    g.add_argument("--load", type=float, default=None, help="isotonic load F_ext [N]")
-    g.add_argument("--mass", type=float, default=None, help="quick-release / concentric mass [kg]")
+    p.add_argument("--mode", default="isometric", choices=("isometric", "isotonic", "quick_release", "concentric"),
+                   help="experiment of local and global (muscle) analyses")  # fmt: skip
+    add_protocol_options(p)
     s = p.add_argument_group("analysis")
     s.add_argument("--params", default="all", help="comma-separated parameter names or groups (default: all)")
     s.add_argument("--initial", default="equilibrium", choices=("equilibrium", "fixed"),
@@ -74,19 +72,6 @@ def _muscle(args):
     return muscle_from_args(args)
 
 
-def _protocol(args):
-    from ..protocols import make_protocol
-
-    opts = {}
-    if args.l_mtc_rel is not None:
-        opts["l_mtc_rel"] = args.l_mtc_rel
-    if args.load is not None:
-        opts["load"] = args.load
-    if args.mass is not None:
-        opts["mass"] = args.mass
-    return make_protocol(args.mode, **opts)
-
-
 def run(args: argparse.Namespace) -> int:
     out = OutputDir(args.out, force=args.force)
     written = {"local": _local, "tables": _tables, "portraits": _portraits, "activation": _activation,
@@ -101,7 +86,7 @@ def _local(args, out: OutputDir) -> list[str]:
 
     names = ["local_sensitivity.csv", "local_sensitivity_raw.csv", "local_linf.csv", "local_sensitivity.png"]
     out.check(names)
-    muscle, protocol = _muscle(args), _protocol(args)
+    muscle, protocol = _muscle(args), protocol_from_args(args)
     run = forward_sensitivities if args.method == "forward" else finite_difference_sensitivities
     res = run(muscle, protocol, _names(args), initial=args.initial, dt=args.dt)
     floor = 0.0 if args.mode == "isometric" else muscle.ce.f_max / 100
@@ -230,7 +215,7 @@ def _global(args, out: OutputDir) -> list[str]:
     names = ["vbs_tsi.csv", "vbs_tsi.png", "global_setup.json"]
     out.check(names)
     if args.model == "muscle":
-        muscle, protocol = _muscle(args), _protocol(args)
+        muscle, protocol = _muscle(args), protocol_from_args(args)
         problem = G.muscle_problem(muscle, _names(args), fraction=args.fraction)
         t = np.arange(protocol.t_span[0], protocol.t_span[1] + 1e-9, max(args.dt, 0.01))
         model = G.MuscleResponse(muscle, problem.names, protocol, tuple(t))

@@ -18,9 +18,11 @@ Modules:
 from .activation import ActivationSensitivity, activation_sensitivities, second_order_extremes
 from .design import rectangle_wave, se_design_search, se_norms
 from .estimation import (
+    Experiment,
     FitResult,
-    Recording,
     SwitchingTimes,
+    bundled_experiments,
+    experiment_from_recording,
     fit_parameters,
     residual_norms,
     switching_times,
@@ -67,7 +69,9 @@ __all__ = [
     "sobol_analysis",
     "sobol_indices",
     "run_sweep",
-    "Recording",
+    "Experiment",
+    "experiment_from_recording",
+    "bundled_experiments",
     "SwitchingTimes",
     "FitResult",
     "switching_times",

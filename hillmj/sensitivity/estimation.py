@@ -23,7 +23,8 @@ recording, one column per model).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
@@ -31,13 +32,17 @@ import numpy as np
 from ..params import PARAMETER_GROUPS, Muscle
 from ..presets import load_muscle
 from ..protocols import ISOMETRIC_LENGTHS, Isometric, Protocol
-from ..simulate import simulate
+from ..recordings import Recording, RecordingError, stimulation_from_truth
+from ..simulate import SimulationError, simulate
 from ..stimulation import Stimulation
+from ..targets import Artefacts, synthesize
 from .local import forward_sensitivities, resolve_parameters
 
 __all__ = [
     "MIN_SAMPLES",
-    "Recording",
+    "Experiment",
+    "experiment_from_recording",
+    "bundled_experiments",
     "SwitchingTimes",
     "switching_times",
     "FitResult",
@@ -65,44 +70,43 @@ LAMBDA_DH = ("a_rel0", "b_rel0", "f_e", "s_e", "l_rho", "rho_c", "nu", "m", "q0"
 
 
 @dataclass(frozen=True, eq=False)
-class Recording:
-    """A force-time recording of one experiment.
+class Experiment:
+    """A recorded experiment: the data (a :class:`hillmj.recordings.Recording`) and the protocol
+    the model runs to reproduce it (MTC length, the stimulation with the switching times used).
 
     Attributes:
-        t: sample times [s], strictly increasing.
-        force: measured F_MTC [N].
-        protocol: the experiment (length, stimulation with the switching times to use).
-        label: a name (e.g. the relative length).
+        recording: the measured force.
+        protocol: the experiment for the model.
+        label: a name (default: the relative length).
     """
 
-    t: np.ndarray
-    force: np.ndarray
+    recording: Recording
     protocol: Protocol
     label: str = ""
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.t, dtype=float)
-        f = np.asarray(self.force, dtype=float)
-        if t.ndim != 1 or f.shape != t.shape:
-            raise ValueError(
-                f"recording {self.label!r}: t and force must be 1-D of equal length, got {t.shape}, {f.shape}"
-            )
-        if t.size < MIN_SAMPLES:
-            raise ValueError(f"recording {self.label!r} has {t.size} samples: too few, expected at least {MIN_SAMPLES}")
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(f))):
-            raise ValueError(f"recording {self.label!r} contains NaN or infinite values")
-        if np.any(np.diff(t) <= 0):
-            i = int(np.flatnonzero(np.diff(t) <= 0)[0])
-            raise ValueError(
-                f"recording {self.label!r}: times must increase, t[{i}] = {t[i]!r} >= t[{i + 1}] = {t[i + 1]!r}"
-            )
+        rec = self.recording
+        where = rec.source or "recording"
+        if rec.force is None:
+            raise RecordingError(f"{where}: an isometric fit needs a force_N column")
+        if rec.t.size < MIN_SAMPLES:
+            raise RecordingError(f"{where} has {rec.t.size} samples: too few, expected at least {MIN_SAMPLES}")
         t0, t1 = self.protocol.t_span
-        if t[0] < t0 or t[-1] > t1:
-            raise ValueError(
-                f"recording {self.label!r} spans [{t[0]:g}, {t[-1]:g}] s, outside its protocol's window [{t0:g}, {t1:g}] s"
+        if rec.t[0] < t0 or rec.t[-1] > t1:
+            raise RecordingError(
+                f"{where} spans [{rec.t[0]:g}, {rec.t[-1]:g}] s, outside its protocol's window [{t0:g}, {t1:g}] s"
             )
-        object.__setattr__(self, "t", t)
-        object.__setattr__(self, "force", f)
+        if not self.label:
+            rel = rec.meta.get("l_mtc_rel")
+            object.__setattr__(self, "label", f"{float(rel):.2f}" if rel is not None else Path(where).stem)
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.recording.t
+
+    @property
+    def force(self) -> np.ndarray:
+        return self.recording.force
 
 
 # ----------------------------------------------------------------------------------------------
@@ -188,15 +192,48 @@ def switching_times(
     return SwitchingTimes(float(t[j_on]), float(t[j_off]), emd_on, emd_off, thr)
 
 
-def isometric_recording(
-    t, force, l_mtc_rel: float, *, f_max: float, label: str = "", t_span=None, **switching
-) -> Recording:
-    """A :class:`Recording` of an isometric pulse whose stimulation comes from its switching times."""
-    st = switching_times(t, force, f_max=f_max, **switching)
-    t = np.asarray(t, dtype=float)
-    span = (float(t[0]), float(t[-1])) if t_span is None else t_span
-    protocol = Isometric(l_mtc_rel=l_mtc_rel, stimulation=Stimulation.pulse(st.t_on, st.t_off), t_span=span)
-    return Recording(t, force, protocol, label or f"{l_mtc_rel:g}")
+def experiment_from_recording(
+    recording: Recording,
+    *,
+    stimulation: str | Stimulation = "curvature",
+    f_max: float = 30.0,
+    smooth: float | None = None,
+    label: str = "",
+) -> Experiment:
+    """An isometric :class:`Experiment` from a recording and its metadata (``l_mtc`` [m] or
+    ``l_mtc_rel``).
+
+    ``stimulation``: ``"curvature"`` (a pulse between the curvature-method switching times),
+    ``"truth"`` (the generating stimulation of a synthetic recording's sidecar), ``"nominal"``
+    (σ = 1 on [0.1, 1.1) s, the thesis' stated times) or a :class:`~hillmj.Stimulation`.
+    """
+    meta = recording.meta
+    if recording.mode != "isometric":
+        raise RecordingError(
+            f"{recording.source or 'recording'}: an isometric experiment is needed, got {recording.mode}"
+        )
+    length = {"l_mtc": float(meta["l_mtc"])} if "l_mtc" in meta else {}
+    if not length:
+        if "l_mtc_rel" not in meta:
+            raise RecordingError(f"{recording.source or 'recording'}: its MTC length is unknown (give l_mtc_rel)")
+        length = {"l_mtc_rel": float(meta["l_mtc_rel"])}
+    if isinstance(stimulation, Stimulation):
+        stim = stimulation
+    elif stimulation == "curvature":
+        st = switching_times(recording.t, recording.force, f_max=f_max, smooth=smooth)
+        stim = Stimulation.pulse(st.t_on, st.t_off)
+    elif stimulation == "truth":
+        if "stimulation" not in recording.truth:
+            raise RecordingError(f"{recording.source or 'recording'} has no generating stimulation (no truth sidecar)")
+        stim = stimulation_from_truth(recording.truth)
+    elif stimulation == "nominal":
+        stim = Stimulation.pulse(0.1, 1.1)
+    else:
+        raise ValueError(
+            f"stimulation = {stimulation!r} is invalid: expected 'curvature', 'truth', 'nominal' or a Stimulation"
+        )
+    span = (min(0.0, float(recording.t[0])), float(recording.t[-1]))
+    return Experiment(recording, Isometric(**length, stimulation=stim, t_span=span), label)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -208,14 +245,17 @@ _HARD_LIMITS: Mapping[str, tuple[float, float]] = MappingProxyType(
         "r_se": (0.0, 1.0),
         "beta": (1e-6, 1.0),
         "q0": (1e-6, 0.5),
-        "l_rho": (1.0 + 1e-6, np.inf),
+        # the pole ℓ_ρ·l_CE,opt of ρ(l_rel) must stay beyond the CE lengths of the experiments
+        # (l_CE reaches ≈ 1.3 l_CE,opt at 1.10 l_ref)
+        "l_rho": (1.5, np.inf),
         "d_se": (0.0, np.inf),
     }
 )
 
 
 def default_bounds(muscle: Muscle, names: Sequence[str]) -> dict[str, tuple[float, float]]:
-    """[λ0/5, 5λ0] per parameter, cut to the parameter's valid range (e.g. F_e > 1, β <= 1)."""
+    """[λ0/5, 5λ0] per parameter, cut to the parameter's valid range (e.g. F_e > 1, β <= 1,
+    ℓ_ρ >= 1.5 so that Hatze's pole stays beyond the CE lengths)."""
     out = {}
     for n in names:
         v = muscle.get(n)
@@ -301,12 +341,12 @@ class FitResult:
         }
 
 
-def _model_on(muscle: Muscle, rec: Recording, names, rtol) -> tuple[np.ndarray, np.ndarray]:
+def _model_on(muscle: Muscle, rec: Experiment, names, rtol) -> tuple[np.ndarray, np.ndarray]:
     res = forward_sensitivities(muscle, rec.protocol, names, t_eval=rec.t, rtol=rtol)
     return res.values["F_MTC"], res.sensitivity("F_MTC")
 
 
-def residual_norms(muscle: Muscle, recordings: Sequence[Recording], *, rtol: float = 1e-8) -> dict[str, float]:
+def residual_norms(muscle: Muscle, recordings: Sequence[Experiment], *, rtol: float = 1e-8) -> dict[str, float]:
     """‖F(t_k) - F̄_k‖₂ per recording for a muscle as it is (Models 1-3 of Table 4.1) [N]."""
     _check_recordings(recordings)
     out = {}
@@ -326,7 +366,7 @@ def _check_recordings(recordings) -> None:
 
 def fit_parameters(
     muscle: Muscle,
-    recordings: Sequence[Recording],
+    recordings: Sequence[Experiment],
     parameters: str | Sequence[str],
     *,
     bounds: Mapping[str, tuple[float, float]] | None = None,
@@ -340,7 +380,7 @@ def fit_parameters(
 
     Args:
         muscle: the model with the start values Λ_start.
-        recordings: the experiments and their forces.
+        recordings: the experiments and their forces (:class:`Experiment`).
         parameters: the subset to fit (names or groups; e.g. :data:`LAMBDA_DH`).
         bounds: name -> (lower, upper); default :func:`default_bounds`. A bound that excludes
             the start value is an error.
@@ -367,12 +407,18 @@ def fit_parameters(
     def evaluate(z):
         key = z.tobytes()
         if key not in cache:
-            m = muscle.from_array(z * scale, names)
             rs, js = [], []
-            for rec in recordings:
-                f, s = _model_on(m, rec, names, rtol)
-                rs.append(f - rec.force)
-                js.append(s * scale[None, :])
+            try:
+                m = muscle.from_array(z * scale, names)
+                for rec in recordings:
+                    f, s = _model_on(m, rec, names, rtol)
+                    rs.append(f - rec.force)
+                    js.append(s * scale[None, :])
+            except (SimulationError, ValueError, FloatingPointError):
+                # a trial point where the model fails (e.g. l_CE beyond Hatze's pole): a residual
+                # so large that the trust region shrinks back
+                rs = [np.full(rec.t.size, 1e6) for rec in recordings]
+                js = [np.zeros((rec.t.size, len(names))) for rec in recordings]
             cache.clear()
             cache[key] = (np.concatenate(rs), np.vstack(js), [float(np.linalg.norm(r)) for r in rs])
             count[0] += 1
@@ -437,6 +483,10 @@ TWIN_T_END = MappingProxyType(
 (§4.3.1: 1.054 s at 0.85, -20 ms at 0.88-0.94, up to +8 ms at 1.03-1.08)."""
 
 
+TWIN_OFFSETS = MappingProxyType({1.03: -2.0, 1.06: 2.0})
+"""Passive offsets of the artefact recordings [N] (as the bundled set, MODEL.md §5)."""
+
+
 def twin_recordings(
     truth: Muscle | None = None,
     lengths: Sequence[float] = ISOMETRIC_LENGTHS,
@@ -447,31 +497,39 @@ def twin_recordings(
     t_end: Mapping[float, float] = TWIN_T_END,
     t_span: tuple[float, float] = (0.0, 1.6),
     artefacts: bool = False,
-) -> list[Recording]:
-    """Synthetic isometric recordings of ``truth`` (default Model 5b) with Gaussian noise [N].
+) -> list[Experiment]:
+    """Synthetic isometric recordings of ``truth`` (default Model 5b) by :func:`hillmj.targets.synthesize`.
 
     The stimulation runs from 0.1 s to ``t_end[length]`` (default :data:`TWIN_T_END`); the
-    returned recordings carry those true switching times in their protocols. With
-    ``artefacts`` the data get what the model cannot produce (MODEL.md §5): a fatigue-like
-    decline of the active force by 3 %/s from 0.5 s to switch-off, and passive offsets of
-    +2 N at 1.03 l_ref and -2 N at 1.06 l_ref.
+    experiments carry those true switching times. With ``artefacts`` the data get what the
+    model cannot produce (MODEL.md §5): a fatigue-like decline of the active force by 3 %/s
+    from 0.5 s to switch-off, and the passive offsets :data:`TWIN_OFFSETS`.
     """
     m = load_muscle("piglet_soleus", activation="model5b") if truth is None else truth
     if not (np.isfinite(noise) and noise >= 0):
         raise ValueError(f"noise = {noise!r} is invalid: expected a standard deviation >= 0 in N")
     rng = np.random.default_rng(seed)
-    t = np.arange(t_span[0], t_span[1] + 0.5 / rate, 1.0 / rate)
-    t = t[t <= t_span[1] + 1e-12]
     out = []
     for rel in lengths:
-        stop = t_end.get(round(float(rel), 2), 1.1)
-        protocol = Isometric(l_mtc_rel=float(rel), stimulation=Stimulation.pulse(0.1, stop), t_span=t_span)
-        f = simulate(m, protocol, t_eval=t, rtol=1e-10).F_MTC
-        if artefacts:
-            fatigue = 1.0 - 0.03 * np.clip(t - 0.5, 0.0, stop - 0.5)
-            f = f[0] + (f - f[0]) * fatigue + {1.03: 2.0, 1.06: -2.0}.get(round(float(rel), 2), 0.0)
-        out.append(Recording(t, f + noise * rng.standard_normal(t.size), protocol, f"{rel:.2f}"))
+        key = round(float(rel), 2)
+        protocol = Isometric(
+            l_mtc_rel=float(rel), stimulation=Stimulation.pulse(0.1, t_end.get(key, 1.1)), t_span=t_span
+        )
+        art = Artefacts(decline_per_s=0.03, passive_offset=TWIN_OFFSETS.get(key, 0.0)) if artefacts else Artefacts()
+        rec = synthesize(m, protocol, rng, sample_rate=rate, force_noise=noise, artefacts=art)
+        out.append(Experiment(rec, protocol, f"{rel:.2f}"))
     return out
+
+
+def bundled_experiments(family: str = "clean") -> list[Experiment]:
+    """The shipped Model 5b recordings (``hillmj/data/recordings``, 500 Hz, 0.05 N noise) of the
+    ten isometric lengths, ``"clean"`` or with ``"artefact"``s, with their true stimulation."""
+    from ..recordings import bundled_recordings, read_recording
+
+    paths = [p for p in bundled_recordings() if p.stem.startswith(f"iso_{family}_")]
+    if not paths:
+        raise ValueError(f"no bundled recordings of family {family!r}: expected 'clean' or 'artefact'")
+    return [experiment_from_recording(read_recording(p), stimulation="truth") for p in paths]
 
 
 @dataclass(frozen=True, eq=False)
@@ -480,14 +538,14 @@ class TwinExperiment:
 
     Attributes:
         truth: the muscle that generated the data.
-        recordings: the synthetic recordings.
+        recordings: the synthetic experiments.
         residuals: model name -> recording label -> ‖F - F̄‖₂ [N] (the Table 4.1 analogue).
         fits: model name -> :class:`FitResult` for the fitted models (4, 5a, 5b, and
             ``"recovery"``: Λ_D,H plus R_SE and ν_des from perturbed starts).
     """
 
     truth: Muscle
-    recordings: tuple[Recording, ...]
+    recordings: tuple[Experiment, ...]
     residuals: Mapping[str, Mapping[str, float]]
     fits: Mapping[str, FitResult]
 
@@ -520,7 +578,7 @@ analysis predicts to be poorly identified from isometric contractions (with S_e)
 
 
 def twin_experiment(
-    recordings: Sequence[Recording] | None = None,
+    recordings: Sequence[Experiment] | None = None,
     *,
     truth: Muscle | None = None,
     models: Sequence[str] = ("model1", "model2", "model3", "model4", "model5a", "model5b"),
@@ -529,13 +587,14 @@ def twin_experiment(
     max_nfev: int = 60,
     progress: Callable[[str], None] | None = None,
 ) -> TwinExperiment:
-    """Evaluate Models 1-3 and refit Models 4, 5a, 5b (Eq 4.6 subsets) to the recordings.
+    """Evaluate Models 1-3 and refit Models 4, 5a, 5b (Eq 4.6 subsets) to the recordings
+    (default: the bundled clean Model 5b set, :func:`bundled_experiments`).
 
     Models 4 and 5b start from Λ_start (Hatze), 5a from Model 3 (Zajac, β = 0.5), as in the
     thesis; the recovery fit frees Λ_D,H plus R_SE and ν_des, started 30 % off the truth.
     """
     m_true = load_muscle("piglet_soleus", activation="model5b") if truth is None else truth
-    recs = tuple(twin_recordings(m_true) if recordings is None else recordings)
+    recs = tuple(bundled_experiments("clean") if recordings is None else recordings)
     plan = {
         "model4": ("start", LAMBDA_H),
         "model5a": ("model3", LAMBDA_DZ),
@@ -567,8 +626,3 @@ def twin_experiment(
         MappingProxyType({k: MappingProxyType(v) for k, v in residuals.items()}),
         MappingProxyType(fits),
     )
-
-
-def with_stimulation(recording: Recording, stimulation: Stimulation) -> Recording:
-    """The recording with another stimulation in its protocol (e.g. the nominal σ̄)."""
-    return replace(recording, protocol=replace(recording.protocol, stimulation=stimulation))

@@ -52,7 +52,7 @@ from .. import kernels as K
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
 from ..protocols import Protocol, make_protocol
-from ..simulate import Event, SimulationResult, SolverStats, SolverStatus, simulate
+from ..simulate import Event, ProtocolRun, SimulationResult, SolverStats, SolverStatus, output_grid, simulate
 from ..stimulation import Stimulation
 
 __all__ = [
@@ -110,6 +110,47 @@ def _augmented_rhs(phase, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out):
                 s += jac[k, m] * z[4 + m * n_s + j]
             dz[4 + k * n_s + j] = s
     return status
+
+
+_KINK, _EVENT = 0, 1
+
+
+@njit(cache=True, error_model="numpy")
+def _locate(
+    what, z, h, k, t, piece, sig_kind, sig_t, sig_v, phase, p, kind, a, aux, ev_kind, ev_level, g_lo, g_hi, tol
+):
+    """Bracket (lo, hi) in step fractions of a sign change on the step's continuous extension.
+
+    ``what`` = _KINK: g = dl_CE/dt (the concentric/eccentric kink); _EVENT: the phase's event
+    function (rising through 0). Illinois regula falsi; ``hi`` is on the far side.
+    """
+    lo, hi = 0.0, 1.0
+    g_end = g_hi
+    probe = np.empty(z.shape[0])
+    dy = np.empty(4)
+    for _ in range(200 if what == _EVENT else 40):
+        th = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+        if not (lo < th < hi):
+            th = 0.5 * (lo + hi)
+        I._dense(z, h, k, th, probe)
+        if what == _KINK:
+            D.phase_rhs(
+                phase, probe, I.stimulation_value(t + th * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy
+            )
+            g_m = dy[1]
+            far = (g_m > 0.0) == (g_end > 0.0)
+        else:
+            g_m = I.event_value(ev_kind, ev_level, phase, probe, p, kind, a, aux)
+            far = g_m >= 0.0
+        if far:
+            hi, g_hi = th, g_m
+            g_lo *= 0.5
+        else:
+            lo, g_lo = th, g_m
+            g_hi *= 0.5
+        if hi - lo < tol:
+            break
+    return lo, hi
 
 
 @njit(cache=True, error_model="numpy")
@@ -207,26 +248,9 @@ def _sensitivity_segment(
         # J_y jumps where v_CE changes sign (slope ratio S_e): end the step just past the kink
         v0, v1 = k[0, 1], k[6, 1]
         if not kink_retry and v0 * v1 < 0.0 and abs(v0) > I.V_KINK_TINY and abs(v1) > I.V_KINK_TINY:
-            lo, hi = 0.0, 1.0
-            g_lo, g_hi = v0, v1
-            probe = np.empty(n)
-            for _ in range(40):
-                th = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
-                if not (lo < th < hi):
-                    th = 0.5 * (lo + hi)
-                I._dense(z, h, k, th, probe)
-                D.phase_rhs(
-                    phase, probe, I.stimulation_value(t + th * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy
-                )
-                g_m = dy[1]
-                if (g_m > 0.0) == (v1 > 0.0):
-                    hi, g_hi = th, g_m
-                    g_lo *= 0.5
-                else:
-                    lo, g_lo = th, g_m
-                    g_hi *= 0.5
-                if hi - lo < 1e-7:
-                    break
+            _, hi = _locate(
+                _KINK, z, h, k, t, piece, sig_kind, sig_t, sig_v, phase, p, kind, a, aux, 0, 0.0, v0, v1, 1e-7
+            )
             stats[I.S_RHS] += 40
             if hi < 0.999:
                 h = hi * h * (1.0 + 1e-6)
@@ -240,24 +264,12 @@ def _sensitivity_segment(
             t_new = t_lim
         g_new = I.event_value(ev_kind, ev_level, phase, ztmp, p, kind, a, aux)
         if ev_kind != I.EV_NONE and g_old < 0.0 and g_new >= 0.0:
-            lo, hi = 0.0, 1.0
-            g_lo, g_hi = g_old, g_new
-            probe = np.empty(n)
-            for _ in range(200):
-                th = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
-                if not (lo < th < hi):
-                    th = 0.5 * (lo + hi)
-                I._dense(z, h, k, th, probe)
-                g_m = I.event_value(ev_kind, ev_level, phase, probe, p, kind, a, aux)
-                if g_m >= 0.0:
-                    hi, g_hi = th, g_m
-                    g_lo *= 0.5
-                else:
-                    lo, g_lo = th, g_m
-                    g_hi *= 0.5
-                if (hi - lo) * h < 1e-13:
-                    break
+            _, hi = _locate(
+                _EVENT, z, h, k, t, piece, sig_kind, sig_t, sig_v, phase, p, kind, a, aux, ev_kind, ev_level,
+                g_old, g_new, 1e-13 / h,
+            )  # fmt: skip
             t_ev = t + hi * h
+            probe = np.empty(n)
             while i_out < n_out and t_out[i_out] < t_ev:
                 I._dense(z, h, k, (t_out[i_out] - t) / h, probe)
                 z_out[i_out, :] = probe
@@ -462,12 +474,6 @@ def _protocol(mode, options) -> Protocol:
     return mode
 
 
-def _output_grid(protocol: Protocol, t_eval, dt: float) -> np.ndarray:
-    from ..simulate import _output_grid as grid  # one definition of the sampling rules
-
-    return grid(protocol.t_span, t_eval, dt)
-
-
 # ----------------------------------------------------------------------------------------------
 # forward sensitivities
 
@@ -539,28 +545,16 @@ def forward_sensitivities(
         raise ValueError(f"rtol = {rtol!r} is invalid: expected a relative tolerance in (0, 1)")
     stim: Stimulation = protocol.get_stimulation()
     t0, t1 = map(float, protocol.t_span)
-    t_out = _output_grid(protocol, t_eval, dt)
-    p, kind, a = K.pack(muscle)
-    aux = protocol.aux(muscle)
-    l_mtc0 = protocol.initial_length(muscle)
-    l_opt = muscle.ce.l_ce_opt
+    t_out = output_grid(protocol.t_span, t_eval, dt)
+    # the core's driver sets the run up: equilibrium (or the given state), tolerances, phase
+    setup = ProtocolRun(muscle, protocol, rtol=rtol, atol=atol, initial_state=initial_state)
+    p, kind, a, aux, l_mtc0 = setup.p, setup.kind, setup.a, setup.aux, setup.l_mtc0
+    y0, phase, atol_y = setup.y.copy(), setup.phase, setup.atol
     cols = _columns(muscle, names)
     n_s = len(names)
     values = np.array([_nominal(muscle, n, initial_state) for n in names], dtype=float)
 
-    # initial state and its sensitivity
-    if initial_state is None:
-        eq = find_equilibrium(muscle, l_mtc0, float(stim(t0)))
-        y0 = eq.state
-        protocol.check_start(muscle, eq.f_mtc)
-    else:
-        y0 = np.asarray(initial_state, dtype=float).copy()
-        if y0.shape != (D.N_STATE,) or not np.all(np.isfinite(y0)):
-            raise ValueError(
-                f"initial_state = {initial_state!r} is invalid: expected 4 finite numbers (q, l_CE, l_MTC, v_MTC)"
-            )
-        y0[0] = K.state_from_activity(y0[0], y0[1], l_opt, kind, a)
-    phase = protocol.initial_phase
+    # the initial state's sensitivity
     if initial == "equilibrium":
         s0 = _equilibrium_sensitivity(phase, y0, float(stim(t0)), p, kind, a, aux, cols)
     else:
@@ -578,13 +572,6 @@ def forward_sensitivities(
                 )
             s0[0, j] = 1.0 / dq_da
     z = np.concatenate([y0, s0.ravel()])
-
-    if atol is None:
-        atol_y = rtol * np.array([muscle.activation.q0, l_opt, l_opt, l_opt * muscle.ce.b_rel0])
-    else:
-        atol_y = np.broadcast_to(np.asarray(atol, dtype=float), (D.N_STATE,)).copy()
-        if not np.all(np.isfinite(atol_y) & (atol_y > 0)):
-            raise ValueError(f"atol = {atol!r} is invalid: expected positive absolute tolerances")
     scale = np.maximum(np.abs(values), 1e-300)
     atol_s = atol_y[:, None] / scale[None, :] if sensitivity_error_control else np.full((4, n_s), np.inf)
     atol_z = np.concatenate([atol_y, atol_s.ravel()])
@@ -596,7 +583,7 @@ def forward_sensitivities(
     events: list[Event] = []
     ev_times: list[float] = []
     ev_sens: list[np.ndarray] = []
-    switches = sorted(ts for ts in protocol.switch_times() if t0 < ts < t1)
+    switches = sorted(ts for ts in protocol.switch_times() if t0 < ts < t1)  # as ProtocolRun
     t = t0
     i_out = 0
     h = 0.0
@@ -909,7 +896,7 @@ def finite_difference_sensitivities(
     if not (np.isfinite(rel_step) and 0 < rel_step < 0.5):
         raise ValueError(f"rel_step = {rel_step!r} is invalid: expected a relative step in (0, 0.5)")
     sim = simulator if simulator is not None else reference_simulator()
-    t_out = _output_grid(protocol, t_eval, dt)
+    t_out = output_grid(protocol.t_span, t_eval, dt)
     start = None
     at_rest = False
     if initial_state is not None and initial != "fixed":
