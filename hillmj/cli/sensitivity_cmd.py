@@ -3,7 +3,9 @@
 Analyses (the first argument):
 
 * ``local``       S̃_λ(t) of one experiment (forward sensitivity equations or central differences)
-* ``tables``      Tables 5.2-5.6 with the thesis' values, the heat map, the Table 5.2 verdict
+* ``tables``      Tables 5.2-5.6 with the thesis' values, the heat map, the Table 5.2 verdict;
+                  ``--engine mujoco`` adds the same tables through the MuJoCo rigs (central
+                  differences of the transducer force) next to the reference in one table
 * ``portraits``   Figs 5.6-5.9 and Table 5.1
 * ``activation``  Ch 3: Figs 3.1-3.3, the second-order extremes, Hatze's ratios
 * ``global``      VBS/TSI (Eq 3.15) of the activation ODEs (Table 3.1) or of the muscle (±range)
@@ -40,6 +42,10 @@ def register(sub) -> None:
     s.add_argument("--output", default="F_MTC", help="output to normalise (local; default F_MTC)")
     s.add_argument("--method", default="forward", choices=("forward", "central_difference"))
     s.add_argument("--modes", default="isometric,isotonic,quick_release,concentric", help="tables/portraits: modes")
+    s.add_argument("--engine", default="reference", choices=("reference", "mujoco"),
+                   help="tables: also run the MuJoCo rigs and compare them with the reference")  # fmt: skip
+    s.add_argument("--rel-step", type=float, default=1e-4, help="tables, mujoco: relative difference step")
+    s.add_argument("--rig-timestep", type=float, default=None, help="tables, mujoco: the rigs' timestep [s]")
     s.add_argument("--dt", type=float, default=1e-3, help="sample interval [s] (default %(default)s)")
     s.add_argument("--model", default="muscle", choices=("muscle", "zajac", "hatze"), help="global: what to analyse")
     s.add_argument("--n", type=int, default=256, help="global: base samples (default %(default)s)")
@@ -145,6 +151,34 @@ def _tables(args, out: OutputDir) -> list[str]:
             "reason": [T.TABLE_5_2_DEVIATIONS.get((r[0], r[1]), "") for r in rows],
         })  # fmt: skip
         out.write_figure("table_5_2_vs_thesis.png", plot_comparison(comp, "Table 5.2: hillmj vs thesis"))
+    if args.engine == "mujoco":
+        names += _rig_tables(args, out, muscle, modes, numbers, tables)
+    return names
+
+
+def _rig_tables(args, out: OutputDir, muscle, modes, numbers, tables) -> list[str]:
+    """The same tables through the MuJoCo rigs, and one table of both engines."""
+    from ..sensitivity import tables as T
+    from ..sensitivity.rig import engine_columns, engine_comparison, rig_sensitivity_table
+
+    names = [f"table_{numbers[m]}_mujoco.csv" for m in modes] + ["engines.csv", "engines.md"]
+    out.check(names)
+    comparisons = []
+    for mode in modes:
+        rig = rig_sensitivity_table(muscle, mode, parameters=_names(args), rel_step=args.rel_step,
+                                    timestep=args.rig_timestep, dt=args.dt, workers=args.workers,
+                                    scheduler=args.scheduler, store=args.store, progress=True)  # fmt: skip
+        out.write_csv(f"table_{numbers[mode]}_mujoco.csv", rig.as_columns())
+        comparisons.append(engine_comparison(tables[mode], rig))
+    out.write_csv("engines.csv", engine_columns(comparisons))
+    md = ["# Ch 5 sensitivities: MuJoCo rigs (central differences of the transducer force) vs the reference",
+          "", "Cells read `mujoco (reference)`; * marks a difference above 10 %.", ""]  # fmt: skip
+    for mode, comp in zip(modes, comparisons):
+        rig_table = T.SensitivityTable(mode, comp.columns, comp.parameter_names, comp.ours, comp.ours * 0,
+                                       tables[mode].floor, "central_difference", "equilibrium", "mujoco")  # fmt: skip
+        md += [T.table_markdown(rig_table, comp, title=f"{mode}: {int(comp.agree.sum())}/{comp.agree.size} cells within 10 %"),
+               ""]  # fmt: skip
+    out.write_text("engines.md", "\n".join(md))
     return names
 
 

@@ -96,7 +96,7 @@ def chapter5_protocols(mode: str) -> tuple[Protocol, ...]:
     return tuple(thesis_protocols(mode))
 
 
-def _column_value(protocol: Protocol) -> float:
+def column_value(protocol: Protocol) -> float:
     mode = protocol.mode
     if mode == "isometric":
         return float(protocol.l_mtc_rel)
@@ -235,7 +235,7 @@ def sensitivity_table(
         times[:, j] = np.where(ok, run.t[np.argmax(np.where(np.isnan(s), -np.inf, s), axis=0)], np.nan)
     return SensitivityTable(
         mode=mode,
-        columns=tuple(_column_value(pr) for pr in protos),
+        columns=tuple(column_value(pr) for pr in protos),
         parameter_names=runs[0].parameter_names,
         values=values,
         argmax_time=times,
