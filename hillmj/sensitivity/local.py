@@ -513,8 +513,10 @@ def forward_sensitivities(
         atol: absolute tolerances of the four states (default as :func:`hillmj.simulate`); a
             sensitivity dy_k/dλ_j gets atol_k/|λ_j|, i.e. the normalised sensitivity is
             controlled to the state's tolerance.
-        sensitivity_error_control: include the sensitivities in the step-size control (more
-            accurate S at a modest cost); if False only the states are controlled.
+        sensitivity_error_control: include the sensitivities in the step-size control
+            (default). If False only the states are controlled: 20 % faster, but at an
+            equilibrium the states' error estimate vanishes, the step grows regardless of the
+            sensitivity equations, and S loses accuracy (or, with loose tolerances, stability).
         max_step, max_steps, max_events: integrator limits.
         initial_state: (q, l_CE, l_MTC, v_MTC) instead of the equilibrium (q is the activity).
 

@@ -409,7 +409,7 @@ DEVIATION_REASONS = MappingProxyType(
             "The maximum lies in the relaxation after switch-off (t > 1.1 s), where F_MTC has fallen to a few "
             "newton and S̃ is a ratio of two small numbers that depends on how fast the force decays. The "
             "thesis' Fig 4.3(b) puts the peak of its (length-averaged) dynamic sensitivities 85 ms after "
-            "switch-off; hillmj's lie 100-230 ms after it: the thesis' tail differs (MODEL.md §4H: at ≥ 1.06 "
+            "switch-off; hillmj's lie 100-360 ms after it: the thesis' tail differs (MODEL.md §4H: at ≥ 1.06 "
             "its dynamic entries are about twice hillmj's)."
         ),
     }
