@@ -3,15 +3,19 @@
 Recover the neural stimulation σ(t) from a recorded MTC force (isometric) or MTC length
 (concentric lift). The three reconstructions share one signature and one result type::
 
-    from hillmj.control import Recording, reconstruct_ocp, reconstruct_direct, reconstruct_asm
-    result = reconstruct_ocp(muscle, hillmj.Isometric(l_mtc=0.0615), recording, alpha=0.1)
+    from hillmj.control import reconstruct_ocp, reconstruct_direct, reconstruct_asm
+    from hillmj.recordings import read_recording
+    recording = read_recording("my_recording.csv")      # time_s, force_N [, sigma]
+    result = reconstruct_ocp(muscle, hillmj.Isometric(l_mtc=0.0615), recording, alpha=1e-3)
     result.sigma, result.output, result.objective.total, result.sigma_rmse, result.status
 
 Modules: :mod:`.ocp` (the general tracking-problem solver with discrete adjoints),
-:mod:`.muscle_ocp` (Eqs 7.18-7.23 on the reference model), :mod:`.reconstruct` (recordings,
-results, synthetic data, input checks, the indirect method), :mod:`.direct` (CasADi/IPOPT
+:mod:`.muscle_ocp` (Eqs 7.18-7.23 on the reference model), :mod:`.reconstruct` (forward
+models, results, input checks, the indirect method), :mod:`.direct` (CasADi/IPOPT
 collocation), :mod:`.asm` (Algorithm 3), :mod:`.toy` (Ch 6 examples), :mod:`.dengue` (Ch 8),
-:mod:`.plots` (figures).
+:mod:`.plots` (figures), :mod:`.mujoco_engine` (the MuJoCo rig as engine, fine model and OCP
+system; ``MujocoForwardModel`` and ``MujocoSystem`` are importable from here, and MuJoCo is
+imported only when they are first used).
 """
 
 from .asm import (
@@ -24,10 +28,10 @@ from .asm import (
 )
 from .direct import reconstruct_direct
 from .errors import (
+    EngineError,
     InvalidRegularisationError,
     MissingDependencyError,
     ReconstructionError,
-    RecordingError,
     RecordingTooShortError,
     TargetOutOfReachWarning,
 )
@@ -39,14 +43,11 @@ from .reconstruct import (
     ForwardModel,
     ObjectiveTerms,
     ReconstructionResult,
-    Recording,
     ReferenceForwardModel,
     reconstruct_ocp,
-    synthetic_recording,
 )
 
 __all__ = [
-    "Recording",
     "ReconstructionResult",
     "ObjectiveTerms",
     "AchievableRange",
@@ -56,7 +57,6 @@ __all__ = [
     "reconstruct_ocp",
     "reconstruct_direct",
     "reconstruct_asm",
-    "synthetic_recording",
     "RK4System",
     "MuscleSystem",
     "TrackingProblem",
@@ -69,9 +69,22 @@ __all__ = [
     "IsometricCoarseModel",
     "ConcentricCoarseModel",
     "ReconstructionError",
-    "RecordingError",
     "RecordingTooShortError",
     "InvalidRegularisationError",
+    "EngineError",
     "MissingDependencyError",
     "TargetOutOfReachWarning",
+    "MujocoForwardModel",
+    "MujocoSystem",
 ]
+
+_MUJOCO_ENGINE = ("MujocoForwardModel", "MujocoSystem")
+
+
+def __getattr__(name: str):
+    # the MuJoCo engine on first use: importing hillmj.control must not import mujoco
+    if name in _MUJOCO_ENGINE:
+        from . import mujoco_engine
+
+        return getattr(mujoco_engine, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

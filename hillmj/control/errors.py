@@ -1,13 +1,16 @@
 """Named errors and warnings of the reconstruction layer (all errors are ValueErrors, so the
-command line reports them as one line with exit code 2)."""
+command line reports them as one line with exit code 2). Malformed recordings raise
+:class:`hillmj.recordings.RecordingError`."""
 
 from __future__ import annotations
 
+from ..recordings import RecordingError
+
 __all__ = [
     "ReconstructionError",
-    "RecordingError",
     "RecordingTooShortError",
     "InvalidRegularisationError",
+    "EngineError",
     "TargetOutOfReachWarning",
     "MissingDependencyError",
 ]
@@ -17,11 +20,6 @@ class ReconstructionError(ValueError):
     """Base class of the input errors of :mod:`hillmj.control`."""
 
 
-class RecordingError(ReconstructionError):
-    """A recording is malformed: missing or non-numeric columns, NaN samples, non-increasing
-    time, too few samples, or no output to reconstruct from."""
-
-
 class RecordingTooShortError(RecordingError):
     """The recording is shorter than the time the model needs to respond to a stimulation
     step (its settling time), so the stimulation cannot be identified from it."""
@@ -29,6 +27,12 @@ class RecordingTooShortError(RecordingError):
 
 class InvalidRegularisationError(ReconstructionError):
     """The regularisation weight α (Eq 6.2, 7.18) is not a positive finite number."""
+
+
+class EngineError(ReconstructionError):
+    """A forward model (engine, or the system optimised through) cannot run the experiment as
+    asked: e.g. a MuJoCo rig whose timestep does not divide the recording's sampling intervals,
+    a rig that does not fit the experiment or the muscle, or σ samples of the wrong length."""
 
 
 class MissingDependencyError(ImportError):
