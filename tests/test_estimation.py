@@ -119,11 +119,11 @@ def test_bad_recordings():
     from hillmj.recordings import Recording, RecordingError
 
     p = hillmj.Isometric()
-    short = Recording(np.linspace(0, 0.04, 5), np.zeros(5), None, meta={"mode": "isometric", "l_mtc_rel": 1.0},
+    short = Recording(np.linspace(0, 0.008, 5), np.zeros(5), None, meta={"mode": "isometric", "l_mtc_rel": 1.0},
                       source="short.csv")  # fmt: skip
     with pytest.raises(RecordingError, match="short.csv has 5 samples: too few"):
         E.Experiment(short, p)
-    long = Recording(np.linspace(0, 2.0, 300), np.zeros(300), None, source="long.csv")
+    long = Recording(np.linspace(0, 2.0, 1001), np.zeros(1001), None, source="long.csv")
     with pytest.raises(RecordingError, match="outside its protocol's window"):
         E.Experiment(long, p)
     with pytest.raises(RecordingError, match="MTC length is unknown"):

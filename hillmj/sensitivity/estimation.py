@@ -526,10 +526,9 @@ def bundled_experiments(family: str = "clean") -> list[Experiment]:
     ten isometric lengths, ``"clean"`` or with ``"artefact"``s, with their true stimulation."""
     from ..recordings import bundled_recordings, read_recording
 
-    paths = [p for p in bundled_recordings() if p.stem.startswith(f"iso_{family}_")]
-    if not paths:
+    if family not in ("clean", "artefact"):
         raise ValueError(f"no bundled recordings of family {family!r}: expected 'clean' or 'artefact'")
-    return [experiment_from_recording(read_recording(p), stimulation="truth") for p in paths]
+    return [experiment_from_recording(read_recording(p), stimulation="truth") for p in bundled_recordings(family)]
 
 
 @dataclass(frozen=True, eq=False)
