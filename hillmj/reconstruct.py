@@ -23,7 +23,9 @@ mass: from arguments, else from the recording's sidecar) and runs the methods;
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -40,6 +42,7 @@ from .control.reconstruct import (
     Prepared,
     ReconstructionResult,
     discrepancy_alpha,
+    evaluate_stimulation,
     prepare,
 )
 from .params import Muscle
@@ -51,6 +54,7 @@ from .simulate import SimulationError
 __all__ = [
     "ReconstructionSetup",
     "setup_for",
+    "muscle_for",
     "method_available",
     "check_inputs",
     "reconstruct",
@@ -60,6 +64,7 @@ __all__ = [
     "StimulationFeatures",
     "stimulation_features",
     "saturation_sigma",
+    "stimulation_gain",
 ]
 
 DEFAULT_ALPHA = "auto"
@@ -67,7 +72,9 @@ DEFAULT_ALPHA = "auto"
 (:func:`hillmj.control.reconstruct.discrepancy_alpha`). No fixed α serves all the bundled
 recordings: the thesis' α = 0.1 (Ch 7) biases a full stimulation low (σ RMSE 0.12, force RMSE
 1.6× the noise at l_ref), α = 1e-3 fits the noise with oscillating σ at sub-maximal plateaus
-(σ RMSE 0.19); the discrepancy principle keeps both below 0.08."""
+(σ RMSE 0.19); the discrepancy principle gives 0.07 and 0.02 there. It cannot help where σ is
+not identifiable: at 1.06-1.10 l_ref Model 5b's force saturates from σ ≈ 0.6, and σ RMSE stays
+0.10-0.13 whatever the α (:func:`saturation_sigma`)."""
 
 _EXTRAS = {"direct": (("casadi",), "direct"), "rl": (("stable_baselines3", "torch"), "rl")}
 
@@ -112,29 +119,64 @@ def setup_for(
             column is missing.
         ValueError: unknown preset or activation in the sidecar.
     """
-    meta = recording.meta
     where = recording.source or "recording"
-    mode = mode or meta.get("mode") or ("isometric" if recording.force is not None else "concentric")
+    mode = mode or recording.mode
     if mode not in ("isometric", "concentric"):
         raise RecordingError(f"{where}: mode {mode!r} is invalid: expected 'isometric' or 'concentric'")
     if muscle is None:
-        muscle = load_muscle(meta.get("preset", "piglet_soleus"), activation=meta.get("activation"))
+        muscle = muscle_for(recording)
     recording.output(mode)  # the tracked column must exist
     t_span = (float(recording.t[0]), float(recording.t[-1]))
-    length = l_mtc if l_mtc is not None else meta.get("l_mtc")
-    rel = None if length is not None else meta.get("l_mtc_rel")
+    length = l_mtc if l_mtc is not None else _meta_number(recording, "l_mtc", "m")
+    rel = None if length is not None else _meta_number(recording, "l_mtc_rel", "× l_mtc_ref")
     if mode == "isometric":
         if length is None and rel is None:
             raise RecordingError(f"{where}: the MTC length is unknown; pass --l-mtc or add l_mtc to the sidecar")
-        where_len = {"l_mtc": float(length)} if length is not None else {"l_mtc_rel": float(rel)}
+        where_len = {"l_mtc": float(length)} if length is not None else {"l_mtc_rel": rel}
         return ReconstructionSetup(muscle, mode, Isometric(t_span=t_span, **where_len))
-    m = mass if mass is not None else meta.get("mass")
+    m = mass if mass is not None else _meta_number(recording, "mass", "kg")
     if m is None:
         raise RecordingError(f"{where}: the lifted mass is unknown; pass --mass-kg or add mass to the sidecar")
     if length is None and rel is None:
         length = float(recording.l_mtc[0])  # the mass rests on the table at the start
-    where_len = {"l_mtc": float(length)} if length is not None else {"l_mtc_rel": float(rel)}
+    where_len = {"l_mtc": float(length)} if length is not None else {"l_mtc_rel": rel}
     return ReconstructionSetup(muscle, mode, Concentric(mass=float(m), t_span=t_span, **where_len))
+
+
+def muscle_for(recording: Recording, preset: str | None = None, activation: str | None = None, **overrides) -> Muscle:
+    """The model muscle for a recording: ``preset`` (else the sidecar's, else piglet_soleus)
+    with ``activation`` (else the sidecar's when the preset is the sidecar's too) and parameter
+    ``overrides``.
+
+    Raises:
+        ValueError: an unknown preset or activation, naming the sidecar when it came from there.
+    """
+    meta = recording.meta
+    from_sidecar = preset is None
+    if from_sidecar:
+        preset = meta.get("preset", "piglet_soleus")
+        activation = activation or meta.get("activation")
+    try:
+        return load_muscle(preset, activation=activation, **overrides)
+    except ValueError as exc:
+        if not from_sidecar:
+            raise
+        raise ValueError(f"{recording.source or 'recording'} (sidecar): {exc}") from None
+
+
+def _meta_number(recording: Recording, key: str, unit: str) -> float | None:
+    value = recording.meta.get(key)
+    if value is None:
+        return None
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = float("nan")
+    if not np.isfinite(number) or number <= 0:
+        raise RecordingError(
+            f"{recording.source or 'recording'} (sidecar): {key} = {value!r} is invalid: expected a positive number [{unit}]"
+        )
+    return number
 
 
 def method_available(name: str) -> None:
@@ -189,11 +231,16 @@ class ReconstructionRun:
         results: one :class:`~hillmj.control.ReconstructionResult` per method, in order.
         alpha: the α every method was scored with.
         alpha_choice: how α was chosen (``alpha="auto"``), else None.
+        truth_objective: J of the recording's true σ replayed on the same engine (Table 7.1's
+            "direct model output" column), when the recording has it.
+        truth_output: that replay's output on the grid, or None.
     """
 
     results: list[ReconstructionResult]
     alpha: float
     alpha_choice: AlphaChoice | None = None
+    truth_objective: ObjectiveTerms | None = None
+    truth_output: np.ndarray | None = None
 
 
 METHOD_DEFAULTS: dict[str, dict[str, Any]] = {"ocp": {"sigma0": "coarse"}, "direct": {"sigma0": "coarse"}}
@@ -237,7 +284,11 @@ def reconstruct(
     results = []
     for m in methods:
         if m == "ocp" and choice is not None:
-            results.append(choice.result)
+            # its cost is the whole search: the α and the σ came out of it together
+            results.append(dataclasses.replace(
+                choice.result, wall_time_s=choice.wall_time_s,
+                message=f"{choice.result.message}; α by the discrepancy principle: {len(choice.trials)} solves "
+                        f"in {choice.wall_time_s:.2f} s (the last {choice.result.wall_time_s:.2f} s)"))  # fmt: skip
             continue
         wall0 = time.perf_counter()
         try:
@@ -249,7 +300,12 @@ def reconstruct(
         except (SimulationError, FloatingPointError, RuntimeError, np.linalg.LinAlgError) as exc:
             msg = f"{type(exc).__name__}: {exc}"
             results.append(_failed(prep, recording, m, "failed", msg, alpha, time.perf_counter() - wall0))
-    return ReconstructionRun(results, float(alpha), choice)
+    y_truth = truth = None
+    if recording.sigma is not None:
+        y_truth, truth = evaluate_stimulation(
+            prep.engine, prep.t, recording.sigma, prep.target, alpha, prep.output_scale
+        )
+    return ReconstructionRun(results, float(alpha), choice, truth, y_truth)
 
 
 def _failed(
@@ -284,20 +340,27 @@ def _failed(
 class StimulationFeatures:
     """What the thesis discusses about a reconstructed isometric σ(t) (Ch 7.4, Figs 7.2/7.4).
 
+    The windows are placed relative to the stimulation period [t_on, t_off] of a reference σ
+    (the truth when known, else σ itself), D = t_off - t_on; for the thesis' pulse on
+    [0.1, 1.1) s they are the times in parentheses.
+
     Attributes:
-        plateau: mean σ over the plateau window (default 0.3-0.7 s: after the rise, before a
+        reference_onset_s, reference_offset_s: t_on and t_off [s].
+        plateau: mean σ over [t_on + 0.2 D, t_on + 0.6 D] (0.3-0.7 s: after the rise, before a
             fatigue-like decline matters); the thesis' "σ* < 0.6 at short lengths with Zajac".
-        onset_s: first time σ reaches half the plateau [s]; earlier than the true onset is the
-            thesis' "early rise".
-        offset_s: last time σ is at or above half the plateau [s] (the switch-off).
-        peak: largest σ in the late window (default 0.8-1.2 s).
-        peak_time_s: when it occurs [s]; a peak above the plateau near 1 s is the thesis'
-            "local peak of σ* at t ≈ 1 s".
-        before_peak: mean σ over 0.75-0.85 s, what the late peak rises from.
-        pre_onset: mean σ up to ``pre_onset_end`` (default 0.05 s, half-way to the onset): σ > 0
-            there is the thesis' answer to a recorded passive force above the model's (Fig 7.4).
+        onset_s: when σ first stays at half the plateau or above for 10 ms [s]; earlier than
+            the true onset is the thesis' "early rise".
+        offset_s: when σ last leaves that level after at least 10 ms above it [s].
+        peak: largest σ in [t_on + 0.7 D, t_off + 0.1 D] (0.8-1.2 s).
+        peak_time_s: when it occurs [s]; rising above ``before_peak`` late in the stimulation
+            is the thesis' "local peak of σ* at t ≈ 1 s".
+        before_peak: mean σ over [t_on + 0.65 D, t_on + 0.75 D] (0.75-0.85 s).
+        pre_onset: mean σ over the first half of the time before t_on: σ > 0 there is the
+            thesis' answer to a recorded passive force above the model's (Fig 7.4).
     """
 
+    reference_onset_s: float
+    reference_offset_s: float
     plateau: float
     onset_s: float
     offset_s: float
@@ -307,38 +370,55 @@ class StimulationFeatures:
     pre_onset: float
 
 
+def _switch_times(t: np.ndarray, sigma: np.ndarray, level: float, persistence: float) -> tuple[float, float]:
+    """First and last time σ stays >= level for at least ``persistence`` seconds."""
+    k = max(1, int(math.ceil(persistence / float(np.median(np.diff(t))) - 1e-9)))
+    runs = np.convolve((sigma >= level).astype(int), np.ones(k, dtype=int), mode="valid") == k
+    hits = np.flatnonzero(runs)
+    if not hits.size:
+        return math.nan, math.nan
+    return float(t[hits[0]]), float(t[hits[-1] + k - 1])
+
+
 def stimulation_features(
-    t: np.ndarray,
-    sigma: np.ndarray,
-    *,
-    plateau_window: tuple[float, float] = (0.3, 0.7),
-    peak_window: tuple[float, float] = (0.8, 1.2),
-    before_peak_window: tuple[float, float] = (0.75, 0.85),
-    pre_onset_end: float = 0.05,
+    t: np.ndarray, sigma: np.ndarray, reference: np.ndarray | None = None, *, persistence: float = 0.01
 ) -> StimulationFeatures | None:
-    """Features of an isometric pulse-like σ(t) (None if σ is not finite or the windows lie
-    outside ``t``)."""
+    """Features of a pulse-like σ(t) against ``reference`` (the true σ; default σ itself).
+
+    None if σ is not finite or the reference has no stimulation period (it never stays at half
+    its maximum for ``persistence`` seconds).
+    """
     t, sigma = np.asarray(t, float), np.asarray(sigma, float)
-    in_plateau = (t >= plateau_window[0]) & (t <= plateau_window[1])
-    in_peak = (t >= peak_window[0]) & (t <= peak_window[1])
-    if not (np.all(np.isfinite(sigma)) and in_plateau.any() and in_peak.any()):
+    ref = sigma if reference is None else np.asarray(reference, float)
+    if not (np.all(np.isfinite(sigma)) and np.all(np.isfinite(ref))) or np.max(ref) <= 0:
         return None
-    plateau = float(np.mean(sigma[in_plateau]))
-    above = np.flatnonzero(sigma >= 0.5 * plateau)
-    nan = float("nan")
-    onset, offset = (float(t[above[0]]), float(t[above[-1]])) if plateau > 0 and above.size else (nan, nan)
-    k = int(np.argmax(np.where(in_peak, sigma, -np.inf)))
-    before = (t >= before_peak_window[0]) & (t <= before_peak_window[1])
-    pre = t <= pre_onset_end
+    on, off = _switch_times(t, ref, 0.5 * float(np.max(ref)), persistence)
+    if not (math.isfinite(on) and off > on):
+        return None
+    d = off - on
+
+    def mean(a, b):
+        w = (t >= a) & (t <= b)
+        return float(np.mean(sigma[w])) if w.any() else math.nan
+
+    plateau = mean(on + 0.2 * d, on + 0.6 * d)
+    onset, offset = _switch_times(t, sigma, 0.5 * plateau, persistence) if plateau > 0 else (math.nan, math.nan)
+    late = (t >= on + 0.7 * d) & (t <= off + 0.1 * d)
+    k = int(np.argmax(np.where(late, sigma, -np.inf)))
     return StimulationFeatures(
-        plateau,
-        onset,
-        offset,
-        float(sigma[k]),
-        float(t[k]),
-        float(np.mean(sigma[before])) if before.any() else nan,
-        float(np.mean(sigma[pre])) if pre.any() else nan,
-    )
+        on, off, plateau, onset, offset, float(sigma[k]), float(t[k]),
+        mean(on + 0.65 * d, on + 0.75 * d), mean(t[0], t[0] + 0.5 * (on - t[0])),
+    )  # fmt: skip
+
+
+def stimulation_gain(muscle: Muscle, l_mtc: float, low: float = 0.8, high: float = 1.0) -> float:
+    """F_eq(high) - F_eq(low) [N]: how much the steady isometric force at ``l_mtc`` changes
+    between two constant stimulations. Where it is below the recording's noise, σ in that
+    range is weakly determined and the regularisation biases it towards ``low`` (Model 5b:
+    0.2-0.3 N for 0.8 -> 1 up to 1.00 l_ref, 0.03-0.07 N at 1.06-1.10 l_ref)."""
+    from .equilibrium import find_equilibrium
+
+    return float(find_equilibrium(muscle, l_mtc, high).f_mtc - find_equilibrium(muscle, l_mtc, low).f_mtc)
 
 
 def saturation_sigma(muscle: Muscle, l_mtc: float, fraction: float = 0.99) -> float:

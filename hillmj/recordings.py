@@ -138,21 +138,23 @@ def _float_column(value, name: str, where: str) -> np.ndarray:
 
 
 def _validate(t, force, l_mtc, sigma, where: str) -> None:
+    # samples are counted from 1; in a CSV file with its header row, sample k is line k + 1
     if t.size < 3:
         raise RecordingError(f"{where}: needs at least 3 samples, got {t.size}")
     if not np.all(np.isfinite(t)):
         i = int(np.flatnonzero(~np.isfinite(t))[0])
-        raise RecordingError(f"{where}: time_s has a non-finite value at row {i + 1}")
+        raise RecordingError(f"{where}: time_s has a non-finite value at sample {i + 1}")
     d = np.diff(t)
     if np.any(d <= 0):
         i = int(np.flatnonzero(d <= 0)[0])
         raise RecordingError(
-            f"{where}: time_s must be strictly increasing, but row {i + 2} ({t[i + 1]!r} s) does not exceed row {i + 1} ({t[i]!r} s)"
+            f"{where}: time_s must be strictly increasing, but sample {i + 2} ({t[i + 1]:g} s) does not exceed "
+            f"sample {i + 1} ({t[i]:g} s)"
         )
     if d.max() > MAX_SAMPLE_INTERVAL * (1 + 1e-9):
         i = int(np.argmax(d))
         raise RecordingError(
-            f"{where}: sampling too coarse: {d[i] * 1e3:.4g} ms between rows {i + 1} and {i + 2}; at most "
+            f"{where}: sampling too coarse: {d[i] * 1e3:.4g} ms between samples {i + 1} and {i + 2}; at most "
             f"{MAX_SAMPLE_INTERVAL * 1e3:g} ms (>= {1 / MAX_SAMPLE_INTERVAL:g} Hz) resolves the activation dynamics"
         )
     if force is None and l_mtc is None:
@@ -164,11 +166,18 @@ def _validate(t, force, l_mtc, sigma, where: str) -> None:
             raise RecordingError(f"{where}: column {name} has {col.size} samples but time_s has {t.size}")
         if not np.all(np.isfinite(col)):
             i = int(np.flatnonzero(~np.isfinite(col))[0])
-            raise RecordingError(f"{where}: column {name} has a NaN or infinite sample at row {i + 1} (t = {t[i]!r} s)")
-    if sigma is not None and (np.min(sigma) < 0 or np.max(sigma) > 1):
-        raise RecordingError(f"{where}: column sigma must lie in [0, 1]")
-    if l_mtc is not None and np.min(l_mtc) <= 0:
-        raise RecordingError(f"{where}: column l_mtc_m must be positive (metres)")
+            raise RecordingError(
+                f"{where}: column {name} has a NaN or infinite value at sample {i + 1} (t = {t[i]:g} s)"
+            )
+    for name, col, ok, expected in (
+        ("sigma", sigma, lambda c: (c >= 0) & (c <= 1), "a stimulation in [0, 1]"),
+        ("l_mtc_m", l_mtc, lambda c: c > 0, "a positive length in metres"),
+    ):
+        if col is not None and not np.all(ok(col)):
+            i = int(np.flatnonzero(~ok(col))[0])
+            raise RecordingError(
+                f"{where}: column {name} is {col[i]:g} at sample {i + 1} (t = {t[i]:g} s): expected {expected}"
+            )
 
 
 def read_recording(path: str | Path, **meta_overrides: Any) -> Recording:
@@ -184,7 +193,8 @@ def read_recording(path: str | Path, **meta_overrides: Any) -> Recording:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"recording {path} does not exist")
-    with open(path, newline="", encoding="utf-8") as fh:
+    # utf-8-sig: spreadsheet exports start with a byte-order mark
+    with open(path, newline="", encoding="utf-8-sig") as fh:
         rows = list(csv.reader(fh))
     rows = [r for r in rows if r and any(c.strip() for c in r)]
     if not rows:
@@ -211,6 +221,8 @@ def read_recording(path: str | Path, **meta_overrides: Any) -> Recording:
             doc = json.loads(sidecar.read_text(encoding="utf-8"))
         except json.JSONDecodeError as exc:
             raise RecordingError(f"{sidecar}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        if not isinstance(doc, dict):
+            raise RecordingError(f"{sidecar}: expected a JSON object of metadata, got a {type(doc).__name__}")
         truth = doc.pop("truth", {}) or {}
         meta = doc
     meta.update({k: v for k, v in meta_overrides.items() if v is not None})

@@ -30,3 +30,18 @@ def mus01():
 
 def load_grid(name):
     return np.genfromtxt(DATA / name, delimiter=",", names=True)
+
+
+@pytest.fixture()
+def cli(capsys):
+    """Run ``hillmj ARGS...`` in-process: ``code, captured = cli([...])``."""
+    from hillmj.cli import main
+
+    def run(argv):
+        try:
+            code = main([str(a) for a in argv])
+        except SystemExit as exc:
+            code = exc.code
+        return code, capsys.readouterr()
+
+    return run

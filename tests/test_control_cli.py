@@ -6,18 +6,9 @@ import numpy as np
 import pytest
 
 import hillmj
-from hillmj.cli import main
 from hillmj.io import read_csv_columns, write_csv
 from hillmj.recordings import recording_columns
 from hillmj.targets import synthesize
-
-
-def _run(argv, capsys):
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    return code, capsys.readouterr()
 
 
 @pytest.fixture()
@@ -29,11 +20,9 @@ def recording_csv(tmp_path):
     return path
 
 
-def test_ocp_reads_a_recording_and_writes_results(tmp_path, capsys, recording_csv):
+def test_ocp_reads_a_recording_and_writes_results(tmp_path, cli, recording_csv):
     out = tmp_path / "ocp"
-    code, cap = _run(
-        ["ocp", str(recording_csv), "--activation", "zajac", "--l-mtc-rel", "1", "--out", str(out)], capsys
-    )
+    code, cap = cli(["ocp", str(recording_csv), "--activation", "zajac", "--l-mtc-rel", "1", "--out", str(out)])
     assert code == 0, cap.err
     cols = read_csv_columns(out / "ocp.csv")
     assert list(cols) == ["time_s", "sigma", "force_N", "force_N_recorded"]
@@ -45,27 +34,25 @@ def test_ocp_reads_a_recording_and_writes_results(tmp_path, capsys, recording_cs
     assert (out / "reconstruction.png").stat().st_size > 20_000
     assert "| ocp |" in (out / "report.md").read_text()
     before = (out / "ocp.csv").read_bytes()
-    code, cap = _run(
-        ["ocp", str(recording_csv), "--activation", "zajac", "--l-mtc-rel", "1", "--out", str(out)], capsys
-    )
+    code, cap = cli(["ocp", str(recording_csv), "--activation", "zajac", "--l-mtc-rel", "1", "--out", str(out)])
     assert code == 2 and "already contains" in cap.err and cap.err.count("\n") == 1
     assert (out / "ocp.csv").read_bytes() == before
 
 
-def test_asm_synthetic_concentric_and_linear_example(tmp_path, capsys):
+def test_asm_synthetic_concentric_and_linear_example(tmp_path, cli):
     out = tmp_path / "asm"
-    code, cap = _run(["asm", "--synthetic", "--mode", "concentric", "--out", str(out)], capsys)
+    code, cap = cli(["asm", "--synthetic", "--mode", "concentric", "--out", str(out)])
     assert code == 0, cap.err
     cols = read_csv_columns(out / "asm.csv")
     assert "l_mtc_m" in cols and cols["time_s"][-1] == pytest.approx(0.5)
     lin = tmp_path / "lin"
-    code, cap = _run(["asm", "--linear-example", "--seeds", "3", "--out", str(lin)], capsys)
+    code, cap = cli(["asm", "--linear-example", "--seeds", "3", "--out", str(lin)])
     assert code == 0 and "| 10 | 3 |" in (lin / "linear_system.md").read_text()
 
 
-def test_ocp_examples_writes_the_chapter_6_and_8_tables(tmp_path, capsys):
+def test_ocp_examples_writes_the_chapter_6_and_8_tables(tmp_path, cli):
     out = tmp_path / "ex"
-    code, cap = _run(["ocp", "--examples", "--out", str(out)], capsys)
+    code, cap = cli(["ocp", "--examples", "--out", str(out)])
     assert code == 0, cap.err
     text = (out / "examples.md").read_text()
     assert "0.112291" in text and "0.0663856" in text and "0.159872" in text  # MODEL.md §4M
@@ -86,13 +73,13 @@ def _bad_csv(tmp_path, name, text):
         ("time_s,force_N\n0,1\n0.002\n0.004,1\n", "line 3 has 1 fields"),
         ("t,force_N\n0,1\n0.002,1\n0.004,1\n", "missing column time_s"),
         ("time_s,sigma\n0,1\n0.002,1\n0.004,1\n", "needs a force_N or an l_mtc_m column"),
-        ("time_s,force_N\n0,1\n0.002,nan\n0.004,1\n", "NaN or infinite sample"),
+        ("time_s,force_N\n0,1\n0.002,nan\n0.004,1\n", "NaN or infinite value"),
         ("time_s,force_N\n0,1\n0.01,1\n0.02,1\n", "sampling too coarse"),
     ],
 )
-def test_bad_recordings_exit_2_with_one_line(tmp_path, capsys, content, match):
+def test_bad_recordings_exit_2_with_one_line(tmp_path, cli, content, match):
     path = _bad_csv(tmp_path, "bad.csv", content)
-    code, cap = _run(["ocp", path, "--out", str(tmp_path / "o")], capsys)
+    code, cap = cli(["ocp", path, "--out", str(tmp_path / "o")])
     assert code == 2
     assert match in cap.err and cap.err.strip().count("\n") == 0
     assert not (tmp_path / "o" / "ocp.csv").exists()
@@ -107,43 +94,41 @@ def test_bad_recordings_exit_2_with_one_line(tmp_path, capsys, content, match):
         (["ocp", "--synthetic", "--mode", "concentric", "--direct"], "isometric recordings only"),
     ],
 )
-def test_bad_options_exit_2_with_one_line(tmp_path, capsys, argv, match):
-    code, cap = _run(argv + ["--out", str(tmp_path / "o")], capsys)
+def test_bad_options_exit_2_with_one_line(tmp_path, cli, argv, match):
+    code, cap = cli(argv + ["--out", str(tmp_path / "o")])
     assert code == 2
     assert match in cap.err and cap.err.strip().count("\n") == 0
 
 
-def test_short_recording_is_a_named_error(tmp_path, capsys, recording_csv):
+def test_short_recording_is_a_named_error(tmp_path, cli, recording_csv):
     cols = read_csv_columns(recording_csv)
     short = tmp_path / "short.csv"
     write_csv(short, {k: v[:100] for k, v in cols.items()})
-    code, cap = _run(["ocp", str(short), "--l-mtc-rel", "1", "--out", str(tmp_path / "o")], capsys)
+    code, cap = cli(["ocp", str(short), "--l-mtc-rel", "1", "--out", str(tmp_path / "o")])
     assert code == 2 and "settling time" in cap.err
 
 
-def test_out_of_reach_target_is_a_warning_not_a_failure(tmp_path, capsys, recording_csv):
+def test_out_of_reach_target_is_a_warning_not_a_failure(tmp_path, cli, recording_csv):
     cols = read_csv_columns(recording_csv)
     cols["force_N"] = cols["force_N"] + 20.0 * ((cols["time_s"] > 0.5) & (cols["time_s"] < 1.0))
     path = tmp_path / "big.csv"
     write_csv(path, cols)
-    code, cap = _run(
-        ["ocp", str(path), "--activation", "zajac", "--l-mtc-rel", "1", "--out", str(tmp_path / "o")], capsys
-    )
+    code, cap = cli(["ocp", str(path), "--activation", "zajac", "--l-mtc-rel", "1", "--out", str(tmp_path / "o")])
     assert code == 0
     assert "warning:" in cap.err and "achievable band" in cap.err
 
 
-def test_ocp_through_the_rig_from_the_command_line(tmp_path, capsys):
+def test_ocp_through_the_rig_from_the_command_line(tmp_path, cli):
     out = tmp_path / "rig"
     argv = ["ocp", "--synthetic", "--activation", "ch7_zajac", "--engine", "mujoco", "--through-rig",
             "--timestep", "5e-4", "--out", str(out)]  # fmt: skip
-    code, cap = _run(argv, capsys)
+    code, cap = cli(argv)
     assert code == 0, cap.err
     s = json.loads((out / "summary.json").read_text())["methods"]["ocp"]
     assert s["engine"] == "mujoco" and s["status"] == "converged"
     # the reference-model optimum of the same twin experiment (test_control_mujoco: J 0.05162 at 0.1 ms)
     assert s["objective"]["total"] == pytest.approx(0.05162, rel=2e-3)
-    code, cap = _run(["ocp", "--synthetic", "--through-rig", "--out", str(tmp_path / "x")], capsys)
+    code, cap = cli(["ocp", "--synthetic", "--through-rig", "--out", str(tmp_path / "x")])
     assert code == 2 and "--through-rig needs --engine mujoco" in cap.err
-    code, cap = _run(["ocp", "--synthetic", "--timestep", "1e-3", "--out", str(tmp_path / "y")], capsys)
+    code, cap = cli(["ocp", "--synthetic", "--timestep", "1e-3", "--out", str(tmp_path / "y")])
     assert code == 2 and "--timestep needs --engine mujoco" in cap.err

@@ -17,6 +17,7 @@ import hillmj
 from hillmj.control import (
     EngineError,
     MuscleSystem,
+    ReconstructionError,
     ReferenceForwardModel,
     reconstruct_asm,
     reconstruct_ocp,
@@ -286,7 +287,7 @@ def test_bad_inputs_raise_named_errors(zajac, hatze, iso_rec):
         MujocoForwardModel(zajac, ISO, np.r_[t[:5], t[3]])
     with pytest.raises(EngineError, match="at least 2 samples"):
         MujocoForwardModel(zajac, ISO, [0.0])
-    with pytest.raises(EngineError, match="Isotonic has no MuJoCo reconstruction engine"):
+    with pytest.raises(ReconstructionError, match="experiment Isotonic is not supported"):
         MujocoForwardModel(zajac, hillmj.Isotonic(load=8.0), t)
     with pytest.raises(EngineError, match="a PulleyRig cannot run Isometric"):
         MujocoForwardModel(zajac, ISO, t, rig=PulleyRig(zajac))

@@ -13,24 +13,22 @@ import numpy as np
 import pytest
 
 import hillmj
-from hillmj.cli import main
 from hillmj.control import IsometricCoarseModel, reconstruct_ocp
 from hillmj.control.asm import coarse_sigma
 from hillmj.control.errors import MissingDependencyError
 from hillmj.control.reconstruct import discrepancy_alpha
 from hillmj.io import read_csv_columns
-from hillmj.reconstruct import method_available, reconstruct, saturation_sigma, setup_for, stimulation_features
-from hillmj.recordings import RecordingError, bundled_recordings, bundled_sets, read_recording
+from hillmj.reconstruct import (
+    method_available,
+    reconstruct,
+    saturation_sigma,
+    setup_for,
+    stimulation_features,
+    stimulation_gain,
+)
+from hillmj.recordings import Recording, RecordingError, bundled_recordings, bundled_sets, read_recording
 
 BUNDLED = {p.stem: p for p in bundled_recordings()}
-
-
-def _run(argv, capsys):
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    return code, capsys.readouterr()
 
 
 def _bundled(stem):
@@ -130,16 +128,46 @@ def test_discrepancy_alpha_brackets_the_noise_level():
     assert c.result.sigma_rmse < 0.05
 
 
-@pytest.mark.parametrize("stem", ["iso_clean_0.94", "iso_clean_1.00", "iso_plateau_0.94", "iso_doublet_1.03"])
+@pytest.mark.parametrize("stem", bundled_sets()["clean"] + bundled_sets()["pattern"])
 def test_quality_bar_on_recordings_without_artefacts(stem):
+    """OCP σ RMSE <= 0.10 and force RMSE <= 1.5× the noise; where σ RMSE misses the bar
+    (1.06-1.10 l_ref) it is because σ is not identifiable there: the model's force saturates
+    below σ = 1, so raising σ from 0.8 to 1 changes the steady force by less than twice the
+    noise, and the regularisation keeps σ* below the truth."""
     rec = _bundled(stem)
-    run = reconstruct(rec, setup_for(rec), ["ocp"])
+    setup = setup_for(rec)
+    run = reconstruct(rec, setup, ["ocp"])
     r = run.results[0]
     noise = rec.truth["noise"]["force_N_sd"]
     assert r.method == "ocp" and r.converged
-    assert r.sigma_rmse <= 0.10
-    assert r.output_rmse <= 1.5 * noise
     assert r.objective.alpha == run.alpha == run.alpha_choice.alpha
+    assert r.output_rmse <= 1.5 * noise
+    if r.sigma_rmse > 0.10:
+        assert stem in ("iso_clean_1.06", "iso_clean_1.08", "iso_clean_1.10")
+        assert r.sigma_rmse < 0.15
+        l_mtc = setup.protocol.initial_length(setup.muscle)
+        assert stimulation_gain(setup.muscle, l_mtc) < 2 * noise
+        assert saturation_sigma(setup.muscle, l_mtc) < 0.7
+
+
+def test_features_do_not_depend_on_where_the_recording_starts():
+    rec = _bundled("iso_clean_0.94")
+    shifted = Recording(t=rec.t + 5.0, force=rec.force, sigma=rec.sigma, meta=rec.meta, source="shifted")
+    a = reconstruct(rec, setup_for(rec), ["ocp"], alpha=0.01).results[0]
+    b = reconstruct(shifted, setup_for(shifted), ["ocp"], alpha=0.01).results[0]
+    # the model is time-invariant; only the rounding of t + 5 s differs (it steers Gauss-Newton a little)
+    assert b.sigma_rmse == pytest.approx(a.sigma_rmse, rel=0.02)
+    fa, fb = stimulation_features(a.t, a.sigma, rec.sigma), stimulation_features(b.t, b.sigma, rec.sigma)
+    assert fb.plateau == pytest.approx(fa.plateau, abs=0.01) and fb.onset_s == pytest.approx(fa.onset_s + 5.0)
+
+
+def test_features_ignore_single_sample_spikes():
+    t = np.arange(801) * 0.002
+    sigma = np.where((t >= 0.1) & (t < 1.1), 1.0, 0.0)
+    spiky = sigma.copy()
+    spiky[[5, 800]] = 0.9  # one-sample excursions at the ends, as a noisy optimum can have
+    f = stimulation_features(t, spiky, sigma)
+    assert f.onset_s == pytest.approx(0.1) and f.offset_s == pytest.approx(1.098)
 
 
 def test_every_method_is_scored_alike_and_unsupported_ones_are_reported():
@@ -171,10 +199,10 @@ def test_missing_optional_dependency_names_the_extra(monkeypatch):
 # the command
 
 
-def test_cli_writes_the_report_and_refuses_to_overwrite(tmp_path, capsys):
+def test_cli_writes_the_report_and_refuses_to_overwrite(tmp_path, cli):
     out = tmp_path / "r"
-    code, cap = _run(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp,asm", "--out", str(out),
-                      "--no-progress"], capsys)  # fmt: skip
+    code, cap = cli(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp,asm", "--out", str(out),
+                      "--no-progress"])  # fmt: skip
     assert code == 0, cap.err
     cols = read_csv_columns(out / "ocp.csv")
     assert list(cols)[:3] == ["time_s", "sigma", "force_N"] and len(cols["time_s"]) == 801
@@ -188,26 +216,58 @@ def test_cli_writes_the_report_and_refuses_to_overwrite(tmp_path, capsys):
     assert "| iso_clean_0.94 | ocp |" in report and "Quality bar" in report and "| pass |" in report
     assert (out / "report.png").stat().st_size > 20_000
     before = (out / "summary.json").read_bytes()
-    code, cap = _run(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp", "--out", str(out)], capsys)
+    code, cap = cli(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp", "--out", str(out)])
     assert code == 2 and "already contains" in cap.err and cap.err.count("\n") == 1
     assert (out / "summary.json").read_bytes() == before
 
 
-def test_cli_directory_mode_makes_one_table(tmp_path, capsys):
+def test_cli_directory_mode_makes_one_table_with_a_sum_per_mode(tmp_path, cli):
     src = tmp_path / "recs"
     src.mkdir()
-    for stem in ("iso_clean_0.94", "conc_100g"):
+    for stem in ("iso_clean_0.94", "iso_clean_1.00", "conc_100g"):
         shutil.copy(BUNDLED[stem], src / f"{stem}.csv")
         shutil.copy(BUNDLED[stem].with_suffix(".json"), src / f"{stem}.json")
     out = tmp_path / "r"
-    code, cap = _run(["reconstruct", str(src), "--method", "ocp", "--alpha", "0.01", "--out", str(out),
-                      "--no-progress"], capsys)  # fmt: skip
+    code, cap = cli(["reconstruct", src, "--method", "ocp", "--alpha", "0.01", "--out", out, "--no-progress"])
     assert code == 0, cap.err
     assert (out / "conc_100g" / "ocp.csv").is_file() and (out / "iso_clean_0.94" / "reconstruction.png").is_file()
     summary = json.loads((out / "summary.json").read_text())
-    assert set(summary["recordings"]) == {"iso_clean_0.94", "conc_100g"} and summary["alpha"] == 0.01
+    assert set(summary["recordings"]) == {"iso_clean_0.94", "iso_clean_1.00", "conc_100g"} and summary["alpha"] == 0.01
+    iso = [
+        summary["recordings"][k]["methods"]["ocp"]["objective"]["total"] for k in ("iso_clean_0.94", "iso_clean_1.00")
+    ]
     table = (out / "report.md").read_text()
-    assert "| Σ |" in table and "| conc_100g | 0.01 |" in table
+    # forces and lengths are never added up: one Σ row, over the two isometric recordings
+    assert f"| Σ isometric (2) | | {sum(iso):.3g} |" in table and "Σ concentric" not in table
+
+
+def test_cli_force_replaces_an_earlier_run_entirely(tmp_path, cli):
+    out = tmp_path / "r"
+    assert cli(["reconstruct", BUNDLED["iso_clean_1.00"], "--method", "ocp,asm", "--alpha", "0.01", "--out", out,
+                "--no-progress"])[0] == 0  # fmt: skip
+    code, cap = cli(["reconstruct", BUNDLED["iso_clean_0.94"], "--method", "ocp", "--alpha", "0.01", "--out", out,
+                     "--force", "--no-progress"])  # fmt: skip
+    assert code == 0, cap.err
+    assert not (out / "asm.csv").exists()  # the earlier run's, not listed in the new summary
+    assert set(json.loads((out / "summary.json").read_text())["recordings"]) == {"iso_clean_0.94"}
+
+
+def test_a_failing_method_is_reported_and_the_others_kept(tmp_path, cli, monkeypatch):
+    import hillmj.control.asm as asm
+
+    def broken(*a, **k):
+        raise RuntimeError("solver exploded")
+
+    monkeypatch.setattr(asm, "reconstruct_asm", broken)
+    out = tmp_path / "r"
+    code, cap = cli(["reconstruct", BUNDLED["iso_clean_0.94"], "--method", "ocp,asm", "--alpha", "0.01",
+                     "--out", out, "--no-progress"])  # fmt: skip
+    assert code == 0, cap.err
+    methods = json.loads((out / "summary.json").read_text())["recordings"]["iso_clean_0.94"]["methods"]
+    assert methods["asm"]["status"] == "failed" and "solver exploded" in methods["asm"]["message"]
+    assert methods["asm"]["objective"]["total"] is None  # strict JSON: no NaN
+    assert methods["ocp"]["status"] == "converged" and (out / "ocp.csv").is_file() and not (out / "asm.csv").exists()
+    assert "solver exploded" in (out / "report.md").read_text()
 
 
 def _bad(tmp_path, text, sidecar=None):
@@ -228,28 +288,31 @@ _SHORT = "time_s,force_N\n" + "".join(f"{i * 0.002:.3f},1.6\n" for i in range(50
         ("time_s,force_N\n0,1\n0.002,x\n0.004,1\n", None, [], "'x' is not a number"),
         ("t,force_N\n0,1\n0.002,1\n0.004,1\n", None, [], "missing column time_s"),
         ("time_s,force_N\n0,1\n0.002,1\n0.001,1\n", None, [], "strictly increasing"),
-        ("time_s,force_N\n0,1\n0.002,nan\n0.004,1\n", None, [], "NaN or infinite sample"),
+        ("time_s,force_N\n0,1\n0.002,nan\n0.004,1\n", None, [], "NaN or infinite value"),
         ("time_s,force_N\n0,1\n0.01,1\n0.02,1\n", None, [], "sampling too coarse"),
         (_GOOD, None, [], "MTC length is unknown"),
         (_GOOD, {"mode": "isometric", "l_mtc": 0.04}, [], "no equilibrium at l_mtc = 0.04 m"),
         (_GOOD, {"mode": "isometric", "l_mtc_rel": 1.0}, ["--alpha", "-1"], "alpha = -1.0 is invalid"),
         (_GOOD, {"mode": "isometric", "l_mtc_rel": 1.0}, ["--method", "foo"], "unknown method 'foo'"),
         (_SHORT, {"mode": "isometric", "l_mtc_rel": 1.0}, [], "shorter than the model's settling time"),
+        (_GOOD, {"mode": "isometric", "l_mtc": 0.2}, [], "100 % of the recorded F_MTC [N] lies outside"),
+        (_GOOD, {"mode": "isometric", "l_mtc": "abc"}, [], "(sidecar): l_mtc = 'abc' is invalid"),
+        (_GOOD, {"mode": "isometric", "l_mtc_rel": 1, "preset": "nope"}, [], "(sidecar): unknown muscle preset"),
     ],
 )
-def test_cli_errors_are_one_line_with_exit_2_and_write_nothing(tmp_path, capsys, text, sidecar, extra, match):
+def test_cli_errors_are_one_line_with_exit_2_and_write_nothing(tmp_path, cli, text, sidecar, extra, match):
     out = tmp_path / "o"
-    code, cap = _run(["reconstruct", _bad(tmp_path, text, sidecar), "--out", str(out)] + extra, capsys)
+    code, cap = cli(["reconstruct", _bad(tmp_path, text, sidecar), "--out", str(out)] + extra)
     assert code == 2
     assert match in cap.err and cap.err.strip().count("\n") == 0
     assert not out.exists() or not any(out.iterdir())
 
 
-def test_cli_missing_extra_exits_2_naming_it(tmp_path, capsys, monkeypatch):
+def test_cli_missing_extra_exits_2_naming_it(tmp_path, cli, monkeypatch):
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "casadi" else real(name, *a))
     out = tmp_path / "o"
-    code, cap = _run(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "direct", "--out", str(out)], capsys)
+    code, cap = cli(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "direct", "--out", str(out)])
     assert code == 2 and "hillmj[direct]" in cap.err and not out.exists()
 
 
@@ -259,17 +322,18 @@ def test_rl_method_uses_the_shipped_policy():
     run = reconstruct(rec, setup_for(rec), ["rl"], alpha=0.01)
     r = run.results[0]
     assert r.status == "completed" and r.n_model_evaluations == 160  # 1.6 s at 10 ms control steps
-    # the policy tracks, but worse than the optimisers: within 10 % F_max, σ plateau near 1
-    assert r.output_rmse < 0.1 * 30.0
-    assert stimulation_features(r.t, r.sigma).plateau > 0.7
+    # it tracks (measured 0.23 N, 0.8 % F_max), but worse than the optimisers (0.05 N, the noise)
+    assert 0.1 < r.output_rmse < 0.5
+    assert r.sigma_rmse < 0.12
+    assert stimulation_features(r.t, r.sigma, rec.sigma).plateau > 0.8
 
 
-def test_cli_video_replays_the_best_reconstruction(tmp_path, capsys):
+def test_cli_video_replays_the_best_reconstruction(tmp_path, cli):
     import imageio.v3 as iio
 
     out = tmp_path / "v"
-    code, cap = _run(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp", "--alpha", "0.01",
-                      "--video", "--no-progress", "--out", str(out)], capsys)  # fmt: skip
+    code, cap = cli(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp", "--alpha", "0.01",
+                      "--video", "--no-progress", "--out", str(out)])  # fmt: skip
     assert code == 0, cap.err
     frames = iio.imread(out / "video.mp4", plugin="pyav") if importlib.util.find_spec("av") else None
     if frames is None:
@@ -284,13 +348,29 @@ def test_cli_video_replays_the_best_reconstruction(tmp_path, capsys):
     assert "video:" in cap.out
 
 
-def test_cli_mujoco_engine_scores_on_the_rig(tmp_path, capsys):
+def test_cli_mujoco_engine_scores_on_the_rig(tmp_path, cli):
     out = tmp_path / "mj"
-    code, cap = _run(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp", "--alpha", "0.01",
-                      "--engine", "mujoco", "--timestep", "5e-4", "--no-progress", "--out", str(out)], capsys)  # fmt: skip
+    code, cap = cli(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--method", "ocp", "--alpha", "0.01",
+                      "--engine", "mujoco", "--timestep", "5e-4", "--no-progress", "--out", str(out)])  # fmt: skip
     assert code == 0, cap.err
     rig = json.loads((out / "summary.json").read_text())["recordings"]["iso_clean_0.94"]["methods"]["ocp"]
     ref = reconstruct(_bundled("iso_clean_0.94"), setup_for(_bundled("iso_clean_0.94")), ["ocp"], alpha=0.01)
     assert rig["engine"] == "mujoco"
     # the ideal rig replays σ like the reference model: 0.0015 % F_max at 0.5 ms moves J (~noise²) by 0.1 %
     assert rig["objective"]["total"] == pytest.approx(ref.results[0].objective.total, rel=3e-3)
+
+
+def test_cli_video_of_a_lift_and_a_video_error_writes_nothing(tmp_path, cli):
+    out = tmp_path / "lift"
+    code, cap = cli(["reconstruct", BUNDLED["conc_100g"], "--method", "ocp,direct", "--alpha", "0.01", "--video",
+                     "--no-progress", "--out", out])  # fmt: skip
+    assert code == 0, cap.err
+    assert (out / "video.mp4").stat().st_size > 10_000 and "(ocp on conc_100g)" in cap.out
+    assert not (out / "direct.csv").exists()  # unsupported for a lift: reported, no CSV of NaNs
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["recordings"]["conc_100g"]["methods"]["direct"]["status"] == "unsupported"
+    bad = tmp_path / "nothing"
+    code, cap = cli(["reconstruct", BUNDLED["conc_100g"], "--method", "direct", "--video", "--alpha", "0.01",
+                     "--no-progress", "--out", bad])  # fmt: skip
+    assert code == 2 and "no method produced a finite result" in cap.err
+    assert not bad.exists() or not any(bad.iterdir())

@@ -23,9 +23,12 @@ def _write(tmp_path, text, name="rec.csv"):
         ("t,force_N\n0,1\n", "missing column time_s"),
         ("time_s,force_N\n0,1\n0.001,x\n0.002,1\n", "line 3, column force_N: 'x' is not a number"),
         ("time_s,force_N\n0,1\n0.001\n", "line 3 has 1 fields"),
-        ("time_s,force_N\n0,1\n0.001,1\n0.001,1\n", "strictly increasing, but row 3"),
-        ("time_s,force_N\n0,1\n0.001,nan\n0.002,1\n", "NaN or infinite sample at row 2"),
-        ("time_s,force_N\n0,1\n0.002,1\n0.008,1\n", "sampling too coarse: 6 ms between rows 2 and 3"),
+        (
+            "time_s,force_N\n0,1\n0.001,1\n0.001,1\n",
+            "strictly increasing, but sample 3 .0.001 s. does not exceed sample 2",
+        ),
+        ("time_s,force_N\n0,1\n0.001,nan\n0.002,1\n", "NaN or infinite value at sample 2"),
+        ("time_s,force_N\n0,1\n0.002,1\n0.008,1\n", "sampling too coarse: 6 ms between samples 2 and 3"),
         ("time_s,other\n0,1\n0.001,1\n0.002,1\n", "needs a force_N or an l_mtc_m column"),
         ("time_s,force_N\n0,1\n", "at least 3 samples"),
     ],
@@ -115,3 +118,16 @@ def test_synthesize_artefacts():
     i = np.searchsorted(t, 1.0)
     active = clean.force[i] - clean.force[0]
     assert art.force[i] - 2.0 - clean.force[0] == pytest.approx(active * (1 - 0.05 * 0.5), rel=1e-9)
+
+
+def test_sidecar_must_be_an_object_bom_is_accepted_and_bad_values_are_located(tmp_path):
+    p = _write(tmp_path, "\ufefftime_s,force_N,sigma\n0,1,0\n0.001,1,0.5\n0.002,1,1.5\n")
+    with pytest.raises(
+        RecordingError, match=r"column sigma is 1.5 at sample 3 \(t = 0.002 s\): expected a stimulation"
+    ):
+        read_recording(p)
+    p = _write(tmp_path, "\ufefftime_s,force_N\n0,1\n0.001,1\n0.002,1\n")
+    assert read_recording(p).t[-1] == 0.002  # the byte-order mark of a spreadsheet export is not part of the header
+    (tmp_path / "rec.json").write_text("[1, 2]")
+    with pytest.raises(RecordingError, match="expected a JSON object of metadata, got a list"):
+        read_recording(p)

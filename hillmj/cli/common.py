@@ -40,14 +40,9 @@ def add_muscle_options(p: argparse.ArgumentParser, from_recording: bool = False)
     )
 
 
-def muscle_from_args(args: argparse.Namespace, meta: dict | None = None) -> Muscle:
-    """The muscle of the options; a missing ``--preset`` is taken from a recording's sidecar
-    ``meta`` (with its activation unless ``--activation`` is given), else piglet_soleus."""
-    preset, activation = args.preset, args.activation
-    if preset is None:
-        meta = meta or {}
-        preset = meta.get("preset", "piglet_soleus")
-        activation = activation or meta.get("activation")
+def muscle_from_args(args: argparse.Namespace, recording=None) -> Muscle:
+    """The muscle of the options; with a ``recording``, a missing ``--preset`` is taken from its
+    sidecar (:func:`hillmj.reconstruct.muscle_for`), else piglet_soleus."""
     overrides: dict[str, float | str] = {}
     for item in args.set:
         if "=" not in item:
@@ -59,7 +54,11 @@ def muscle_from_args(args: argparse.Namespace, meta: dict | None = None) -> Musc
             raise ValueError(f"--set {item!r} is invalid: {value!r} is not a number") from None
     if args.hatze_form:
         overrides["hatze_form"] = args.hatze_form
-    return load_muscle(preset, activation=activation, **overrides)
+    if recording is not None:
+        from ..reconstruct import muscle_for
+
+        return muscle_for(recording, args.preset, args.activation, **overrides)
+    return load_muscle(args.preset or "piglet_soleus", activation=args.activation, **overrides)
 
 
 def add_protocol_options(p: argparse.ArgumentParser) -> None:

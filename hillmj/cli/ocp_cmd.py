@@ -83,7 +83,7 @@ def recording_from_args(args: argparse.Namespace):
         protocol = experiment_from_args(args, muscle)
         return muscle, protocol, synthetic_from_args(args, muscle, protocol)
     rec = read_recording(args.recording)
-    muscle = muscle_from_args(args, rec.meta)
+    muscle = muscle_from_args(args, rec)
     l_mtc = (
         args.l_mtc
         if args.l_mtc is not None

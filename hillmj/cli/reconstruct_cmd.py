@@ -15,6 +15,10 @@ import numpy as np
 from ..io import OutputDir
 from .common import add_muscle_options, muscle_from_args
 
+END_WINDOW_S = 0.05
+"""The end of a recording whose σ the reconstruction cannot see: the activation and the
+electro-mechanical delay take longer than this to show in the output."""
+
 
 def register(sub) -> None:
     from ..control.reconstruct import ENGINES
@@ -103,6 +107,8 @@ class _Job:
     results: list = dataclasses.field(default_factory=list)
     alpha: float = float("nan")
     alpha_choice: object = None
+    truth_objective: object = None
+    truth_output: object = None
 
 
 def _captured(fn, *a, **kw):
@@ -134,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     jobs: list[_Job] = []
     for f in files:
         rec = read_recording(f)
-        setup = R.setup_for(rec, muscle_from_args(args, rec.meta), mode=args.mode, l_mtc=args.l_mtc,
+        setup = R.setup_for(rec, muscle_from_args(args, rec), mode=args.mode, l_mtc=args.l_mtc,
                             mass=args.mass_kg)  # fmt: skip
         _, texts = _captured(R.check_inputs, setup, rec, alpha=args.alpha)
         jobs.append(_Job(f.stem, rec, setup, texts))
@@ -157,6 +163,7 @@ def run(args: argparse.Namespace) -> int:
         engine = forward_model(args.engine, j.setup.muscle, j.setup.protocol, j.recording.t, **_engine_options(args))
         done, _ = _captured(R.reconstruct, j.recording, j.setup, methods, alpha=args.alpha, engine=engine)
         j.results, j.alpha, j.alpha_choice = done.results, done.alpha, done.alpha_choice
+        j.truth_objective, j.truth_output = done.truth_objective, done.truth_output
         if not args.no_progress:
             print(f"{j.stem} (α = {j.alpha:.3g}): " + ", ".join(
                 f"{r.method} J = {r.objective.total:.4g} ({r.wall_time_s:.2f} s, {r.status})" for r in j.results),
@@ -164,29 +171,63 @@ def run(args: argparse.Namespace) -> int:
 
     from ..control.plots import plot_reconstruction, plot_reconstruction_grid
 
-    written = []
+    # film first: it is the step that can still fail (nothing to film, no GL), and until it
+    # succeeded nothing is written; the video itself is staged and moved into place
+    best = _best(video_job) if video_job is not None else None
+    stale = _stale_outputs(out, names) if args.force else []
+    if video_job is not None:
+        _render(out, video_job, best, args)
+    for path in stale:
+        path.unlink()
+        if path.parent != out.root and not any(path.parent.iterdir()):
+            path.parent.rmdir()
     for j in jobs:
         for r in j.results:
-            written.append(out.write_csv(f"{prefix[j.stem]}{r.method}.csv", r.columns()))
+            if r.status not in ("failed", "unsupported"):  # those are in summary.json, with the reason
+                out.write_csv(f"{prefix[j.stem]}{r.method}.csv", r.columns())
         if multi:
-            written.append(out.write_figure(f"{j.stem}/reconstruction.png", plot_reconstruction(
-                j.results, j.recording, title=_title(j))))  # fmt: skip
+            out.write_figure(f"{j.stem}/reconstruction.png", plot_reconstruction(
+                _plottable(j.results), j.recording, title=_title(j)))  # fmt: skip
     summary = _summary(args, jobs)
-    written.append(out.write_json("summary.json", summary))
-    written.append(out.write_text("report.md", _markdown(summary, multi)))
+    out.write_json("summary.json", summary)
+    out.write_text("report.md", _markdown(summary, multi))
     fig = (
-        plot_reconstruction_grid({j.stem: j.results for j in jobs}, {j.stem: j.recording for j in jobs},
+        plot_reconstruction_grid({j.stem: _plottable(j.results) for j in jobs}, {j.stem: j.recording for j in jobs},
                                  title=f"Stimulation reconstruction ({len(jobs)} recordings, engine {args.engine})")
         if multi
-        else plot_reconstruction(jobs[0].results, jobs[0].recording, title=_title(jobs[0]))
+        else plot_reconstruction(_plottable(jobs[0].results), jobs[0].recording, title=_title(jobs[0]))
     )  # fmt: skip
-    written.append(out.write_figure("report.png", fig))
-    if video_job is not None:
-        written.append(_render(out, video_job, args))
+    out.write_figure("report.png", fig)
     print(f"reconstructed {len(jobs)} recording(s) with {', '.join(methods)}; report: {out.root / 'report.md'}")
     if video_job is not None:
-        print(f"video: {out.root / 'video.mp4'}")
+        print(f"video: {out.root / 'video.mp4'} ({best.method} on {video_job.stem})")
     return 0
+
+
+def _plottable(results: list) -> list:
+    finite = [r for r in results if np.all(np.isfinite(r.sigma))]
+    return finite or results[:1]
+
+
+def _stale_outputs(out: OutputDir, names: list[str]) -> list[Path]:
+    """Files of an earlier run in ``out`` (listed by its summary.json) that this run will not
+    rewrite: with --force they go, so that the directory holds one run's results only."""
+    import json
+
+    try:
+        old = json.loads((out.root / "summary.json").read_text(encoding="utf-8"))
+        recs = old["recordings"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return []
+    multi = len(recs) > 1
+    files = ["report.md", "report.png", "video.mp4"]
+    for stem, entry in recs.items():
+        pre = f"{stem}/" if multi else ""
+        files += [f"{pre}{m}.csv" for m in entry.get("methods", {})]
+        if multi:
+            files.append(f"{stem}/reconstruction.png")
+    keep = set(names)
+    return [out.root / f for f in dict.fromkeys(files) if f not in keep and (out.root / f).is_file()]
 
 
 def _engine_options(args) -> dict:
@@ -229,25 +270,28 @@ def _preflight_video() -> None:
     renderer.close()
 
 
-def _render(out: OutputDir, job: _Job, args) -> Path:
+def _best(job: _Job):
+    finite = [r for r in job.results if np.isfinite(r.objective.total)]
+    if not finite:
+        raise ValueError(f"--video: no method produced a finite result for {job.stem}; nothing was written")
+    return min(finite, key=lambda r: r.objective.total)
+
+
+def _render(out: OutputDir, job: _Job, best, args) -> Path:
     from ..mujoco import apparatus_for, default_rig_for, make_rig
     from ..mujoco.video import Overlay, VideoSettings, render_video
     from ..stimulation import Stimulation
 
-    finite = [r for r in job.results if np.isfinite(r.objective.total)]
-    if not finite:
-        raise ValueError(f"--video: no method produced a finite result for {job.stem}")
-    best = min(finite, key=lambda r: r.objective.total)
     protocol = dataclasses.replace(
         job.setup.protocol, stimulation=Stimulation.samples(best.t, best.sigma, hold="linear")
     )
     rig_name = default_rig_for(protocol)
     rig = make_rig(rig_name, job.setup.muscle, apparatus_for(rig_name, "ideal"))
-    overlays = []
-    if best.output_name == "force_N":
-        overlays.append(Overlay("recording", job.recording.t, job.recording.force, "force"))
-    if job.recording.sigma is not None:
-        overlays.append(Overlay("true σ", job.recording.t, job.recording.sigma, "sigma"))
+    rec = job.recording
+    overlays = [Overlay("recording", rec.t, rec.force, "force") if best.output_name == "force_N"
+                else Overlay("recording", rec.t, rec.l_mtc * 1e3, "length")]  # fmt: skip
+    if rec.sigma is not None:
+        overlays.append(Overlay("true σ", rec.t, rec.sigma, "sigma"))
     # from rest, as every method's replay starts (the σ = 0 equilibrium)
     files = render_video(rig, protocol, out, "video", ("mp4",), VideoSettings(), progress=not args.no_progress,
                          overlays=overlays, title=f"{job.stem}: {best.method} σ (J = {best.objective.total:.3g}) "
@@ -260,7 +304,7 @@ def _render(out: OutputDir, job: _Job, args) -> Path:
 
 
 def _summary(args, jobs: list[_Job]) -> dict:
-    from ..reconstruct import saturation_sigma, stimulation_features
+    from ..reconstruct import saturation_sigma, stimulation_features, stimulation_gain
 
     recs = {}
     for j in jobs:
@@ -286,24 +330,35 @@ def _summary(args, jobs: list[_Job]) -> dict:
             entry["alpha_choice"] = {"rule": "discrepancy principle (largest α with output RMSE <= target)",
                                      "target_rmse": c.target_rmse, "noise_std_estimate": c.noise_std,
                                      "trials": [{"alpha": a, "output_rmse": e} for a, e in c.trials],
-                                     "wall_time_s": c.wall_time_s}  # fmt: skip
+                                     "wall_time_s": c.wall_time_s, "at_bound": c.at_bound}  # fmt: skip
+        if j.truth_objective is not None:
+            entry["truth_objective"] = dataclasses.asdict(j.truth_objective)
         reach = next((r.achievable for r in j.results if r.achievable is not None), None)
         if setup.mode == "isometric" and reach is not None:
             rest = rec.t <= rec.t[0] + 0.05  # before any stimulation of the bundled protocols
             entry["passive_excess_N"] = float(np.mean(rec.force[rest] - reach.lower[rest]))
         if setup.mode == "isometric":
             entry["saturation_sigma"] = saturation_sigma(setup.muscle, entry["l_mtc_m"])
+            entry["force_gain_0.8_to_1_N"] = stimulation_gain(setup.muscle, entry["l_mtc_m"])
             truth_muscle = (rec.truth or {}).get("muscle") or {}
             entry["generated_by"] = truth_muscle.get("variant")
             if rec.sigma is not None:
-                f = stimulation_features(rec.t, rec.sigma)
+                f = stimulation_features(rec.t, rec.sigma, rec.sigma)
                 entry["truth_features"] = None if f is None else dataclasses.asdict(f)
         for r in j.results:
             s = r.summary()
             if noise:
                 s["output_rmse_over_noise"] = r.output_rmse / noise
+            if rec.sigma is not None:
+                inner = r.t <= r.t[-1] - END_WINDOW_S
+                s[f"sigma_rmse_without_last_{END_WINDOW_S * 1e3:.0f}ms"] = float(
+                    np.sqrt(np.mean((r.sigma[inner] - rec.sigma[inner]) ** 2))
+                )
+            if j.truth_output is not None:
+                # how far the true σ's output is from this σ's: below the noise, no recording tells them apart
+                s["output_rms_vs_true_sigma"] = float(np.sqrt(np.mean((r.output - j.truth_output) ** 2)))
             if setup.mode == "isometric":
-                f = stimulation_features(r.t, r.sigma)
+                f = stimulation_features(r.t, r.sigma, rec.sigma)
                 s["features"] = None if f is None else dataclasses.asdict(f)
             entry["methods"][r.method] = s
         recs[j.stem] = entry
@@ -323,38 +378,47 @@ def _fmt(x, spec=".3g") -> str:
 def _markdown(summary: dict, multi: bool) -> str:
     recs = summary["recordings"]
     methods = list(dict.fromkeys(m for s in recs.values() for m in s["methods"]))
+    with_truth = any("truth_objective" in s for s in recs.values())
     lines = [
         "# Stimulation reconstruction",
         "",
         f"Every method's σ(t) is replayed on the **{summary['engine']}** model and scored with {summary['objective']}, "
         + (
             "α chosen per recording by the discrepancy principle (the largest α whose adjoint reconstruction fits "
-            "to the estimated noise level; the ocp row is that reconstruction)"
+            "to the estimated noise level; the ocp row, when present, is that reconstruction and its wall time "
+            "includes the search)"
             if summary["alpha"] == "auto"
             else f"α = {summary['alpha']:g}"
         )
         + ". Output RMSE in N (isometric) or mm (concentric); σ RMSE against the true stimulation of the sidecar "
-        "(synthetic recordings only).",
+        "(synthetic recordings only)"
+        + ("; J(σ̄) is the true stimulation replayed and scored the same way" if with_truth else "")
+        + ".",
         "",
         "## Objective J and σ RMSE (Table 7.1 layout)",
         "",
-        "| recording | α | "
-        + " | ".join(f"J {m}" for m in methods)
-        + " | "
-        + " | ".join(f"σ RMSE {m}" for m in methods)
-        + " |",
-        "|---|---|" + "---|" * (2 * len(methods)),
-    ]
-    totals = dict.fromkeys(methods, 0.0)
+        "| recording | α | " + " | ".join(f"J {m}" for m in methods) + (" | J(σ̄)" if with_truth else "") + " | "
+        + " | ".join(f"σ RMSE {m}" for m in methods) + " |",
+        "|---|---|" + "---|" * (2 * len(methods) + with_truth),
+    ]  # fmt: skip
     for stem, s in recs.items():
         js = [s["methods"].get(m, {}).get("objective", {}).get("total") for m in methods]
-        for m, j in zip(methods, js):
-            totals[m] += j if j is not None else np.nan
+        truth = [(s.get("truth_objective") or {}).get("total")] if with_truth else []
         sig = [s["methods"].get(m, {}).get("sigma_rmse") for m in methods]
-        lines.append(f"| {stem} | {_fmt(s['alpha'])} | " + " | ".join(_fmt(j) for j in js) + " | "
+        lines.append(f"| {stem} | {_fmt(s['alpha'])} | " + " | ".join(_fmt(j) for j in js + truth) + " | "
                      + " | ".join(_fmt(x, ".3f") for x in sig) + " |")  # fmt: skip
     if multi:
-        lines.append("| Σ | | " + " | ".join(_fmt(totals[m]) for m in methods) + " |" + " |" * len(methods))
+        # J of forces and of lengths have different scales: one sum per mode
+        for mode in dict.fromkeys(s["mode"] for s in recs.values()):
+            group = [s for s in recs.values() if s["mode"] == mode]
+            if len(group) < 2:
+                continue
+            cols = [[s["methods"].get(m, {}).get("objective", {}).get("total") for s in group] for m in methods]
+            if with_truth:
+                cols.append([(s.get("truth_objective") or {}).get("total") for s in group])
+            sums = [None if any(v is None for v in c) else float(sum(c)) for c in cols]
+            lines.append(f"| Σ {mode} ({len(group)}) | | " + " | ".join(_fmt(v) for v in sums) + " |"
+                         + " |" * len(methods))  # fmt: skip
     lines += [
         "",
         "## Per method",
@@ -376,6 +440,8 @@ def _markdown(summary: dict, multi: bool) -> str:
             )
     lines += _quality(recs) + _features(recs)
     notes = [f"- {stem}: {w}" for stem, s in recs.items() for w in s["warnings"]]
+    notes += [f"- {stem}: α = {s['alpha']:.3g} is the end of the searched range: the discrepancy principle was not "
+              "met inside it" for stem, s in recs.items() if (s.get("alpha_choice") or {}).get("at_bound")]  # fmt: skip
     notes += [f"- {stem}, {m}: {r['message']}" for stem, s in recs.items() for m, r in s["methods"].items()
               if r["status"] not in ("converged", "completed")]  # fmt: skip
     if notes:
@@ -384,25 +450,36 @@ def _markdown(summary: dict, multi: bool) -> str:
 
 
 def _quality(recs: dict) -> list[str]:
-    """The quality bar on recordings without artefacts: OCP σ RMSE <= 0.10 and output RMSE
-    <= 1.5× the noise."""
+    """The issue's quality bar on recordings without artefacts: OCP σ RMSE <= 0.10 against the
+    truth and output RMSE <= 1.5× the noise (stated for forces; lifts are listed too)."""
     rows = []
     for stem, s in recs.items():
         art = s.get("artefacts") or {}
         clean = s.get("noise_std_true") and not any(art.get(k) for k in ("decline_per_s", "passive_offset"))
-        if not (clean and s["mode"] == "isometric" and "ocp" in s["methods"]):
+        if not (clean and "ocp" in s["methods"]):
             continue
         r = s["methods"]["ocp"]
         ok = (r["sigma_rmse"] is not None and r["sigma_rmse"] <= 0.10) and (
             r.get("output_rmse_over_noise") is not None and r["output_rmse_over_noise"] <= 1.5
         )
-        rows.append(f"| {stem} | {_fmt(r['sigma_rmse'], '.3f')} | {_fmt(r.get('output_rmse_over_noise'), '.2f')} "
-                    f"| {'pass' if ok else 'FAIL'} |")  # fmt: skip
+        why = ""
+        gain, noise = s.get("force_gain_0.8_to_1_N"), s.get("noise_std_true")
+        if not ok and gain is not None and gain < 2 * noise:
+            why = (f"lowering σ from 1 to 0.8 changes the steady force by only {gain:.3f} N here (noise {noise:g} N; "
+                   f"the force saturates from σ ≈ {s['saturation_sigma']:.2f}): σ near 1 is weakly determined and the "
+                   "regularisation biases it low")  # fmt: skip
+        inner = r.get(f"sigma_rmse_without_last_{END_WINDOW_S * 1e3:.0f}ms")
+        if not ok and not why and inner is not None and inner <= 0.10:
+            why = (f"σ in the last {END_WINDOW_S * 1e3:.0f} ms cannot act on the recorded output before the window "
+                   f"ends (the co-state vanishes at T), so the regularisation drives it down there; without them "
+                   f"σ RMSE = {inner:.3f}")  # fmt: skip
+        rows.append(f"| {stem} | {s['mode']} | {_fmt(r['sigma_rmse'], '.3f')} | {_fmt(r.get('output_rmse_over_noise'), '.2f')} "
+                    f"| {'pass' if ok else 'FAIL'} | {why} |")  # fmt: skip
     if not rows:
         return []
-    return ["", "## Quality bar (isometric recordings without artefacts, OCP)", "",
-            "σ RMSE ≤ 0.10 against the truth and force RMSE ≤ 1.5× the noise level.", "",
-            "| recording | σ RMSE | force RMSE / noise | |", "|---|---|---|---|"] + rows  # fmt: skip
+    return ["", "## Quality bar (recordings without artefacts, OCP)", "",
+            "σ RMSE ≤ 0.10 against the truth and output RMSE ≤ 1.5× the noise level.", "",
+            "| recording | mode | σ RMSE | output RMSE / noise | | why not |", "|---|---|---|---|---|---|"] + rows  # fmt: skip
 
 
 def _features(recs: dict) -> list[str]:
@@ -425,13 +502,14 @@ def _features(recs: dict) -> list[str]:
         "",
         "## What the reconstructed σ shows (thesis Ch 7.4)",
         "",
-        "Plateau: mean σ over 0.3-0.7 s. Onset/offset: first/last time σ is at half the plateau; *early* is how "
-        "much sooner than the true onset σ rises. Peak: largest σ in 0.8-1.2 s.",
+        "Windows relative to the true stimulation period [t_on, t_off], D = t_off - t_on (for the thesis' pulse on "
+        "[0.1, 1.1) s: plateau 0.3-0.7 s, late window 0.8-1.2 s). Plateau: mean σ over [t_on + 0.2 D, t_on + 0.6 D]. "
+        "Onset/offset: when σ first/last stays at half the plateau for 10 ms; *early* is how much sooner than the "
+        "true onset σ rises. Late peak: largest σ in [t_on + 0.7 D, t_off + 0.1 D].",
         "",
         "| recording | method | plateau σ | onset [s] | early [ms] | late peak | offset [s] | true offset [s] |",
         "|---|---|---|---|---|---|---|---|",
         *rows,
-        "",
         *_observations(recs),
     ]
 
@@ -442,8 +520,7 @@ def _observations(recs: dict) -> list[str]:
     lines = ["", "Observations (adjoint method):", ""]
     for stem, s in recs.items():
         tf = s.get("truth_features")
-        method = "ocp" if "ocp" in s["methods"] else next(iter(s["methods"]))
-        f = s["methods"][method].get("features")
+        f = s["methods"].get("ocp", {}).get("features")
         if not (tf and f):
             continue
         art = s.get("artefacts") or {}
@@ -467,13 +544,16 @@ def _observations(recs: dict) -> list[str]:
                            f"{s['muscle'].split('/')[-1]}")  # fmt: skip
             if art.get("decline_per_s"):
                 why.append("the fatigue-like force decline lowers the force the model must produce")
-            if (s.get("saturation_sigma") or 1.0) < 0.95:
-                why.append(f"the model's force saturates from σ ≈ {s['saturation_sigma']:.2f} at this length, so σ above "
-                           "it is not identifiable and the regularisation picks the smallest σ that fits")  # fmt: skip
+            gain = s.get("force_gain_0.8_to_1_N")
+            if gain is not None and s.get("noise_std_true") and gain < 2 * s["noise_std_true"]:
+                why.append(f"the model's force saturates from σ ≈ {s['saturation_sigma']:.2f} at this length (σ 0.8 -> 1 "
+                           f"adds only {gain:.3f} N), so σ near 1 is weakly determined and the regularisation biases "
+                           "it low")  # fmt: skip
             notes.append(f"plateau σ* = {f['plateau']:.2f} against the true {tf['plateau']:.2f}"
                          + (": " + "; ".join(why) if why else ""))  # fmt: skip
         rise = f["peak"] - f["before_peak"]
-        if rise > 0.05 and 0.9 <= f["peak_time_s"] <= 1.15:
+        d = tf["reference_offset_s"] - tf["reference_onset_s"]
+        if rise > 0.05 and f["peak_time_s"] > tf["reference_onset_s"] + 0.75 * d:
             notes.append(f"a local peak σ* = {f['peak']:.2f} at {f['peak_time_s']:.2f} s, {rise:.2f} above σ* at 0.8 s "
                          "(the thesis' peak near 1 s, Ch 7.4.1)")  # fmt: skip
         elif f["plateau"] - f["before_peak"] > 0.02:
@@ -481,10 +561,9 @@ def _observations(recs: dict) -> list[str]:
                          "local peak near 1 s: in these synthetic data the force decays after switch-off as the model's "
                          "does at the lowered σ; the thesis' peak came from real data whose decay it could not match "
                          "otherwise")  # fmt: skip
-        late = tf["offset_s"] - 1.1
-        if late > 0.003:
-            notes.append(f"the true switch-off {tf['offset_s']:.3f} s is later than the nominal 1.1 s; σ* ends at "
-                         f"{f['offset_s']:.3f} s")  # fmt: skip
+        late = f["offset_s"] - tf["offset_s"]
+        if abs(late) > 0.006:
+            notes.append(f"σ* ends {late * 1e3:+.0f} ms from the true switch-off ({tf['offset_s']:.3f} s)")
         if notes:
             lines.append(f"- **{stem}**: " + "; ".join(notes) + ".")
     return lines if len(lines) > 3 else []

@@ -33,6 +33,7 @@ from .errors import (
     MissingDependencyError,
     ReconstructionError,
     RecordingTooShortError,
+    TargetOutOfReachError,
     TargetOutOfReachWarning,
 )
 from .muscle_ocp import MuscleSystem
@@ -73,6 +74,7 @@ __all__ = [
     "InvalidRegularisationError",
     "EngineError",
     "MissingDependencyError",
+    "TargetOutOfReachError",
     "TargetOutOfReachWarning",
     "MujocoForwardModel",
     "MujocoSystem",

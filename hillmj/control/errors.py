@@ -11,6 +11,7 @@ __all__ = [
     "RecordingTooShortError",
     "InvalidRegularisationError",
     "EngineError",
+    "TargetOutOfReachError",
     "TargetOutOfReachWarning",
     "MissingDependencyError",
 ]
@@ -37,6 +38,11 @@ class EngineError(ReconstructionError):
 
 class MissingDependencyError(ImportError):
     """An optional dependency of a method is not installed; the message names the extra."""
+
+
+class TargetOutOfReachError(ReconstructionError):
+    """Almost all of the recorded output lies outside what any σ ∈ [0, 1] can produce: the
+    experiment (MTC length, mass) or the muscle does not match the recording."""
 
 
 class TargetOutOfReachWarning(UserWarning):

@@ -64,6 +64,7 @@ from ..simulate import SimulationResult
 from ..stimulation import Stimulation
 from .errors import EngineError
 from .muscle_ocp import CONCENTRIC, ISOMETRIC, MuscleSystem
+from .reconstruct import experiment_mode
 
 __all__ = ["MujocoForwardModel", "MujocoSystem", "HOLDS", "LINEARISATIONS"]
 
@@ -78,17 +79,6 @@ an isometric rig with a compliant transducer (its MTC length is not the referenc
 one) and ``rig`` otherwise."""
 
 _GRID_TOL = 1e-9
-
-
-def _mode(protocol) -> int:
-    if isinstance(protocol, Isometric):
-        return ISOMETRIC
-    if isinstance(protocol, Concentric):
-        return CONCENTRIC
-    raise EngineError(
-        f"experiment {type(protocol).__name__} has no MuJoCo reconstruction engine: expected hillmj.Isometric "
-        "(isometric rig, transducer force) or hillmj.Concentric (pulley rig, MTC length)"
-    )
 
 
 def _grid(t) -> np.ndarray:
@@ -184,7 +174,7 @@ class MujocoForwardModel:
         timestep: float | None = None,
         hold: str = "step_mean",
     ):
-        self.mode = _mode(protocol)
+        self.mode = experiment_mode(protocol)
         self.muscle = muscle
         self.protocol = protocol
         self.t = _grid(t)

@@ -34,7 +34,7 @@ def reconstruct_rl(
     protocol,
     recording: Recording,
     *,
-    alpha: float = 1e-3,
+    alpha: float = 0.1,
     policy: str | Path | None = None,
     output_scale: float | None = None,
     engine: ForwardModel | None = None,

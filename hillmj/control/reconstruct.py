@@ -34,13 +34,19 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..equilibrium import find_equilibrium
+from ..equilibrium import NoEquilibriumError, find_equilibrium
 from ..params import Muscle
 from ..protocols import Concentric, Isometric
 from ..recordings import Recording, RecordingError
 from ..simulate import SimulationResult, simulate
 from ..stimulation import Stimulation
-from .errors import InvalidRegularisationError, RecordingTooShortError, TargetOutOfReachWarning
+from .errors import (
+    InvalidRegularisationError,
+    ReconstructionError,
+    RecordingTooShortError,
+    TargetOutOfReachError,
+    TargetOutOfReachWarning,
+)
 from .muscle_ocp import CONCENTRIC, ISOMETRIC, MuscleSystem, default_output_scale
 from .ocp import OptimizerStatus, TrackingProblem, solve_tracking, trapezoid_weights
 
@@ -63,6 +69,11 @@ __all__ = [
     "discrepancy_alpha",
 ]
 
+OUT_OF_REACH_LIMIT = 0.9
+"""Share of a recording beyond the achievable band from which it is rejected rather than
+followed: a recording that far out does not come from this experiment (wrong length, mass or
+muscle)."""
+
 OUTPUT_COLUMNS = {"force_N": "F_MTC [N]", "l_mtc_m": "l_MTC [m]"}
 
 
@@ -79,12 +90,13 @@ def _experiment(protocol, t: np.ndarray, sigma: np.ndarray):
     return dataclasses.replace(protocol, stimulation=stim, t_span=(float(t[0]), float(t[-1])))
 
 
-def _mode(protocol) -> int:
+def experiment_mode(protocol) -> int:
+    """ISOMETRIC or CONCENTRIC for a reconstruction's experiment; other protocols raise."""
     if isinstance(protocol, Isometric):
         return ISOMETRIC
     if isinstance(protocol, Concentric):
         return CONCENTRIC
-    raise RecordingError(
+    raise ReconstructionError(
         f"experiment {type(protocol).__name__} is not supported: expected hillmj.Isometric (force recording) "
         "or hillmj.Concentric (MTC length recording)"
     )
@@ -111,7 +123,7 @@ class ReferenceForwardModel:
         self.protocol = protocol
         self.t = np.asarray(t, dtype=float)
         self.rtol = rtol
-        self.mode = _mode(protocol)
+        self.mode = experiment_mode(protocol)
         self.n_calls = 0
         # every method starts the experiment at rest, whatever σ(t_0) is (Algorithm 2: q(0) = q0,
         # l_CE(0) from Eq 7.3 at σ = 0); simulate() alone would start from the equilibrium at σ(t_0)
@@ -358,7 +370,7 @@ def prepare(
     """Validate a reconstruction's inputs; raise the named errors, warn if out of reach."""
     if not isinstance(recording, Recording):
         raise RecordingError(f"recording must be a hillmj.recordings.Recording, got {type(recording).__name__}")
-    mode = _mode(protocol)
+    mode = experiment_mode(protocol)
     if not (isinstance(alpha, (int, float, np.floating)) and math.isfinite(alpha) and alpha > 0):
         raise InvalidRegularisationError(
             f"alpha = {alpha!r} is invalid: expected a regularisation weight α > 0 (Eq 7.18); "
@@ -367,10 +379,14 @@ def prepare(
     output_name = "force_N" if mode == ISOMETRIC else "l_mtc_m"
     target = recording.output("isometric" if mode == ISOMETRIC else "concentric")
     t = recording.t
-    t_settle = settling_time(muscle, protocol)
+    where = recording.source or "recording"
+    try:
+        t_settle = settling_time(muscle, protocol)
+    except NoEquilibriumError as exc:
+        raise NoEquilibriumError(f"{where}: {exc}") from None
     if recording.duration < t_settle:
         raise RecordingTooShortError(
-            f"the recording lasts {recording.duration:.4g} s, shorter than the model's settling time "
+            f"{where}: the recording lasts {recording.duration:.4g} s, shorter than the model's settling time "
             f"{t_settle:.4g} s (95 % of the isometric force rise after a full stimulation step at this length)"
         )
     scale = default_output_scale(mode) if output_scale is None else float(output_scale)
@@ -378,13 +394,21 @@ def prepare(
         raise ValueError(f"output_scale = {output_scale!r} is invalid: expected a positive scale")
     noise = estimate_noise_std(target)
     reach = achievable_range(muscle, protocol, t, target, noise)
+    unit = "N" if mode == ISOMETRIC else "m"
+    band = (
+        f"achievable band {float(np.min(reach.lower)):.4g}..{float(np.max(reach.upper)):.4g} {unit}, "
+        f"recorded {float(np.min(target)):.4g}..{float(np.max(target)):.4g} {unit}"
+    )
+    if reach.fraction_outside >= OUT_OF_REACH_LIMIT:
+        raise TargetOutOfReachError(
+            f"{where}: {100 * reach.fraction_outside:.0f} % of the recorded {OUTPUT_COLUMNS[output_name]} lies "
+            f"outside what any σ in [0, 1] can produce ({band}): check the MTC length, mass and muscle preset"
+        )
     if check_reach and reach.fraction_outside > 0.0:
-        unit = "N" if mode == ISOMETRIC else "m"
         warnings.warn(
             f"{100 * reach.fraction_outside:.1f} % of the recorded {OUTPUT_COLUMNS[output_name]} lies outside what "
-            f"any σ in [0, 1] can produce (by up to {reach.max_excess:.4g} {unit}; achievable band "
-            f"{float(np.min(reach.lower)):.4g}..{float(np.max(reach.upper)):.4g} {unit}); the reconstruction follows "
-            "the achievable bound there",
+            f"any σ in [0, 1] can produce (by up to {reach.max_excess:.4g} {unit}; {band}); the reconstruction "
+            "follows the achievable bound there",
             TargetOutOfReachWarning,
             stacklevel=3,
         )
@@ -561,6 +585,9 @@ class AlphaChoice:
         trials: (α, output RMSE) of every reconstruction tried, in order.
         result: the reconstruction at ``alpha``.
         wall_time_s: time of the whole search.
+        at_bound: ``alpha`` is an end of the searched range, so the principle was not met
+            inside it (the upper end: even the strongest smoothing fits; the lower end: the
+            model cannot fit the recording to its noise level).
     """
 
     alpha: float
@@ -569,6 +596,7 @@ class AlphaChoice:
     trials: tuple[tuple[float, float], ...]
     result: ReconstructionResult
     wall_time_s: float
+    at_bound: bool = False
 
 
 def discrepancy_alpha(
@@ -632,7 +660,8 @@ def discrepancy_alpha(
                 best, best_a, a = r, mid, math.log(mid)
             else:
                 b = math.log(mid)
-    return AlphaChoice(best_a, target, low.noise_std, tuple(trials), best, time.perf_counter() - wall0)
+    at_bound = best_a in (lo_a, hi_a)
+    return AlphaChoice(best_a, target, low.noise_std, tuple(trials), best, time.perf_counter() - wall0, at_bound)
 
 
 def _reconstructors() -> dict[str, Callable[..., ReconstructionResult]]:

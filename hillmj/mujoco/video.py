@@ -97,8 +97,9 @@ class Overlay:
 
     Attributes:
         label: legend entry.
-        t: times [s]; y: values (N on the ``"force"`` axis, σ on the ``"sigma"`` axis).
-        axis: ``"force"`` or ``"sigma"``.
+        t: times [s]; y: values (N on the ``"force"`` axis, σ on the ``"sigma"`` axis, mm on
+            the ``"length"`` axis, which adds a panel with the rig's l_MTC).
+        axis: ``"force"``, ``"sigma"`` or ``"length"``.
     """
 
     label: str
@@ -107,8 +108,8 @@ class Overlay:
     axis: str = "force"
 
     def __post_init__(self) -> None:
-        if self.axis not in ("force", "sigma"):
-            raise ValueError(f"Overlay.axis = {self.axis!r} is invalid: expected 'force' or 'sigma'")
+        if self.axis not in ("force", "sigma", "length"):
+            raise ValueError(f"Overlay.axis = {self.axis!r} is invalid: expected 'force', 'sigma' or 'length'")
 
 
 class _Panel:
@@ -125,7 +126,9 @@ class _Panel:
         dpi = 100
         self.fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
         self.canvas = FigureCanvasAgg(self.fig)
-        ax_s, ax_f = self.fig.subplots(2, 1, sharex=True)
+        with_length = any(ov.axis == "length" for ov in overlays)
+        axes = self.fig.subplots(3 if with_length else 2, 1, sharex=True)
+        ax_s, ax_f = axes[0], axes[1]
         # margins in pixels, so that labels fit at any panel size
         self.fig.subplots_adjust(
             left=58 / width, right=1 - 12 / width, top=1 - 30 / height, bottom=40 / height, hspace=0.12
@@ -139,17 +142,24 @@ class _Panel:
             ax_f.plot(r.t, r.F_MTC, color=c, lw=1.4, label=(f"F_MTC {name}" if lab else "F_MTC"))
         if "transducer_force_N" in first.extra:
             ax_f.plot(first.t, first.extra["transducer_force_N"], color="0.35", lw=0.9, ls="--", label="transducer")
+        if with_length:
+            ax_l = axes[2]
+            for r, c in zip(results.values(), colors):
+                ax_l.plot(r.t, r.l_MTC * 1e3, color=c, lw=1.4, label="l_MTC")
+            ax_l.set_ylabel("l_MTC [mm]", fontsize=8)
         for ov in overlays:
-            ax = ax_f if ov.axis == "force" else ax_s
+            ax = {"force": ax_f, "sigma": ax_s, "length": axes[-1]}[ov.axis]
             ax.plot(ov.t, ov.y, color="0.55", lw=2.2, alpha=0.7, zorder=0, label=ov.label)
         ax_s.set_ylabel("σ (dotted), q", fontsize=8)
         ax_s.set_ylim(-0.05, 1.05)
         ax_f.set_ylabel("force [N]", fontsize=8)
-        ax_f.set_xlabel("t [s]", fontsize=8)
+        axes[-1].set_xlabel("t [s]", fontsize=8)
         ax_f.legend(fontsize=7, loc="upper right")
+        if with_length:
+            axes[2].legend(fontsize=7, loc="upper right")
         if len(results) > 1 or any(ov.axis == "sigma" for ov in overlays):
             ax_s.legend(fontsize=7, loc="upper right")
-        for ax in (ax_s, ax_f):
+        for ax in axes:
             ax.grid(alpha=0.3)
             ax.tick_params(labelsize=7)
         ax_f.set_xlim(first.t[0], first.t[-1])
@@ -161,9 +171,9 @@ class _Panel:
         self.title = self.fig.suptitle(title, fontsize=9)
         self.canvas.draw()
         self.background = self.canvas.copy_from_bbox(self.fig.bbox)
-        self.cursors = [ax.axvline(first.t[0], color="k", lw=1.0, animated=True) for ax in (ax_s, ax_f)]
+        self.cursors = [ax.axvline(first.t[0], color="k", lw=1.0, animated=True) for ax in axes]
         self.clock = ax_s.text(0.02, 0.9, "", transform=ax_s.transAxes, fontsize=8, animated=True)
-        self.axes = (ax_s, ax_f)
+        self.axes = tuple(axes)
 
     def image(self, t: float) -> np.ndarray:
         self.canvas.restore_region(self.background)
