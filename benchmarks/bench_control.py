@@ -13,9 +13,9 @@ Usage: ``python benchmarks/run.py bench_control`` (or ``python benchmarks/bench_
 from __future__ import annotations
 
 import statistics
-import time
 
 import numpy as np
+from timing import median_wall
 
 import hillmj
 from hillmj.control import (
@@ -29,15 +29,6 @@ from hillmj.protocols import ISOMETRIC_LENGTHS
 from hillmj.targets import synthesize
 
 ALPHA = 0.1
-
-
-def _median_wall(fn, repeats: int):
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def _ice(variant: str, rel: float = 1.0, seed: int = 1):
@@ -57,9 +48,9 @@ def _headline(rows: list[str]) -> None:
     for variant in ("start", "ch7_zajac"):
         m, proto, rec = _ice(variant)
         reconstruct_ocp(m, proto, rec)  # compile / warm caches
-        t_adj, adj = _median_wall(lambda m=m, proto=proto, rec=rec: reconstruct_ocp(m, proto, rec), 5)
-        t_dir, dr = _median_wall(lambda m=m, proto=proto, rec=rec: reconstruct_direct(m, proto, rec), 2)
-        t_asm, asm = _median_wall(lambda m=m, proto=proto, rec=rec: reconstruct_asm(m, proto, rec), 3)
+        t_adj, adj = median_wall(lambda m=m, proto=proto, rec=rec: reconstruct_ocp(m, proto, rec), 5)
+        t_dir, dr = median_wall(lambda m=m, proto=proto, rec=rec: reconstruct_direct(m, proto, rec), 2)
+        t_asm, asm = median_wall(lambda m=m, proto=proto, rec=rec: reconstruct_asm(m, proto, rec), 3)
         for name, t, r in (("adjoint (Gauss-Newton)", t_adj, adj), ("direct (CasADi/IPOPT)", t_dir, dr),
                            ("ASM (linear coarse model)", t_asm, asm)):  # fmt: skip
             rel = r.objective.total / adj.objective.total - 1.0
@@ -130,7 +121,7 @@ def _asm_cases(rows: list[str]) -> None:
         cases.append((f"concentric 100 g, {variant}, thesis coarse model (δ = 0)", mm, conc, rec,
                       {"concentric_delay": 0.0}))  # fmt: skip
     for name, mm, pr, rec, kw in cases:
-        t, r = _median_wall(lambda mm=mm, pr=pr, rec=rec, kw=kw: reconstruct_asm(mm, pr, rec, **kw), 3)
+        t, r = median_wall(lambda mm=mm, pr=pr, rec=rec, kw=kw: reconstruct_asm(mm, pr, rec, **kw), 3)
         unit, sc = ("N", 1.0) if r.output_name == "force_N" else ("mm", 1e3)
         rows.append(f"| {name} | {r.details['coarse_model']} | {r.iterations} | {r.n_model_evaluations} "
                     f"| {t * 1e3:.0f} ms | {r.output_rmse * sc:.3g} {unit} | {r.details['fine_l2_misfit']:.3g} "

@@ -12,10 +12,8 @@ Usage: ``python benchmarks/run.py bench_control_mujoco`` (or run this file).
 
 from __future__ import annotations
 
-import statistics
-import time
-
 import numpy as np
+from timing import median_wall
 
 import hillmj
 from hillmj.control import ReferenceForwardModel, reconstruct_asm, reconstruct_ocp
@@ -28,15 +26,6 @@ ALPHA = 0.1
 ISO = hillmj.Isometric(l_mtc_rel=1.0)
 CONC = hillmj.Concentric(mass=0.1, l_mtc_rel=0.97, t_stim=0.034, t_span=(0.0, 0.5))
 TIMESTEPS = (None, 5e-4)
-
-
-def _median_wall(fn, repeats: int):
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def _cases():
@@ -68,19 +57,19 @@ def _replay(rows: list[str], cases) -> None:
     for name, m, proto, rec in cases:
         ref = ReferenceForwardModel(m, proto, rec.t)
         ref(rec.sigma)  # warm caches
-        t_ref, y_ref = _median_wall(lambda ref=ref, rec=rec: ref(rec.sigma), 5)
+        t_ref, y_ref = median_wall(lambda ref=ref, rec=rec: ref(rec.sigma), 5)
         rows.append(f"| {name} | reference (DOPRI5, rtol 1e-8) | {t_ref * 1e3:.1f} ms | – |")
         for h in TIMESTEPS:
             for hold in ("step_mean", "step_start"):
                 fwd = MujocoForwardModel(m, proto, rec.t, timestep=h, hold=hold)
                 fwd(rec.sigma)
-                t_mj, y = _median_wall(lambda fwd=fwd, rec=rec: fwd(rec.sigma), 5)
+                t_mj, y = median_wall(lambda fwd=fwd, rec=rec: fwd(rec.sigma), 5)
                 rows.append(
                     f"| {name} | MuJoCo, ideal rig, RK4 {_h(h)}, {hold} | {t_mj * 1e3:.1f} ms ({t_mj / t_ref:.0f}×) "
                     f"| {_error(fwd, y, y_ref)} |"
                 )
         real = MujocoForwardModel(m, proto, rec.t, apparatus="realistic")
-        t_mj, y = _median_wall(lambda real=real, rec=rec: real(rec.sigma), 3)
+        t_mj, y = median_wall(lambda real=real, rec=rec: real(rec.sigma), 3)
         rows.append(
             f"| {name} | MuJoCo, realistic apparatus, RK4 0.1 ms | {t_mj * 1e3:.1f} ms | {_error(real, y, y_ref)} |"
         )

@@ -9,9 +9,7 @@ from MODEL.md) integrated by scipy's solve_ivp (RK45), piece by piece between th
 
 from __future__ import annotations
 
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -19,18 +17,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import independent_model as IM  # noqa: E402
+from timing import median_wall  # noqa: E402
 
 import hillmj  # noqa: E402
 from hillmj.protocols import ISOMETRIC_LENGTHS  # noqa: E402
-
-
-def _median_time(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def run() -> list[str]:
@@ -47,17 +37,17 @@ def run() -> list[str]:
     res = {}
     for rtol in (1e-8,):
         r = hillmj.simulate(m, "isometric", rtol=rtol, dt=dt)
-        t = _median_time(lambda rtol=rtol: hillmj.simulate(m, "isometric", rtol=rtol, dt=dt), 200)
+        t = median_wall(lambda rtol=rtol: hillmj.simulate(m, "isometric", rtol=rtol, dt=dt), 200)[0]
         res[("hillmj", rtol)] = (t, err(r.F_MTC))
     P = IM.params_of(m)
     for rtol in (1e-6, 1e-9):
         _, F = IM.isometric(P, m.l_mtc_ref, ref.t, rtol=rtol, atol=rtol * 1e-3, q_start=m.activation.q0 + 1e-12)
-        t = _median_time(
+        t = median_wall(
             lambda rtol=rtol: IM.isometric(
                 P, m.l_mtc_ref, ref.t, rtol=rtol, atol=rtol * 1e-3, q_start=m.activation.q0 + 1e-12
             ),
             7,
-        )
+        )[0]
         res[("solve_ivp", rtol)] = (t, err(F))
     ours_t, ours_e = res[("hillmj", 1e-8)]
     rows.append("### Core: one isometric cycle (t ∈ [0, 1.6] s, σ = 1 on [0.1, 1.1) s, 500 Hz output)")
@@ -69,7 +59,7 @@ def run() -> list[str]:
         rows.append(f"| {label} | {rtol:g} | {t * 1e3:.3f} ms | {e:.2e} | {t / ours_t:.0f}× |")
     # batch of the ten thesis lengths
     protos = [hillmj.Isometric(l_mtc_rel=r) for r in ISOMETRIC_LENGTHS]
-    tb = _median_time(lambda: [hillmj.simulate(m, p, dt=dt) for p in protos], 20)
+    tb = median_wall(lambda: [hillmj.simulate(m, p, dt=dt) for p in protos], 20)[0]
     rows.append("")
     rows.append(
         f"Batch of the ten thesis lengths (0.85-1.10 l_ref), sequential: {tb * 1e3:.2f} ms ({tb / 10 * 1e3:.3f} ms per cycle)."
