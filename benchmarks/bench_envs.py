@@ -44,10 +44,9 @@ def _single(env_id: str, backend: str, n: int = 20_000) -> float:
 
 
 def _vectorised(env_id: str, backend: str, n_envs: int = 2, n: int = 20_000) -> float:
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import SubprocVecEnv
+    from hillmj.rl import make_vec_env
 
-    venv = make_vec_env(env_id, n_envs=n_envs, seed=0, env_kwargs={"backend": backend}, vec_env_cls=SubprocVecEnv)
+    venv = make_vec_env(env_id, n_envs=n_envs, seed=0, env_kwargs={"backend": backend})
     venv.reset()
     rng = np.random.default_rng(0)
     steps = n // n_envs

@@ -14,6 +14,7 @@ Requires the ``rl`` extra (``pip install torch==2.13.0`` first, then ``hillmj[rl
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +31,7 @@ __all__ = [
     "TrainResult",
     "EpisodeScore",
     "Evaluation",
+    "make_vec_env",
     "train",
     "evaluate",
     "load_policy",
@@ -108,16 +110,31 @@ class TrainResult:
     checkpoints: tuple[Path, ...]
 
 
-def _make_vec_env(config: TrainConfig):
-    from stable_baselines3.common.env_util import make_vec_env
+def _make_env(env_id: str, **kwargs):
+    import gymnasium as gym
+
+    # SubprocVecEnv starts its workers by forkserver, which re-imports only __main__: without
+    # this import a worker spawned from a notebook or `python -c` has no hillmj ids registered.
+    import hillmj  # noqa: F401
+
+    return gym.make(env_id, **kwargs)
+
+
+def make_vec_env(env_id: str, n_envs: int = 2, seed: int = 0, env_kwargs: dict[str, Any] | None = None):
+    """A stable-baselines3 vectorised ``env_id``: SubprocVecEnv (one process per core) when
+    ``n_envs > 1``, else DummyVecEnv; each environment wrapped in a Monitor and seeded
+    ``seed + rank``. Unlike SB3's ``make_vec_env`` with an id string it does not force
+    ``render_mode="rgb_array"`` (which the reference backend cannot render), and its workers
+    find hillmj's ids however the parent process was started."""
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    import hillmj  # noqa: F401  (registers the environments in worker processes too)
-
-    cls = SubprocVecEnv if config.n_envs > 1 else DummyVecEnv
-    kwargs = {}
-    return make_vec_env(config.env_id, n_envs=config.n_envs, seed=config.seed, env_kwargs=config.env_kwargs,
-                        vec_env_cls=cls, vec_env_kwargs=kwargs)  # fmt: skip
+    if n_envs < 1:
+        raise ValueError(f"n_envs = {n_envs!r} is invalid: expected at least one environment")
+    cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
+    # a module-level factory pickles by reference, so the worker imports hillmj.rl (and hillmj)
+    factory = functools.partial(_make_env, env_id)
+    return sb3_make_vec_env(factory, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=cls)
 
 
 def train(
@@ -171,7 +188,7 @@ def train(
             if self.bar is not None:
                 self.bar.close()
 
-    venv = _make_vec_env(config)
+    venv = make_vec_env(config.env_id, config.n_envs, config.seed, config.env_kwargs)
     try:
         model = PPO("MlpPolicy", venv, seed=config.seed, verbose=0, device="cpu", **config.hyperparameters)
         t0 = time.perf_counter()

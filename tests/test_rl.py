@@ -61,3 +61,22 @@ def test_config_validation():
         TrainConfig(total_timesteps=0)
     with pytest.raises(ValueError, match="n_envs = 0 is invalid"):
         TrainConfig(n_envs=0)
+
+
+def test_vectorised_envs_start_in_worker_processes():
+    """SubprocVecEnv's forkserver workers re-import only __main__; the factory must still find
+    hillmj's ids (this failed from `python -c` and notebooks) and not force rgb_array rendering
+    on the reference backend."""
+    from hillmj.rl import make_vec_env
+
+    venv = make_vec_env("HillIsometric-v0", n_envs=2, seed=5, env_kwargs={"backend": "reference"})
+    try:
+        obs = venv.reset()
+        assert obs.shape == (2, venv.observation_space.shape[0])
+        assert type(venv).__name__ == "SubprocVecEnv"
+        obs, reward, done, _ = venv.step(np.full((2, 1), 0.5, dtype=np.float32))
+        assert np.all(np.isfinite(reward))
+    finally:
+        venv.close()
+    with pytest.raises(ValueError, match="n_envs = 0 is invalid"):
+        make_vec_env("HillIsometric-v0", n_envs=0)
