@@ -20,7 +20,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_core import _median_time  # noqa: E402  (benchmarks/ is on the path, as run.py sets it)
+from timing import median_wall  # noqa: E402  (benchmarks/ is on the path, as run.py sets it)
 
 import hillmj  # noqa: E402
 from hillmj.sensitivity import global_sa as G  # noqa: E402
@@ -47,21 +47,21 @@ def run() -> list[str]:
     ]
     for rtol in (1e-6, 1e-8, 1e-10):
         r = forward_sensitivities(m, protocol, rtol=rtol)
-        t = _median_time(lambda rtol=rtol: forward_sensitivities(m, protocol, rtol=rtol), 20)
+        t = median_wall(lambda rtol=rtol: forward_sensitivities(m, protocol, rtol=rtol), 20)[0]
         rows.append(
             f"| forward sensitivity equations (compiled DOPRI5) | rtol {rtol:g} | {t * 1e3:.1f} ms | {_error(r, ref):.1e} |"
         )
     r = forward_sensitivities(m, protocol, sensitivity_error_control=False)
-    t = _median_time(lambda: forward_sensitivities(m, protocol, sensitivity_error_control=False), 20)
+    t = median_wall(lambda: forward_sensitivities(m, protocol, sensitivity_error_control=False), 20)[0]
     rows.append(f"| forward, step control on the states only | rtol 1e-08 | {t * 1e3:.1f} ms | {_error(r, ref):.1e} |")
     for step, rtol in ((1e-5, 1e-10), (1e-5, 1e-12)):
         sim = __import__("hillmj.sensitivity.local", fromlist=["reference_simulator"]).reference_simulator(rtol)
         r = finite_difference_sensitivities(m, protocol, rel_step=step, simulator=sim)
-        t = _median_time(lambda sim=sim, step=step: finite_difference_sensitivities(m, protocol, rel_step=step,
-                                                                                    simulator=sim), 5)  # fmt: skip
+        t = median_wall(lambda sim=sim, step=step: finite_difference_sensitivities(m, protocol, rel_step=step,
+                                                                                    simulator=sim), 5)[0]  # fmt: skip
         rows.append(f"| central differences of hillmj.simulate (49 runs) | h {step:g}, rtol {rtol:g} | {t * 1e3:.1f} ms | "
                     f"{_error(r, ref):.1e} |")  # fmt: skip
-    t = _median_time(lambda: sensitivity_table(m, "isometric"), 3)
+    t = median_wall(lambda: sensitivity_table(m, "isometric"), 3)[0]
     rows += ["", f"Table 5.2 (10 lengths × 24 parameters, forward, rtol 1e-9): {t:.2f} s.", ""]
 
     workers = default_workers()
