@@ -93,3 +93,32 @@ def test_simulate_with_the_mujoco_engine_writes_the_same_outputs(tmp_path, mode,
     assert (tmp_path / "mj.png").stat().st_size > 10_000
     assert main(common + ["--name", "x", "--rig", "lever"]) == 2  # needs --engine mujoco
     assert main(common + ["--name", "y", "--engine", "mujoco", "--rig", "lever"]) == 2  # wrong rig
+
+
+@pytest.mark.parametrize("rig_type", ["IsometricRig", "LeverRig", "PulleyRig"])
+@pytest.mark.parametrize("size", [(320, 240), (480, 160)])
+def test_default_camera_frames_the_whole_apparatus_legibly(rig_type, size):
+    """The apparatus fills most of the frame along its long side and touches no edge (the
+    bounding-sphere framing left the isometric rig at half the width of the scene)."""
+    import mujoco
+
+    import hillmj.mujoco as hm
+    from hillmj.mujoco.video import default_camera
+
+    width, height = size
+    rig = getattr(hm, rig_type)(hillmj.load_muscle("piglet_soleus"))
+    m, d = rig.model, rig.data
+    mujoco.mj_forward(m, d)
+    cam = default_camera(rig, width / height)
+    with mujoco.Renderer(m, height=height, width=width) as renderer:
+        renderer.update_scene(d, camera=cam)
+        scene = renderer.render().astype(int)
+        m.geom_rgba[:, 3] = 0.0
+        m.tendon_rgba[:, 3] = 0.0
+        renderer.update_scene(d, camera=cam)
+        empty = renderer.render().astype(int)
+    rows, cols = np.nonzero(np.abs(scene - empty).sum(axis=2) > 30)
+    assert rows.size, "nothing of the rig is visible"
+    assert rows.min() > 0 and cols.min() > 0 and rows.max() < height - 1 and cols.max() < width - 1
+    fill = max((cols.max() - cols.min()) / width, (rows.max() - rows.min()) / height)
+    assert fill > 0.6

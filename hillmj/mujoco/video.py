@@ -28,7 +28,7 @@ from ..simulate import SimulationResult
 from .experiments import run
 from .rigs import Rig
 
-__all__ = ["VideoSettings", "Overlay", "render_frames", "render_video", "activation_rgba"]
+__all__ = ["VideoSettings", "Overlay", "render_frames", "render_video", "activation_rgba", "default_camera"]
 
 _REST = np.array([0.55, 0.62, 0.75, 1.0])
 _ACTIVE = np.array([0.85, 0.08, 0.08, 1.0])
@@ -186,8 +186,12 @@ class _Panel:
         return np.asarray(self.canvas.buffer_rgba())[:, :, :3].copy()
 
 
-def _camera(rig: Rig) -> mujoco.MjvCamera:
-    """The MJCF camera "view" if the rig has one, else a side view framing the apparatus."""
+def default_camera(rig: Rig, aspect: float) -> mujoco.MjvCamera:
+    """The MJCF camera "view" if the rig has one, else a side view framing the apparatus.
+
+    The framing uses the geoms' oriented bounding boxes, not their bounding spheres: a long
+    thin base plate has a sphere as tall as it is long, which left the rig a sliver in the
+    middle of the frame. ``aspect`` is the scene's width / height."""
     cam = mujoco.MjvCamera()
     m, d = rig.model, rig.data
     view = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, "view")
@@ -196,16 +200,29 @@ def _camera(rig: Rig) -> mujoco.MjvCamera:
         cam.fixedcamid = view
         return cam
     keep = [g for g in range(m.ngeom) if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE]
-    centers = d.geom_xpos[keep]
-    radii = m.geom_rbound[keep][:, None]
-    lo, hi = (centers - radii).min(axis=0), (centers + radii).max(axis=0)
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    corners = []
+    for g in keep:
+        centre, half = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
+        local = centre + signs * half
+        corners.append(d.geom_xpos[g] + local @ d.geom_xmat[g].reshape(3, 3).T)
+    pts = np.concatenate(corners)
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = 0.5 * (lo + hi)
-    extent = float(max(hi[0] - lo[0], (hi[2] - lo[2]) * 4.0 / 3.0))
-    fovy = float(m.vis.global_.fovy)
-    cam.distance = 0.55 * extent / np.tan(np.radians(fovy) / 2.0)
-    cam.azimuth = 90.0
-    cam.elevation = -12.0
+    cam.azimuth, cam.elevation = 90.0, -15.0  # a side view: x across, z up, slightly from above
+    cam.lookat[:] = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    az, el = np.radians(cam.azimuth), np.radians(cam.elevation)
+    forward = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    tan_v = np.tan(np.radians(float(m.vis.global_.fovy)) / 2.0)
+    tan_h = tan_v * aspect
+    # the nearest distance at which every corner projects inside the frame with a 10 % margin,
+    # exact under perspective (parts nearer the camera than the look-at point appear larger)
+    rel = pts - cam.lookat
+    depth_offset = rel @ forward
+    need = np.maximum(np.abs(rel @ right) / tan_h, np.abs(rel @ up) / tan_v) * 1.1 - depth_offset
+    cam.distance = float(need.max())
     return cam
 
 
@@ -249,7 +266,7 @@ def render_frames(
 
     def frame(rig_: Rig, t: float) -> None:
         if "camera" not in state:
-            state["camera"] = _camera(rig_)
+            state["camera"] = default_camera(rig_, width / height)
         for name, tid in zip(rig_.muscle_names, tendons):
             m.tendon_rgba[tid] = activation_rgba(rig_.activation(name))
         renderer.update_scene(rig_.data, camera=state["camera"])
