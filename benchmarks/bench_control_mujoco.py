@@ -122,7 +122,7 @@ def _asm(rows: list[str], cases) -> None:
     ]
     for name, m, proto, rec in cases:
         if name == "isometric, start":
-            continue  # the linear coarse model fails with Hatze on either fine model (docs/bench/control.md)
+            continue  # the linear coarse model fails with Hatze on either fine model (docs/control.md)
         unit, sc = ("N", 1.0) if proto is ISO else ("µm", 1e6)
         for label, h in (("reference", "ref"), *((f"MuJoCo ideal, {_h(h)}", h) for h in TIMESTEPS)):
             engine = None if h == "ref" else MujocoForwardModel(m, proto, rec.t, timestep=h)
