@@ -172,7 +172,9 @@ class _Panel:
         self.canvas.draw()
         self.background = self.canvas.copy_from_bbox(self.fig.bbox)
         self.cursors = [ax.axvline(first.t[0], color="k", lw=1.0, animated=True) for ax in axes]
-        self.clock = ax_s.text(0.02, 0.9, "", transform=ax_s.transAxes, fontsize=8, animated=True)
+        # mid-height, boxed: σ and q sit near 0 or 1 most of the time, so the clock stays legible
+        self.clock = ax_s.text(0.02, 0.5, "", transform=ax_s.transAxes, fontsize=8, va="center", animated=True,
+                               bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "none", "pad": 1.5})  # fmt: skip
         self.axes = tuple(axes)
 
     def image(self, t: float) -> np.ndarray:
