@@ -233,6 +233,10 @@ def test_cli_directory_mode_makes_one_table_with_a_sum_per_mode(tmp_path, cli):
     assert (out / "conc_100g" / "ocp.csv").is_file() and (out / "iso_clean_0.94" / "reconstruction.png").is_file()
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["recordings"]) == {"iso_clean_0.94", "iso_clean_1.00", "conc_100g"} and summary["alpha"] == 0.01
+    # the experiment as run: the sidecar's 0.94 l_ref, not the protocol's unused l_mtc_rel default
+    entry = summary["recordings"]["iso_clean_0.94"]
+    assert entry["l_mtc_rel"] == pytest.approx(0.94) and "l_mtc_rel" not in entry["experiment"]
+    assert entry["experiment"]["l_mtc"] == pytest.approx(0.94 * 0.0615)
     iso = [
         summary["recordings"][k]["methods"]["ocp"]["objective"]["total"] for k in ("iso_clean_0.94", "iso_clean_1.00")
     ]

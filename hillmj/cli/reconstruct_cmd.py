@@ -303,6 +303,15 @@ def _render(out: OutputDir, job: _Job, best, args) -> Path:
 # summary and report
 
 
+def _experiment_fields(protocol) -> dict:
+    """The protocol's fields for summary.json, without the ones it ignores: an explicit
+    ``l_mtc`` overrides ``l_mtc_rel``, whose default would otherwise be reported as if used."""
+    fields = {k: v for k, v in dataclasses.asdict(protocol).items() if k != "stimulation"}
+    if fields.get("l_mtc") is not None:
+        fields.pop("l_mtc_rel", None)
+    return fields
+
+
 def _summary(args, jobs: list[_Job]) -> dict:
     from ..reconstruct import saturation_sigma, stimulation_features, stimulation_gain
 
@@ -316,7 +325,7 @@ def _summary(args, jobs: list[_Job]) -> dict:
             "mode": setup.mode,
             "family": rec.meta.get("family"),
             "muscle": f"{setup.muscle.name}/{setup.muscle.variant}",
-            "experiment": {k: v for k, v in dataclasses.asdict(setup.protocol).items() if k != "stimulation"},
+            "experiment": _experiment_fields(setup.protocol),
             "l_mtc_m": setup.protocol.initial_length(setup.muscle),
             "l_mtc_rel": setup.protocol.initial_length(setup.muscle) / setup.muscle.l_mtc_ref,
             "noise_std_true": noise,
