@@ -1,8 +1,9 @@
 """Environment throughput: steps per second of the tracking environments.
 
 Single process: ``env.step`` with random actions through ``gymnasium.make`` (with its
-default wrappers), episodes reset as they end. Vectorised: stable-baselines3's
-SubprocVecEnv with two workers (one per core), steps counted over both.
+default wrappers), episodes reset as they end. Vectorised: ``hillmj.rl.make_vec_env`` with two
+environments, in-process (DummyVecEnv, Monitor-wrapped) or one worker process each
+(SubprocVecEnv), steps counted over both.
 """
 
 from __future__ import annotations
@@ -43,10 +44,10 @@ def _single(env_id: str, backend: str, n: int = 20_000) -> float:
     return n / dt
 
 
-def _vectorised(env_id: str, backend: str, n_envs: int = 2, n: int = 20_000) -> float:
+def _vectorised(env_id: str, backend: str, vec_env: str, n_envs: int = 2, n: int = 20_000) -> float:
     from hillmj.rl import make_vec_env
 
-    venv = make_vec_env(env_id, n_envs=n_envs, seed=0, env_kwargs={"backend": backend})
+    venv = make_vec_env(env_id, n_envs=n_envs, seed=0, env_kwargs={"backend": backend}, vec_env=vec_env)
     venv.reset()
     rng = np.random.default_rng(0)
     steps = n // n_envs
@@ -60,12 +61,16 @@ def _vectorised(env_id: str, backend: str, n_envs: int = 2, n: int = 20_000) -> 
 
 def run() -> list[str]:
     rows = ["### Environments: steps per second (control interval 10 ms)", "",
-            "| environment | backend | single process | SubprocVecEnv × 2 |", "|---|---|---|---|"]  # fmt: skip
+            "| environment | backend | single process | DummyVecEnv × 2 | SubprocVecEnv × 2 |",
+            "|---|---|---|---|---|"]  # fmt: skip
     for env_id in ENVS:
         for backend in _backends():
-            rows.append(
-                f"| {env_id} | {backend} | {_single(env_id, backend):,.0f} | {_vectorised(env_id, backend):,.0f} |"
+            single, dummy, subproc = (
+                _single(env_id, backend),
+                _vectorised(env_id, backend, "dummy"),
+                _vectorised(env_id, backend, "subproc"),
             )
+            rows.append(f"| {env_id} | {backend} | {single:,.0f} | {dummy:,.0f} | {subproc:,.0f} |")
     return rows
 
 

@@ -32,6 +32,7 @@ __all__ = [
     "EpisodeScore",
     "Evaluation",
     "make_vec_env",
+    "VEC_ENVS",
     "train",
     "evaluate",
     "load_policy",
@@ -66,6 +67,10 @@ def _require_sb3():
         ) from None
 
 
+VEC_ENVS = ("subproc", "dummy")
+"""Ways to run parallel environments: one worker process each, or in turn in the trainer's process."""
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """What to train.
@@ -74,7 +79,14 @@ class TrainConfig:
         env_id: a hillmj environment id.
         env_kwargs: keyword arguments of the environment.
         total_timesteps: environment steps over all parallel environments.
-        n_envs: parallel environments (subprocesses when > 1, one per core).
+        n_envs: parallel environments.
+        vec_env: how they run: ``"dummy"`` (in turn in this process, SB3's DummyVecEnv; the
+            default) or ``"subproc"`` (a worker process each, SubprocVecEnv). For these
+            environments (30-80 µs a step) the inter-process round trip costs more than the
+            step: 40 960 PPO steps with two environments took 11.6 s (reference backend) and
+            16.7 s (MuJoCo) in-process against 37.0 s and 36.1 s in worker processes on 2
+            cores. Worker processes pay off for environments slower than about a millisecond
+            per step.
         seed: seed of the environments and the agent.
         checkpoint_every: save a checkpoint every this many steps (0: only the final model).
         hyperparameters: PPO settings (default :data:`PPO_HYPERPARAMETERS`).
@@ -84,6 +96,7 @@ class TrainConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     total_timesteps: int = 300_000
     n_envs: int = 2
+    vec_env: str = "dummy"
     seed: int = 0
     checkpoint_every: int = 0
     hyperparameters: dict[str, Any] = field(default_factory=lambda: dict(PPO_HYPERPARAMETERS))
@@ -95,6 +108,8 @@ class TrainConfig:
             )
         if self.n_envs < 1:
             raise ValueError(f"n_envs = {self.n_envs!r} is invalid: expected at least one environment")
+        if self.vec_env not in VEC_ENVS:
+            raise ValueError(f"vec_env = {self.vec_env!r} is invalid: expected one of {', '.join(VEC_ENVS)}")
         if self.checkpoint_every < 0:
             raise ValueError(f"checkpoint_every = {self.checkpoint_every!r} is invalid: expected >= 0")
 
@@ -120,9 +135,11 @@ def _make_env(env_id: str, **kwargs):
     return gym.make(env_id, **kwargs)
 
 
-def make_vec_env(env_id: str, n_envs: int = 2, seed: int = 0, env_kwargs: dict[str, Any] | None = None):
-    """A stable-baselines3 vectorised ``env_id``: SubprocVecEnv (one process per core) when
-    ``n_envs > 1``, else DummyVecEnv; each environment wrapped in a Monitor and seeded
+def make_vec_env(
+    env_id: str, n_envs: int = 2, seed: int = 0, env_kwargs: dict[str, Any] | None = None, vec_env: str = "dummy"
+):
+    """A stable-baselines3 vectorised ``env_id``: DummyVecEnv, or SubprocVecEnv (one process per
+    environment) when ``n_envs > 1`` and ``vec_env="subproc"`` (see :class:`TrainConfig`); each environment wrapped in a Monitor and seeded
     ``seed + rank``. Unlike SB3's ``make_vec_env`` with an id string it does not force
     ``render_mode="rgb_array"`` (which the reference backend cannot render), and its workers
     find hillmj's ids however the parent process was started."""
@@ -131,7 +148,9 @@ def make_vec_env(env_id: str, n_envs: int = 2, seed: int = 0, env_kwargs: dict[s
 
     if n_envs < 1:
         raise ValueError(f"n_envs = {n_envs!r} is invalid: expected at least one environment")
-    cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env = {vec_env!r} is invalid: expected one of {', '.join(VEC_ENVS)}")
+    cls = SubprocVecEnv if n_envs > 1 and vec_env == "subproc" else DummyVecEnv
     # a module-level factory pickles by reference, so the worker imports hillmj.rl (and hillmj)
     factory = functools.partial(_make_env, env_id)
     return sb3_make_vec_env(factory, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=cls)
@@ -188,7 +207,7 @@ def train(
             if self.bar is not None:
                 self.bar.close()
 
-    venv = make_vec_env(config.env_id, config.n_envs, config.seed, config.env_kwargs)
+    venv = make_vec_env(config.env_id, config.n_envs, config.seed, config.env_kwargs, config.vec_env)
     try:
         model = PPO("MlpPolicy", venv, seed=config.seed, verbose=0, device="cpu", **config.hyperparameters)
         t0 = time.perf_counter()

@@ -3,7 +3,7 @@
 Policies: ``ppo_isometric`` on HillIsometric-v0 with the MTC length drawn per episode from
 [0.85, 1.10] l_ref, and ``ppo_concentric`` on HillConcentric-v0 (100 g from 0.97 l_ref), both for
 the piglet Model 5b muscle of the bundled recordings, on the reference backend, two
-environments in parallel. Writes <name>.zip, <name>.json (config, wall time, evaluation on 20
+environments per rollout (in-process: faster than worker processes for these cheap steps). Writes <name>.zip, <name>.json (config, wall time, evaluation on 20
 held-out generated targets) into --out; copy the zips to hillmj/data/policies to ship them.
 
     python scripts/train_rl.py --out out/rl [--timesteps 1000000] [--force]

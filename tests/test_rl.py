@@ -69,7 +69,7 @@ def test_vectorised_envs_start_in_worker_processes():
     on the reference backend."""
     from hillmj.rl import make_vec_env
 
-    venv = make_vec_env("HillIsometric-v0", n_envs=2, seed=5, env_kwargs={"backend": "reference"})
+    venv = make_vec_env("HillIsometric-v0", n_envs=2, seed=5, env_kwargs={"backend": "reference"}, vec_env="subproc")
     try:
         obs = venv.reset()
         assert obs.shape == (2, venv.observation_space.shape[0])
@@ -80,3 +80,24 @@ def test_vectorised_envs_start_in_worker_processes():
         venv.close()
     with pytest.raises(ValueError, match="n_envs = 0 is invalid"):
         make_vec_env("HillIsometric-v0", n_envs=0)
+    with pytest.raises(ValueError, match="vec_env = 'threads' is invalid: expected one of subproc, dummy"):
+        make_vec_env("HillIsometric-v0", vec_env="threads")
+
+
+def test_in_process_and_worker_environments_give_the_same_episodes():
+    """DummyVecEnv (the training default) and SubprocVecEnv seed each environment alike, so the
+    choice changes speed, not what the agent sees."""
+    from hillmj.rl import make_vec_env
+
+    actions = np.random.default_rng(2).uniform(0, 1, (30, 2, 1)).astype(np.float32)
+    runs = []
+    for vec_env in ("dummy", "subproc"):
+        venv = make_vec_env("HillIsometric-v0", n_envs=2, seed=11, env_kwargs={"backend": "reference"}, vec_env=vec_env)
+        try:
+            obs = [venv.reset()] + [venv.step(a)[0] for a in actions]
+        finally:
+            venv.close()
+        runs.append(np.array(obs))
+    assert np.array_equal(runs[0], runs[1])
+    with pytest.raises(ValueError, match="vec_env = 'x' is invalid"):
+        TrainConfig(vec_env="x")

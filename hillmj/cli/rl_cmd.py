@@ -7,6 +7,7 @@ import dataclasses
 import json
 
 from ..io import OutputDir
+from ..rl import VEC_ENVS
 
 
 def _kv(items: list[str]) -> dict:
@@ -31,7 +32,10 @@ def register(sub) -> None:
     t.add_argument("--env-kw", action="append", default=[], metavar="KEY=VALUE",
                    help='environment keyword, e.g. --env-kw activation=model5b --env-kw \'protocol_options={"l_mtc_rel_range": [0.85, 1.1]}\'')  # fmt: skip
     t.add_argument("--timesteps", type=int, default=300_000)
-    t.add_argument("--n-envs", type=int, default=2, help="parallel environments, one per core (default %(default)s)")
+    t.add_argument("--n-envs", type=int, default=2, help="parallel environments (default %(default)s)")
+    t.add_argument("--vec-env", choices=VEC_ENVS, default="dummy",
+                   help="run them in this process (dummy, default: faster for these cheap environments) "
+                        "or one worker process each (subproc)")  # fmt: skip
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--checkpoint-every", type=int, default=0, help="steps between checkpoints (0: final model only)")
     t.add_argument("--name", default="policy")
@@ -54,7 +58,7 @@ def run_train(args: argparse.Namespace) -> int:
     from ..rl import TrainConfig, train
 
     out = OutputDir(args.out, force=args.force)
-    cfg = TrainConfig(env_id=args.env, env_kwargs=_kv(args.env_kw), total_timesteps=args.timesteps, n_envs=args.n_envs,
+    cfg = TrainConfig(env_id=args.env, env_kwargs=_kv(args.env_kw), total_timesteps=args.timesteps, n_envs=args.n_envs, vec_env=args.vec_env,
                       seed=args.seed, checkpoint_every=args.checkpoint_every)  # fmt: skip
     _, res = train(cfg, out, name=args.name, progress=not args.no_progress)
     out.write_json(
