@@ -21,11 +21,20 @@ from hillmj.rl import TrainConfig, evaluate, train
 POLICIES = {
     "ppo_isometric": TrainConfig(
         env_id="HillIsometric-v0",
-        env_kwargs={"activation": "model5b", "protocol_options": {"l_mtc_rel_range": [0.85, 1.10]}},
+        env_kwargs={
+            "backend": "reference",
+            "activation": "model5b",
+            "protocol_options": {"l_mtc_rel_range": [0.85, 1.10]},
+        },
     ),
     "ppo_concentric": TrainConfig(
         env_id="HillConcentric-v0",
-        env_kwargs={"activation": "model5b", "duration": 0.5, "protocol_options": {"mass": 0.1, "l_mtc_rel": 0.97}},
+        env_kwargs={
+            "backend": "reference",
+            "activation": "model5b",
+            "duration": 0.5,
+            "protocol_options": {"mass": 0.1, "l_mtc_rel": 0.97},
+        },
     ),
 }
 
