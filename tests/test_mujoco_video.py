@@ -122,3 +122,12 @@ def test_default_camera_frames_the_whole_apparatus_legibly(rig_type, size):
     assert rows.min() > 0 and cols.min() > 0 and rows.max() < height - 1 and cols.max() < width - 1
     fill = max((cols.max() - cols.min()) / width, (rows.max() - rows.min()) / height)
     assert fill > 0.6
+
+
+def test_default_camera_rejects_a_bad_aspect_ratio():
+    from hillmj.mujoco.video import default_camera
+
+    rig = IsometricRig(hillmj.load_muscle("piglet_soleus"))
+    for bad in (0.0, -1.5, float("nan")):
+        with pytest.raises(ValueError, match="aspect = .* is invalid"):
+            default_camera(rig, bad)

@@ -13,6 +13,7 @@ deterministic, so both runs agree. :func:`render_frames` produces the frames;
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -201,7 +202,11 @@ def default_camera(rig: Rig, aspect: float) -> mujoco.MjvCamera:
         cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
         cam.fixedcamid = view
         return cam
+    if not (isinstance(aspect, (int, float)) and math.isfinite(aspect) and aspect > 0):
+        raise ValueError(f"aspect = {aspect!r} is invalid: expected the scene's width / height, a positive number")
     keep = [g for g in range(m.ngeom) if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE]
+    if not keep:
+        raise ValueError(f"the {rig.name} rig has no geoms but planes: nothing to frame (give it a 'view' camera)")
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
     corners = []
     for g in keep:
