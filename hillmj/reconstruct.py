@@ -43,12 +43,13 @@ from .control.reconstruct import (
     ReconstructionResult,
     discrepancy_alpha,
     evaluate_stimulation,
+    objective_terms,
     prepare,
 )
 from .params import Muscle
 from .presets import load_muscle
 from .protocols import Concentric, Isometric
-from .recordings import Recording, RecordingError
+from .recordings import Recording, RecordingError, stimulation_from_truth
 from .simulate import SimulationError
 
 __all__ = [
@@ -149,19 +150,20 @@ def muscle_for(recording: Recording, preset: str | None = None, activation: str 
     ``overrides``.
 
     Raises:
-        ValueError: an unknown preset or activation, naming the sidecar when it came from there.
+        ValueError: an unknown preset, activation or parameter, naming the sidecar when the bad
+            value came from there.
     """
     meta = recording.meta
-    from_sidecar = preset is None
-    if from_sidecar:
+    if preset is None:
         preset = meta.get("preset", "piglet_soleus")
-        activation = activation or meta.get("activation")
-    try:
-        return load_muscle(preset, activation=activation, **overrides)
-    except ValueError as exc:
-        if not from_sidecar:
-            raise
-        raise ValueError(f"{recording.source or 'recording'} (sidecar): {exc}") from None
+        sidecar_activation = meta.get("activation") if activation is None else None
+        # the sidecar's own choice on its own first, so that an error is blamed on whoever made it
+        try:
+            load_muscle(preset, activation=sidecar_activation)
+        except ValueError as exc:
+            raise ValueError(f"{recording.source or 'recording'} (sidecar): {exc}") from None
+        activation = activation or sidecar_activation
+    return load_muscle(preset, activation=activation, **overrides)
 
 
 def _meta_number(recording: Recording, key: str, unit: str) -> float | None:
@@ -300,12 +302,24 @@ def reconstruct(
         except (SimulationError, FloatingPointError, RuntimeError, np.linalg.LinAlgError) as exc:
             msg = f"{type(exc).__name__}: {exc}"
             results.append(_failed(prep, recording, m, "failed", msg, alpha, time.perf_counter() - wall0))
-    y_truth = truth = None
-    if recording.sigma is not None:
-        y_truth, truth = evaluate_stimulation(
-            prep.engine, prep.t, recording.sigma, prep.target, alpha, prep.output_scale
-        )
+    y_truth, truth = _truth_replay(prep, recording, alpha)
     return ReconstructionRun(results, float(alpha), choice, truth, y_truth)
+
+
+def _truth_replay(prep: Prepared, recording: Recording, alpha: float):
+    """(output, J) of the recording's true σ on the engine, or (None, None) without a truth.
+
+    The sidecar's exact stimulation is replayed when it has one: the 500 Hz samples of a
+    rectangular pulse, interpolated linearly as every reconstructed σ is, would ramp each
+    switch over one interval and put the replay 11× the noise off the recording on the lift.
+    A recording with only a ``sigma`` column is replayed from its samples."""
+    if recording.sigma is None:
+        return None, None
+    stim = stimulation_from_truth(recording.truth) if "stimulation" in (recording.truth or {}) else None
+    if stim is None or not hasattr(prep.engine, "replay"):
+        return evaluate_stimulation(prep.engine, prep.t, recording.sigma, prep.target, alpha, prep.output_scale)
+    y = np.asarray(prep.engine.replay(stim), dtype=float)
+    return y, objective_terms(prep.t, y, stim(prep.t), prep.target, alpha, prep.output_scale)
 
 
 def _failed(
@@ -372,7 +386,8 @@ class StimulationFeatures:
 
 def _switch_times(t: np.ndarray, sigma: np.ndarray, level: float, persistence: float) -> tuple[float, float]:
     """First and last time σ stays >= level for at least ``persistence`` seconds."""
-    k = max(1, int(math.ceil(persistence / float(np.median(np.diff(t))) - 1e-9)))
+    # k samples span (k - 1) intervals: 10 ms at 500 Hz needs 6 samples, not 5
+    k = max(1, int(math.ceil(persistence / float(np.median(np.diff(t))) - 1e-9)) + 1)
     runs = np.convolve((sigma >= level).astype(int), np.ones(k, dtype=int), mode="valid") == k
     hits = np.flatnonzero(runs)
     if not hits.size:

@@ -17,7 +17,6 @@ import hillmj
 from hillmj.control import (
     EngineError,
     MuscleSystem,
-    ReconstructionError,
     ReferenceForwardModel,
     reconstruct_asm,
     reconstruct_ocp,
@@ -67,6 +66,21 @@ def wiggly(t):
 
 # ------------------------------------------------------------------------------------------
 # replay
+
+
+def test_exact_stimulation_replay_agrees_between_engines_and_with_the_protocol(hatze, conc_rec):
+    """replay(Stimulation) runs the exact pulse on both engines (what J of the truth uses): the
+    rig agrees with the reference model, and the reference with a plain simulate() of the lift."""
+    t = conc_rec.t
+    pulse = Stimulation.step(0.034)
+    ref = ReferenceForwardModel(hatze, CONC, t)
+    rig = MujocoForwardModel(hatze, CONC, t)
+    y_ref, y_rig = ref.replay(pulse), rig.replay(pulse)
+    direct = hillmj.simulate(hatze, dataclasses.replace(CONC, stimulation=pulse), t_eval=t,
+                             initial_state=ref.initial_state)  # fmt: skip
+    assert np.max(np.abs(y_ref - direct.l_MTC)) < 1e-9
+    assert rms(y_rig, y_ref) < 1e-6  # 1 µm; the sampled σ (a 2 ms ramp at the switch) is 36 µm off
+    assert rms(ref(pulse(t)), y_ref) > 1e-5
 
 
 @pytest.mark.parametrize("activation", ["start", "ch7_zajac"])
@@ -287,7 +301,7 @@ def test_bad_inputs_raise_named_errors(zajac, hatze, iso_rec):
         MujocoForwardModel(zajac, ISO, np.r_[t[:5], t[3]])
     with pytest.raises(EngineError, match="at least 2 samples"):
         MujocoForwardModel(zajac, ISO, [0.0])
-    with pytest.raises(ReconstructionError, match="experiment Isotonic is not supported"):
+    with pytest.raises(EngineError, match="experiment Isotonic is not supported"):
         MujocoForwardModel(zajac, hillmj.Isotonic(load=8.0), t)
     with pytest.raises(EngineError, match="a PulleyRig cannot run Isometric"):
         MujocoForwardModel(zajac, ISO, t, rig=PulleyRig(zajac))

@@ -148,6 +148,9 @@ def test_quality_bar_on_recordings_without_artefacts(stem):
         l_mtc = setup.protocol.initial_length(setup.muscle)
         assert stimulation_gain(setup.muscle, l_mtc) < 2 * noise
         assert saturation_sigma(setup.muscle, l_mtc) < 0.7
+        # and the miss is that bias: σ* below the true σ = 1 while stimulated (measured -0.09..-0.11)
+        on = rec.sigma > 0.5
+        assert np.mean(r.sigma[on] - rec.sigma[on]) < -0.05
 
 
 def test_features_do_not_depend_on_where_the_recording_starts():
@@ -168,6 +171,17 @@ def test_features_ignore_single_sample_spikes():
     spiky[[5, 800]] = 0.9  # one-sample excursions at the ends, as a noisy optimum can have
     f = stimulation_features(t, spiky, sigma)
     assert f.onset_s == pytest.approx(0.1) and f.offset_s == pytest.approx(1.098)
+
+
+@pytest.mark.parametrize("blip_samples, counted", [(5, False), (6, True)])
+def test_onset_needs_sigma_held_for_the_whole_persistence(blip_samples, counted):
+    """At 500 Hz, 10 ms above the level takes 6 samples (5 intervals); 5 samples are 8 ms."""
+    t = np.arange(801) * 0.002
+    sigma = np.where((t >= 0.1) & (t < 1.1), 1.0, 0.0)
+    blipped = sigma.copy()
+    blipped[20 : 20 + blip_samples] = 1.0  # from 0.040 s
+    f = stimulation_features(t, blipped, sigma, persistence=0.01)
+    assert f.onset_s == pytest.approx(0.04 if counted else 0.1)
 
 
 def test_every_method_is_scored_alike_and_unsupported_ones_are_reported():
@@ -237,6 +251,8 @@ def test_cli_directory_mode_makes_one_table_with_a_sum_per_mode(tmp_path, cli):
     entry = summary["recordings"]["iso_clean_0.94"]
     assert entry["l_mtc_rel"] == pytest.approx(0.94) and "l_mtc_rel" not in entry["experiment"]
     assert entry["experiment"]["l_mtc"] == pytest.approx(0.94 * 0.0615)
+    lift = summary["recordings"]["conc_100g"]["experiment"]
+    assert lift["mass"] == 0.1 and "t_stim" not in lift and "l_mtc_rel" not in lift
     iso = [
         summary["recordings"][k]["methods"]["ocp"]["objective"]["total"] for k in ("iso_clean_0.94", "iso_clean_1.00")
     ]
@@ -274,6 +290,27 @@ def test_a_failing_method_is_reported_and_the_others_kept(tmp_path, cli, monkeyp
     assert "solver exploded" in (out / "report.md").read_text()
 
 
+def test_force_removes_the_csv_of_a_method_that_fails_in_the_new_run(tmp_path, cli, monkeypatch):
+    """The directory must hold one run's results only: asm's CSV of the first run would
+    otherwise sit beside a summary that says asm failed."""
+    import hillmj.control.asm as asm
+
+    out = tmp_path / "r"
+    args = ["reconstruct", BUNDLED["iso_clean_0.94"], "--method", "ocp,asm", "--alpha", "0.01", "--out", out,
+            "--no-progress"]  # fmt: skip
+    assert cli(args)[0] == 0 and (out / "asm.csv").is_file()
+
+    def broken(*a, **k):
+        raise RuntimeError("solver exploded")
+
+    monkeypatch.setattr(asm, "reconstruct_asm", broken)
+    code, cap = cli(args + ["--force"])
+    assert code == 0, cap.err
+    assert json.loads((out / "summary.json").read_text())["recordings"]["iso_clean_0.94"]["methods"]["asm"][
+        "status"] == "failed"  # fmt: skip
+    assert not (out / "asm.csv").exists() and (out / "ocp.csv").is_file()
+
+
 def _bad(tmp_path, text, sidecar=None):
     p = tmp_path / "bad.csv"
     p.write_text(text)
@@ -302,6 +339,7 @@ _SHORT = "time_s,force_N\n" + "".join(f"{i * 0.002:.3f},1.6\n" for i in range(50
         (_GOOD, {"mode": "isometric", "l_mtc": 0.2}, [], "100 % of the recorded F_MTC [N] lies outside"),
         (_GOOD, {"mode": "isometric", "l_mtc": "abc"}, [], "(sidecar): l_mtc = 'abc' is invalid"),
         (_GOOD, {"mode": "isometric", "l_mtc_rel": 1, "preset": "nope"}, [], "(sidecar): unknown muscle preset"),
+        (_GOOD, {"mode": "isometric", "l_mtc_rel": 1, "activation": "zzz"}, [], "(sidecar): unknown activation"),
     ],
 )
 def test_cli_errors_are_one_line_with_exit_2_and_write_nothing(tmp_path, cli, text, sidecar, extra, match):
@@ -310,6 +348,16 @@ def test_cli_errors_are_one_line_with_exit_2_and_write_nothing(tmp_path, cli, te
     assert code == 2
     assert match in cap.err and cap.err.strip().count("\n") == 0
     assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.parametrize(
+    "extra, match", [(["--activation", "zzz"], "unknown activation 'zzz'"), (["--set", "f_max=-1"], "f_max = -1.0")]
+)
+def test_command_line_mistakes_are_not_blamed_on_the_sidecar(tmp_path, cli, extra, match):
+    out = tmp_path / "o"
+    code, cap = cli(["reconstruct", str(BUNDLED["iso_clean_0.94"]), "--out", str(out)] + extra)
+    assert code == 2 and match in cap.err and "sidecar" not in cap.err
+    assert not out.exists()
 
 
 def test_cli_missing_extra_exits_2_naming_it(tmp_path, cli, monkeypatch):
@@ -326,8 +374,9 @@ def test_rl_method_uses_the_shipped_policy():
     run = reconstruct(rec, setup_for(rec), ["rl"], alpha=0.01)
     r = run.results[0]
     assert r.status == "completed" and r.n_model_evaluations == 160  # 1.6 s at 10 ms control steps
-    # it tracks (measured 0.23 N, 0.8 % F_max), but worse than the optimisers (0.05 N, the noise)
-    assert 0.1 < r.output_rmse < 0.5
+    # the issue's goal for the RL baseline is 5 % F_max (1.5 N); measured 0.27 N and σ RMSE 0.12
+    assert r.output_rmse < 0.05 * 30.0 and r.sigma_rmse < 0.2
+    assert np.all((r.sigma >= 0.0) & (r.sigma <= 1.0))
     assert r.sigma_rmse < 0.12
     assert stimulation_features(r.t, r.sigma, rec.sigma).plateau > 0.8
 
@@ -378,3 +427,19 @@ def test_cli_video_of_a_lift_and_a_video_error_writes_nothing(tmp_path, cli):
                      "--no-progress", "--out", bad])  # fmt: skip
     assert code == 2 and "no method produced a finite result" in cap.err
     assert not bad.exists() or not any(bad.iterdir())
+
+
+@pytest.mark.parametrize("stem", ["iso_clean_0.94", "conc_100g"])
+def test_the_true_stimulation_is_replayed_exactly_for_j_of_the_truth(stem):
+    """J(σ̄) replays the sidecar's exact pulse: it reproduces the noise-free output the
+    recording was generated from, and its tracking term is the noise's ½∫(noise/scale)². The
+    500 Hz samples interpolated linearly would ramp each switch over 2 ms, 11× the noise off
+    on the lift."""
+    rec = _bundled(stem)
+    run = reconstruct(rec, setup_for(rec), ["asm"], alpha=0.01)
+    clean = np.asarray(rec.truth["clean_output"], dtype=float)
+    noise = rec.truth["noise"]["force_N_sd" if stem.startswith("iso") else "l_mtc_m_sd"]
+    assert np.max(np.abs(run.truth_output - clean)) < 0.01 * noise
+    scale = run.truth_objective.output_scale
+    expected = 0.5 * (rec.t[-1] - rec.t[0]) * (noise / scale) ** 2
+    assert run.truth_objective.tracking == pytest.approx(expected, rel=0.25)

@@ -15,6 +15,9 @@ import numpy as np
 from ..io import OutputDir
 from .common import add_muscle_options, muscle_from_args
 
+NO_CSV = ("failed", "unsupported")
+"""Statuses whose method writes no CSV (summary.json and the report carry the reason)."""
+
 END_WINDOW_S = 0.05
 """The end of a recording whose σ the reconstruction cannot see: the activation and the
 electro-mechanical delay take longer than this to show in the output."""
@@ -174,7 +177,9 @@ def run(args: argparse.Namespace) -> int:
     # film first: it is the step that can still fail (nothing to film, no GL), and until it
     # succeeded nothing is written; the video itself is staged and moved into place
     best = _best(video_job) if video_job is not None else None
-    stale = _stale_outputs(out, names) if args.force else []
+    # a method that failed this time writes no CSV, so an earlier run's CSV of it is stale too
+    unwritten = {f"{prefix[j.stem]}{r.method}.csv" for j in jobs for r in j.results if r.status in NO_CSV}
+    stale = _stale_outputs(out, [n for n in names if n not in unwritten]) if args.force else []
     if video_job is not None:
         _render(out, video_job, best, args)
     for path in stale:
@@ -183,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
             path.parent.rmdir()
     for j in jobs:
         for r in j.results:
-            if r.status not in ("failed", "unsupported"):  # those are in summary.json, with the reason
+            if r.status not in NO_CSV:  # those are in summary.json, with the reason
                 out.write_csv(f"{prefix[j.stem]}{r.method}.csv", r.columns())
         if multi:
             out.write_figure(f"{j.stem}/reconstruction.png", plot_reconstruction(
@@ -304,9 +309,11 @@ def _render(out: OutputDir, job: _Job, best, args) -> Path:
 
 
 def _experiment_fields(protocol) -> dict:
-    """The protocol's fields for summary.json, without the ones it ignores: an explicit
-    ``l_mtc`` overrides ``l_mtc_rel``, whose default would otherwise be reported as if used."""
-    fields = {k: v for k, v in dataclasses.asdict(protocol).items() if k != "stimulation"}
+    """The protocol's fields for summary.json, without the ones the reconstruction ignores:
+    the stimulation and the onset ``t_stim`` that only builds its default (σ is what is
+    reconstructed), and ``l_mtc_rel`` when an explicit ``l_mtc`` overrides it; their defaults
+    would otherwise be reported as if used."""
+    fields = {k: v for k, v in dataclasses.asdict(protocol).items() if k not in ("stimulation", "t_stim")}
     if fields.get("l_mtc") is not None:
         fields.pop("l_mtc_rel", None)
     return fields
@@ -468,17 +475,18 @@ def _quality(recs: dict) -> list[str]:
         if not (clean and "ocp" in s["methods"]):
             continue
         r = s["methods"]["ocp"]
-        ok = (r["sigma_rmse"] is not None and r["sigma_rmse"] <= 0.10) and (
-            r.get("output_rmse_over_noise") is not None and r["output_rmse_over_noise"] <= 1.5
-        )
-        why = ""
+        sigma_ok = r["sigma_rmse"] is not None and r["sigma_rmse"] <= 0.10
+        output_ok = r.get("output_rmse_over_noise") is not None and r["output_rmse_over_noise"] <= 1.5
+        ok = sigma_ok and output_ok
+        # both explanations are about σ: they do not excuse a fit that misses the data
+        why = "" if output_ok else "the output misfit is above the bar"
         gain, noise = s.get("force_gain_0.8_to_1_N"), s.get("noise_std_true")
-        if not ok and gain is not None and gain < 2 * noise:
+        if not ok and output_ok and gain is not None and gain < 2 * noise:
             why = (f"lowering σ from 1 to 0.8 changes the steady force by only {gain:.3f} N here (noise {noise:g} N; "
                    f"the force saturates from σ ≈ {s['saturation_sigma']:.2f}): σ near 1 is weakly determined and the "
                    "regularisation biases it low")  # fmt: skip
         inner = r.get(f"sigma_rmse_without_last_{END_WINDOW_S * 1e3:.0f}ms")
-        if not ok and not why and inner is not None and inner <= 0.10:
+        if not ok and output_ok and not why and inner is not None and inner <= 0.10:
             why = (f"σ in the last {END_WINDOW_S * 1e3:.0f} ms cannot act on the recorded output before the window "
                    f"ends (the co-state vanishes at T), so the regularisation drives it down there; without them "
                    f"σ RMSE = {inner:.3f}")  # fmt: skip
@@ -561,12 +569,13 @@ def _observations(recs: dict) -> list[str]:
             notes.append(f"plateau σ* = {f['plateau']:.2f} against the true {tf['plateau']:.2f}"
                          + (": " + "; ".join(why) if why else ""))  # fmt: skip
         rise = f["peak"] - f["before_peak"]
-        d = tf["reference_offset_s"] - tf["reference_onset_s"]
-        if rise > 0.05 and f["peak_time_s"] > tf["reference_onset_s"] + 0.75 * d:
-            notes.append(f"a local peak σ* = {f['peak']:.2f} at {f['peak_time_s']:.2f} s, {rise:.2f} above σ* at 0.8 s "
-                         "(the thesis' peak near 1 s, Ch 7.4.1)")  # fmt: skip
+        on, d = tf["reference_onset_s"], tf["reference_offset_s"] - tf["reference_onset_s"]
+        window = f"{on + 0.65 * d:.2f}-{on + 0.75 * d:.2f} s"  # StimulationFeatures.before_peak
+        if rise > 0.05 and f["peak_time_s"] > on + 0.75 * d:
+            notes.append(f"a local peak σ* = {f['peak']:.2f} at {f['peak_time_s']:.2f} s, {rise:.2f} above σ* over "
+                         f"{window} (the thesis' peak near 1 s, Ch 7.4.1)")  # fmt: skip
         elif f["plateau"] - f["before_peak"] > 0.02:
-            notes.append(f"σ* follows the decline (from {f['plateau']:.2f} to {f['before_peak']:.2f} at 0.8 s) without a "
+            notes.append(f"σ* follows the decline (from {f['plateau']:.2f} to {f['before_peak']:.2f} over {window}) without a "
                          "local peak near 1 s: in these synthetic data the force decays after switch-off as the model's "
                          "does at the lowered σ; the thesis' peak came from real data whose decay it could not match "
                          "otherwise")  # fmt: skip

@@ -269,6 +269,16 @@ class MujocoForwardModel:
     def __call__(self, sigma) -> np.ndarray:
         return self.output(self.simulate(sigma))
 
+    def replay(self, stimulation: Stimulation) -> np.ndarray:
+        """The rig's output on the grid for an exact stimulation (e.g. a recording's known
+        truth), held per MuJoCo step at its value at the step's start."""
+        span = (float(self.t[0]), float(self.t[-1]))
+        protocol = dataclasses.replace(self.protocol, stimulation=stimulation, t_span=span)
+        r = run(self.rig, protocol, t_eval=self.t, initial_sigma=0.0)
+        self.n_calls += 1
+        self.wall_time_s += r.stats.wall_time_s
+        return self.output(r)
+
     def __repr__(self) -> str:
         mode = "isometric" if self.mode == ISOMETRIC else "concentric"
         return (

@@ -41,8 +41,8 @@ from ..recordings import Recording, RecordingError
 from ..simulate import SimulationResult, simulate
 from ..stimulation import Stimulation
 from .errors import (
+    EngineError,
     InvalidRegularisationError,
-    ReconstructionError,
     RecordingTooShortError,
     TargetOutOfReachError,
     TargetOutOfReachWarning,
@@ -91,12 +91,13 @@ def _experiment(protocol, t: np.ndarray, sigma: np.ndarray):
 
 
 def experiment_mode(protocol) -> int:
-    """ISOMETRIC or CONCENTRIC for a reconstruction's experiment; other protocols raise."""
+    """ISOMETRIC or CONCENTRIC for a reconstruction's experiment; other protocols raise
+    :class:`EngineError` (no forward model runs them)."""
     if isinstance(protocol, Isometric):
         return ISOMETRIC
     if isinstance(protocol, Concentric):
         return CONCENTRIC
-    raise ReconstructionError(
+    raise EngineError(
         f"experiment {type(protocol).__name__} is not supported: expected hillmj.Isometric (force recording) "
         "or hillmj.Concentric (MTC length recording)"
     )
@@ -140,19 +141,32 @@ class ReferenceForwardModel:
         r = self.simulate(sigma)
         return r.F_MTC if self.mode == ISOMETRIC else r.l_MTC
 
+    def replay(self, stimulation: Stimulation) -> np.ndarray:
+        """The output on the grid for an exact stimulation (e.g. a recording's known truth)
+        instead of grid samples, which would turn a switch into a ramp over one interval."""
+        span = (float(self.t[0]), float(self.t[-1]))
+        protocol = dataclasses.replace(self.protocol, stimulation=stimulation, t_span=span)
+        r = simulate(self.muscle, protocol, t_eval=self.t, rtol=self.rtol, initial_state=self.initial_state)
+        return r.F_MTC if self.mode == ISOMETRIC else r.l_MTC
+
 
 def evaluate_stimulation(
     forward: ForwardModel, t: np.ndarray, sigma: np.ndarray, target: np.ndarray, alpha: float, output_scale: float
 ) -> tuple[np.ndarray, ObjectiveTerms]:
     """Replay σ on ``forward`` and compute the objective terms on the grid."""
     y = np.asarray(forward(sigma), dtype=float)
+    return y, objective_terms(t, y, sigma, target, alpha, output_scale)
+
+
+def objective_terms(
+    t: np.ndarray, y: np.ndarray, sigma: np.ndarray, target: np.ndarray, alpha: float, output_scale: float
+) -> ObjectiveTerms:
+    """J's terms (Eq 7.18) for an output ``y`` and σ samples on the grid ``t``, trapezoidal."""
     w = trapezoid_weights(t)
     r = (y - target) / output_scale
     track = 0.5 * float(np.sum(w * r * r))
     reg = 0.5 * alpha * float(np.sum(w * sigma * sigma))
-    return y, ObjectiveTerms(
-        tracking=track, regularisation=reg, total=track + reg, alpha=alpha, output_scale=output_scale
-    )
+    return ObjectiveTerms(tracking=track, regularisation=reg, total=track + reg, alpha=alpha, output_scale=output_scale)
 
 
 # ------------------------------------------------------------------------------------------
