@@ -76,7 +76,7 @@ def _table_7_1(rows: list[str], variant: str) -> None:
     ]
     from hillmj.control import ReferenceForwardModel
     from hillmj.control.ocp import trapezoid_weights
-    from hillmj.control.reconstruct import evaluate_stimulation
+    from hillmj.control.reconstruct import evaluate_truth
 
     sums = np.zeros(7)
     for rel in ISOMETRIC_LENGTHS:
@@ -88,9 +88,7 @@ def _table_7_1(rows: list[str], variant: str) -> None:
         diff = 0.5 * float(np.sum(w * (adj.output - dr.output) ** 2)) + 0.5 * ALPHA * float(
             np.sum(w * (adj.sigma - dr.sigma) ** 2)
         )
-        _, true_terms = evaluate_stimulation(
-            ReferenceForwardModel(m, proto, rec.t), rec.t, rec.sigma, rec.force, ALPHA, 1
-        )
+        _, true_terms = evaluate_truth(ReferenceForwardModel(m, proto, rec.t), rec, rec.force, ALPHA, 1.0)
         rows.append(
             f"| {rel:g} | {adj.objective.total:.5g} | {dr.objective.total:.5g} | {diff:.3g} | {true_terms.total:.5g} "
             f"| {adj.sigma_rmse:.3f} / {dr.sigma_rmse:.3f} | {adj.wall_time_s:.2f} s | {dr.wall_time_s:.2f} s "

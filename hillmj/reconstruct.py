@@ -42,14 +42,13 @@ from .control.reconstruct import (
     Prepared,
     ReconstructionResult,
     discrepancy_alpha,
-    evaluate_stimulation,
-    objective_terms,
+    evaluate_truth,
     prepare,
 )
 from .params import Muscle
 from .presets import load_muscle
 from .protocols import Concentric, Isometric
-from .recordings import Recording, RecordingError, stimulation_from_truth
+from .recordings import Recording, RecordingError
 from .simulate import SimulationError
 
 __all__ = [
@@ -302,24 +301,8 @@ def reconstruct(
         except (SimulationError, FloatingPointError, RuntimeError, np.linalg.LinAlgError) as exc:
             msg = f"{type(exc).__name__}: {exc}"
             results.append(_failed(prep, recording, m, "failed", msg, alpha, time.perf_counter() - wall0))
-    y_truth, truth = _truth_replay(prep, recording, alpha)
+    y_truth, truth = evaluate_truth(prep.engine, recording, prep.target, alpha, prep.output_scale)
     return ReconstructionRun(results, float(alpha), choice, truth, y_truth)
-
-
-def _truth_replay(prep: Prepared, recording: Recording, alpha: float):
-    """(output, J) of the recording's true σ on the engine, or (None, None) without a truth.
-
-    The sidecar's exact stimulation is replayed when it has one: the 500 Hz samples of a
-    rectangular pulse, interpolated linearly as every reconstructed σ is, would ramp each
-    switch over one interval and put the replay 11× the noise off the recording on the lift.
-    A recording with only a ``sigma`` column is replayed from its samples."""
-    if recording.sigma is None:
-        return None, None
-    stim = stimulation_from_truth(recording.truth) if "stimulation" in (recording.truth or {}) else None
-    if stim is None or not hasattr(prep.engine, "replay"):
-        return evaluate_stimulation(prep.engine, prep.t, recording.sigma, prep.target, alpha, prep.output_scale)
-    y = np.asarray(prep.engine.replay(stim), dtype=float)
-    return y, objective_terms(prep.t, y, stim(prep.t), prep.target, alpha, prep.output_scale)
 
 
 def _failed(

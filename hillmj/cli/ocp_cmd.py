@@ -265,7 +265,7 @@ def _thesis_lengths(out: OutputDir, args, muscle) -> int:
     from ..control import ReferenceForwardModel
     from ..control.ocp import trapezoid_weights
     from ..control.plots import plot_reconstruction_grid
-    from ..control.reconstruct import evaluate_stimulation
+    from ..control.reconstruct import evaluate_truth
     from ..protocols import ISOMETRIC_LENGTHS
 
     names = ["table_7_1.md", "table_7_1.csv", "fig_7_3_7_4_by_length.png"]
@@ -281,9 +281,7 @@ def _thesis_lengths(out: OutputDir, args, muscle) -> int:
             res.append(_direct(args, muscle, proto, rec, engine))
         results[rel], recordings[rel] = res, rec
         # the thesis' last column: the model driven by the true stimulation σ̄
-        _, direct_output = evaluate_stimulation(
-            ReferenceForwardModel(muscle, proto, rec.t), rec.t, rec.sigma, rec.force, args.alpha, 1.0
-        )
+        _, direct_output = evaluate_truth(ReferenceForwardModel(muscle, proto, rec.t), rec, rec.force, args.alpha, 1.0)
         rows.append((rel, res, direct_output))
         print(
             f"{rel:g} l_ref: "

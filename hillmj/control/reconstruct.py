@@ -37,7 +37,7 @@ import numpy as np
 from ..equilibrium import NoEquilibriumError, find_equilibrium
 from ..params import Muscle
 from ..protocols import Concentric, Isometric
-from ..recordings import Recording, RecordingError
+from ..recordings import Recording, RecordingError, stimulation_from_truth
 from ..simulate import SimulationResult, simulate
 from ..stimulation import Stimulation
 from .errors import (
@@ -61,6 +61,8 @@ __all__ = [
     "achievable_range",
     "estimate_noise_std",
     "evaluate_stimulation",
+    "evaluate_truth",
+    "objective_terms",
     "RECONSTRUCTORS",
     "METHOD_NAMES",
     "ENGINES",
@@ -156,6 +158,28 @@ def evaluate_stimulation(
     """Replay σ on ``forward`` and compute the objective terms on the grid."""
     y = np.asarray(forward(sigma), dtype=float)
     return y, objective_terms(t, y, sigma, target, alpha, output_scale)
+
+
+def evaluate_truth(
+    forward: ForwardModel, recording: Recording, target: np.ndarray, alpha: float, output_scale: float
+) -> tuple[np.ndarray | None, ObjectiveTerms | None]:
+    """The recording's true σ replayed on ``forward`` and scored: the "model driven by σ̄"
+    column of Table 7.1. (None, None) for a recording without a true σ.
+
+    The truth's exact stimulation is replayed when the recording carries one (synthetic and
+    bundled recordings do) and the forward model can take it (``replay``): the 500 Hz samples
+    of a rectangular pulse, interpolated linearly as every reconstructed σ is, ramp each
+    switch over one interval and put the replay 7× (isometric) to 47× (lift) the noise off the
+    noise-free output. A recording with only a ``sigma`` column is replayed from its samples.
+    """
+    if recording.sigma is None:
+        return None, None
+    truth = recording.truth or {}
+    if "stimulation" not in truth or not hasattr(forward, "replay"):
+        return evaluate_stimulation(forward, recording.t, recording.sigma, target, alpha, output_scale)
+    stim = stimulation_from_truth(truth)
+    y = np.asarray(forward.replay(stim), dtype=float)
+    return y, objective_terms(recording.t, y, stim(recording.t), target, alpha, output_scale)
 
 
 def objective_terms(
