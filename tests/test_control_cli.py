@@ -132,3 +132,14 @@ def test_ocp_through_the_rig_from_the_command_line(tmp_path, cli):
     assert code == 2 and "--through-rig needs --engine mujoco" in cap.err
     code, cap = cli(["ocp", "--synthetic", "--timestep", "1e-3", "--out", str(tmp_path / "y")])
     assert code == 2 and "--timestep needs --engine mujoco" in cap.err
+
+
+def test_number_or_keyword_options_name_the_bad_value(cli):
+    from hillmj.cli.common import number_or
+
+    parse = number_or("auto")
+    assert parse("auto") == "auto" and parse("0.25") == 0.25
+    code, cap = cli(["reconstruct", "rec.csv", "--alpha", "abc", "--out", "o"])
+    assert code == 2 and "'abc' is not a number or 'auto'" in cap.err
+    code, cap = cli(["ocp", "--examples", "--sigma0", "half", "--out", "o"])
+    assert code == 2 and "'half' is not a number or 'coarse'" in cap.err

@@ -11,6 +11,20 @@ from ..protocols import make_protocol
 from ..stimulation import Stimulation
 
 
+def number_or(keyword: str):
+    """An argparse ``type``: a float, or the word ``keyword`` (e.g. ``--alpha auto``)."""
+
+    def parse(text: str) -> float | str:
+        if text == keyword:
+            return text
+        try:
+            return float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number or {keyword!r}") from None
+
+    return parse
+
+
 def add_muscle_options(p: argparse.ArgumentParser, from_recording: bool = False) -> None:
     """``--preset``, ``--activation``, ``--hatze-form``, ``--set``. With ``from_recording``, the
     preset and activation default to the recording's sidecar (see :func:`muscle_from_args`)."""

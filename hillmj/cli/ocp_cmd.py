@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 
 from ..io import OutputDir
-from .common import add_muscle_options, muscle_from_args
+from .common import add_muscle_options, muscle_from_args, number_or
 
 # ------------------------------------------------------------------------------------------
 # shared with asm_cmd
@@ -183,7 +183,7 @@ def register(sub) -> None:
     add_recording_options(p)
     o = p.add_argument_group("optimal control")
     o.add_argument("--alpha", type=float, default=0.1, help="regularisation weight α of Eq 7.18 (default 0.1)")
-    o.add_argument("--sigma0", type=_sigma0, default=0.5,
+    o.add_argument("--sigma0", type=number_or("coarse"), default=0.5,
                    help="initial guess: a number (default 0.5, the thesis') or coarse (read off the recording)")  # fmt: skip
     o.add_argument("--optimizer", default="gauss_newton", choices=("gauss_newton", "lbfgsb", "projected_gradient"))
     o.add_argument("--max-iterations", type=int, default=200)
@@ -200,15 +200,6 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.set_defaults(func=run)
-
-
-def _sigma0(text: str) -> float | str:
-    if text == "coarse":
-        return text
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number or 'coarse'") from None
 
 
 def run(args: argparse.Namespace) -> int:

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io import OutputDir
-from .common import add_muscle_options, muscle_from_args
+from .common import add_muscle_options, muscle_from_args, number_or
 
 NO_CSV = ("failed", "unsupported")
 """Statuses whose method writes no CSV (summary.json and the report carry the reason)."""
@@ -53,7 +53,7 @@ def register(sub) -> None:
     m.add_argument("--timestep", type=float, default=None,
                    help="MuJoCo timestep [s] for --engine mujoco (default: the rig's 0.1 ms; 0.5 ms is 2-5x faster "
                         "at about 0.002 %% F_max)")  # fmt: skip
-    m.add_argument("--alpha", type=_alpha, default=DEFAULT_ALPHA,
+    m.add_argument("--alpha", type=number_or("auto"), default=DEFAULT_ALPHA,
                    help="regularisation weight α of J (Eq 7.18), or auto: per recording by the discrepancy "
                         "principle (default %(default)s)")  # fmt: skip
     o = p.add_argument_group("output")
@@ -64,16 +64,6 @@ def register(sub) -> None:
                    help="which recording to film in a multi-recording run (default: the first)")  # fmt: skip
     o.add_argument("--no-progress", action="store_true", help="no progress output")
     p.set_defaults(func=run)
-
-
-def _alpha(text: str) -> float | str:
-    if text == "auto":
-        return text
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number or 'auto'") from None
-    return value
 
 
 def _methods(spec: str) -> list[str]:
