@@ -7,6 +7,9 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.hillmj-installed
+# the MuJoCo engine plugin, built by the install (setup.py); rebuilt here when its C sources change
+PLUGIN  = hillmj/mujoco/plugin/libhillmj_muscle.so
+PLUGIN_SOURCES = setup.py $(wildcard hillmj/mujoco/plugin/*.c hillmj/mujoco/plugin/*.h)
 OUT    ?= out/demo
 export MUJOCO_GL ?= egl
 
@@ -20,16 +23,20 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -e ".[dev]"
 	touch $(STAMP)
 
-demo: $(STAMP)
+$(PLUGIN): $(STAMP) $(PLUGIN_SOURCES)
+	$(PY) -m pip install --no-deps --no-build-isolation -e .
+	touch $(PLUGIN)
+
+demo: $(STAMP) $(PLUGIN)
 	$(PY) scripts/demo.py --out $(OUT) $(if $(FORCE),--force)
 
-test: $(STAMP)
+test: $(STAMP) $(PLUGIN)
 	$(PY) -m pytest -q -n 2
 
-test-all: $(STAMP)
+test-all: $(STAMP) $(PLUGIN)
 	$(PY) -m pytest -q -n 2 -m "slow or not slow"
 
-bench: $(STAMP)
+bench: $(STAMP) $(PLUGIN)
 	$(PY) benchmarks/run.py
 
 lint: $(STAMP)
@@ -41,4 +48,4 @@ clean-numba-cache:
 	find . -not -path './$(VENV)/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete
 
 clean: clean-numba-cache
-	rm -rf $(VENV) build dist *.egg-info
+	rm -rf $(VENV) build dist *.egg-info $(PLUGIN)

@@ -96,19 +96,12 @@ class MujocoBackend(Backend):
         self._render_size = render_size
         self._renderer = None
         self._camera = None
-        self._ctx = None
         self.task = None
         self._n = 0
 
     # -- lifecycle -------------------------------------------------------------------------------
 
-    def _enter(self) -> None:
-        if self._ctx is None:
-            self._ctx = self.rig.activate()
-            self._ctx.__enter__()
-
     def reset(self) -> None:
-        self._enter()
         rig = self.rig
         t0 = float(self.t_steps[0])
         n_total = int(round((self.t_steps[-1] - t0) / self.h)) + 1
@@ -141,7 +134,7 @@ class MujocoBackend(Backend):
                 self._n += 1
         self.time = float(self.t_steps[0]) + self._n * self.h
         rig.forward()
-        rig.hill.check(f" (MuJoCo timestep {self.h:g} s; pass a smaller mujoco_timestep)")
+        rig.check(f" (MuJoCo timestep {self.h:g} s; pass a smaller mujoco_timestep)")
 
     def measure(self) -> dict[str, float]:
         # scalar kernel calls: the vectorised read-out would cost more than the physics
@@ -167,15 +160,6 @@ class MujocoBackend(Backend):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-        if self._ctx is not None:
-            ctx, self._ctx = self._ctx, None
-            ctx.__exit__(None, None, None)
-
-    def __del__(self):  # environments that are never closed must not leave callbacks behind
-        try:
-            self.close()
-        except Exception:
-            pass
 
     # -- pickling: rebuild the rig, restore the physics state -------------------------------------
 
@@ -244,19 +228,15 @@ class AntagonistBackend(Backend):
         self.protocol = CoContraction(stimulations=tuple((n, rest) for n in self.rig.muscle_names), t_span=t_span)
         hill = self.rig.hill
         self._ctrl = [int(hill.ctrl_adr[hill.index(n)]) for n in self.rig.muscle_names]
-        self._ctx = None
         self._render_size = render_size
         self._renderer = None
         self._camera = None
         self._target_rig = None
         self._n = 0
 
-    _enter = MujocoBackend._enter
     close = MujocoBackend.close
-    __del__ = MujocoBackend.__del__
 
     def reset(self) -> None:
-        self._enter()
         rig = self.rig
         t0 = float(self.env_times[0])
         task = task_for(rig, self.protocol)
@@ -276,7 +256,7 @@ class AntagonistBackend(Backend):
         self._n += self.frame_skip
         self.time = float(self.env_times[0]) + self._n * self.h
         self.rig.forward()
-        self.rig.hill.check(f" (MuJoCo timestep {self.h:g} s; pass a smaller mujoco_timestep)")
+        self.rig.check(f" (MuJoCo timestep {self.h:g} s; pass a smaller mujoco_timestep)")
 
     def measure(self) -> dict[str, float]:
         rig = self.rig
@@ -291,7 +271,7 @@ class AntagonistBackend(Backend):
         """Elbow angle at ``times`` under per-muscle stimulations (for generated targets)."""
         from hillmj.mujoco import CoContraction, run
 
-        # a second instance of the rig, so the episode's rig keeps its callbacks installed
+        # a second instance of the rig, so the episode's state is untouched
         if self._target_rig is None:
             from hillmj.mujoco import AntagonistRig
 

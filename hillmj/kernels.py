@@ -1,10 +1,11 @@
 """Compiled scalar kernels of the MTC force law and the activation dynamics.
 
-These are the one implementation of the model's equations. Everything else (vectorised
-force evaluation, ODE right-hand sides, the compiled integrator, MuJoCo callbacks,
-sensitivities, adjoints) calls them. They are numba ``njit`` functions on plain floats and
-float64 parameter arrays, so they can be called from other compiled code, including
-``cfunc`` callbacks, without Python overhead.
+These are the Python implementation of the model's equations: everything in Python
+(vectorised force evaluation, ODE right-hand sides, the compiled integrator, sensitivities,
+adjoints) calls them. The MuJoCo plugin ``hillmj.muscle`` runs without Python and has a C
+twin of them (``hillmj/mujoco/plugin/hill_model.c``), which the tests hold to these to 1e-12.
+They are numba ``njit`` functions on plain floats and float64 parameter arrays, so they can be
+called from other compiled code without Python overhead.
 
 Layout of the packed parameter arrays (see :func:`pack`):
 

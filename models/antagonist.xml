@@ -20,10 +20,35 @@
   <compiler angle="radian" autolimits="true"/>
   <option timestep="2e-4" integrator="RK4" gravity="0 0 -9.81"/>
 
-  <custom>
-    <text name="hillmj:flexor" data="preset=mus01; activation=haeufle"/>
-    <text name="hillmj:extensor" data="preset=mus01; activation=haeufle"/>
-  </custom>
+  <extension>
+    <!-- the Hill muscle engine plugin: python -m mujoco.viewer loads it when started through
+         hillmj (docs/mujoco.md); other hosts load hillmj.mujoco.PLUGIN_LIBRARY -->
+    <!-- both muscles: the human elbow extensor "mus01" of Haeufle et al. 2014 (after Kistemaker
+         2006) with that code's Hatze activation (hillmj.load_muscle("mus01")); keys left out
+         take the plugin's defaults (docs/mujoco.md) -->
+    <plugin plugin="hillmj.muscle">
+      <instance name="mus01">
+        <config key="activation" value="hatze"/>
+        <config key="l_see0" value="0.172"/>
+        <config key="delta_u_nll" value="0.0425"/>
+        <config key="delta_f_see0" value="568"/>
+        <config key="delta_u_l" value="0.017"/>
+        <config key="f_pee" value="2"/>
+        <config key="delta_w_asc" value="0.35"/>
+        <config key="delta_w_des" value="0.35"/>
+        <config key="nu_asc" value="3"/>
+        <config key="nu_des" value="1.5"/>
+        <config key="f_max" value="1420"/>
+        <config key="l_ce_opt" value="0.092"/>
+        <config key="a_rel0" value="0.25"/>
+        <config key="b_rel0" value="2.25"/>
+        <config key="f_e" value="1.5"/>
+        <config key="rho_c" value="7.2199"/>
+        <config key="m" value="11.3"/>
+        <config key="l_mtc_ref" value="0.264"/>
+      </instance>
+    </plugin>
+  </extension>
 
   <visual>
     <global offwidth="1280" offheight="960"/>
@@ -71,10 +96,10 @@
   </tendon>
 
   <actuator>
-    <general name="flexor" tendon="flexor" dyntype="user" gaintype="user" biastype="user" actdim="2"
-             ctrllimited="true" ctrlrange="0 1"/>
-    <general name="extensor" tendon="extensor" dyntype="user" gaintype="user" biastype="user" actdim="2"
-             ctrllimited="true" ctrlrange="0 1"/>
+    <plugin name="flexor" plugin="hillmj.muscle" instance="mus01" tendon="flexor" actdim="2" dyntype="user"
+            ctrllimited="true" ctrlrange="0 1"/>
+    <plugin name="extensor" plugin="hillmj.muscle" instance="mus01" tendon="extensor" actdim="2" dyntype="user"
+            ctrllimited="true" ctrlrange="0 1"/>
   </actuator>
 
   <sensor>

@@ -31,9 +31,11 @@
   <compiler angle="radian" autolimits="true"/>
   <option timestep="1e-4" integrator="RK4" gravity="0 0 -9.81"/>
 
-  <custom>
-    <text name="hillmj:mtc" data="preset=piglet_soleus; activation=start"/>
-  </custom>
+  <extension>
+    <!-- the Hill muscle engine plugin: python -m mujoco.viewer loads it when started through
+         hillmj (docs/mujoco.md); other hosts load hillmj.mujoco.PLUGIN_LIBRARY -->
+    <plugin plugin="hillmj.muscle"/>
+  </extension>
 
   <visual>
     <global offwidth="1280" offheight="960"/>
@@ -110,8 +112,13 @@
   </equality>
 
   <actuator>
-    <general name="mtc" tendon="mtc" dyntype="user" gaintype="user" biastype="user" actdim="2"
-             ctrllimited="true" ctrlrange="0 1"/>
+    <!-- the Hill muscle: ctrl = stimulation sigma, act = (activation variable, l_CE),
+         force = -F_MTC on the tendon. Keys left out take the plugin's defaults, the piglet
+         soleus of thesis Ch 7 with Hatze activation Lambda_start (docs/mujoco.md) -->
+    <plugin name="mtc" plugin="hillmj.muscle" tendon="mtc" actdim="2" dyntype="user"
+            ctrllimited="true" ctrlrange="0 1">
+      <config key="activation" value="hatze"/>
+    </plugin>
   </actuator>
 
   <sensor>

@@ -24,7 +24,7 @@ from hillmj.control import (
 from hillmj.control.mujoco_engine import MujocoForwardModel, MujocoSystem
 from hillmj.control.ocp import TrackingProblem
 from hillmj.control.reconstruct import evaluate_stimulation
-from hillmj.mujoco import IsometricRig, PulleyRig, callbacks_installed, run
+from hillmj.mujoco import IsometricRig, PulleyRig, run
 from hillmj.stimulation import Stimulation
 from hillmj.targets import synthesize
 
@@ -270,13 +270,12 @@ def test_asm_with_the_rig_as_fine_model_concentric(hatze, conc_rec):
 # one rig across calls, errors
 
 
-def test_one_rig_serves_every_call_and_the_callbacks_are_removed(zajac, iso_rec):
+def test_one_rig_serves_every_call(zajac, iso_rec):
     rig = IsometricRig(zajac)
     fwd = MujocoForwardModel(zajac, ISO, iso_rec.t, rig=rig)
     system = MujocoSystem(zajac, ISO, iso_rec.t, forward=fwd)
     assert system.forward is fwd and fwd.rig is rig
     y1 = fwd(iso_rec.sigma)
-    assert not callbacks_installed()
     X, Y = system.simulate(iso_rec.sigma)
     np.testing.assert_array_equal(Y[:, 0], y1)  # deterministic, reset per call
     assert X.shape == (iso_rec.t.size, 2) and fwd.n_calls == 2

@@ -127,17 +127,16 @@ def test_the_rope_pulls_the_mass_and_the_table_holds_it(muscles):
 
 def test_accessors_and_protocol_checks(muscles):
     rig = LeverRig(muscles["start"])
-    with rig.activate():
-        rig.reset()
-        rig.place_origin(0.06)
-        rig.hill.set_equilibrium(rig.data, 0.0)
-        rig.forward()
-        assert rig.mtc_length() == pytest.approx(0.06)
-        assert rig.mtc_velocity() == 0.0
-        assert 0.0 < rig.ce_length() < rig.mtc_length()
-        assert rig.activation() == pytest.approx(muscles["start"].activation.q0)
-        assert rig.stimulation() == 0.0
-        assert rig.mtc_force() == pytest.approx(rig.transducer_force())
+    rig.reset()
+    rig.place_origin(0.06)
+    rig.hill.set_equilibrium(rig.data, 0.0)
+    rig.forward()
+    assert rig.mtc_length() == pytest.approx(0.06)
+    assert rig.mtc_velocity() == 0.0
+    assert 0.0 < rig.ce_length() < rig.mtc_length()
+    assert rig.activation() == pytest.approx(muscles["start"].activation.q0)
+    assert rig.stimulation() == 0.0
+    assert rig.mtc_force() == pytest.approx(rig.transducer_force())
     with pytest.raises(ValueError, match="Isotonic.load = 0.5 N is invalid at this length"):
         run(rig, hillmj.Isotonic(load=0.5, l_mtc_rel=1.1))
     with pytest.raises(ValueError, match="protocol Isometric cannot run on LeverRig"):

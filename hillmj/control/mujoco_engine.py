@@ -17,7 +17,7 @@ Two objects put the rigs of :mod:`hillmj.mujoco` under :mod:`hillmj.control`:
 The approximation of :class:`MujocoSystem`. J and every line-search value are the rig's own
 (its residuals, replayed exactly). The gradient and the Gauss-Newton Hessian are those of the
 discretised reference model linearised along the rig's trajectory, not derivatives of MuJoCo
-(which has none for the user callbacks). Where the rig follows the reference model, as the
+(which has none for a plugin actuator). Where the rig follows the reference model, as the
 ideal apparatus does to about 1e-6 of F_max, the Jacobians are those of the reference
 trajectory up to that mismatch, so the gradient is the reference model's exact discrete-adjoint
 gradient to about 1e-6 (relative) and the rig's J to about 2e-4 (the tests compare it with
@@ -134,8 +134,7 @@ class MujocoForwardModel:
     passive (σ = 0) equilibrium at its MTC length; the output is the isometric rig's
     transducer force F [N] (what a force transducer reads; the MTC force plus the inertia of
     the transducer's moving mass) or the MTC length l_MTC [m] of the concentric lift on the
-    pulley rig. One rig (compiled model and data) is kept for all calls; the Hill callbacks
-    are installed for the duration of each call only.
+    pulley rig. One rig (compiled model and data) is kept for all calls.
 
     Args:
         muscle: the muscle.

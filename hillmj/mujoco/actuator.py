@@ -1,46 +1,37 @@
-"""The Hill muscle as a MuJoCo actuator: declaration in MJCF, validation, state and callbacks.
+"""The Hill muscle in a MuJoCo model: the ``hillmj.muscle`` plugin's actuators, read and written.
 
-A Hill muscle is a ``general`` actuator on a tendon with user dynamics, gain and bias and two
-activation states::
+A Hill muscle is an actuator of the engine plugin ``hillmj.muscle`` on a tendon (see
+:mod:`hillmj.mujoco.plugin` and ``docs/mujoco.md``)::
 
+    <extension><plugin plugin="hillmj.muscle"/></extension>
     <actuator>
-      <general name="soleus" tendon="soleus" dyntype="user" gaintype="user" biastype="user"
-               actdim="2" ctrllimited="true" ctrlrange="0 1"/>
+      <plugin name="soleus" plugin="hillmj.muscle" tendon="soleus" actdim="2" dyntype="user"
+              ctrllimited="true" ctrlrange="0 1">
+        <config key="activation" value="hatze"/>
+        <config key="f_max" value="30"/>
+      </plugin>
     </actuator>
 
-* ``ctrl`` is the neural stimulation σ ∈ [0, 1];
-* ``act[0]`` is the integrated activation variable: q (Zajac), u = (q - q0)^(1/ν) (Hatze,
-  compact form) or γ (Hatze, gamma form), see :mod:`hillmj.kernels`;
-* ``act[1]`` is the contractile-element length l_CE [m];
-* the tendon length is l_MTC [m] and its velocity v_MTC [m/s]; the actuator force along the
-  tendon is -F_MTC [N] (the MTC pulls).
+====================  ===========================================================================
+``ctrl``              the stimulation σ, clipped to ``ctrlrange`` (if limited) and to [0, 1]
+``act[0]``            the activation variable: q (Zajac), u = (q - q0)^(1/ν) (Hatze compact form)
+                      or γ (Hatze gamma form), see :mod:`hillmj.kernels`
+``act[1]``            the contractile-element length l_CE [m]
+``actuator_force``    -F_MTC [N] along the tendon (the MTC pulls)
+tendon length, vel.   l_MTC [m], v_MTC [m/s]
+====================  ===========================================================================
 
-The model declares which actuators are Hill muscles with a custom text element named
-``hillmj:<actuator name>`` whose data are ``key=value`` pairs separated by ``;``::
-
-    <custom>
-      <text name="hillmj:soleus" data="preset=piglet_soleus; activation=start; f_max=32"/>
-    </custom>
-
-Keys: ``preset`` (a muscle of :func:`hillmj.load_muscle`, default ``piglet_soleus``),
-``activation`` (a variant name or ``hatze``/``zajac``), ``hatze_form`` (``compact`` or
-``gamma``) and any flat parameter name of :class:`hillmj.Muscle` (``f_max``, ``l_see0``,
-``tau``, ``l_mtc_ref``, ...). Python can replace a declared muscle or override parameters
-per muscle (:class:`HillMuscles` arguments ``muscles`` and ``overrides``, or
-:meth:`HillMuscles.set_muscle`).
-
-MuJoCo's actuator callbacks are global to the process; :meth:`HillMuscles.activate` is a
-context manager that registers the model's muscles and installs hillmj's compiled
-dispatchers, and restores the previous callbacks on exit (also after an exception).
+The plugin evaluates the muscles; this module is the Python side of them: the config a
+:class:`hillmj.Muscle` is written as (:func:`plugin_config`, :func:`configure`, for a model
+about to be compiled) and :class:`HillMuscles`, a reader and writer of the compiled model's
+muscles (parameters as the plugin reads them, state, forces, equilibrium, the plugin's
+per-``MjData`` status).
 """
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
 import math
-import warnings
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import mujoco
@@ -49,23 +40,29 @@ import numpy as np
 from .. import kernels as K
 from ..equilibrium import find_equilibrium
 from ..forces import MTCForces, mtc_forces
-from ..params import Muscle
-from ..presets import load_muscle
-from . import _callbacks as C
+from ..params import (
+    ContractileElement,
+    HatzeActivation,
+    Muscle,
+    ParallelElastic,
+    SerialDamping,
+    SerialElastic,
+    ZajacActivation,
+)
+from . import plugin as P
 
 __all__ = [
-    "DECLARATION_PREFIX",
-    "HillDeclaration",
     "HillDeclarationError",
     "HillStateError",
     "HillMuscles",
     "MuscleState",
-    "declarations",
-    "callbacks_installed",
+    "MuscleStatus",
+    "plugin_config",
+    "configure",
+    "hill_actuators",
 ]
 
-DECLARATION_PREFIX = "hillmj:"
-_STRING_KEYS = ("preset", "activation", "hatze_form")
+_S = {name: i for i, name in enumerate(P.STATUS_FIELDS)}
 
 
 class HillDeclarationError(ValueError):
@@ -92,36 +89,6 @@ class HillStateError(RuntimeError):
 
 
 @dataclass(frozen=True)
-class HillDeclaration:
-    """What an MJCF ``hillmj:<actuator>`` text declares.
-
-    Attributes:
-        actuator: actuator name.
-        preset: muscle preset name.
-        activation: activation variant (None: the preset's default).
-        hatze_form: ``compact``/``gamma`` or None.
-        parameters: flat parameter overrides.
-    """
-
-    actuator: str
-    preset: str = "piglet_soleus"
-    activation: str | None = None
-    hatze_form: str | None = None
-    parameters: Mapping[str, float] = dataclasses.field(default_factory=dict)
-
-    def muscle(self) -> Muscle:
-        """The declared muscle (raises :class:`HillDeclarationError` naming the actuator)."""
-        extra = dict(self.parameters)
-        if self.hatze_form is not None:
-            extra["hatze_form"] = self.hatze_form
-        try:
-            return load_muscle(self.preset, activation=self.activation, **extra)
-        except (ValueError, KeyError) as exc:
-            msg = exc.args[0] if exc.args else str(exc)
-            raise HillDeclarationError(f"Hill muscle {self.actuator!r}: {msg}") from None
-
-
-@dataclass(frozen=True)
 class MuscleState:
     """The state of one Hill muscle in an ``MjData``.
 
@@ -131,7 +98,7 @@ class MuscleState:
         l_ce: CE length (act[1]) [m].
         l_mtc: MTC length = tendon length [m].
         v_mtc: MTC velocity [m/s].
-        sigma: stimulation (ctrl, clamped to [0, 1]) [-].
+        sigma: stimulation as the plugin reads it (ctrl clipped to ctrlrange and [0, 1]) [-].
     """
 
     activation_state: float
@@ -142,173 +109,224 @@ class MuscleState:
     sigma: float
 
 
-def _text_entries(model: mujoco.MjModel) -> dict[str, str]:
-    out = {}
-    for i in range(model.ntext):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, i) or ""
-        adr, size = int(model.text_adr[i]), int(model.text_size[i])
-        raw = bytes(model.text_data[adr : adr + size]).split(b"\0", 1)[0].decode()
-        out[name] = raw
-    return out
+@dataclass(frozen=True)
+class MuscleStatus:
+    """What the plugin recorded for one muscle in one ``MjData`` since its last reset.
+
+    Attributes:
+        code: 0 while every state was valid, else the kind of the first invalid one.
+        reason: what ``code`` means.
+        time: simulation time of the first invalid state [s] (0 if none).
+        state: that state (activation state, l_CE, l_MTC, v_MTC, σ).
+        evaluations: muscle evaluations (one per model evaluation; RK4 makes four per step).
+        eccentric: evaluations on the eccentric branch of the force-velocity relation.
+        no_real_root: evaluations with a negative discriminant (v_CE := 0).
+        rest_starts: how often the plugin put the muscle at rest (l_CE was 0, as after a reset).
+        bad_ctrl: evaluations that met a non-finite ctrl (read as σ = 0).
+    """
+
+    code: int
+    reason: str
+    time: float
+    state: Mapping[str, float]
+    evaluations: int
+    eccentric: int
+    no_real_root: int
+    rest_starts: int
+    bad_ctrl: int
+
+    @property
+    def ok(self) -> bool:
+        return self.code == 0
 
 
-def _parse(actuator: str, text: str) -> HillDeclaration:
-    fields: dict[str, object] = {}
-    params: dict[str, float] = {}
-    for item in text.replace("\n", ";").split(";"):
-        item = item.strip()
-        if not item:
-            continue
-        if "=" not in item:
+# ------------------------------------------------------------------------------------------
+# Muscle <-> plugin config
+
+
+def plugin_config(muscle: Muscle, *, initial_sigma: float | None = None) -> dict[str, str]:
+    """The ``hillmj.muscle`` config (key -> value text) of a muscle, with every parameter explicit.
+
+    Args:
+        muscle: the muscle.
+        initial_sigma: the stimulation of the rest state the plugin starts from after a reset
+            (default: left out, i.e. the plugin's 0, the passive equilibrium).
+    """
+    if not isinstance(muscle, Muscle):
+        raise HillDeclarationError(f"muscle {muscle!r} is invalid: expected a hillmj.Muscle")
+    act = muscle.activation
+    cfg = {"activation": act.kind}
+    if isinstance(act, HatzeActivation):
+        cfg["hatze_form"] = act.form
+    cfg["eccentric"] = "true" if muscle.ce.eccentric else "false"
+    # repr of a float is its shortest round-trip text: strtod reads back the same double
+    cfg.update({name: repr(muscle.get(name)) for name in muscle.parameter_names})
+    cfg["l_mtc_ref"] = repr(float(muscle.l_mtc_ref))
+    if initial_sigma is not None:
+        s = float(initial_sigma)
+        if not (math.isfinite(s) and 0.0 <= s <= 1.0):
+            raise HillDeclarationError(f"initial_sigma = {initial_sigma!r} is invalid: expected a stimulation in [0, 1]")
+        cfg["initial_sigma"] = repr(s)
+    return cfg
+
+
+def _muscle_from_plugin(p: np.ndarray, kind: int, a: np.ndarray, l_mtc_ref: float, name: str) -> Muscle:
+    """The :class:`~hillmj.params.Muscle` of a packed plugin parameter set (inverse of kernels.pack)."""
+    ce = ContractileElement(
+        f_max=p[K.F_MAX], l_ce_opt=p[K.L_OPT], delta_w_asc=p[K.DW_ASC], delta_w_des=p[K.DW_DES],
+        nu_asc=p[K.NU_ASC], nu_des=p[K.NU_DES], a_rel0=p[K.A_REL0], b_rel0=p[K.B_REL0], f_e=p[K.F_E],
+        s_e=p[K.S_E], eccentric=bool(p[K.ECC_FLAG] > 0.5),
+    )  # fmt: skip
+    pee = ParallelElastic(l_pee0_rel=p[K.L_PEE0_REL], f_pee=p[K.F_PEE], nu_pee=p[K.NU_PEE])
+    see = SerialElastic(l_see0=p[K.L_SEE0], delta_u_nll=p[K.DU_NLL], delta_u_l=p[K.DU_L], delta_f_see0=p[K.DF_SEE0])
+    sde = SerialDamping(d_se=p[K.D_SE], r_se=p[K.R_SE])
+    if kind == K.ZAJAC:
+        act = ZajacActivation(tau=a[K.TAU], beta=a[K.BETA], q0=a[K.Q0])
+    else:
+        act = HatzeActivation(
+            m=a[K.M_HATZE], nu=a[K.NU_HATZE], rho_c=a[K.RHO_C], l_rho=a[K.L_RHO], q0=a[K.Q0],
+            form="compact" if kind == K.HATZE_COMPACT else "gamma",
+        )  # fmt: skip
+    return Muscle(ce=ce, pee=pee, see=see, sde=sde, activation=act, l_mtc_ref=float(l_mtc_ref), name=name, variant="mjcf")
+
+
+def _same_physics(a: Muscle, b: Muscle) -> bool:
+    return (
+        type(a.activation) is type(b.activation)
+        and getattr(a.activation, "form", None) == getattr(b.activation, "form", None)
+        and a.ce.eccentric == b.ce.eccentric
+        and a.l_mtc_ref == b.l_mtc_ref
+        and np.array_equal(a.to_array(), b.to_array())
+    )
+
+
+def hill_actuators(spec: mujoco.MjSpec) -> tuple[str, ...]:
+    """Names of the ``hillmj.muscle`` actuators of a model specification, in actuator order."""
+    names = []
+    for act in spec.actuators:
+        plugin = act.plugin
+        if plugin.active and plugin.plugin_name == P.PLUGIN_NAME:
+            names.append(act.name)
+    return tuple(names)
+
+
+def configure(spec: mujoco.MjSpec, muscles: Mapping[str, Muscle], *, initial_sigma: float | None = None) -> None:
+    """Write muscles into the ``hillmj.muscle`` actuators of a model about to be compiled.
+
+    The config of each named actuator (its own, or that of the plugin instance it refers to)
+    is replaced by :func:`plugin_config` of its muscle, so the compiled model carries every
+    parameter. An instance shared by several actuators must get the same muscle for all.
+
+    Raises:
+        HillDeclarationError: naming the actuator, for a name that is not a Hill muscle of the
+            spec or different muscles for one shared instance.
+    """
+    hill = hill_actuators(spec)
+    written: dict[str, Muscle] = {}
+    for name, muscle in muscles.items():
+        if name not in hill:
             raise HillDeclarationError(
-                f"Hill muscle {actuator!r}: declaration item {item!r} is invalid: expected key=value "
-                f"(e.g. 'preset=piglet_soleus; activation=start; f_max=30')"
+                f"{name!r} is not a {P.PLUGIN_NAME} actuator of this model (Hill muscles: {', '.join(hill) or 'none'})"
             )
-        key, value = (s.strip() for s in item.split("=", 1))
-        if key in _STRING_KEYS:
-            fields[key] = value
-            continue
-        try:
-            params[key] = float(value)
-        except ValueError:
-            raise HillDeclarationError(
-                f"Hill muscle {actuator!r}: parameter {key} = {value!r} is invalid: expected a number"
-            ) from None
-    return HillDeclaration(actuator=actuator, parameters=params, **fields)  # type: ignore[arg-type]
+        cfg = plugin_config(muscle, initial_sigma=initial_sigma)
+        plugin = spec.actuator(name).plugin
+        if plugin.name:
+            # refers to a named instance (the bindings cannot read such an actuator's own config)
+            instance = next((p for p in spec.plugins if p.name == plugin.name), None)
+            if instance is None:
+                raise HillDeclarationError(f"actuator {name!r} refers to plugin instance {plugin.name!r}, which is missing")
+            earlier = written.get(plugin.name)
+            if earlier is not None and not _same_physics(earlier, muscle):
+                raise HillDeclarationError(
+                    f"actuators sharing plugin instance {plugin.name!r} were given different muscles; "
+                    f"give {name!r} its own instance (or inline <config> elements)"
+                )
+            written[plugin.name] = muscle
+            instance.config = cfg
+        else:
+            plugin.config = cfg
 
 
-def declarations(model: mujoco.MjModel) -> dict[str, HillDeclaration]:
-    """The Hill muscles a compiled model declares, by actuator name, in actuator order."""
-    found = {}
-    for name, text in _text_entries(model).items():
-        if name.startswith(DECLARATION_PREFIX):
-            act = name[len(DECLARATION_PREFIX) :]
-            found[act] = _parse(act, text)
-    order = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i): i for i in range(model.nu)}
-    unknown = sorted(a for a in found if a not in order)
-    if unknown:
-        names = ", ".join(repr(n) for n in order if n) or "none"
-        raise HillDeclarationError(
-            f"custom text 'hillmj:{unknown[0]}' declares actuator {unknown[0]!r} a Hill muscle, but the model has "
-            f"no actuator of that name (actuators: {names})"
-        )
-    return dict(sorted(found.items(), key=lambda kv: order[kv[0]]))
-
-
-def _enum_name(enum, value: int, prefix: str) -> str:
-    try:
-        return enum(int(value)).name.removeprefix(prefix).lower()
-    except ValueError:
-        return str(int(value))
-
-
-def _validate_actuator(model: mujoco.MjModel, name: str, i: int) -> None:
-    def fail(what: str) -> None:
-        raise HillDeclarationError(
-            f"actuator {name!r} is declared a Hill muscle but {what}; a Hill muscle is "
-            f'<general tendon="..." dyntype="user" gaintype="user" biastype="user" actdim="2" '
-            f'ctrllimited="true" ctrlrange="0 1"/>'
-        )
-
-    dyn, gain, bias = model.actuator_dyntype[i], model.actuator_gaintype[i], model.actuator_biastype[i]
-    if dyn != mujoco.mjtDyn.mjDYN_USER:
-        fail(f'has dyntype="{_enum_name(mujoco.mjtDyn, dyn, "mjDYN_")}"')
-    if gain != mujoco.mjtGain.mjGAIN_USER:
-        fail(f'has gaintype="{_enum_name(mujoco.mjtGain, gain, "mjGAIN_")}"')
-    if bias != mujoco.mjtBias.mjBIAS_USER:
-        fail(f'has biastype="{_enum_name(mujoco.mjtBias, bias, "mjBIAS_")}"')
-    if model.actuator_actnum[i] != 2:
-        fail(f'has actdim="{int(model.actuator_actnum[i])}" (two states are needed: activation and l_CE)')
-    if model.actuator_trntype[i] != mujoco.mjtTrn.mjTRN_TENDON or model.actuator_trnid[i, 0] < 0:
-        what = _enum_name(mujoco.mjtTrn, model.actuator_trntype[i], "mjTRN_")
-        fail(f"acts on a {what} instead of a tendon (the MTC is a tendon: l_MTC is its length)")
-    gear = np.asarray(model.actuator_gear[i], dtype=float)
-    if gear[0] != 1.0 or np.any(gear[1:] != 0.0):
-        fail(f"has gear {gear.tolist()} (expected the default gear 1: the actuator force is -F_MTC on the tendon)")
-    if not model.actuator_ctrllimited[i] or not np.array_equal(model.actuator_ctrlrange[i], [0.0, 1.0]):
-        fail(
-            f"has ctrllimited={bool(model.actuator_ctrllimited[i])} ctrlrange={model.actuator_ctrlrange[i].tolist()} "
-            f"(ctrl is the stimulation sigma in [0, 1])"
-        )
-    if model.actuator_actlimited[i]:
-        fail("has actlimited=true (MuJoCo would clamp both states, including l_CE, to actrange)")
-    if hasattr(model, "actuator_ctrlnum") and model.actuator_ctrlnum[i] != 1:
-        fail(f"has {int(model.actuator_ctrlnum[i])} controls (expected one: sigma)")
-    if hasattr(model, "actuator_delay") and model.actuator_delay[i] != 0:
-        fail(f"has delay={model.actuator_delay[i]} (the callbacks read the current ctrl)")
+# ------------------------------------------------------------------------------------------
+# the compiled model's muscles
 
 
 class HillMuscles:
-    """The Hill muscles of one compiled MuJoCo model.
+    """The Hill muscles (``hillmj.muscle`` actuators) of one compiled MuJoCo model.
+
+    Parameters are read from the model as the plugin reads them; state, status and counters
+    live in each ``MjData`` (so any number of datas, on any threads, are independent).
 
     Args:
-        model: the compiled model; its ``hillmj:<actuator>`` custom texts declare the muscles.
-        muscles: replace declared muscles, by actuator name (e.g. ``{"soleus":
-            hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")}``).
-        overrides: flat parameter overrides per actuator name, applied after ``muscles``
-            (e.g. ``{"soleus": {"f_max": 35.0}}``).
+        model: the compiled model.
+        muscles: the :class:`~hillmj.params.Muscle` objects the model was written from, by
+            actuator name (e.g. by :func:`configure`); :meth:`muscle` returns these (with their
+            names) after checking they equal what the model holds. Muscles read from the
+            model are named after their plugin instance, or their actuator if the instance has
+            no name, with variant ``"mjcf"``.
 
     Raises:
-        HillDeclarationError: naming the actuator, for a declaration that does not fit the
-            model (wrong actuator type or dimension, no tendon, unknown preset or parameter).
+        HillDeclarationError: if the model has no Hill muscles, or a given muscle names another
+            actuator or differs from the model's config.
     """
 
-    def __init__(
-        self,
-        model: mujoco.MjModel,
-        *,
-        muscles: Mapping[str, Muscle] | None = None,
-        overrides: Mapping[str, Mapping[str, float]] | None = None,
-    ):
-        decl = declarations(model)
-        if not decl:
+    def __init__(self, model: mujoco.MjModel, *, muscles: Mapping[str, Muscle] | None = None):
+        slot = P.plugin_slot()
+        ours = {i for i in range(model.nplugin) if int(model.plugin[i]) == slot}
+        ids = [i for i in range(model.nu) if int(model.actuator_plugin[i]) in ours]
+        if not ids:
             raise HillDeclarationError(
-                'the model declares no Hill muscles: add <custom><text name="hillmj:<actuator>" '
-                'data="preset=piglet_soleus"/></custom> for each Hill actuator'
+                f"the model has no {P.PLUGIN_NAME} actuators: declare <extension><plugin plugin=\"{P.PLUGIN_NAME}\"/>"
+                f'</extension> and <plugin plugin="{P.PLUGIN_NAME}" tendon="..." actdim="2" dyntype="user"/> in '
+                "<actuator> (docs/mujoco.md)"
             )
-        for label, given in (("muscles", muscles), ("overrides", overrides)):
-            extra = sorted(set(given or {}) - set(decl))
-            if extra:
-                raise HillDeclarationError(
-                    f"{label} names {extra[0]!r}, which is not a declared Hill muscle of this model "
-                    f"(declared: {', '.join(decl)})"
-                )
         self.model = model
-        self.names: tuple[str, ...] = tuple(decl)
-        self.declarations = decl
-        ids = []
-        for name in self.names:
-            i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-            _validate_actuator(model, name, i)
-            ids.append(i)
+        names = []
+        for i in ids:
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i)
+            names.append(name if name else f"actuator{i}")
+        self.names: tuple[str, ...] = tuple(names)
         self.actuator_ids = np.array(ids, dtype=np.int64)
+        self.instance_ids = np.array([model.actuator_plugin[i] for i in ids], dtype=np.int64)
         self.tendon_ids = np.array([model.actuator_trnid[i, 0] for i in ids], dtype=np.int64)
         self.act_adr = np.array([model.actuator_actadr[i] for i in ids], dtype=np.int64)
-        self.ctrl_adr = np.array([model.actuator_ctrladr[i] if hasattr(model, "actuator_ctrladr") else i for i in ids])
-        self.out_adr = np.array([model.actuator_outadr[i] if hasattr(model, "actuator_outadr") else i for i in ids])
-        self._slot_map = np.full(model.nu, -1, dtype=np.int64)
-        self._slot_map[self.actuator_ids] = np.arange(len(ids))
-        self._params = np.zeros((len(ids), C.N_PARAM))
-        self._status = np.zeros((len(ids), C.N_STATUS))
+        self.ctrl_adr = np.array([model.actuator_ctrladr[i] for i in ids], dtype=np.int64)
+        self.out_adr = np.array([model.actuator_outadr[i] for i in ids], dtype=np.int64)
+        # each actuator's status block in plugin_state: its instance's block, by order within it
+        status_adr = []
+        for i, inst in zip(ids, self.instance_ids):
+            rank = sum(1 for j in range(i) if model.actuator_plugin[j] == inst)
+            status_adr.append(int(model.plugin_stateadr[inst]) + rank * len(P.STATUS_FIELDS))
+        self.status_adr = np.array(status_adr, dtype=np.int64)
         self._muscles: dict[str, Muscle] = {}
+        self._initial_sigma: dict[str, float] = {}
         self._packed: dict[str, tuple] = {}
-        self._row: int | None = None
-        for name in self.names:
-            m = (muscles or {}).get(name) or decl[name].muscle()
-            if not isinstance(m, Muscle):
-                raise HillDeclarationError(f"muscles[{name!r}] = {m!r} is invalid: expected a hillmj.Muscle")
-            if overrides and name in overrides:
-                try:
-                    m = m.with_parameters(**dict(overrides[name]))
-                except (ValueError, KeyError) as exc:
-                    msg = exc.args[0] if exc.args else str(exc)
-                    raise HillDeclarationError(f"Hill muscle {name!r}: {msg}") from None
-            self.set_muscle(name, m)
+        given = dict(muscles or {})
+        extra = sorted(set(given) - set(self.names))
+        if extra:
+            raise HillDeclarationError(
+                f"muscles names {extra[0]!r}, which is not a Hill muscle of this model (Hill muscles: "
+                f"{', '.join(self.names)})"
+            )
+        for name, inst in zip(self.names, self.instance_ids):
+            p, kind, a, (l_mtc_ref, initial_sigma) = P.instance_config(model, int(inst))
+            # named after its plugin instance (e.g. "mus01" shared by two muscles), else its actuator
+            label = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_PLUGIN, int(inst)) or name
+            read = _muscle_from_plugin(p, kind, a, l_mtc_ref, label)
+            m = given.get(name, read)
+            if not _same_physics(m, read):
+                raise HillDeclarationError(
+                    f"Hill muscle {name!r}: the model's config differs from the muscle given for it "
+                    "(write it with hillmj.mujoco.configure before compiling)"
+                )
+            self._muscles[name] = m
+            self._initial_sigma[name] = float(initial_sigma)
+            self._packed[name] = (p, kind, a)
 
     # -- parameters --------------------------------------------------------------------------
 
     def index(self, name: str | None = None) -> int:
-        """Slot index of muscle ``name`` (default: the first declared muscle)."""
+        """Slot index of muscle ``name`` (default: the first Hill muscle)."""
         if name is None:
             return 0
         try:
@@ -320,80 +338,35 @@ class HillMuscles:
         """The parameters of muscle ``name`` (default: the first)."""
         return self._muscles[self.names[self.index(name)]]
 
-    def set_muscle(self, name: str, muscle: Muscle) -> None:
-        """Replace the parameters of muscle ``name``; takes effect at the next evaluation."""
-        s = self.index(name)
-        p, kind, a = K.pack(muscle)
-        row = self._params[s]
-        row[C.C_P : C.C_P + p.shape[0]] = p
-        row[C.C_KIND] = kind
-        row[C.C_A : C.C_A + a.shape[0]] = a
-        row[C.C_ACTADR] = self.act_adr[s]
-        row[C.C_CTRLADR] = self.ctrl_adr[s]
-        row[C.C_OUTADR] = self.out_adr[s]
-        self._muscles[name] = muscle
-        self._packed[name] = (p, kind, a)
-
-    # -- callbacks ---------------------------------------------------------------------------
-
-    @property
-    def active(self) -> bool:
-        """Whether the muscles are registered and hillmj's callbacks are installed."""
-        return self._row is not None and C.installed_depth() > 0
-
-    @contextlib.contextmanager
-    def activate(self) -> Iterator[HillMuscles]:
-        """Register this model's muscles and install the compiled callbacks for the block.
-
-        On exit (also after an exception) the model is unregistered and, when this was the
-        outermost activation, the callbacks that were installed before are restored.
-        """
-        if self._row is not None:
-            raise RuntimeError("these Hill muscles are already active (activate() does not nest for one model)")
-        unknown_before = C.unknown_model_calls()
-        self._row = C.register_model(self.model._address, self._slot_map, self._params, self._status)
-        try:
-            C.install()
-        except BaseException:
-            C.unregister_model(self._row)
-            self._row = None
-            raise
-        try:
-            yield self
-        finally:
-            C.uninstall()
-            C.unregister_model(self._row)
-            self._row = None
-            unknown = C.unknown_model_calls() - unknown_before
-            if unknown:
-                warnings.warn(
-                    f"hillmj's actuator callbacks were called {unknown} times for a model without registered Hill "
-                    "muscles and gave MuJoCo's defaults there; a copy of a model (copy.deepcopy, pickling) is a new "
-                    "model: give it its own HillMuscles",
-                    RuntimeWarning,
-                    stacklevel=3,
-                )
+    def initial_sigma(self, name: str | None = None) -> float:
+        """The stimulation of the rest state the plugin starts muscle ``name`` from after a reset."""
+        return self._initial_sigma[self.names[self.index(name)]]
 
     # -- state -------------------------------------------------------------------------------
 
     def update_lengths(self, data: mujoco.MjData) -> None:
-        """Compute tendon lengths and velocities at the current qpos/qvel.
-
-        Uses MuJoCo's position and velocity stages, which do not call actuator callbacks.
-        """
+        """Compute tendon lengths and velocities at the current qpos/qvel (no actuation stage)."""
         mujoco.mj_fwdPosition(self.model, data)
         mujoco.mj_fwdVelocity(self.model, data)
+
+    def _sigma(self, data: mujoco.MjData, s: int) -> float:
+        u = int(self.ctrl_adr[s])
+        sigma = float(data.ctrl[u])
+        if not math.isfinite(sigma):
+            return 0.0
+        m = self.model
+        if m.actuator_ctrllimited[u] and not (m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL):
+            lo, hi = m.actuator_ctrlrange[u]
+            sigma = min(max(sigma, float(lo)), float(hi))
+        return min(max(sigma, 0.0), 1.0)
 
     def state(self, data: mujoco.MjData, name: str | None = None) -> MuscleState:
         """State of muscle ``name`` as stored in ``data`` (lengths as of the last forward pass)."""
         s = self.index(name)
-        m = self._muscles[self.names[s]]
         p, kind, a = self._packed[self.names[s]]
         adr = int(self.act_adr[s])
         state, l_ce = float(data.act[adr]), float(data.act[adr + 1])
-        q = float(K.activity(state, l_ce, m.ce.l_ce_opt, kind, a))
-        sigma = float(data.ctrl[self.ctrl_adr[s]])
-        sigma = min(max(sigma, 0.0), 1.0) if math.isfinite(sigma) else 0.0
+        q = float(K.activity(state, l_ce, p[K.L_OPT], kind, a))
         o = int(self.out_adr[s])
         return MuscleState(
             activation_state=state,
@@ -401,7 +374,7 @@ class HillMuscles:
             l_ce=l_ce,
             l_mtc=float(data.actuator_length[o]),
             v_mtc=float(data.actuator_velocity[o]),
-            sigma=sigma,
+            sigma=self._sigma(data, s),
         )
 
     def forces(self, data: mujoco.MjData, name: str | None = None) -> MTCForces:
@@ -412,9 +385,8 @@ class HillMuscles:
     def set_state(self, data: mujoco.MjData, name: str | None, q: float, l_ce: float) -> None:
         """Set muscle ``name`` to activity ``q`` and CE length ``l_ce`` [m]."""
         s = self.index(name)
-        m = self._muscles[self.names[s]]
         p, kind, a = self._packed[self.names[s]]
-        q0 = m.activation.q0
+        q0 = self.muscle(name).activation.q0
         if not (q0 <= q <= 1.0):
             raise ValueError(f"q = {q!r} is invalid for muscle {self.names[s]!r}: expected an activity in [{q0:g}, 1]")
         if not (math.isfinite(l_ce) and l_ce > 0.0):
@@ -422,7 +394,7 @@ class HillMuscles:
                 f"l_ce = {l_ce!r} is invalid for muscle {self.names[s]!r}: expected a positive length in m"
             )
         adr = int(self.act_adr[s])
-        data.act[adr] = K.state_from_activity(q, l_ce, m.ce.l_ce_opt, kind, a)
+        data.act[adr] = K.state_from_activity(q, l_ce, p[K.L_OPT], kind, a)
         data.act[adr + 1] = l_ce
 
     def set_equilibrium(self, data: mujoco.MjData, sigma: float | Mapping[str, float] | None = None) -> None:
@@ -434,20 +406,20 @@ class HillMuscles:
                 the current ctrl).
 
         The electro-mechanical equilibrium (:func:`hillmj.find_equilibrium`) holds the CE at
-        rest at constant l_MTC: a muscle's internal start state in a rig held still.
+        rest at constant l_MTC: a muscle's internal start state in a rig held still. (The
+        plugin does the same by itself, at ``initial_sigma``, for a muscle with l_CE = 0.)
         """
         self.update_lengths(data)
         for s, name in enumerate(self.names):
             if sigma is None:
-                sg = self.state(data, name).sigma
+                sg = self._sigma(data, s)
             elif isinstance(sigma, Mapping):
-                sg = float(sigma.get(name, self.state(data, name).sigma))
+                sg = float(sigma[name]) if name in sigma else self._sigma(data, s)
             else:
                 sg = float(sigma)
             l_mtc = float(data.actuator_length[self.out_adr[s]])
-            m = self._muscles[name]
             try:
-                eq = find_equilibrium(m, l_mtc, sg)
+                eq = find_equilibrium(self._muscles[name], l_mtc, sg)
             except ValueError as exc:
                 raise ValueError(f"Hill muscle {name!r} at l_MTC = {l_mtc:.6g} m, sigma = {sg:g}: {exc}") from exc
             adr = int(self.act_adr[s])
@@ -456,46 +428,50 @@ class HillMuscles:
 
     # -- status ------------------------------------------------------------------------------
 
-    def check(self, hint: str = "") -> None:
-        """Raise :class:`HillStateError` for the earliest invalid state any muscle met.
-
-        Call it after stepping (e.g. after each step or each sample); the callbacks freeze a
-        muscle at its first invalid state, so nothing non-finite reaches MuJoCo meanwhile.
-        """
-        codes = self._status[:, C.S_CODE]
-        bad = np.flatnonzero(codes != C.ST_OK)
-        if bad.size == 0:
-            return
-        s = int(bad[np.argmin(self._status[bad, C.S_TIME])])
-        row = self._status[s]
-        raise HillStateError(
-            self.names[s],
-            float(row[C.S_TIME]),
-            C.STATUS_TEXT.get(int(row[C.S_CODE]), f"status code {int(row[C.S_CODE])}"),
-            {
-                "activation state": row[C.S_ACT],
-                "l_CE [m]": row[C.S_L_CE],
-                "l_MTC [m]": row[C.S_L_MTC],
-                "v_MTC [m/s]": row[C.S_V_MTC],
-                "sigma": row[C.S_SIGMA],
+    def status(self, data: mujoco.MjData, name: str | None = None) -> MuscleStatus:
+        """What the plugin recorded for muscle ``name`` in ``data`` since the last reset."""
+        s = self.index(name)
+        adr = int(self.status_adr[s])
+        row = np.asarray(data.plugin_state[adr : adr + len(P.STATUS_FIELDS)], dtype=float)
+        code = int(row[_S["code"]])
+        return MuscleStatus(
+            code=code,
+            reason=P.STATUS_TEXT.get(code, f"status code {code}"),
+            time=float(row[_S["time"]]),
+            state={
+                "activation state": float(row[_S["activation_state"]]),
+                "l_CE [m]": float(row[_S["l_ce"]]),
+                "l_MTC [m]": float(row[_S["l_mtc"]]),
+                "v_MTC [m/s]": float(row[_S["v_mtc"]]),
+                "sigma": float(row[_S["sigma"]]),
             },
-            hint,
+            evaluations=int(row[_S["evaluations"]]),
+            eccentric=int(row[_S["eccentric"]]),
+            no_real_root=int(row[_S["no_real_root"]]),
+            rest_starts=int(row[_S["rest_starts"]]),
+            bad_ctrl=int(row[_S["bad_ctrl"]]),
         )
 
-    def reset_status(self) -> None:
-        """Clear recorded invalid states and the evaluation counters."""
-        self._status[:] = 0.0
+    def check(self, data: mujoco.MjData, hint: str = "") -> None:
+        """Raise :class:`HillStateError` for the earliest invalid state any muscle met in ``data``.
 
-    def counters(self, name: str | None = None) -> dict[str, int]:
-        """Evaluations of the muscle's dynamics so far: total, eccentric branch, negative discriminant."""
-        row = self._status[self.index(name)]
-        return {
-            "evaluations": int(row[C.S_EVALS]),
-            "eccentric": int(row[C.S_ECCENTRIC]),
-            "no_real_root": int(row[C.S_NO_REAL_ROOT]),
-        }
+        Call it after stepping; the plugin freezes a muscle at its first invalid state, so
+        nothing non-finite reaches MuJoCo meanwhile.
+        """
+        bad = [st for st in (self.status(data, n) for n in self.names) if not st.ok]
+        if not bad:
+            return
+        first = min(range(len(bad)), key=lambda k: bad[k].time)
+        names = [n for n in self.names if not self.status(data, n).ok]
+        st = bad[first]
+        raise HillStateError(names[first], st.time, st.reason, st.state, hint)
 
+    def reset_status(self, data: mujoco.MjData) -> None:
+        """Clear the recorded invalid states and counters in ``data`` (``mj_resetData`` does too)."""
+        for adr in self.status_adr:
+            data.plugin_state[int(adr) : int(adr) + len(P.STATUS_FIELDS)] = 0.0
 
-def callbacks_installed() -> bool:
-    """Whether hillmj's dispatchers are MuJoCo's current actuator callbacks."""
-    return C.installed_depth() > 0 and C.callbacks_are_ours()
+    def counters(self, data: mujoco.MjData, name: str | None = None) -> dict[str, int]:
+        """Evaluations of the muscle so far in ``data``: total, eccentric branch, negative discriminant."""
+        st = self.status(data, name)
+        return {"evaluations": st.evaluations, "eccentric": st.eccentric, "no_real_root": st.no_real_root}

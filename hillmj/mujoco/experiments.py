@@ -4,8 +4,8 @@
 :mod:`hillmj.protocols` (:class:`hillmj.Isometric`, :class:`hillmj.Isotonic`,
 :class:`hillmj.QuickRelease`, :class:`hillmj.Concentric`) or :class:`CoContraction`, sets the
 experiment up exactly as the reference simulation does (the same initial length and
-equilibrium, stimulation, load, mass and switching times) and steps MuJoCo with the Hill
-callbacks installed. It returns a :class:`hillmj.SimulationResult` with ``engine="mujoco"``,
+equilibrium, stimulation, load, mass and switching times) and steps MuJoCo, whose
+``hillmj.muscle`` plugin evaluates the muscles. It returns a :class:`hillmj.SimulationResult` with ``engine="mujoco"``,
 sampled at the same times as :func:`hillmj.simulate` would (``dt``/``t_eval``), so the two
 engines can be compared column by column.
 
@@ -466,7 +466,7 @@ def run(
     last_phase = None
     hint = f" (timestep {h:g} s, integrator {rig.integrator}; a smaller timestep may help)"
     task.schedule(t0 + h * np.arange(n_steps + 1))
-    with rig.activate(), _captured_mujoco_warnings() as mujoco_messages:
+    with _captured_mujoco_warnings() as mujoco_messages:
         rig.reset()
         rig.data.time = t0
         task.setup()
@@ -479,7 +479,7 @@ def run(
             if is_sample or is_frame:
                 rig.forward()
                 try:
-                    rig.hill.check(hint)
+                    rig.check(hint)
                 except HillStateError as exc:
                     status, message, failure = SolverStatus.INVALID_STATE, str(exc), exc
                     break
@@ -511,7 +511,7 @@ def run(
                 break
             mujoco.mj_step(rig.model, rig.data)
             n_done += 1
-        counters = {name: rig.hill.counters(name) for name in names}
+        counters = {name: rig.hill.counters(rig.data, name) for name in names}
     wall = _time.perf_counter() - wall0
     results = {}
     for name in names:
@@ -534,7 +534,7 @@ def run(
 def _result(rig, protocol, name, t, state, phases, extra, n, events, status, message, counter, n_steps, wall, h):
     muscle = rig.muscle(name)
     if n:
-        # q may exceed 1 by rounding (the callbacks accept up to 1 + 1e-6); mtc_forces wants (0, 1]
+        # q may exceed 1 by rounding (the plugin accepts up to 1 + 1e-6); mtc_forces wants (0, 1]
         forces = mtc_forces(muscle, state[:, 2], state[:, 3], state[:, 4], np.minimum(state[:, 1], 1.0))
         cols = (forces.F_MTC, forces.v_CE, forces.F_SEE, forces.F_PEE, forces.F_isom, forces.F_CE, forces.F_SDE)
         branch = forces.branch

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import mujoco
 
-from .actuator import DECLARATION_PREFIX
+from .plugin import PLUGIN_NAME
 from .rigs import Rig
 
 __all__ = ["native_counterpart"]
@@ -25,11 +25,14 @@ def native_counterpart(rig: Rig) -> mujoco.MjModel:
     spec = rig.spec.copy()
     for name in rig.muscle_names:
         muscle = rig.muscle(name)
-        act = spec.actuator(name)
+        old = spec.actuator(name)
+        tendon = old.target
+        # a new actuator: one that drops its plugin in place does not compile (MuJoCo 4.1)
+        spec.delete(old)
+        act = spec.add_actuator(name=name, target=tendon, trntype=mujoco.mjtTrn.mjTRN_TENDON)
         act.set_to_muscle(tausmooth=0.0, force=muscle.ce.f_max)
-        act.actdim = 1
         act.lengthrange = [0.8 * muscle.l_mtc_ref, 1.2 * muscle.l_mtc_ref]
-        text = spec.text(DECLARATION_PREFIX + name)
-        if text is not None:
-            spec.delete(text)
+    for instance in list(spec.plugins):
+        if instance.plugin_name == PLUGIN_NAME:  # named instances the deleted actuators used
+            spec.delete(instance)
     return spec.compile()

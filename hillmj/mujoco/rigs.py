@@ -1,7 +1,7 @@
 """MuJoCo rigs of the thesis' four experiments, with explicit apparatus properties.
 
 A rig is the compiled model of one MJCF file in :mod:`hillmj.models` for one apparatus
-setting, its ``MjData`` and its :class:`~hillmj.mujoco.HillMuscles`, plus named accessors
+setting and its muscles, its ``MjData`` and its :class:`~hillmj.mujoco.HillMuscles`, plus named accessors
 (MTC length and velocity, CE length, activation, the force at the transducer). What an
 experiment does with it (initial length, clamp, load, release) is the job of
 :func:`hillmj.mujoco.run`, which takes the hillmj protocol objects.
@@ -17,8 +17,10 @@ rig                   MJCF                protocols
 
 Each rig has an apparatus dataclass whose :meth:`ideal` setting reproduces the reference
 model (rigid transducer, massless-like lever, inextensible rope, frictionless pulley) and a
-:meth:`realistic` one that shows apparatus effects. The apparatus is applied to the MJCF
-with :class:`mujoco.MjSpec` before compiling, so all derived model constants stay consistent.
+:meth:`realistic` one that shows apparatus effects. The apparatus and the muscles'
+parameters (the ``hillmj.muscle`` plugin's config) are written into the MJCF with
+:class:`mujoco.MjSpec` before compiling, so all derived model constants stay consistent and
+the compiled model (``rig.spec.to_xml()``) is the whole experiment.
 
 Geometry convention of the single-muscle rigs: the MTC runs along +x from the origin clamp
 to the free end (transducer, lever or hook), whose slide joint starts at x = 0; the origin
@@ -36,8 +38,7 @@ import numpy as np
 
 from .. import models
 from ..params import Muscle
-from . import _callbacks
-from .actuator import HillMuscles, MuscleState, declarations
+from .actuator import HillDeclarationError, HillMuscles, MuscleState, configure, hill_actuators
 
 __all__ = [
     "Rig",
@@ -285,8 +286,9 @@ class Rig:
     """A compiled MJCF rig with Hill muscles.
 
     Args:
-        muscle: replaces the declared muscle(s): one :class:`hillmj.Muscle` for every Hill
-            muscle of the rig, or a mapping by actuator name. Default: what the MJCF declares.
+        muscle: replaces the MJCF's muscle(s): one :class:`hillmj.Muscle` for every Hill
+            muscle of the rig, or a mapping by actuator name. Default: what the MJCF's plugin
+            config says.
         apparatus: the rig's apparatus setting (default: its ``ideal()``).
         timestep: MuJoCo timestep [s] (default: the MJCF's).
         integrator: ``"euler"``, ``"rk4"``, ``"implicit"`` or ``"implicitfast"`` (default:
@@ -330,18 +332,34 @@ class Rig:
             if integrator not in INTEGRATORS:
                 raise ValueError(f"integrator {integrator!r} is invalid: expected one of {', '.join(INTEGRATORS)}")
             spec.option.integrator = INTEGRATORS[integrator]
-        self.spec = spec
-        with _callbacks.compiling():
-            self.model = spec.compile()
-        self.data = mujoco.MjData(self.model)
-        declared = tuple(declarations(self.model))
+        declared = hill_actuators(spec)
         if muscle is None:
-            chosen = None
+            chosen: dict[str, Muscle] = {}
         elif isinstance(muscle, Muscle):
             chosen = dict.fromkeys(declared, muscle)
         else:
             chosen = dict(muscle)
-        self.hill = HillMuscles(self.model, muscles=chosen, overrides=overrides)
+        if overrides:
+            missing = [n for n in overrides if n not in chosen]
+            if missing:  # the MJCF's own muscles, as the plugin reads them
+                as_written = HillMuscles(spec.copy().compile())
+                chosen.update({n: as_written.muscle(n) for n in missing if n in as_written.names})
+            for name, values in overrides.items():
+                if name not in chosen:
+                    raise HillDeclarationError(
+                        f"overrides names {name!r}, which is not a Hill muscle of the {self.name} rig "
+                        f"(muscles: {', '.join(declared)})"
+                    )
+                try:
+                    chosen[name] = chosen[name].with_parameters(**dict(values))
+                except (ValueError, KeyError) as exc:
+                    msg = exc.args[0] if exc.args else str(exc)
+                    raise HillDeclarationError(f"Hill muscle {name!r}: {msg}") from None
+        configure(spec, chosen)
+        self.spec = spec
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.hill = HillMuscles(self.model, muscles=chosen)
         self._end_dof = None
         self._end_actuators: list[int] = []
         if self.end_joint is not None:
@@ -436,17 +454,20 @@ class Rig:
         self.model.body_pos[b] = [x_end - l_mtc0, 0.0, 0.0]
 
     def reset(self) -> None:
-        """Reset the data to the model's initial state (qpos0, zero velocities and controls)."""
+        """Reset the data to the model's initial state (qpos0, zero velocities and controls).
+
+        The plugin's status and counters are cleared with it, and l_CE = 0 makes each muscle
+        start from its rest state at the first step unless a task sets another state.
+        """
         mujoco.mj_resetData(self.model, self.data)
-        self.hill.reset_status()
 
     def forward(self) -> None:
-        """MuJoCo's forward pass with the Hill callbacks (call inside :meth:`activate`)."""
+        """MuJoCo's forward pass."""
         mujoco.mj_forward(self.model, self.data)
 
-    def activate(self):
-        """Context manager installing the Hill callbacks for this rig's model."""
-        return self.hill.activate()
+    def check(self, hint: str = "") -> None:
+        """Raise :class:`~hillmj.mujoco.HillStateError` if a muscle met an invalid state."""
+        self.hill.check(self.data, hint)
 
     def extra(self) -> dict[str, float]:
         """Rig-specific readings recorded with each sample (name -> value)."""

@@ -1,0 +1,257 @@
+"""The MuJoCo engine plugin ``hillmj.muscle``: the built library, loading it, and its C API.
+
+The plugin (``hill_muscle.c`` with the model in ``hill_model.c``) is a shared library built when
+hillmj is installed, against the headers of the pinned MuJoCo. Any MuJoCo host loads it::
+
+    import mujoco
+    mujoco.mj_loadPluginLibrary(hillmj.mujoco.PLUGIN_LIBRARY)   # or simulate's plugin directory
+
+after which MJCF models with ``hillmj.muscle`` actuators compile and run, in C, C++, Python or
+the viewer. ``import hillmj.mujoco`` does this once per process (:func:`load`).
+
+Besides registering the plugin, the library exports a small C API (``hillmj_*`` functions) that
+this module wraps: how the plugin reads an instance's config (:func:`instance_config`), the
+layout of its per-actuator plugin state (:data:`STATUS_FIELDS`), the config keys with their
+defaults (:func:`config_keys`), and the C force law, activation dynamics and equilibrium
+(:func:`force_law`, :func:`activation_rate`, :func:`activity`, :func:`equilibrium`), so tests can
+hold the C model against :mod:`hillmj.kernels`.
+"""
+
+from __future__ import annotations
+
+
+def register() -> None:
+    """The ``mujoco.plugins`` entry point: ``import mujoco`` calls it, so any MuJoCo host in Python
+    (``python -m mujoco.viewer`` included) knows ``hillmj.muscle`` without importing hillmj."""
+    # Defined before `import mujoco` below: when this module is what imports mujoco, mujoco calls
+    # this while the module is incomplete, and the module loads the plugin itself once complete.
+    if _COMPLETE:
+        load()
+
+
+_COMPLETE = False
+
+import ctypes  # noqa: E402
+import functools  # noqa: E402
+import importlib.metadata  # noqa: E402
+import re  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = [
+    "PLUGIN_NAME",
+    "PLUGIN_LIBRARY",
+    "PluginError",
+    "ConfigKey",
+    "load",
+    "register",
+    "plugin_slot",
+    "config_keys",
+    "STATUS_FIELDS",
+    "STATUS_TEXT",
+    "instance_config",
+    "force_law",
+    "activation_rate",
+    "activity",
+    "equilibrium",
+]
+
+PLUGIN_NAME = "hillmj.muscle"
+PLUGIN_LIBRARY: Path = Path(__file__).with_name("libhillmj_muscle.so")
+"""Path of the built plugin library (inside the installed package)."""
+
+
+class PluginError(ImportError):
+    """The plugin library is missing, cannot be loaded, or was built for another MuJoCo."""
+
+
+@dataclass(frozen=True)
+class ConfigKey:
+    """One MJCF ``<config key=... value=.../>`` key of ``hillmj.muscle``.
+
+    Attributes:
+        key: the key (a flat parameter name of :class:`hillmj.Muscle` or a plugin option).
+        doc: symbol and unit, or the accepted words.
+        default: the value when the key is missing (None for the word keys, whose defaults are
+            ``hatze``, ``compact`` and ``true``).
+    """
+
+    key: str
+    doc: str
+    default: float | None
+
+
+def _pinned_mujoco() -> str:
+    try:
+        for req in importlib.metadata.requires("hillmj") or ():
+            m = re.fullmatch(r"mujoco\s*==\s*([\w.]+)", req.split(";")[0].strip())
+            if m:
+                return m.group(1)
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    return "the pinned version"
+
+
+_SIGNATURES = {
+    "hillmj_built_mujoco_version": (ctypes.c_int, []),
+    "hillmj_plugin_slot": (ctypes.c_int, []),
+    "hillmj_nkey": (ctypes.c_int, []),
+    "hillmj_key": (ctypes.c_char_p, [ctypes.c_int]),
+    "hillmj_key_doc": (ctypes.c_char_p, [ctypes.c_int]),
+    "hillmj_key_default": (ctypes.c_double, [ctypes.c_int]),
+    "hillmj_nstatus": (ctypes.c_int, []),
+    "hillmj_status_field": (ctypes.c_char_p, [ctypes.c_int]),
+    "hillmj_ncodes": (ctypes.c_int, []),
+    "hillmj_status_text": (ctypes.c_char_p, [ctypes.c_int]),
+    "hillmj_instance_config": (
+        ctypes.c_int,
+        [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_int), ctypes.c_void_p,
+         ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int],
+    ),  # fmt: skip
+    "hillmj_force_law": (
+        None,
+        [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p],
+    ),
+    "hillmj_activation_rate": (
+        ctypes.c_double,
+        [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_void_p],
+    ),
+    "hillmj_activity": (
+        ctypes.c_double,
+        [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_void_p],
+    ),
+    "hillmj_equilibrium": (
+        ctypes.c_int,
+        [ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p],
+    ),
+}
+
+
+@functools.cache
+def load() -> ctypes.CDLL:
+    """Load the plugin into MuJoCo's registry (once per process) and return its C API.
+
+    Raises:
+        PluginError: if the library was not built (hillmj not installed with ``pip install``),
+            cannot be loaded, or was built against another MuJoCo version than the one running
+            (the message names both).
+    """
+    running = mujoco.mj_versionString()
+    if not PLUGIN_LIBRARY.is_file():
+        raise PluginError(
+            f"the {PLUGIN_NAME} plugin library {PLUGIN_LIBRARY} does not exist: hillmj builds it when it is "
+            f"installed (pip install -e . in the repository, which the README's make commands run)"
+        )
+    mujoco.mj_loadPluginLibrary(str(PLUGIN_LIBRARY))
+    try:
+        lib = ctypes.CDLL(str(PLUGIN_LIBRARY))
+    except OSError as exc:
+        raise PluginError(
+            f"cannot load the {PLUGIN_NAME} plugin library {PLUGIN_LIBRARY} ({exc}); it was built for MuJoCo "
+            f"{_pinned_mujoco()} and this process runs MuJoCo {running}: reinstall hillmj with the MuJoCo it runs with"
+        ) from None
+    for name, (restype, argtypes) in _SIGNATURES.items():
+        fn = getattr(lib, name)
+        fn.restype, fn.argtypes = restype, argtypes
+    built = int(lib.hillmj_built_mujoco_version())
+    if built != mujoco.mj_version():
+        version = f"{built // 1000000}.{built // 1000 % 1000}.{built % 1000}"
+        raise PluginError(
+            f"the {PLUGIN_NAME} plugin library {PLUGIN_LIBRARY} was built against MuJoCo {version} but this process "
+            f"runs MuJoCo {running}: reinstall hillmj (pip install -e .) with the MuJoCo it runs with"
+        )
+    if lib.hillmj_plugin_slot() < 0:
+        raise PluginError(f"the {PLUGIN_NAME} plugin library {PLUGIN_LIBRARY} loaded but did not register the plugin")
+    return lib
+
+
+def plugin_slot() -> int:
+    """MuJoCo's registry slot of ``hillmj.muscle`` (what ``MjModel.plugin`` holds per instance)."""
+    return int(load().hillmj_plugin_slot())
+
+
+@functools.cache
+def config_keys() -> tuple[ConfigKey, ...]:
+    """Every config key the plugin accepts, in its attribute order, with its default."""
+    lib = load()
+    out = []
+    for k in range(lib.hillmj_nkey()):
+        default = float(lib.hillmj_key_default(k))
+        out.append(ConfigKey(lib.hillmj_key(k).decode(), lib.hillmj_key_doc(k).decode(),
+                             None if np.isnan(default) else default))  # fmt: skip
+    return tuple(out)
+
+
+def _status_layout() -> tuple[tuple[str, ...], dict[int, str]]:
+    lib = load()
+    fields = tuple(lib.hillmj_status_field(k).decode() for k in range(lib.hillmj_nstatus()))
+    texts = {c: lib.hillmj_status_text(c).decode() for c in range(lib.hillmj_ncodes())}
+    return fields, texts
+
+
+STATUS_FIELDS: tuple[str, ...]
+"""Names of the per-actuator plugin state (``MjData.plugin_state``), in order."""
+STATUS_TEXT: dict[int, str]
+"""What each status code means (0: ok)."""
+STATUS_FIELDS, STATUS_TEXT = _status_layout()  # loads the plugin
+
+
+def instance_config(model: mujoco.MjModel, instance: int) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """How the plugin reads instance ``instance`` of ``model``.
+
+    Returns:
+        ``(p, kind, a, extra)``: the packed MTC parameters and activation (the layout of
+        :func:`hillmj.kernels.pack`) and ``extra = (l_mtc_ref [m], initial_sigma)``.
+
+    Raises:
+        ValueError: with the plugin's message (naming instance and key) for an invalid config.
+    """
+    from ... import kernels as K  # numba: not on the path of `import mujoco` (see register)
+
+    p = np.zeros(K.N_MTC + 1)
+    a = np.zeros(K.N_ACT)
+    extra = np.zeros(2)
+    kind = ctypes.c_int(0)
+    err = ctypes.create_string_buffer(1024)
+    rc = load().hillmj_instance_config(
+        model._address, int(instance), p.ctypes.data, ctypes.byref(kind), a.ctypes.data, extra.ctypes.data, err, 1024
+    )
+    if rc != 0:
+        raise ValueError(err.value.decode())
+    return p, int(kind.value), a, extra
+
+
+def force_law(l_ce: float, l_mtc: float, v_mtc: float, q: float, p: np.ndarray) -> np.ndarray:
+    """The C force law: ``(F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch)``."""
+    p = np.ascontiguousarray(p, dtype=float)
+    out = np.empty(8)
+    load().hillmj_force_law(float(l_ce), float(l_mtc), float(v_mtc), float(q), p.ctypes.data, out.ctypes.data)
+    return out
+
+
+def activation_rate(state: float, sigma: float, l_ce: float, l_opt: float, kind: int, a: np.ndarray) -> float:
+    """The C activation dynamics: d(activation variable)/dt."""
+    a = np.ascontiguousarray(a, dtype=float)
+    return float(load().hillmj_activation_rate(state, sigma, l_ce, l_opt, int(kind), a.ctypes.data))
+
+
+def activity(state: float, l_ce: float, l_opt: float, kind: int, a: np.ndarray) -> float:
+    """The C activity q of an activation variable."""
+    a = np.ascontiguousarray(a, dtype=float)
+    return float(load().hillmj_activity(state, l_ce, l_opt, int(kind), a.ctypes.data))
+
+
+def equilibrium(l_mtc: float, sigma: float, p: np.ndarray, kind: int, a: np.ndarray) -> tuple[float, float, float] | None:
+    """The C rest state at l_MTC and σ: ``(l_CE, activation variable, q*)``, or None if there is none."""
+    p = np.ascontiguousarray(p, dtype=float)
+    a = np.ascontiguousarray(a, dtype=float)
+    out = np.empty(3)
+    if load().hillmj_equilibrium(float(l_mtc), float(sigma), p.ctypes.data, int(kind), a.ctypes.data, out.ctypes.data):
+        return None
+    return float(out[0]), float(out[1]), float(out[2])
+
+
+_COMPLETE = True

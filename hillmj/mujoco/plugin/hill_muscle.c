@@ -1,0 +1,627 @@
+/*
+ * hillmj.muscle: the four-element Hill muscle-tendon complex as a MuJoCo engine plugin.
+ *
+ * A Hill muscle is an actuator plugin on a tendon with two activation states:
+ *
+ *   <extension><plugin plugin="hillmj.muscle"/></extension>
+ *   <actuator>
+ *     <plugin name="soleus" plugin="hillmj.muscle" tendon="soleus" actdim="2" dyntype="user"
+ *             ctrllimited="true" ctrlrange="0 1">
+ *       <config key="f_max" value="30"/>
+ *     </plugin>
+ *   </actuator>
+ *
+ *   ctrl    = stimulation sigma, clipped to ctrlrange (if limited) and to [0, 1]
+ *   act[0]  = the integrated activation variable: q (Zajac), u = (q - q0)^(1/nu) (Hatze, compact
+ *             form) or gamma (Hatze, gamma form)
+ *   act[1]  = the contractile-element length l_CE [m]
+ *   force   = -F_MTC along the tendon (the MTC pulls); l_MTC and v_MTC are the tendon's length
+ *             and velocity.
+ *
+ * One instance may serve several actuators (all with its parameters); the config keys are the flat
+ * parameter names of hillmj.Muscle plus activation, hatze_form, eccentric, l_mtc_ref and
+ * initial_sigma (docs/mujoco.md has the table). Everything is checked when the model is compiled
+ * (unknown keys by MuJoCo's compiler, values and the actuators' shape here), so a running model
+ * never meets a bad parameter.
+ *
+ * Per mjData and instance (plugin_data) the plugin keeps the parsed parameters and the force of the
+ * last act_dot evaluation, so the force law runs once per model evaluation: MuJoCo asks for act_dot
+ * first and for the force after, from the same state. Per actuator the plugin state (plugin_state,
+ * HM_NSTATUS numbers) holds counters and the first invalid state met; nothing is process-global but
+ * the registration, so any number of mjData can be stepped from any number of threads.
+ *
+ * Rest start: an actuator whose l_CE is exactly 0 - what mj_resetData and a new mjData leave - is
+ * put at its isometric equilibrium at the current l_MTC and stimulation initial_sigma (default 0:
+ * the passive equilibrium) before its first rates are computed. Any other state is used as it is,
+ * including one set on purpose with mj_setState or a rollout's initial state.
+ *
+ * Invalid states (non-finite numbers, l_CE outside (0, l_MTC), l_CE at the pole of Hatze's rho, q
+ * outside [0, 1], a non-finite force law result, no equilibrium for a rest start) freeze the
+ * muscle (zero rates and force) instead of handing NaNs to MuJoCo, and the first one is recorded.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <mujoco/mujoco.h>
+
+#include "hill_model.h"
+
+#define HM_EXPORT __attribute__((visibility("default")))
+
+static const char PLUGIN_NAME[] = "hillmj.muscle";
+static int plugin_slot = -1;  /* written once, when the library is loaded */
+
+/* ------------------------------------------------------------------------------------------ */
+/* config keys */
+
+enum { T_MTC, T_ACT, T_ZAJAC, T_HATZE, T_EXTRA, T_WORD };
+enum { C_POSITIVE, C_NONNEGATIVE, C_ABOVE_ONE, C_UNIT, C_OPEN_UNIT, C_BETA };
+enum { X_L_MTC_REF, X_INITIAL_SIGMA, HM_NEXTRA };
+
+typedef struct {
+  const char* key;
+  int target;         /* where the value goes: p (T_MTC), a (T_ACT/T_ZAJAC/T_HATZE), extra, or a word */
+  int index;
+  double value;       /* default */
+  int check;
+  const char* what;   /* symbol and unit, for messages and docs */
+} hm_key;
+
+/* word keys (activation, hatze_form, eccentric) come first; the rest are numbers. The defaults are
+ * the piglet soleus of thesis Ch 7 with Hatze activation Lambda_start (hillmj.load_muscle()). */
+static const hm_key KEYS[] = {
+  {"activation", T_WORD, 0, 0, 0, "activation dynamics: hatze or zajac"},
+  {"hatze_form", T_WORD, 1, 0, 0, "Hatze form: compact (Eq 3.5) or gamma (Eq 3.2-3.4)"},
+  {"eccentric", T_WORD, 2, 0, 0, "eccentric force-velocity branch: true or false"},
+  {"l_see0", T_MTC, HM_L_SEE0, 0.045, C_POSITIVE, "SEE slack length l_SEE,0, m"},
+  {"delta_u_nll", T_MTC, HM_DU_NLL, 0.1825, C_POSITIVE, "relative SEE toe-zone stretch dU_SEE,nll, -"},
+  {"delta_f_see0", T_MTC, HM_DF_SEE0, 60.0, C_POSITIVE, "SEE force at the toe-zone end dF_SEE,0, N"},
+  {"delta_u_l", T_MTC, HM_DU_L, 0.073, C_POSITIVE, "relative linear SEE stretch dU_SEE,l, -"},
+  {"f_pee", T_MTC, HM_F_PEE, 1.0, C_POSITIVE, "PEE force scale F_PEE, -"},
+  {"l_pee0_rel", T_MTC, HM_L_PEE0_REL, 0.9, C_POSITIVE, "PEE slack length / l_CE,opt L_PEE,0, -"},
+  {"nu_pee", T_MTC, HM_NU_PEE, 2.5, C_POSITIVE, "PEE exponent nu_PEE, -"},
+  {"delta_w_asc", T_MTC, HM_DW_ASC, 0.57, C_POSITIVE, "ascending width dW_asc, -"},
+  {"delta_w_des", T_MTC, HM_DW_DES, 0.14, C_POSITIVE, "descending width dW_des, -"},
+  {"nu_asc", T_MTC, HM_NU_ASC, 4.0, C_POSITIVE, "ascending exponent nu_asc, -"},
+  {"nu_des", T_MTC, HM_NU_DES, 3.0, C_POSITIVE, "descending exponent nu_des, -"},
+  {"f_max", T_MTC, HM_F_MAX, 30.0, C_POSITIVE, "maximum isometric force F_max, N"},
+  {"l_ce_opt", T_MTC, HM_L_OPT, 0.015, C_POSITIVE, "optimal CE length l_CE,opt, m"},
+  {"a_rel0", T_MTC, HM_A_REL0, 0.1, C_POSITIVE, "Hill constant a_rel,0, -"},
+  {"b_rel0", T_MTC, HM_B_REL0, 1.0, C_POSITIVE, "Hill constant b_rel,0, 1/s"},
+  {"d_se", T_MTC, HM_D_SE, 0.3, C_NONNEGATIVE, "damping scale D_SE, -"},
+  {"r_se", T_MTC, HM_R_SE, 0.01, C_UNIT, "relative rest damping R_SE, -"},
+  {"s_e", T_MTC, HM_S_E, 2.0, C_POSITIVE, "eccentric slope ratio S_e, -"},
+  {"f_e", T_MTC, HM_F_E, 1.8, C_ABOVE_ONE, "eccentric force asymptote F_e, -"},
+  {"q0", T_ACT, HM_Q0, 0.005, C_OPEN_UNIT, "basic activity q0, -"},
+  {"tau", T_ZAJAC, HM_TAU, 0.025, C_POSITIVE, "Zajac activation time constant tau, s"},
+  {"beta", T_ZAJAC, HM_BETA, 0.8, C_BETA, "Zajac activation-deactivation ratio beta, -"},
+  {"l_rho", T_HATZE, HM_L_RHO, 2.9, C_ABOVE_ONE, "pole of Hatze's rho(l_rel) l_rho, -"},
+  {"rho_c", T_HATZE, HM_RHO_C, 7.24, C_POSITIVE, "Hatze's scaled Ca2+ concentration rho_c, -"},
+  {"m", T_HATZE, HM_M, 15.0, C_POSITIVE, "Hatze activation frequency constant m, 1/s"},
+  {"nu", T_HATZE, HM_NU, 3.0, C_POSITIVE, "Hatze exponent nu, -"},
+  {"l_mtc_ref", T_EXTRA, X_L_MTC_REF, 0.0615, C_POSITIVE, "reference MTC length l_MTC,ref, m"},
+  {"initial_sigma", T_EXTRA, X_INITIAL_SIGMA, 0.0, C_UNIT, "stimulation of the rest state after a reset, -"},
+};
+enum { NKEYS = sizeof(KEYS) / sizeof(KEYS[0]) };
+static const char* ATTRIBUTES[NKEYS];  /* KEYS[i].key, filled at registration */
+
+typedef struct {
+  double p[HM_N_MTC + 1];
+  int kind;
+  double a[HM_N_ACT];
+  double extra[HM_NEXTRA];
+  hm_derived dv;  /* the force law's parameter-only subexpressions */
+} hm_config;
+
+/* ------------------------------------------------------------------------------------------ */
+/* plugin state per actuator: counters and the first invalid state */
+
+enum {
+  S_CODE, S_TIME, S_ACT, S_L_CE, S_L_MTC, S_V_MTC, S_SIGMA,
+  S_EVALUATIONS, S_ECCENTRIC, S_NO_REAL_ROOT, S_REST_STARTS, S_BAD_CTRL,
+  HM_NSTATUS
+};
+static const char* const STATUS_FIELDS[HM_NSTATUS] = {
+  "code", "time", "activation_state", "l_ce", "l_mtc", "v_mtc", "sigma",
+  "evaluations", "eccentric", "no_real_root", "rest_starts", "bad_ctrl",
+};
+
+enum {
+  ST_OK, ST_NONFINITE_STATE, ST_CE_LENGTH, ST_HATZE_POLE, ST_ACTIVATION_RANGE, ST_NONFINITE_OUTPUT,
+  ST_NO_EQUILIBRIUM, HM_NCODES
+};
+static const char* const STATUS_TEXT[HM_NCODES] = {
+  "ok",
+  "a muscle state or the MTC length/velocity is not finite",
+  "the CE length left (0, l_MTC) (a CE longer than the whole MTC or of non-positive length)",
+  "l_CE/l_CE,opt reached the pole l_rho of Hatze's length dependency rho(l_rel)",
+  "the activity q left [0, 1]",
+  "the force law returned a non-finite force or CE velocity",
+  "no isometric equilibrium at the MTC length of the rest start (l_MTC does not exceed l_SEE,0)",
+};
+
+/* tolerance on q > 1 before it counts as invalid (integration error of a stable run is far below) */
+static const double Q_TOLERANCE = 1e-6;
+
+/* ------------------------------------------------------------------------------------------ */
+/* messages */
+
+static int nactuators(const mjModel* m, int instance) {
+  int n = 0;
+  for (int i = 0; i < m->nactuator; i++) n += m->actuator_plugin[i] == instance;
+  return n;
+}
+
+/* "hillmj.muscle instance 'name' (actuator 'a')" */
+static void describe_instance(const mjModel* m, int instance, char* buf, int len) {
+  const char* name = mj_id2name(m, mjOBJ_PLUGIN, instance);
+  int first = -1;
+  for (int i = 0; i < m->nactuator && first < 0; i++) {
+    if (m->actuator_plugin[i] == instance) first = i;
+  }
+  const char* act = first >= 0 ? mj_id2name(m, mjOBJ_ACTUATOR, first) : NULL;
+  char who[128], what[160];
+  if (name && name[0]) snprintf(who, sizeof(who), "instance '%s'", name);
+  else snprintf(who, sizeof(who), "instance %d", instance);
+  if (act && act[0]) snprintf(what, sizeof(what), " (actuator '%s')", act);
+  else if (first >= 0) snprintf(what, sizeof(what), " (actuator %d)", first);
+  else what[0] = '\0';
+  snprintf(buf, len, "%s %s%s", PLUGIN_NAME, who, what);
+}
+
+static int fail(char* err, int len, const mjModel* m, int instance, const char* fmt, ...) {
+  char head[320], body[512];
+  describe_instance(m, instance, head, sizeof(head));
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(body, sizeof(body), fmt, ap);
+  va_end(ap);
+  snprintf(err, len, "%s: %s", head, body);
+  return -1;
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* parsing and checking */
+
+static const char* config_value(const mjModel* m, int instance, const char* key) {
+  const char* v = mj_getPluginConfig(m, instance, key);
+  if (!v) return NULL;
+  while (*v == ' ' || *v == '\t' || *v == '\n') v++;
+  return *v ? v : NULL;
+}
+
+/* a whole, finite number (surrounding white space allowed) */
+static int parse_number(const char* s, double* out) {
+  char* end;
+  double v = strtod(s, &end);
+  if (end == s) return 0;
+  while (*end == ' ' || *end == '\t' || *end == '\n') end++;
+  if (*end || !isfinite(v)) return 0;
+  *out = v;
+  return 1;
+}
+
+static int word_is(const char* s, const char* word) {
+  size_t n = strlen(word);
+  if (strncmp(s, word, n)) return 0;
+  for (s += n; *s; s++) {
+    if (*s != ' ' && *s != '\t' && *s != '\n') return 0;
+  }
+  return 1;
+}
+
+static const char* check_text(int check) {
+  switch (check) {
+    case C_POSITIVE: return "a number > 0";
+    case C_NONNEGATIVE: return "a number >= 0";
+    case C_ABOVE_ONE: return "a number > 1";
+    case C_UNIT: return "a number in [0, 1]";
+    case C_OPEN_UNIT: return "a number in (0, 1)";
+    default: return "a number in (0, 1]";
+  }
+}
+
+static int check_ok(int check, double v) {
+  switch (check) {
+    case C_POSITIVE: return v > 0.0;
+    case C_NONNEGATIVE: return v >= 0.0;
+    case C_ABOVE_ONE: return v > 1.0;
+    case C_UNIT: return v >= 0.0 && v <= 1.0;
+    case C_OPEN_UNIT: return v > 0.0 && v < 1.0;
+    default: return v > 0.0 && v <= 1.0;
+  }
+}
+
+/* the instance's parameters from its config; -1 with a message naming instance and key */
+static int parse_config(const mjModel* m, int instance, hm_config* c, char* err, int len) {
+  memset(c, 0, sizeof(*c));
+  const char* v;
+  int hatze = 1;
+  if ((v = config_value(m, instance, "activation"))) {
+    if (word_is(v, "zajac")) hatze = 0;
+    else if (!word_is(v, "hatze"))
+      return fail(err, len, m, instance, "config key 'activation' = '%s' is invalid: expected 'hatze' or 'zajac'", v);
+  }
+  c->kind = hatze ? HM_HATZE_COMPACT : HM_ZAJAC;
+  if ((v = config_value(m, instance, "hatze_form"))) {
+    if (!hatze)
+      return fail(err, len, m, instance,
+                  "config key 'hatze_form' = '%s' is invalid with activation = 'zajac': it is a Hatze option", v);
+    if (word_is(v, "gamma")) c->kind = HM_HATZE_GAMMA;
+    else if (!word_is(v, "compact"))
+      return fail(err, len, m, instance,
+                  "config key 'hatze_form' = '%s' is invalid: expected 'compact' (Eq 3.5) or 'gamma' (Eq 3.2-3.4)", v);
+  }
+  c->p[HM_ECC_FLAG] = 1.0;
+  if ((v = config_value(m, instance, "eccentric"))) {
+    if (word_is(v, "false") || word_is(v, "0")) c->p[HM_ECC_FLAG] = 0.0;
+    else if (!(word_is(v, "true") || word_is(v, "1")))
+      return fail(err, len, m, instance, "config key 'eccentric' = '%s' is invalid: expected 'true' or 'false'", v);
+  }
+  for (int k = 0; k < NKEYS; k++) {
+    const hm_key* key = &KEYS[k];
+    if (key->target == T_WORD) continue;
+    int applies = key->target != T_ZAJAC && key->target != T_HATZE;
+    applies = applies || (key->target == T_ZAJAC) == !hatze;
+    double x = key->value;
+    if ((v = config_value(m, instance, key->key))) {
+      if (!applies)
+        return fail(err, len, m, instance,
+                    "config key '%s' = '%s' is invalid with activation = '%s': it is a parameter of %s activation",
+                    key->key, v, hatze ? "hatze" : "zajac", hatze ? "Zajac" : "Hatze");
+      if (!parse_number(v, &x))
+        return fail(err, len, m, instance, "config key '%s' = '%s' is invalid: expected %s (%s)", key->key, v,
+                    check_text(key->check), key->what);
+      if (!check_ok(key->check, x))
+        return fail(err, len, m, instance, "config key '%s' = '%s' is invalid: expected %s (%s)", key->key, v,
+                    check_text(key->check), key->what);
+    }
+    if (!applies) continue;
+    if (key->target == T_MTC) c->p[key->index] = x;
+    else if (key->target == T_EXTRA) c->extra[key->index] = x;
+    else c->a[key->index] = x;
+  }
+  if (!(c->p[HM_L_PEE0_REL] < 1.0 + c->p[HM_DW_DES]))
+    return fail(err, len, m, instance,
+                "config key 'l_pee0_rel' = %.17g is invalid: expected a value below 1 + delta_w_des = %.17g (the PEE "
+                "normalisation length l_CE,opt (1 + dW_des) must exceed the PEE slack length)",
+                c->p[HM_L_PEE0_REL], 1.0 + c->p[HM_DW_DES]);
+  hm_derive(c->p, &c->dv);
+  return 0;
+}
+
+/* the actuators of the instance must have the shape of a Hill muscle */
+static int check_actuators(const mjModel* m, int instance, char* err, int len) {
+  int n = 0;
+  for (int i = 0; i < m->nactuator; i++) {
+    if (m->actuator_plugin[i] != instance) continue;
+    n++;
+    const char* name = mj_id2name(m, mjOBJ_ACTUATOR, i);
+    char who[160];
+    if (name && name[0]) snprintf(who, sizeof(who), "actuator '%s'", name);
+    else snprintf(who, sizeof(who), "actuator %d", i);
+    const char* shape = "a Hill muscle is <plugin plugin=\"hillmj.muscle\" tendon=\"...\" actdim=\"2\" dyntype=\"user\"/>";
+    if (m->actuator_trntype[i] != mjTRN_TENDON)
+      return fail(err, len, m, instance,
+                  "%s acts on a transmission of type %d instead of a tendon (the MTC is a tendon: l_MTC is its "
+                  "length); %s", who, m->actuator_trntype[i], shape);
+    if (m->actuator_actnum[i] != 2)
+      return fail(err, len, m, instance,
+                  "%s has actdim=\"%d\", expected 2 (the activation variable and l_CE); %s", who,
+                  m->actuator_actnum[i], shape);
+    if (m->actuator_dyntype[i] != mjDYN_USER && m->actuator_dyntype[i] != mjDYN_NONE)
+      return fail(err, len, m, instance,
+                  "%s has a MuJoCo dyntype (%d) that would integrate its states itself; use dyntype=\"user\"; %s",
+                  who, m->actuator_dyntype[i], shape);
+    if (m->actuator_actlimited[i])
+      return fail(err, len, m, instance,
+                  "%s has actlimited=\"true\": MuJoCo would clamp both states, including l_CE, to actrange", who);
+    if (m->actuator_ctrlnum[i] != 1 || m->actuator_outnum[i] != 1)
+      return fail(err, len, m, instance, "%s has %d controls and %d force outputs, expected one of each (sigma, F)",
+                  who, m->actuator_ctrlnum[i], m->actuator_outnum[i]);
+    const mjtNum* gear = m->actuator_gear + 6 * m->actuator_outadr[i];
+    if (gear[0] != 1 || gear[1] || gear[2] || gear[3] || gear[4] || gear[5])
+      return fail(err, len, m, instance,
+                  "%s has gear \"%g %g %g %g %g %g\", expected the default gear 1 (the force is -F_MTC on the tendon)",
+                  who, gear[0], gear[1], gear[2], gear[3], gear[4], gear[5]);
+  }
+  if (!n)
+    return fail(err, len, m, instance,
+                "no actuator uses this instance: add <plugin plugin=\"hillmj.muscle\" instance=\"...\" tendon=\"...\" "
+                "actdim=\"2\" dyntype=\"user\"/> to <actuator>");
+  return 0;
+}
+
+static int check_instance(const mjModel* m, int instance, hm_config* c, char* err, int len) {
+  if (check_actuators(m, instance, err, len)) return -1;
+  return parse_config(m, instance, c, err, len);
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* per-mjData instance data */
+
+typedef struct {
+  hm_config c;
+  int n;                 /* actuators of this instance */
+  int* id;               /* their ids */
+  double* f_mtc;         /* F_MTC of the last act_dot evaluation, per actuator */
+  unsigned char* fresh;  /* whether f_mtc belongs to the current model evaluation */
+} hm_instance;
+
+static hm_instance* instance_new(const mjModel* m, int instance, const hm_config* c) {
+  int n = nactuators(m, instance);
+  hm_instance* h = (hm_instance*)calloc(1, sizeof(hm_instance));
+  if (!h) return NULL;
+  h->c = *c;
+  h->n = n;
+  h->id = (int*)calloc(n, sizeof(int));
+  h->f_mtc = (double*)calloc(n, sizeof(double));
+  h->fresh = (unsigned char*)calloc(n, 1);
+  if (!h->id || !h->f_mtc || !h->fresh) {
+    free(h->id); free(h->f_mtc); free(h->fresh); free(h);
+    return NULL;
+  }
+  for (int i = 0, k = 0; i < m->nactuator; i++) {
+    if (m->actuator_plugin[i] == instance) h->id[k++] = i;
+  }
+  return h;
+}
+
+static void instance_free(hm_instance* h) {
+  if (!h) return;
+  free(h->id);
+  free(h->f_mtc);
+  free(h->fresh);
+  free(h);
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* evaluation */
+
+/* sigma of actuator i: its (delayed) ctrl, clipped to ctrlrange if limited and to [0, 1] */
+static double stimulation(const mjModel* m, const mjData* d, int i, mjtNum* status) {
+  int u = m->actuator_ctrladr[i];
+  mjtNum s = d->ctrl[u];
+  if (m->actuator_delay[i] > 0) {
+    mjtNum r;
+    const mjtNum* ptr = mj_readCtrl(m, d, i, d->time, &r, m->actuator_history[2 * i + 1]);
+    s = ptr ? *ptr : r;
+  }
+  if (!isfinite(s)) {
+    /* MuJoCo warns (mjWARN_BADCTRL) and zeroes its own copy of ctrl; so do we */
+    if (status) status[S_BAD_CTRL] += 1.0;
+    return 0.0;
+  }
+  if (m->actuator_ctrllimited[u] && !(m->opt.disableflags & mjDSBL_CLAMPCTRL)) {
+    const mjtNum* range = m->actuator_ctrlrange + 2 * u;
+    s = s < range[0] ? range[0] : (s > range[1] ? range[1] : s);
+  }
+  return s < 0.0 ? 0.0 : (s > 1.0 ? 1.0 : s);
+}
+
+static int state_code(double state, double l_ce, double l_mtc, double v_mtc, double q, const hm_config* c) {
+  if (!(isfinite(state) && isfinite(l_ce) && isfinite(l_mtc) && isfinite(v_mtc))) return ST_NONFINITE_STATE;
+  if (l_ce <= 0.0 || l_ce >= l_mtc) return ST_CE_LENGTH;
+  if (c->kind != HM_ZAJAC && l_ce / c->p[HM_L_OPT] >= c->a[HM_L_RHO]) return ST_HATZE_POLE;
+  if (!(q >= 0.0 && q <= 1.0 + Q_TOLERANCE) || (c->kind != HM_ZAJAC && state < -Q_TOLERANCE))
+    return ST_ACTIVATION_RANGE;
+  return ST_OK;
+}
+
+static void record(mjtNum* status, int code, const mjData* d, double state, double l_ce, double l_mtc,
+                   double v_mtc, double sigma) {
+  if (status[S_CODE] != ST_OK) return;
+  status[S_CODE] = code;
+  status[S_TIME] = d->time;
+  status[S_ACT] = state;
+  status[S_L_CE] = l_ce;
+  status[S_L_MTC] = l_mtc;
+  status[S_V_MTC] = v_mtc;
+  status[S_SIGMA] = sigma;
+}
+
+/* F_MTC of actuator i; with rates, also writes act_dot (and does the rest start). An invalid state
+ * is recorded and frozen: zero rates and force. */
+static double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, mjtNum* status, int rates) {
+  int adr = m->actuator_actadr[i];
+  int out = m->actuator_outadr[i];
+  double l_mtc = d->actuator_length[out];
+  double v_mtc = d->actuator_velocity[out];
+  double sigma = stimulation(m, d, i, rates ? status : NULL);
+  double l_opt = c->p[HM_L_OPT];
+  if (rates && d->act[adr + 1] == 0.0) {
+    double l_ce, state, q;
+    if (hm_equilibrium(l_mtc, c->extra[X_INITIAL_SIGMA], c->p, c->kind, c->a, &l_ce, &state, &q) == 0) {
+      d->act[adr] = state;
+      d->act[adr + 1] = l_ce;
+      status[S_REST_STARTS] += 1.0;
+    } else {
+      record(status, ST_NO_EQUILIBRIUM, d, d->act[adr], 0.0, l_mtc, v_mtc, sigma);
+      d->act_dot[adr] = d->act_dot[adr + 1] = 0.0;
+      return 0.0;
+    }
+  }
+  double state = d->act[adr], l_ce = d->act[adr + 1];
+  double q = isfinite(state) && isfinite(l_ce) ? hm_activity(state, l_ce, l_opt, c->kind, c->a) : NAN;
+  int code = state_code(state, l_ce, l_mtc, v_mtc, q, c);
+  double f_mtc = 0.0, rate = 0.0, v_ce = 0.0;
+  if (code == ST_OK) {
+    hm_forces f;
+    hm_force_law_derived(l_ce, l_mtc, v_mtc, q, c->p, &c->dv, &f);
+    f_mtc = f.f_mtc;
+    v_ce = f.v_ce;
+    rate = hm_activation_rate(state, sigma, l_ce, l_opt, c->kind, c->a);
+    /* x * 0 is 0 for a finite x and NaN otherwise: one test for all three */
+    if (isnan(f_mtc * 0.0 + v_ce * 0.0 + rate * 0.0)) {
+      code = ST_NONFINITE_OUTPUT;
+      f_mtc = rate = v_ce = 0.0;
+    } else if (rates) {
+      status[S_EVALUATIONS] += 1.0;
+      if (f.branch == HM_NO_REAL_ROOT) status[S_NO_REAL_ROOT] += 1.0;
+      else if (f.branch == HM_ECCENTRIC) status[S_ECCENTRIC] += 1.0;
+    }
+  }
+  if (code != ST_OK) record(status, code, d, state, l_ce, l_mtc, v_mtc, sigma);
+  if (rates) {
+    d->act_dot[adr] = rate;
+    d->act_dot[adr + 1] = v_ce;
+  }
+  return f_mtc;
+}
+
+static int actuator_disabled(const mjModel* m, int i) {
+  if (!m->opt.disableactuator) return 0;
+  int group = m->actuator_group[i];
+  return group >= 0 && group <= 30 && (m->opt.disableactuator & (1 << group));
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* plugin callbacks */
+
+static int cb_nstate(const mjModel* m, int instance) {
+  /* called by the compiler before the actuators are copied into m (only actuator_plugin is), so
+   * the config is checked here and the actuators' shape in init, which the compiler runs too */
+  hm_config c;
+  char err[1024];
+  if (parse_config(m, instance, &c, err, sizeof(err))) mju_error("%s", err);
+  return HM_NSTATUS * nactuators(m, instance);
+}
+
+static int cb_init(const mjModel* m, mjData* d, int instance) {
+  hm_config c;
+  char err[1024];
+  if (check_instance(m, instance, &c, err, sizeof(err))) {
+    mju_warning("%s", err);
+    return -1;
+  }
+  hm_instance* h = instance_new(m, instance, &c);
+  if (!h) {
+    mju_warning("%s: out of memory", PLUGIN_NAME);
+    return -1;
+  }
+  d->plugin_data[instance] = (uintptr_t)h;
+  return 0;
+}
+
+static void cb_destroy(mjData* d, int instance) {
+  instance_free((hm_instance*)d->plugin_data[instance]);
+  d->plugin_data[instance] = 0;
+}
+
+static void cb_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {
+  hm_instance* h = (hm_instance*)plugin_data;
+  int n = h ? h->n : nactuators(m, instance);
+  memset(plugin_state, 0, sizeof(mjtNum) * HM_NSTATUS * n);
+  if (h) memset(h->fresh, 0, h->n);
+}
+
+static void cb_act_dot(const mjModel* m, mjData* d, int instance) {
+  hm_instance* h = (hm_instance*)d->plugin_data[instance];
+  mjtNum* status = d->plugin_state + m->plugin_stateadr[instance];
+  for (int k = 0; k < h->n; k++) {
+    h->f_mtc[k] = evaluate(m, d, &h->c, h->id[k], status + HM_NSTATUS * k, 1);
+    h->fresh[k] = 1;
+  }
+}
+
+static void cb_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
+  if (!(capability_bit & mjPLUGIN_ACTUATOR)) return;
+  hm_instance* h = (hm_instance*)d->plugin_data[instance];
+  mjtNum* status = d->plugin_state + m->plugin_stateadr[instance];
+  for (int k = 0; k < h->n; k++) {
+    int i = h->id[k];
+    /* MuJoCo calls act_dot first; evaluate here only if it did not (e.g. a caller's own pipeline) */
+    double f = h->fresh[k] ? h->f_mtc[k] : evaluate(m, d, &h->c, i, status + HM_NSTATUS * k, 0);
+    h->fresh[k] = 0;
+    d->actuator_force[m->actuator_outadr[i]] = actuator_disabled(m, i) ? 0.0 : -f;
+  }
+}
+
+mjPLUGIN_LIB_INIT(hillmj_muscle) {
+  if (mj_version() != mjVERSION_HEADER) {
+    /* the plugin reads mjModel/mjData through the struct layout of the headers it was built with */
+    mju_warning("%s was built against MuJoCo %d.%d.%d but this process runs MuJoCo %s; it is not registered: "
+                "rebuild it (reinstall hillmj) with the MuJoCo it runs with",
+                PLUGIN_NAME, mjVERSION_HEADER / 1000000, (mjVERSION_HEADER / 1000) % 1000, mjVERSION_HEADER % 1000,
+                mj_versionString());
+    return;
+  }
+  for (int k = 0; k < NKEYS; k++) ATTRIBUTES[k] = KEYS[k].key;
+  mjpPlugin plugin;
+  mjp_defaultPlugin(&plugin);
+  plugin.name = PLUGIN_NAME;
+  plugin.capabilityflags |= mjPLUGIN_ACTUATOR;
+  plugin.nattribute = NKEYS;
+  plugin.attributes = ATTRIBUTES;
+  plugin.nstate = cb_nstate;
+  plugin.init = cb_init;
+  plugin.destroy = cb_destroy;
+  plugin.reset = cb_reset;
+  plugin.compute = cb_compute;
+  plugin.actuator_act_dot = cb_act_dot;
+  plugin_slot = mjp_registerPlugin(&plugin);
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* C API: what hillmj's Python side (and any host) can ask the library */
+
+HM_EXPORT int hillmj_built_mujoco_version(void) { return mjVERSION_HEADER; }
+HM_EXPORT int hillmj_plugin_slot(void) { return plugin_slot; }
+
+HM_EXPORT int hillmj_nkey(void) { return NKEYS; }
+HM_EXPORT const char* hillmj_key(int k) { return k >= 0 && k < NKEYS ? KEYS[k].key : NULL; }
+HM_EXPORT const char* hillmj_key_doc(int k) { return k >= 0 && k < NKEYS ? KEYS[k].what : NULL; }
+/* the default of a numeric key (NaN for the word keys activation, hatze_form, eccentric) */
+HM_EXPORT double hillmj_key_default(int k) {
+  return k >= 0 && k < NKEYS && KEYS[k].target != T_WORD ? KEYS[k].value : NAN;
+}
+
+HM_EXPORT int hillmj_nstatus(void) { return HM_NSTATUS; }
+HM_EXPORT const char* hillmj_status_field(int k) { return k >= 0 && k < HM_NSTATUS ? STATUS_FIELDS[k] : NULL; }
+HM_EXPORT int hillmj_ncodes(void) { return HM_NCODES; }
+HM_EXPORT const char* hillmj_status_text(int code) { return code >= 0 && code < HM_NCODES ? STATUS_TEXT[code] : NULL; }
+
+/* the parameters of plugin instance `instance` of a compiled model, as the plugin reads them:
+ * p[HM_N_MTC + 1], kind, a[HM_N_ACT], extra[2] = (l_mtc_ref, initial_sigma). Returns 0, or -1 with
+ * the message in err. */
+HM_EXPORT int hillmj_instance_config(const mjModel* m, int instance, double* p, int* kind, double* a,
+                                     double* extra, char* err, int len) {
+  hm_config c;
+  if (instance < 0 || instance >= m->nplugin) {
+    snprintf(err, len, "%s: no plugin instance %d (the model has %d)", PLUGIN_NAME, instance, (int)m->nplugin);
+    return -1;
+  }
+  if (check_instance(m, instance, &c, err, len)) return -1;
+  memcpy(p, c.p, sizeof(c.p));
+  *kind = c.kind;
+  memcpy(a, c.a, sizeof(c.a));
+  memcpy(extra, c.extra, sizeof(c.extra));
+  return 0;
+}
+
+/* the force law: out = (F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch) */
+HM_EXPORT void hillmj_force_law(double l_ce, double l_mtc, double v_mtc, double q, const double* p, double* out) {
+  hm_forces f;
+  hm_force_law(l_ce, l_mtc, v_mtc, q, p, &f);
+  out[0] = f.f_mtc; out[1] = f.v_ce; out[2] = f.f_see; out[3] = f.f_pee;
+  out[4] = f.f_isom; out[5] = f.f_ce; out[6] = f.f_sde; out[7] = f.branch;
+}
+
+HM_EXPORT double hillmj_activation_rate(double state, double sigma, double l_ce, double l_opt, int kind,
+                                        const double* a) {
+  return hm_activation_rate(state, sigma, l_ce, l_opt, kind, a);
+}
+
+HM_EXPORT double hillmj_activity(double state, double l_ce, double l_opt, int kind, const double* a) {
+  return hm_activity(state, l_ce, l_opt, kind, a);
+}
+
+/* out = (l_CE, activation variable, q*); returns 0, or -1 if there is no equilibrium */
+HM_EXPORT int hillmj_equilibrium(double l_mtc, double sigma, const double* p, int kind, const double* a,
+                                 double* out) {
+  return hm_equilibrium(l_mtc, sigma, p, kind, a, out, out + 1, out + 2);
+}

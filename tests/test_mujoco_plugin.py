@@ -1,0 +1,581 @@
+"""The MuJoCo engine plugin hillmj.muscle: its C model, config, rest start, status, threads, plain hosts."""
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from conftest import load_grid
+from mujoco import rollout
+
+import hillmj
+import hillmj.models
+from hillmj import kernels as K
+from hillmj.mujoco import (
+    PLUGIN_LIBRARY,
+    HillDeclarationError,
+    HillMuscles,
+    HillStateError,
+    IsometricRig,
+    PluginError,
+    configure,
+    plugin_config,
+    run,
+)
+from hillmj.mujoco import plugin as P
+from hillmj.presets import list_presets
+
+MODELS = sorted(Path(hillmj.models.__file__).parent.glob("*.xml"))
+TESTS = Path(__file__).parent
+
+# one muscle between a fixed site and a sliding body, its MTC at the piglet's l_MTC,ref
+BASE = """
+<mujoco>
+  <option timestep="1e-4" integrator="RK4"/>
+  <extension><plugin plugin="hillmj.muscle">{instances}</plugin></extension>
+  <worldbody>
+    <site name="a"/>
+    <body name="b" pos="0.0615 0 0">
+      <joint name="x" type="slide" axis="1 0 0"/>
+      <geom size="0.005" mass="0.5"/>
+      <site name="s"/>
+    </body>
+  </worldbody>
+  <tendon><spatial name="t"><site site="a"/><site site="s"/></spatial></tendon>
+  <actuator>{actuators}</actuator>
+</mujoco>
+"""
+HILL = '<plugin name="m" plugin="hillmj.muscle" tendon="t" actdim="2" dyntype="user" ctrllimited="true" ctrlrange="0 1">{config}</plugin>'
+
+
+def config_xml(cfg):
+    return "".join(f'<config key="{k}" value="{v}"/>' for k, v in cfg.items())
+
+
+def model_of(config="", actuators=None, instances=""):
+    acts = HILL.format(config=config) if actuators is None else actuators
+    return mujoco.MjModel.from_xml_string(BASE.format(instances=instances, actuators=acts))
+
+
+# ------------------------------------------------------------------------------------------
+# the C model against the numba kernels
+
+
+@pytest.mark.parametrize("preset,fname", [("piglet_soleus", "piglet_grid_a.csv"), ("mus01", "mus01_grid_a.csv")])
+def test_c_force_law_equals_the_kernels_on_the_matlab_grids(preset, fname):
+    grid = load_grid(fname)
+    p, _, _ = K.pack(hillmj.load_muscle(preset))
+    worst = 0.0
+    for row in grid:
+        args = (row["l_CE"], row["l_MTC"], row["v_MTC"], row["q"])
+        c = P.force_law(*args, p)
+        ref = np.array(K.force_law(*args, p), dtype=float)
+        assert c[7] == ref[7]  # the same branch
+        scale = np.maximum(np.abs(ref[:7]), 1e-300)
+        worst = max(worst, float(np.max(np.abs(c[:7] - ref[:7]) / scale * (np.abs(ref[:7]) > 1e-12))))
+        # and the MATLAB peer itself
+        assert c[0] == pytest.approx(row["F_MTC"], rel=1e-9, abs=1e-9)
+    assert worst <= 1e-12, worst
+
+
+@pytest.mark.parametrize("activation", ["start", "ch7_zajac", "model1", "model5b", "gamma"])
+def test_c_model_equals_the_kernels_on_random_states(activation):
+    extra = {"hatze_form": "gamma"} if activation == "gamma" else {}
+    muscle = hillmj.load_muscle("piglet_soleus", activation="start" if activation == "gamma" else activation, **extra)
+    p, kind, a = K.pack(muscle)
+    rng = np.random.default_rng(11)
+    l_opt = p[K.L_OPT]
+    for _ in range(3000):
+        l_ce = rng.uniform(0.3, 1.6) * l_opt
+        l_mtc = l_ce + rng.uniform(0.9, 1.3) * muscle.see.l_see0
+        v_mtc = rng.normal(0.0, 0.2)
+        q = rng.uniform(muscle.activation.q0, 1.0)
+        c = P.force_law(l_ce, l_mtc, v_mtc, q, p)
+        ref = np.array(K.force_law(l_ce, l_mtc, v_mtc, q, p), dtype=float)
+        np.testing.assert_allclose(c, ref, rtol=1e-12, atol=1e-13)
+        state = float(K.state_from_activity(q, l_ce, l_opt, kind, a))
+        sigma = rng.uniform(0.0, 1.0)
+        assert P.activity(state, l_ce, l_opt, kind, a) == pytest.approx(
+            float(K.activity(state, l_ce, l_opt, kind, a)), rel=1e-12, abs=1e-15
+        )
+        assert P.activation_rate(state, sigma, l_ce, l_opt, kind, a) == pytest.approx(
+            float(K.activation_rate(state, sigma, l_ce, l_opt, kind, a)), rel=1e-12, abs=1e-12
+        )
+
+
+@pytest.mark.parametrize("preset,activation", [("piglet_soleus", "start"), ("piglet_soleus", "ch7_zajac"), ("mus01", "haeufle")])
+def test_c_equilibrium_equals_find_equilibrium(preset, activation):
+    muscle = hillmj.load_muscle(preset, activation=activation)
+    p, kind, a = K.pack(muscle)
+    for rel in (0.85, 0.94, 1.0, 1.06, 1.1):
+        for sigma in (0.0, 0.3, 1.0):
+            l_mtc = rel * muscle.l_mtc_ref
+            eq = hillmj.find_equilibrium(muscle, l_mtc, sigma)
+            l_ce, state, q = P.equilibrium(l_mtc, sigma, p, kind, a)
+            assert l_ce == pytest.approx(eq.l_ce, rel=1e-12)
+            assert state == pytest.approx(eq.activation_state, rel=1e-10, abs=1e-14)
+            assert q == pytest.approx(eq.q, rel=1e-12)
+    # no equilibrium where the tendon is slack at every CE length
+    assert P.equilibrium(0.9 * muscle.see.l_see0, 0.0, p, kind, a) is None
+
+
+# ------------------------------------------------------------------------------------------
+# config
+
+
+def test_defaults_are_the_piglet_soleus_with_lambda_start():
+    hill = HillMuscles(model_of())
+    assert hill.muscle().to_array().tolist() == hillmj.load_muscle("piglet_soleus", activation="start").to_array().tolist()
+    defaults = {k.key: k.default for k in P.config_keys()}
+    muscle = hillmj.load_muscle("piglet_soleus", activation="start")
+    for name in muscle.parameter_names:
+        assert defaults[name] == muscle.get(name), name
+    assert defaults["l_mtc_ref"] == muscle.l_mtc_ref and defaults["initial_sigma"] == 0.0
+
+
+def _all_muscles():
+    for preset, variants in list_presets().items():
+        for variant in variants:
+            if variant in ("hatze", "zajac"):
+                continue
+            yield hillmj.load_muscle(preset, activation=variant)
+    yield hillmj.load_muscle("piglet_soleus", activation="start", hatze_form="gamma", f_max=31.25, l_see0=0.0437)
+
+
+@pytest.mark.parametrize("muscle", list(_all_muscles()), ids=lambda m: f"{m.name}-{m.variant}")
+def test_every_preset_round_trips_exactly_through_the_config(muscle):
+    model = model_of(config_xml(plugin_config(muscle)))
+    read = HillMuscles(model).muscle()
+    assert read.to_array().tolist() == muscle.to_array().tolist()
+    assert type(read.activation) is type(muscle.activation) and read.ce.eccentric == muscle.ce.eccentric
+    assert getattr(read.activation, "form", None) == getattr(muscle.activation, "form", None)
+    assert read.l_mtc_ref == muscle.l_mtc_ref
+
+
+BAD_CONFIGS = [
+    ({"f_max": "abc"}, "f_max", r"expected a number > 0 \(maximum isometric force F_max, N\)"),
+    ({"f_max": "-30"}, "f_max", "expected a number > 0"),
+    ({"l_see0": "nan"}, "l_see0", "expected a number > 0"),
+    ({"l_ce_opt": "inf"}, "l_ce_opt", "expected a number > 0"),
+    ({"f_e": "0.9"}, "f_e", "expected a number > 1"),
+    ({"r_se": "1.5"}, "r_se", r"expected a number in \[0, 1\]"),
+    ({"q0": "1"}, "q0", r"expected a number in \(0, 1\)"),
+    ({"activation": "zajac", "beta": "0"}, "beta", r"expected a number in \(0, 1\]"),
+    ({"activation": "frog"}, "activation", "expected 'hatze' or 'zajac'"),
+    ({"activation": "zajac", "hatze_form": "gamma"}, "hatze_form", "it is a Hatze option"),
+    ({"hatze_form": "gammma"}, "hatze_form", "expected 'compact'"),
+    ({"tau": "0.02"}, "tau", "it is a parameter of Zajac activation"),
+    ({"activation": "zajac", "rho_c": "7"}, "rho_c", "it is a parameter of Hatze activation"),
+    ({"eccentric": "maybe"}, "eccentric", "expected 'true' or 'false'"),
+    ({"l_pee0_rel": "1.2"}, "l_pee0_rel", "expected a value below 1 \\+ delta_w_des"),
+    ({"initial_sigma": "2"}, "initial_sigma", r"expected a number in \[0, 1\]"),
+    ({"d_se": "1e400"}, "d_se", "expected a number >= 0"),
+    ({"m": "15 s"}, "m", "expected a number > 0"),
+]
+
+
+@pytest.mark.parametrize("cfg,key,expected", BAD_CONFIGS, ids=[f"{k}-{v}" for c, k, _ in BAD_CONFIGS for v in [c[k]]])
+def test_a_bad_config_fails_at_compile_time_naming_instance_and_key(cfg, key, expected):
+    with pytest.raises(ValueError) as info:
+        model_of(config_xml(cfg))
+    msg = str(info.value)
+    assert "hillmj.muscle instance" in msg and "(actuator 'm')" in msg, msg
+    assert f"config key '{key}'" in msg, msg
+    assert re.search(expected, msg), msg
+
+
+def test_unknown_keys_and_named_instances_fail_with_their_names():
+    with pytest.raises(ValueError, match=r"unrecognized attribute 'plugin:f_maximum' for plugin hillmj.muscle"):
+        model_of(config_xml({"f_maximum": "30"}))
+    named = '<instance name="soleus"><config key="f_max" value="x"/></instance>'
+    act = '<plugin name="m" plugin="hillmj.muscle" instance="soleus" tendon="t" actdim="2" dyntype="user"/>'
+    with pytest.raises(ValueError, match=r"instance 'soleus' \(actuator 'm'\): config key 'f_max' = 'x'"):
+        model_of(actuators=act, instances=named)
+
+
+@pytest.mark.parametrize(
+    "actuator, message",
+    [
+        (HILL.replace('tendon="t"', 'joint="x"'), "acts on a transmission of type 0 instead of a tendon"),
+        (HILL.replace('actdim="2"', 'actdim="1"'), 'has actdim="1", expected 2'),
+        (HILL.replace('dyntype="user"', 'dyntype="filter"'), "has a MuJoCo dyntype"),
+        (HILL.replace('ctrllimited="true"', 'gear="2" ctrllimited="true"'), 'has gear "2 0 0 0 0 0"'),
+        (HILL.replace('ctrllimited="true"', 'actlimited="true" actrange="0 1" ctrllimited="true"'), "actlimited"),
+    ],
+)
+def test_an_actuator_that_is_not_a_hill_muscle_fails_at_compile_time(actuator, message):
+    with pytest.raises(ValueError) as info:
+        model_of(actuators=actuator.format(config=""))
+    assert "actuator 'm'" in str(info.value) and message in str(info.value), str(info.value)
+
+
+def test_an_unused_instance_is_an_error():
+    with pytest.raises(ValueError, match="instance 'spare': no actuator uses this instance"):
+        model_of(instances='<instance name="spare"/>')
+
+
+def test_configure_writes_muscles_into_a_spec_for_a_new_run():
+    spec = mujoco.MjSpec.from_string(BASE.format(instances="", actuators=HILL.format(config="")))
+    zajac = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac", f_max=40.0)
+    configure(spec, {"m": zajac}, initial_sigma=0.25)
+    model = spec.compile()
+    hill = HillMuscles(model, muscles={"m": zajac})
+    assert hill.muscle() is zajac and hill.initial_sigma() == 0.25
+    with pytest.raises(HillDeclarationError, match="'flexor' is not a hillmj.muscle actuator"):
+        configure(spec, {"flexor": zajac})
+    with pytest.raises(HillDeclarationError, match="differs from the muscle given"):
+        HillMuscles(model, muscles={"m": hillmj.load_muscle("piglet_soleus")})
+    with pytest.raises(HillDeclarationError, match="has no hillmj.muscle actuators"):
+        HillMuscles(mujoco.MjModel.from_xml_string("<mujoco/>"))
+
+
+# ------------------------------------------------------------------------------------------
+# stepping
+
+
+@pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
+def test_every_mjcf_compiles_and_steps_under_random_stimulation(path):
+    """Each shipped rig, as the MJCF file stands: from reset, 1 s of random σ, no warning or NaN."""
+    model = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    rng = np.random.default_rng(7)
+    n = int(round(1.0 / model.opt.timestep))
+    switch = max(1, int(round(0.05 / model.opt.timestep)))
+    for k in range(n):
+        if k % switch == 0:
+            data.ctrl[hill.ctrl_adr] = rng.uniform(0.0, 1.0, len(hill.names))
+        mujoco.mj_step(model, data)
+    hill.check(data)
+    assert np.all(data.warning.number == 0), [(mujoco.mjtWarning(i).name, c) for i, c in enumerate(data.warning.number) if c]
+    for arr in (data.qpos, data.qvel, data.act, data.actuator_force):
+        assert np.all(np.isfinite(arr))
+    assert max(hill.state(data, n).q for n in hill.names) > 0.05
+    per_step = 4 if model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 else 1
+    for name in hill.names:
+        st = hill.status(data, name)
+        assert st.rest_starts == 1 and st.evaluations >= per_step * n
+
+
+def test_force_along_the_tendon_is_minus_f_mtc_and_act_dot_the_kernels_rates():
+    model = model_of()
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    hill.set_state(data, "m", q=0.7, l_ce=0.013)
+    data.ctrl[0] = 0.7
+    data.qvel[0] = -0.01
+    mujoco.mj_forward(model, data)
+    f = hill.forces(data, "m")
+    st = hill.state(data, "m")
+    assert st.l_mtc == pytest.approx(0.0615) and st.v_mtc == pytest.approx(-0.01)
+    assert data.actuator_force[0] == pytest.approx(-float(f.F_MTC), rel=1e-12)
+    assert float(f.F_MTC) > 5.0
+    p, kind, a = K.pack(hill.muscle())
+    assert data.act_dot[1] == pytest.approx(float(f.v_CE), rel=1e-12)
+    rate = K.activation_rate(data.act[0], 0.7, 0.013, p[K.L_OPT], kind, a)
+    assert data.act_dot[0] == pytest.approx(rate, rel=1e-12)
+    # one muscle evaluation per model evaluation: the force comes from act_dot's evaluation
+    assert hill.status(data).evaluations == 1
+
+
+def test_reset_starts_at_rest_and_a_state_set_on_purpose_is_kept():
+    model = model_of(config_xml({"initial_sigma": "0.3"}))
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    muscle = hill.muscle()
+    mujoco.mj_resetData(model, data)
+    assert np.all(data.act == 0.0)
+    mujoco.mj_forward(model, data)
+    eq = hillmj.find_equilibrium(muscle, 0.0615, 0.3)
+    assert data.act[1] == pytest.approx(eq.l_ce, rel=1e-12)
+    assert data.act[0] == pytest.approx(eq.activation_state, rel=1e-12)
+    assert abs(data.act_dot[1]) < 1e-9  # at rest
+    assert hill.status(data).rest_starts == 1
+    # a state set on purpose (mj_setState, as rollout does) is never replaced
+    mujoco.mj_resetData(model, data)
+    state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    data.act[:] = [0.5, 0.0142]
+    mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    data2 = mujoco.MjData(model)
+    mujoco.mj_setState(model, data2, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    mujoco.mj_step(model, data2)
+    assert hill.status(data2).rest_starts == 0
+    assert data2.act[1] == pytest.approx(0.0142, abs=1e-4)
+
+
+def test_a_slack_start_has_no_rest_state_and_is_reported():
+    model = model_of()
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    data.qpos[0] = -0.03  # l_MTC = 3.15 cm < l_SEE,0 = 4.5 cm
+    mujoco.mj_step(model, data)
+    assert np.all(np.isfinite(data.act)) and data.actuator_force[0] == 0.0
+    with pytest.raises(HillStateError, match="no isometric equilibrium at the MTC length of the rest start"):
+        hill.check(data)
+
+
+def test_an_invalid_state_is_frozen_recorded_and_reported():
+    model = model_of()
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    hill.set_equilibrium(data, 0.0)
+    data.act[1] = 0.07  # a CE longer than the MTC
+    data.time = 0.25
+    mujoco.mj_step(model, data)
+    assert np.all(np.isfinite(data.act)) and data.actuator_force[0] == 0.0
+    st = hill.status(data)
+    assert st.code == 2 and st.time == 0.25 and st.state["l_CE [m]"] == 0.07
+    with pytest.raises(HillStateError, match=r"'m' became invalid at t = 0.25 s: the CE length left"):
+        hill.check(data, " (hint)")
+    hill.reset_status(data)
+    hill.check(data)
+    # the status lives in the data: another MjData of the model is unaffected
+    other = mujoco.MjData(model)
+    mujoco.mj_step(model, other)
+    hill.check(other)
+
+
+def test_unstable_timestep_is_reported_with_muscle_name_and_time():
+    rig = IsometricRig(hillmj.load_muscle("piglet_soleus"), timestep=0.02, integrator="euler")
+    with pytest.raises(hillmj.SimulationError) as info:
+        run(rig, hillmj.Isometric(), dt=0.02)
+    msg = str(info.value)
+    assert re.search(r"Hill muscle 'mtc' became invalid at t = 0\.1[0-9]* s", msg), msg
+    assert "timestep 0.02 s" in msg
+    cause = info.value.__cause__
+    assert isinstance(cause, HillStateError) and cause.muscle == "mtc" and 0.1 <= cause.time <= 0.2
+    assert np.all(np.isfinite(rig.data.act)) and np.all(np.isfinite(rig.data.qacc))
+    assert info.value.result.t[-1] < cause.time + 1e-12
+
+
+def test_stimulation_is_clipped_to_ctrlrange_and_unit_range_and_bad_ctrl_counted(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs its bad-ctrl warning to MUJOCO_LOG.TXT
+    wide = model_of(actuators=HILL.format(config="").replace('ctrllimited="true" ctrlrange="0 1"', 'ctrllimited="false"'))
+    narrow = model_of(actuators=HILL.format(config="").replace('ctrlrange="0 1"', 'ctrlrange="0.2 0.6"'))
+    for model, ctrl, sigma in ((wide, 3.0, 1.0), (wide, -1.0, 0.0), (narrow, 0.9, 0.6), (narrow, 0.0, 0.2)):
+        data = mujoco.MjData(model)
+        hill = HillMuscles(model)
+        hill.set_state(data, "m", q=0.3, l_ce=0.014)
+        data.ctrl[0] = ctrl
+        mujoco.mj_forward(model, data)
+        p, kind, a = K.pack(hill.muscle())
+        assert data.act_dot[0] == pytest.approx(K.activation_rate(data.act[0], sigma, 0.014, p[K.L_OPT], kind, a))
+        assert hill.state(data).sigma == sigma
+    data = mujoco.MjData(wide)
+    hill = HillMuscles(wide)
+    data.ctrl[0] = np.nan
+    mujoco.mj_step(wide, data)
+    assert hill.status(data).bad_ctrl > 0 and data.warning[mujoco.mjtWarning.mjWARN_BADCTRL].number > 0
+    assert np.all(np.isfinite(data.act))
+
+
+def test_a_disabled_actuator_group_applies_no_force():
+    model = model_of(actuators=HILL.format(config="").replace("<plugin ", '<plugin group="2" '))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    assert data.actuator_force[0] < -1.0  # the passive force
+    model.opt.disableactuator = 1 << 2
+    mujoco.mj_forward(model, data)
+    assert data.actuator_force[0] == 0.0
+
+
+def _many_muscles_xml(setups):
+    sites, tendons, acts, ends = [], [], [], []
+    for k, (l_mtc, cfg) in enumerate(setups):
+        sites.append(f'<site name="o{k}" pos="0 {0.05 * k} 0"/>')
+        ends.append(f'<site name="e{k}" pos="{l_mtc!r} {0.05 * k} 0"/>')
+        tendons.append(f'<spatial name="t{k}"><site site="o{k}"/><site site="e{k}"/></spatial>')
+        acts.append(HILL.format(config=config_xml(cfg)).replace('name="m"', f'name="m{k}"').replace('tendon="t"', f'tendon="t{k}"'))
+    return (
+        '<mujoco><option timestep="1e-4" integrator="RK4"/><extension><plugin plugin="hillmj.muscle"/></extension>'
+        f"<worldbody>{''.join(sites)}{''.join(ends)}</worldbody>"
+        f"<tendon>{''.join(tendons)}</tendon><actuator>{''.join(acts)}</actuator></mujoco>"
+    )
+
+
+SIX = [
+    (0.88, hillmj.load_muscle("piglet_soleus", activation="start")),
+    (0.94, hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")),
+    (1.00, hillmj.load_muscle("piglet_soleus", activation="model5b")),
+    (1.03, hillmj.load_muscle("piglet_soleus", activation="start", f_max=45.0, l_see0=0.046)),
+    (1.06, hillmj.load_muscle("piglet_soleus", activation="model1")),
+    (1.00, hillmj.load_muscle("mus01", activation="haeufle")),
+]
+
+
+def test_many_muscles_with_their_own_parameters_each_match_the_reference():
+    """Six clamped muscles of one model, each with other parameters, from the plugin's own rest start."""
+    xml = _many_muscles_xml([(rel * m.l_mtc_ref, plugin_config(m)) for rel, m in SIX])
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    forces = []
+    for n in range(1601):
+        t = n * 1e-3
+        data.ctrl[hill.ctrl_adr] = 1.0 if 0.1 <= t + 1e-9 < 1.1 else 0.0
+        mujoco.mj_forward(model, data)
+        forces.append(-data.actuator_force[hill.actuator_ids].copy())
+        mujoco.mj_step(model, data, nstep=10)
+    hill.check(data)
+    forces = np.array(forces)
+    for k, (rel, muscle) in enumerate(SIX):
+        ref = hillmj.simulate(muscle, hillmj.Isometric(l_mtc=rel * muscle.l_mtc_ref))
+        rms = np.sqrt(np.mean((forces[:, k] - ref.F_MTC) ** 2)) / muscle.ce.f_max
+        assert rms < 1e-4, (k, rms)
+    assert len({round(float(f), 3) for f in forces[1000]}) == len(SIX)
+
+
+def test_rollout_with_one_and_two_threads_is_bit_identical():
+    xml = _many_muscles_xml([(rel * m.l_mtc_ref, plugin_config(m)) for rel, m in SIX])
+    model = mujoco.MjModel.from_xml_string(xml)
+    rng = np.random.default_rng(3)
+    nbatch, nstep = 8, 400
+    control = np.repeat(rng.uniform(0.0, 1.0, (nbatch, nstep // 50, model.nu)), 50, axis=1)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetData(model, data)
+    size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    init = np.zeros((nbatch, size))
+    for b in range(nbatch):
+        mujoco.mj_getState(model, data, init[b], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    one, _ = rollout.rollout(model, [mujoco.MjData(model)], init, control)
+    two, _ = rollout.rollout(model, [mujoco.MjData(model) for _ in range(2)], init, control)
+    np.testing.assert_array_equal(one, two)
+    assert np.all(np.isfinite(one)) and np.ptp(one[:, -1, :], axis=0).max() > 0  # the batches differ
+
+
+def test_two_datas_stepped_alternately_stay_independent():
+    model = mujoco.MjModel.from_xml_string(_many_muscles_xml([(r * m.l_mtc_ref, plugin_config(m)) for r, m in SIX[:2]]))
+
+    def trajectory(data, sigma, steps):
+        out = []
+        for k in range(steps):
+            data.ctrl[:] = sigma(k)
+            mujoco.mj_step(model, data)
+            out.append(np.concatenate([data.act, data.actuator_force]))
+        return np.array(out)
+
+    def s1(k):
+        return 1.0 if k >= 200 else 0.0
+
+    def s2(k):
+        return 0.6 if 500 <= k < 2000 else 0.1
+
+    alone1 = trajectory(mujoco.MjData(model), s1, 2500)
+    alone2 = trajectory(mujoco.MjData(model), s2, 2500)
+    d1, d2 = mujoco.MjData(model), mujoco.MjData(model)
+    inter1, inter2 = [], []
+    for k in range(2500):
+        inter1.append(trajectory(d1, lambda _, k=k: s1(k), 1)[0])
+        inter2.append(trajectory(d2, lambda _, k=k: s2(k), 1)[0])
+    np.testing.assert_array_equal(np.array(inter1), alone1)
+    np.testing.assert_array_equal(np.array(inter2), alone2)
+    assert np.abs(alone1[-1] - alone2[-1]).max() > 1e-3
+
+
+def test_a_shared_instance_serves_each_actuator_with_its_own_status():
+    model = mujoco.MjModel.from_xml_path(str(hillmj.models.path("antagonist")))
+    hill = HillMuscles(model)
+    assert hill.instance_ids[0] == hill.instance_ids[1] and hill.muscle("flexor").name == "mus01"
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    data.act[hill.act_adr[1] + 1] = 1.0  # the extensor's CE longer than its MTC
+    data.time = 0.5
+    mujoco.mj_forward(model, data)
+    assert hill.status(data, "flexor").ok and hill.status(data, "extensor").code == 2
+    with pytest.raises(HillStateError, match="'extensor' became invalid at t = 0.5 s"):
+        hill.check(data)
+
+
+# ------------------------------------------------------------------------------------------
+# loading, and hosts without hillmj
+
+
+def test_load_is_idempotent_and_a_version_mismatch_names_both_versions(monkeypatch):
+    assert P.load() is P.load() and P.plugin_slot() >= 0
+    P.load.cache_clear()
+    monkeypatch.setattr(P.mujoco, "mj_version", lambda: 4002000)
+    monkeypatch.setattr(P.mujoco, "mj_versionString", lambda: "4.2.0")
+    try:
+        with pytest.raises(PluginError, match=r"built against MuJoCo 4\.1\.0 but this process runs MuJoCo 4\.2\.0"):
+            P.load()
+    finally:
+        monkeypatch.undo()
+        P.load.cache_clear()
+        P.load()
+    monkeypatch.setattr(P, "PLUGIN_LIBRARY", Path("/nonexistent/libhillmj_muscle.so"))
+    P.load.cache_clear()
+    try:
+        with pytest.raises(PluginError, match="does not exist: hillmj builds it when it is installed"):
+            P.load()
+    finally:
+        monkeypatch.undo()
+        P.load.cache_clear()
+        P.load()
+
+
+PLAIN = r"""
+import json, sys
+sys.modules["hillmj"] = None  # this process must not use hillmj: mujoco's entry point for it fails
+import warnings
+warnings.simplefilter("ignore")  # mujoco says so ("Failed to load mujoco plugin entry point hillmj")
+import mujoco
+assert "hillmj.mujoco" not in sys.modules
+mujoco.mj_loadPluginLibrary(sys.argv[1])
+m = mujoco.MjModel.from_xml_path(sys.argv[2])
+d = mujoco.MjData(m)
+out = []
+for n in range(16001):
+    t = n * m.opt.timestep
+    d.ctrl[0] = 1.0 if 0.1 - 1e-12 <= t < 1.1 - 1e-12 else 0.0
+    if n % 10 == 0:
+        mujoco.mj_forward(m, d)
+        out.append(-float(d.actuator_force[0]))
+    if n < 16000:
+        mujoco.mj_step(m, d)
+print(json.dumps({"force": out, "warnings": int(sum(w.number for w in d.warning))}))
+"""
+
+
+def _reference_isometric():
+    muscle = hillmj.load_muscle("piglet_soleus", activation="start")
+    return muscle, hillmj.simulate(muscle, hillmj.Isometric(l_mtc_rel=1.0), dt=1e-3)
+
+
+def test_plain_mujoco_in_python_runs_the_shipped_isometric_rig_like_the_reference(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-c", PLAIN, str(PLUGIN_LIBRARY), str(hillmj.models.path("isometric"))],
+        capture_output=True, text=True, cwd=tmp_path, timeout=300, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    muscle, ref = _reference_isometric()
+    rms = np.sqrt(np.mean((np.array(out["force"]) - ref.F_MTC) ** 2)) / muscle.ce.f_max
+    assert out["warnings"] == 0 and rms < 0.005 * 0.01, rms  # within 0.005 % F_max (bar: 0.5 %)
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_a_c_host_loads_the_plugin_and_reproduces_the_reference(tmp_path):
+    root = Path(mujoco.__file__).parent
+    lib = next(root.glob("libmujoco.so.*"))
+    exe = tmp_path / "plugin_host"
+    subprocess.run(
+        ["gcc", "-O1", str(TESTS / "plugin_host.c"), "-I", str(root / "include"), "-L", str(root), f"-l:{lib.name}",
+         f"-Wl,-rpath,{root}", "-lm", "-o", str(exe)],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    proc = subprocess.run(
+        [str(exe), str(PLUGIN_LIBRARY), str(hillmj.models.path("isometric")), "1.6", "0.001", "0.1", "1.1"],
+        capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    rows = np.array([line.split() for line in proc.stdout.strip().splitlines()], dtype=float)
+    muscle, ref = _reference_isometric()
+    np.testing.assert_allclose(rows[:, 0], ref.t, atol=1e-9)
+    rms = np.sqrt(np.mean((rows[:, 1] - ref.F_MTC) ** 2)) / muscle.ce.f_max
+    assert rows[:, 2].max() == 0 and rms < 0.005 * 0.01, rms
