@@ -1,0 +1,46 @@
+"""``hillmj convert``: a MuJoCo model's ``<muscle>`` actuators become ``hillmj.muscle`` Hill muscles."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..io import OutputDir
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "convert",
+        help="replace a MuJoCo model's <muscle> actuators by hillmj.muscle plugin actuators",
+        description=(
+            "Convert every MuJoCo muscle on a tendon of an MJCF model into a hillmj.muscle actuator with parameters "
+            "mapped from the native ones (docs/mujoco.md), keeping everything else. Writes OUT and, next to it, "
+            "OUT's stem + '.muscles.csv': every muscle's parameters with the source of each value."
+        ),
+    )
+    p.add_argument("model", metavar="IN.xml", help="the MJCF model to convert")
+    p.add_argument("--out", required=True, metavar="OUT.xml", help="the converted model")
+    p.add_argument("--activation", choices=("hatze", "zajac"), default="hatze", help="activation dynamics (default %(default)s)")
+    p.add_argument("--force", action="store_true", help="overwrite OUT.xml and its table")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..mujoco.converter import conversion
+
+    out = Path(args.out)
+    if out.suffix.lower() != ".xml":
+        raise ValueError(f"--out {args.out!r} is invalid: expected a path ending in .xml")
+    table_name = out.stem + ".muscles.csv"
+    directory = OutputDir(out.parent if str(out.parent) else ".", force=args.force)
+    directory.check([out.name, table_name])
+    result = conversion(args.model, activation=args.activation)
+    xml = result.to_xml(out.parent)
+    rows = result.table()
+    columns = {key: [row[key] for row in rows] for key in ("actuator", "parameter", "value", "source")}
+    directory.write_text(out.name, xml)
+    directory.write_csv(table_name, columns)
+    for warning in result.warnings:
+        print(f"warning: {warning}")
+    print(f"converted {len(result.muscles)} muscles ({args.activation} activation): {out}, {out.with_name(table_name)}")
+    return 0

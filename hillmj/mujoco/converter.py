@@ -1,0 +1,391 @@
+"""Your own MuJoCo model with Hill muscles: MuJoCo ``<muscle>`` actuators become ``hillmj.muscle``.
+
+:func:`conversion` takes an MJCF model (a path or an :class:`mujoco.MjSpec`) whose muscles are
+MuJoCo muscles on tendons (``<muscle>``, or ``<general>`` with muscle dynamics, gain and bias),
+and turns each into a ``hillmj.muscle`` plugin actuator in place - the same name, position in
+the actuator list, tendon, ``ctrlrange``/``ctrllimited``, group - with parameters mapped from
+the native ones (:func:`map_muscle`). Everything else in the model is left as it is.
+:func:`convert` returns just the converted spec.
+
+The mapping, muscle by muscle (the native values are those of the compiled source model, so
+``force = -1`` and computed length ranges are resolved; ``L`` is MuJoCo's normalised fibre
+length, ``L0 = (lengthrange[1] - lengthrange[0]) / (range[1] - range[0])`` its optimal fibre
+length):
+
+=====================  ==========================================================================
+F_max                  MuJoCo's peak active force (``force``, or ``scale / acc0``)
+l_CE,opt               ``L0``
+l_SEE,0                MuJoCo's rigid tendon length ``lengthrange[0] - range[0] L0``, divided by
+                       1 + the SEE strain at F_max, so the CE is at l_CE,opt where MuJoCo's fibre
+                       is, at full isometric force
+SEE shape              the human elbow set mus01 (Haeufle 2014): ΔU_nll 0.0425, ΔU_l 0.017,
+                       ΔF_SEE,0 = 0.4 F_max (the stiffness scales with F_max; 6.8 % strain at F_max)
+ΔW_asc, ΔW_des         MuJoCo's force-length is 0.5 halfway between ``lmin`` and 1 and between 1
+                       and ``lmax``; F_isom is 0.5 there too (ν_asc 3, ν_des 1.5 of mus01)
+PEE                    onset at L = 1 and MuJoCo's passive force at ``lmax`` (1.5 ``fpmax`` F_max),
+                       with ν_PEE 2.5
+a_rel,0, b_rel,0       a_rel,0 0.25 (mus01: the curvature MuJoCo's parabola does not have);
+                       b_rel,0 = ``vmax`` a_rel,0, so the unloaded shortening velocity is
+                       ``vmax`` L0 per second as in MuJoCo
+F_e                    ``fvmax`` (MuJoCo's eccentric force asymptote)
+S_e, D_SE, R_SE        mus01: 2, 0.3, 0.01
+activation             Hatze (default; mus01's m 11.3 1/s, ν 3, ρ_c 7.22, ℓ_ρ 2.9, q0 0.005) or
+                       Zajac with τ = ``timeconst[0]`` and β = ``timeconst[0] / timeconst[1]``
+                       (q0 0.005)
+l_MTC,ref              the MTC length at MuJoCo's fibre optimum, ``l_SEE(F_max) + L0``
+=====================  ==========================================================================
+
+Where the native data cannot determine a value the mapping says so: a tendon length that is
+not positive (MuJoCo's ``range`` and ``lengthrange`` leave no room for a tendon beside a fibre
+of length L0) falls back to a tendon of 10 % of the MTC's optimum length, and an ``fvmax`` not
+above 1 to mus01's 1.5, each with a warning naming the muscle.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+
+from ..params import (
+    ContractileElement,
+    HatzeActivation,
+    Muscle,
+    ParallelElastic,
+    SerialDamping,
+    SerialElastic,
+    ZajacActivation,
+)
+from ..presets import load_muscle
+from .actuator import plugin_config
+from .plugin import PLUGIN_NAME
+
+__all__ = ["ConversionError", "MuscleMapping", "Conversion", "map_muscle", "conversion", "convert", "ACTIVATIONS"]
+
+ACTIVATIONS = ("hatze", "zajac")
+
+# the shape parameters of a human muscle: Haeufle et al. 2014's elbow extensor mus01
+_HUMAN = load_muscle("mus01", activation="haeufle")
+_SEE_FORCE_RATIO = _HUMAN.see.delta_f_see0 / _HUMAN.ce.f_max  # ΔF_SEE,0 / F_max = 0.4
+_TENDON_FALLBACK = 0.1  # tendon share of the MTC's optimum length where the native data leave none
+
+
+class ConversionError(ValueError):
+    """The source model cannot be converted (no muscles, a muscle on a joint, an unreadable file)."""
+
+
+@dataclass(frozen=True)
+class MuscleMapping:
+    """How one native muscle was mapped.
+
+    Attributes:
+        actuator: the actuator's name.
+        muscle: the Hill muscle it became.
+        sources: parameter name -> where its value came from.
+        warnings: what the native data could not determine, and the fallback taken.
+    """
+
+    actuator: str
+    muscle: Muscle
+    sources: Mapping[str, str]
+    warnings: tuple[str, ...] = ()
+
+    def rows(self) -> list[dict[str, str]]:
+        """One row per parameter: actuator, parameter, value, source."""
+        values = {name: self.muscle.get(name) for name in self.muscle.parameter_names}
+        values["l_mtc_ref"] = self.muscle.l_mtc_ref
+        out = [{"actuator": self.actuator, "parameter": "activation", "value": self.muscle.activation_kind,
+                "source": self.sources.get("activation", "")}]  # fmt: skip
+        for name, value in values.items():
+            out.append({"actuator": self.actuator, "parameter": name, "value": repr(float(value)),
+                        "source": self.sources.get(name, "")})  # fmt: skip
+        return out
+
+
+@dataclass
+class Conversion:
+    """A converted model: its spec and the mapping of every muscle.
+
+    Attributes:
+        spec: the converted :class:`mujoco.MjSpec` (compile it, or write it with ``to_xml()``).
+        muscles: the mappings, in actuator order.
+    """
+
+    spec: mujoco.MjSpec
+    muscles: tuple[MuscleMapping, ...] = field(default_factory=tuple)
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        return tuple(w for m in self.muscles for w in m.warnings)
+
+    def table(self) -> list[dict[str, str]]:
+        """The per-muscle parameter table (long format: one row per muscle and parameter)."""
+        return [row for m in self.muscles for row in m.rows()]
+
+    def to_xml(self, directory: str | Path | None = None) -> str:
+        """The converted model as MJCF text, its asset paths valid from ``directory``.
+
+        ``meshdir`` and ``texturedir`` are rewritten relative to ``directory`` (where the
+        text will be saved; default: the source model's own directory), so the meshes and
+        textures of the source model are found from there.
+        """
+        text = self.spec.to_xml()
+        source = Path(self.spec.modelfiledir or ".").resolve()
+        target = (Path(directory) if directory is not None else source).resolve()
+        if target == source:
+            return text
+        root = ET.fromstring(text)
+        compiler = root.find("compiler")
+        if compiler is None:
+            compiler = ET.Element("compiler")
+            root.insert(0, compiler)
+        for attr in ("meshdir", "texturedir"):
+            value = compiler.get(attr, "")
+            if not Path(value).is_absolute():
+                compiler.set(attr, os.path.relpath(source / value, target))
+        ET.indent(root, space="  ")
+        return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _native_parameters(model: mujoco.MjModel, i: int) -> dict[str, float]:
+    g = model.actuator_gainprm[i]
+    force = float(g[2]) if g[2] > 0 else float(g[3]) / max(float(model.actuator_acc0[i]), 1e-15)
+    return {
+        "range0": float(g[0]), "range1": float(g[1]), "force": force, "lmin": float(g[4]), "lmax": float(g[5]),
+        "vmax": float(g[6]), "fpmax": float(g[7]), "fvmax": float(g[8]),
+        "lr0": float(model.actuator_lengthrange[i, 0]), "lr1": float(model.actuator_lengthrange[i, 1]),
+        "tau_act": float(model.actuator_dynprm[i, 0]), "tau_deact": float(model.actuator_dynprm[i, 1]),
+        "force_given": float(g[2]) > 0,
+    }  # fmt: skip
+
+
+def map_muscle(name: str, native: Mapping[str, float], activation: str = "hatze") -> MuscleMapping:
+    """The Hill muscle for one native MuJoCo muscle (see the module docstring for the mapping).
+
+    Args:
+        name: the actuator's name (for messages).
+        native: MuJoCo's parameters of the compiled muscle: ``range0, range1, force, lmin,
+            lmax, vmax, fpmax, fvmax, lr0, lr1`` (its length range), ``tau_act, tau_deact``.
+        activation: ``"hatze"`` or ``"zajac"``.
+
+    Raises:
+        ConversionError: naming the muscle, for native values that describe no muscle (a
+            length range or operating range of no width, a non-positive force or vmax).
+    """
+    if activation not in ACTIVATIONS:
+        raise ConversionError(f"activation {activation!r} is invalid: expected one of {', '.join(ACTIVATIONS)}")
+    n = native
+    warnings: list[str] = []
+    src: dict[str, str] = {}
+    width = n["range1"] - n["range0"]
+    span = n["lr1"] - n["lr0"]
+    if not (width > 0 and span > 0):
+        raise ConversionError(
+            f"muscle {name!r}: range = [{n['range0']:g}, {n['range1']:g}] and lengthrange = [{n['lr0']:g}, "
+            f"{n['lr1']:g}] m describe no fibre (both need a positive width)"
+        )
+    if not (n["force"] > 0 and math.isfinite(n["force"])):
+        raise ConversionError(f"muscle {name!r}: its force {n['force']!r} N is invalid: expected a positive force")
+    if not n["vmax"] > 0:
+        raise ConversionError(f"muscle {name!r}: vmax = {n['vmax']!r} is invalid: expected a positive velocity")
+    f_max = n["force"]
+    src["f_max"] = "force" if n["force_given"] else "scale / acc0 (force = -1)"
+
+    h = _HUMAN
+    strain = h.see.delta_u_nll + (1.0 - _SEE_FORCE_RATIO) / _SEE_FORCE_RATIO * h.see.delta_u_l  # at F_max
+    l0 = span / width  # MuJoCo's optimal fibre length
+    tendon = n["lr0"] - n["range0"] * l0  # MuJoCo's rigid tendon
+    l_mtc_opt = tendon + l0
+    if tendon > 0.0:
+        l_ce_opt = l0
+        l_see0 = tendon / (1.0 + strain)
+        src["l_ce_opt"] = "L0 = (lengthrange[1] - lengthrange[0]) / (range[1] - range[0])"
+        src["l_see0"] = f"(lengthrange[0] - range[0] L0) / (1 + {strain:.3g}) (MuJoCo's tendon at F_max)"
+    else:
+        l_see0 = _TENDON_FALLBACK * l_mtc_opt / (1.0 + strain)
+        l_ce_opt = l_mtc_opt - l_see0 * (1.0 + strain)
+        src["l_ce_opt"] = f"fallback: the MTC optimum length less a {_TENDON_FALLBACK:.0%} tendon"
+        src["l_see0"] = f"fallback: {_TENDON_FALLBACK:.0%} of the MTC optimum length lengthrange[0] + (1 - range[0]) L0"
+        warnings.append(
+            f"muscle {name!r}: MuJoCo's range and lengthrange imply a tendon of {tendon:.4g} m (not positive) beside "
+            f"a fibre of L0 = {l0:.4g} m; using a tendon of {_TENDON_FALLBACK:.0%} of the MTC optimum length "
+            f"{l_mtc_opt:.4g} m: l_SEE,0 = {l_see0:.4g} m, l_CE,opt = {l_ce_opt:.4g} m"
+        )
+    see = SerialElastic(
+        l_see0=l_see0,
+        delta_u_nll=h.see.delta_u_nll,
+        delta_u_l=h.see.delta_u_l,
+        delta_f_see0=_SEE_FORCE_RATIO * f_max,
+    )
+    for key in ("delta_u_nll", "delta_u_l"):
+        src[key] = "mus01 (human elbow extensor, Haeufle 2014)"
+    src["delta_f_see0"] = f"{_SEE_FORCE_RATIO:g} F_max (mus01's ratio: SEE stiffness scales with F_max)"
+
+    ln2 = math.log(2.0)
+    nu_asc, nu_des = h.ce.nu_asc, h.ce.nu_des
+    lmin, lmax = n["lmin"], n["lmax"]
+    if not (lmin < 1.0 < lmax):
+        raise ConversionError(f"muscle {name!r}: lmin = {lmin:g}, lmax = {lmax:g} are invalid: expected lmin < 1 < lmax")
+    dw_asc = (1.0 - 0.5 * (lmin + 1.0)) / ln2 ** (1.0 / nu_asc)
+    dw_des = (0.5 * (1.0 + lmax) - 1.0) / ln2 ** (1.0 / nu_des)
+    src["delta_w_asc"] = "F_isom = 0.5 where MuJoCo's force-length is: halfway between lmin and 1"
+    src["delta_w_des"] = "F_isom = 0.5 where MuJoCo's force-length is: halfway between 1 and lmax"
+    src["nu_asc"] = src["nu_des"] = "mus01"
+
+    nu_pee = h.pee.nu_pee
+    f_passive = 1.5 * n["fpmax"]  # MuJoCo's passive force at lmax, relative to F_max
+    f_pee = f_passive / ((lmax - 1.0) / dw_des) ** nu_pee
+    pee = ParallelElastic(l_pee0_rel=1.0, f_pee=f_pee, nu_pee=nu_pee)
+    src["l_pee0_rel"] = "1 (MuJoCo's passive force starts at L = 1)"
+    src["f_pee"] = "F_PEE(lmax) = MuJoCo's passive force there, 1.5 fpmax F_max"
+    src["nu_pee"] = "mus01"
+
+    f_e = n["fvmax"]
+    src["f_e"] = "fvmax"
+    if not f_e > 1.0:
+        warnings.append(
+            f"muscle {name!r}: fvmax = {f_e:g} gives no eccentric force enhancement (F_e must exceed 1); "
+            f"using mus01's F_e = {h.ce.f_e:g}"
+        )
+        f_e = h.ce.f_e
+        src["f_e"] = f"fallback: mus01 ({h.ce.f_e:g}; fvmax <= 1)"
+    a_rel0 = h.ce.a_rel0
+    ce = ContractileElement(
+        f_max=f_max, l_ce_opt=l_ce_opt, delta_w_asc=dw_asc, delta_w_des=dw_des, nu_asc=nu_asc, nu_des=nu_des,
+        a_rel0=a_rel0, b_rel0=n["vmax"] * a_rel0, f_e=f_e, s_e=h.ce.s_e,
+    )  # fmt: skip
+    src["a_rel0"] = "mus01 (MuJoCo's parabolic force-velocity has no Hill curvature)"
+    src["b_rel0"] = "vmax a_rel,0: unloaded shortening at vmax L0 per second"
+    src["s_e"] = "mus01 (MuJoCo's force-velocity has slope ratio 1)"
+    sde = SerialDamping(d_se=h.sde.d_se, r_se=h.sde.r_se)
+    src["d_se"] = src["r_se"] = "mus01"
+
+    if activation == "zajac":
+        tau, tau_d = n["tau_act"], n["tau_deact"]
+        if not (tau > 0 and tau_d >= tau):
+            raise ConversionError(
+                f"muscle {name!r}: timeconst = ({tau:g}, {tau_d:g}) s is invalid for Zajac activation: expected "
+                "0 < activation <= deactivation time constant"
+            )
+        act = ZajacActivation(tau=tau, beta=tau / tau_d, q0=h.activation.q0)
+        src["tau"] = "timeconst[0] (MuJoCo's activation time constant)"
+        src["beta"] = "timeconst[0] / timeconst[1]"
+        src["q0"] = "mus01"
+        src["activation"] = "Zajac (option)"
+    else:
+        act = h.activation
+        for key in ("q0", "l_rho", "rho_c", "m", "nu"):
+            src[key] = "mus01 (Haeufle 2014's Hatze activation)"
+        src["activation"] = "Hatze (default)"
+    l_mtc_ref = l_see0 * (1.0 + strain) + l_ce_opt
+    src["l_mtc_ref"] = "l_SEE(F_max) + l_CE,opt: the MTC at its optimum"
+    muscle = Muscle(ce=ce, pee=pee, see=see, sde=sde, activation=act, l_mtc_ref=l_mtc_ref, name=name,
+                    variant=f"converted-{activation}")  # fmt: skip
+    return MuscleMapping(actuator=name, muscle=muscle, sources=src, warnings=tuple(warnings))
+
+
+def _is_native_muscle(act) -> bool:
+    return (
+        act.dyntype == mujoco.mjtDyn.mjDYN_MUSCLE
+        and act.gaintype == mujoco.mjtGain.mjGAIN_MUSCLE
+        and act.biastype == mujoco.mjtBias.mjBIAS_MUSCLE
+    )
+
+
+def _load(source: str | Path | mujoco.MjSpec) -> mujoco.MjSpec:
+    if isinstance(source, mujoco.MjSpec):
+        return source.copy()
+    path = Path(source)
+    if not path.is_file():
+        raise ConversionError(f"{path}: no such model file")
+    try:
+        return mujoco.MjSpec.from_file(str(path))
+    except Exception as exc:  # MuJoCo's parser raises ValueError with its message
+        raise ConversionError(f"{path}: not a model MuJoCo can read ({str(exc).strip()})") from None
+
+
+def conversion(
+    source: str | Path | mujoco.MjSpec,
+    *,
+    activation: str = "hatze",
+    muscles: Mapping[str, Muscle] | None = None,
+) -> Conversion:
+    """Convert the MuJoCo muscles of a model into ``hillmj.muscle`` actuators.
+
+    Args:
+        source: an MJCF file or an :class:`mujoco.MjSpec` (not modified).
+        activation: ``"hatze"`` (default) or ``"zajac"`` for every converted muscle.
+        muscles: Hill muscles that replace the mapped ones, by actuator name (e.g. from
+            OpenSim's parameters); their sources say so.
+
+    Returns:
+        The :class:`Conversion` (spec and per-muscle mapping).
+
+    Raises:
+        ConversionError: for an unreadable file, a model without MuJoCo muscles, a muscle that
+            does not act on a tendon, unmappable native values, or ``muscles`` naming an
+            actuator that is not a converted muscle.
+    """
+    spec = _load(source)
+    try:
+        model = spec.compile()
+    except Exception as exc:
+        raise ConversionError(f"the source model does not compile: {str(exc).strip()}") from None
+    names = [a.name for a in spec.actuators if _is_native_muscle(a)]
+    if not names:
+        raise ConversionError(
+            "the model has no MuJoCo muscles to convert (<muscle>, or <general> with dyntype, gaintype and biastype "
+            '"muscle")'
+        )
+    for name in names:
+        i = model.actuator(name).id
+        if model.actuator_trntype[i] != mujoco.mjtTrn.mjTRN_TENDON:
+            kind = mujoco.mjtTrn(int(model.actuator_trntype[i])).name.removeprefix("mjTRN_").lower()
+            raise ConversionError(
+                f"muscle {name!r} acts on a {kind}, not a tendon: a Hill muscle-tendon complex is a tendon "
+                "(give it a <fixed> or <spatial> tendon)"
+            )
+    extra = sorted(set(muscles or {}) - set(names))
+    if extra:
+        raise ConversionError(f"muscles names {extra[0]!r}, which is not a MuJoCo muscle of the model")
+    taken = {p.name for p in spec.plugins}
+    mappings = []
+    spec.activate_plugin(PLUGIN_NAME)
+    for name in names:
+        mapping = map_muscle(name, _native_parameters(model, model.actuator(name).id), activation)
+        if muscles and name in muscles:
+            given = muscles[name]
+            mapping = MuscleMapping(name, given, dict.fromkeys(list(mapping.sources) + ["activation"], "given"))
+        mappings.append(mapping)
+        instance = name
+        while instance in taken:  # instances have their own namespace, shared with other plugins
+            instance = f"{instance}_hill"
+        taken.add(instance)
+        plugin = spec.add_plugin(name=instance, plugin_name=PLUGIN_NAME, active=True)
+        plugin.config = plugin_config(mapping.muscle)
+        act = spec.actuator(name)
+        # in place, so the actuator keeps its position (ctrl index), tendon, ctrlrange and group;
+        # the bindings cannot give a native actuator an inline config, hence a named instance
+        act.plugin.plugin_name = PLUGIN_NAME
+        act.plugin.name = instance
+        act.plugin.active = True
+        act.dyntype = mujoco.mjtDyn.mjDYN_USER
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.biastype = mujoco.mjtBias.mjBIAS_NONE
+        act.gainprm = [1.0] + [0.0] * 9
+        act.biasprm = [0.0] * 10
+        act.dynprm = [1.0] + [0.0] * 9
+        act.actdim = 2
+        act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        act.lengthrange = [0.0, 0.0]
+    return Conversion(spec=spec, muscles=tuple(mappings))
+
+
+def convert(source: str | Path | mujoco.MjSpec, *, activation: str = "hatze", muscles=None) -> mujoco.MjSpec:
+    """The converted :class:`mujoco.MjSpec` of :func:`conversion`."""
+    return conversion(source, activation=activation, muscles=muscles).spec

@@ -1,0 +1,209 @@
+"""hillmj convert: MuJoCo <muscle> actuators become hillmj.muscle actuators, the rest of the model kept."""
+
+import csv
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from mujoco import rollout
+
+import hillmj
+from hillmj.mujoco import ConversionError, HillMuscles, conversion, convert
+from hillmj.mujoco.converter import map_muscle
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# two muscles on tendons around a hinge, between a motor and a position actuator; one muscle in
+# the <general> spelling with computed force (scale/acc0) and length range
+ARM = """
+<mujoco model="arm">
+  <option timestep="5e-4" integrator="RK4"/>
+  <default><muscle ctrllimited="true" ctrlrange="0.001 1"/></default>
+  <worldbody>
+    <site name="s1" pos="0.02 0 0.3"/><site name="s2" pos="-0.02 0 0.3"/>
+    <body name="forearm">
+      <joint name="elbow" type="hinge" axis="0 -1 0" range="-0.8 1.6" limited="true" damping="0.2"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.015" mass="1.2"/>
+      <site name="i1" pos="0.05 0 0"/><site name="i2" pos="-0.03 0 0"/>
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="flexor_t"><site site="s1"/><site site="i1"/></spatial>
+    <spatial name="extensor_t"><site site="s2"/><site site="i2"/></spatial>
+  </tendon>
+  <actuator>
+    <motor name="assist" joint="elbow" gear="1" ctrlrange="-1 1" ctrllimited="true"/>
+    <muscle name="flexor" tendon="flexor_t" force="600" lengthrange="0.26 0.32" timeconst="0.01 0.04"/>
+    <general name="extensor" tendon="extensor_t" dyntype="muscle" gaintype="muscle" biastype="muscle"
+             gainprm="0.75 1.05 -1 200 0.5 1.6 10 1.3 1.4" biasprm="0.75 1.05 -1 200 0.5 1.6 10 1.3 1.4"
+             dynprm="0.01 0.04" ctrllimited="true" ctrlrange="0 1"/>
+    <position name="hold" joint="elbow" kp="5"/>
+  </actuator>
+  <sensor><actuatorfrc name="flexor_force" actuator="flexor"/></sensor>
+</mujoco>
+"""
+
+
+@pytest.fixture(scope="module")
+def arm_path(tmp_path_factory):
+    path = tmp_path_factory.mktemp("arm") / "arm.xml"
+    path.write_text(ARM)
+    return path
+
+
+def test_muscles_become_plugin_actuators_in_place(arm_path):
+    native = mujoco.MjModel.from_xml_path(str(arm_path))
+    result = conversion(arm_path)
+    model = result.spec.compile()
+    names = [model.actuator(i).name for i in range(model.nu)]
+    assert names == ["assist", "flexor", "extensor", "hold"]  # ctrl indices unchanged
+    hill = HillMuscles(model)
+    assert hill.names == ("flexor", "extensor")
+    np.testing.assert_array_equal(model.actuator_ctrlrange, native.actuator_ctrlrange)
+    np.testing.assert_array_equal(model.actuator_trnid, native.actuator_trnid)
+    assert model.actuator_plugin[0] == -1 and model.actuator_plugin[3] == -1
+    assert model.nsensor == 1 and model.actuator_gainprm[3, 0] == 5.0  # the rest is untouched
+    # the mapped parameters are the compiled native model's (force = -1 resolved to scale/acc0)
+    flexor, extensor = hill.muscle("flexor"), hill.muscle("extensor")
+    assert flexor.ce.f_max == 600.0
+    assert extensor.ce.f_max == pytest.approx(200.0 / native.actuator_acc0[2], rel=1e-12)
+    l0 = (0.32 - 0.26) / (1.05 - 0.75)
+    assert flexor.ce.l_ce_opt == pytest.approx(l0, rel=1e-12)
+    strain = 0.0425 + 0.6 / 0.4 * 0.017
+    assert flexor.see.l_see0 == pytest.approx((0.26 - 0.75 * l0) / (1 + strain), rel=1e-12)
+    assert flexor.see.delta_f_see0 == pytest.approx(0.4 * 600.0)
+    assert extensor.ce.b_rel0 == pytest.approx(10 * 0.25) and extensor.ce.f_e == 1.4
+
+
+def test_the_mapping_reproduces_mujoco_s_curves_where_it_says_it_does():
+    native = {"range0": 0.75, "range1": 1.05, "force": 500.0, "lmin": 0.5, "lmax": 1.6, "vmax": 10.0,
+              "fpmax": 1.3, "fvmax": 1.4, "lr0": 0.2, "lr1": 0.26, "tau_act": 0.01, "tau_deact": 0.04,
+              "force_given": True}  # fmt: skip
+    m = map_muscle("x", native).muscle
+    l_opt = m.ce.l_ce_opt
+    # half isometric force halfway between lmin and 1, and between 1 and lmax (MuJoCo's FL = 0.5 there)
+    for rel in (0.75, 1.3):
+        f_isom = hillmj.mtc_forces(m, rel * l_opt, rel * l_opt + 0.5 * m.see.l_see0, 0.0, 1.0).F_isom
+        assert float(f_isom) == pytest.approx(0.5, rel=1e-12)
+    # the passive force at lmax is MuJoCo's: 1.5 fpmax F_max
+    f = hillmj.mtc_forces(m, 1.6 * l_opt, 1.6 * l_opt + 0.5 * m.see.l_see0, 0.0, 0.5)
+    assert float(f.F_PEE) == pytest.approx(1.5 * 1.3 * 500.0, rel=1e-12)
+    # unloaded shortening at vmax L0/s (q = 1, at the optimum)
+    assert m.ce.b_rel0 / m.ce.a_rel0 == pytest.approx(10.0)
+    z = map_muscle("x", native, activation="zajac").muscle.activation
+    assert (z.tau, z.beta) == (0.01, 0.25)
+
+
+def test_a_tendon_the_native_data_leave_no_room_for_falls_back_with_a_warning():
+    native = {"range0": 0.5, "range1": 1.5, "force": 100.0, "lmin": 0.5, "lmax": 1.6, "vmax": 10.0,
+              "fpmax": 1.3, "fvmax": 1.0, "lr0": 0.02, "lr1": 0.1, "tau_act": 0.01, "tau_deact": 0.04,
+              "force_given": True}  # fmt: skip
+    mapping = map_muscle("adab", native)
+    tendon = 0.02 - 0.5 * 0.08
+    assert tendon < 0
+    assert any(re.search(r"muscle 'adab': .* imply a tendon of -0.02 m", w) for w in mapping.warnings)
+    assert any("fvmax = 1 gives no eccentric force enhancement" in w for w in mapping.warnings)
+    m = mapping.muscle
+    l_mtc_opt = 0.02 + 0.5 * 0.08
+    assert m.see.l_see0 > 0 and m.l_mtc_ref == pytest.approx(l_mtc_opt, rel=1e-12)
+    assert m.ce.f_e == 1.5
+    assert mapping.sources["l_see0"].startswith("fallback")
+
+
+def test_a_converted_model_runs_and_rollout_is_thread_independent(arm_path):
+    model = convert(arm_path).compile()
+    hill = HillMuscles(model)
+    rng = np.random.default_rng(5)
+    nbatch, nstep = 6, 600
+    control = np.zeros((nbatch, nstep, model.nu))
+    control[:, :, 1:3] = np.repeat(rng.uniform(0, 1, (nbatch, nstep // 100, 2)), 100, axis=1)
+    data = mujoco.MjData(model)
+    size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    init = np.zeros((nbatch, size))
+    for b in range(nbatch):
+        mujoco.mj_getState(model, data, init[b], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    one, _ = rollout.rollout(model, [mujoco.MjData(model)], init, control)
+    two, _ = rollout.rollout(model, [mujoco.MjData(model) for _ in range(2)], init, control)
+    np.testing.assert_array_equal(one, two)
+    assert np.all(np.isfinite(one))
+    # and stepping it directly: no warning, no frozen muscle
+    data = mujoco.MjData(model)
+    for k in range(4000):
+        if k % 200 == 0:
+            data.ctrl[hill.ctrl_adr] = rng.uniform(0, 1, 2)
+        mujoco.mj_step(model, data)
+    hill.check(data)
+    assert not any(w.number for w in data.warning)
+
+
+def test_conversion_errors_are_named(tmp_path, arm_path):
+    with pytest.raises(ConversionError, match="has no MuJoCo muscles to convert"):
+        conversion(hillmj.models.path("isometric"))
+    joint = ARM.replace('<muscle name="flexor" tendon="flexor_t"', '<muscle name="flexor" joint="elbow"')
+    path = tmp_path / "joint.xml"
+    path.write_text(joint)
+    with pytest.raises(ConversionError, match="muscle 'flexor' acts on a joint, not a tendon"):
+        conversion(path)
+    with pytest.raises(ConversionError, match="no such model file"):
+        conversion(tmp_path / "missing.xml")
+    garbage = tmp_path / "garbage.xml"
+    garbage.write_bytes(b"\x00\xffnot xml")
+    with pytest.raises(ConversionError, match="garbage.xml: not a model MuJoCo can read"):
+        conversion(garbage)
+    with pytest.raises(ConversionError, match="activation 'frog' is invalid"):
+        conversion(arm_path, activation="frog")
+
+
+def test_cli_writes_the_model_and_its_table_and_never_overwrites(tmp_path, arm_path, cli):
+    out = tmp_path / "out" / "arm_hill.xml"
+    code, cap = cli(["convert", str(arm_path), "--out", str(out), "--activation", "zajac"])
+    assert code == 0, cap.err
+    assert "converted 2 muscles (zajac activation)" in cap.out
+    model = mujoco.MjModel.from_xml_path(str(out))  # loads from its own directory
+    assert HillMuscles(model).muscle("flexor").activation_kind == "zajac"
+    with open(out.with_name("arm_hill.muscles.csv"), newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {r["actuator"] for r in rows} == {"flexor", "extensor"}
+    assert all(r["source"] for r in rows)
+    f_max = next(r for r in rows if r["actuator"] == "flexor" and r["parameter"] == "f_max")
+    assert math.isclose(float(f_max["value"]), 600.0) and f_max["source"] == "force"
+    before = out.read_text()
+    code, cap = cli(["convert", str(arm_path), "--out", str(out)])
+    assert code == 2 and "pass --force" in cap.err and out.read_text() == before
+    code, cap = cli(["convert", str(hillmj.models.path("isometric")), "--out", str(tmp_path / "iso.xml")])
+    assert code == 2 and "no MuJoCo muscles" in cap.err and not (tmp_path / "iso.xml").exists()
+    code, cap = cli(["convert", str(arm_path), "--out", str(tmp_path / "arm.txt")])
+    assert code == 2 and "expected a path ending in .xml" in cap.err
+
+
+def test_import_mujoco_alone_loads_the_plugin_through_the_entry_point(tmp_path):
+    script = (
+        "import sys, mujoco\n"
+        "m = mujoco.MjModel.from_xml_path(sys.argv[1])\n"
+        "d = mujoco.MjData(m); mujoco.mj_step(m, d)\n"
+        "print(m.nplugin, float(d.act[1]))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", script, str(hillmj.models.path("isometric"))],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=120, check=False)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    nplugin, l_ce = proc.stdout.split()
+    assert int(nplugin) == 1 and float(l_ce) == pytest.approx(0.014572, rel=1e-4)
+
+
+def test_the_docs_config_table_is_the_plugin_s():
+    from hillmj.mujoco.plugin import config_keys
+
+    text = (ROOT / "docs" / "mujoco.md").read_text()
+    table = text.split("### Config keys", 1)[1].split("\n\n", 3)[2]
+    rows = [line.split("|")[1:-1] for line in table.splitlines()[2:]]
+    documented = {r[0].strip().strip("`"): r[3].strip() for r in rows}
+    keys = config_keys()
+    assert list(documented) == [k.key for k in keys]
+    for k in keys:
+        if k.default is not None:
+            assert float(documented[k.key]) == k.default, k.key
