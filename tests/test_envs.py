@@ -247,3 +247,16 @@ def test_antagonist_env():
         gym.make("HillAntagonist-v0", backend="reference")
     clone.close()
     env.close()
+
+
+def test_antagonist_survives_bang_bang_stimulation_at_its_default_timestep():
+    # sigma 0 -> 1 -> 0 every step: RK4 at 1 ms used to step Hatze's activation past q = 1
+    env = gym.make("HillAntagonist-v0")
+    env.reset(seed=0)
+    high, low = np.ones(env.action_space.shape, np.float32), np.zeros(env.action_space.shape, np.float32)
+    for k in range(300):
+        obs, reward, terminated, truncated, info = env.step(high if k % 2 else low)
+        assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+        if terminated or truncated:
+            env.reset()
+    env.close()

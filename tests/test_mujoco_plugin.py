@@ -172,6 +172,7 @@ BAD_CONFIGS = [
     ({"tau": "0.02"}, "tau", "it is a parameter of Zajac activation"),
     ({"activation": "zajac", "rho_c": "7"}, "rho_c", "it is a parameter of Hatze activation"),
     ({"eccentric": "maybe"}, "eccentric", "expected 'true' or 'false'"),
+    ({"implicit_ce": "yes"}, "implicit_ce", "expected 'true' or 'false'"),
     ({"l_pee0_rel": "1.2"}, "l_pee0_rel", "expected a value below 1 \\+ delta_w_des"),
     ({"initial_sigma": "2"}, "initial_sigma", r"expected a number in \[0, 1\]"),
     ({"d_se": "1e400"}, "d_se", "expected a number >= 0"),
@@ -309,15 +310,120 @@ def test_reset_starts_at_rest_and_a_state_set_on_purpose_is_kept():
     assert data2.act[1] == pytest.approx(0.0142, abs=1e-4)
 
 
-def test_a_slack_start_has_no_rest_state_and_is_reported():
+def _hold(model, data, qpos, ctrl, seconds):
+    """Step with the slider held at qpos (a kinematic drive), the muscle at ctrl."""
+    data.ctrl[0] = ctrl
+    for _ in range(int(round(seconds / model.opt.timestep))):
+        data.qpos[0], data.qvel[0] = qpos, 0.0
+        mujoco.mj_step(model, data)
+
+
+def test_a_slack_start_is_the_slack_rest_state_and_the_muscle_resumes_when_the_tendon_tightens():
     model = model_of()
     data = mujoco.MjData(model)
     hill = HillMuscles(model)
-    data.qpos[0] = -0.03  # l_MTC = 3.15 cm < l_SEE,0 = 4.5 cm
-    mujoco.mj_step(model, data)
-    assert np.all(np.isfinite(data.act)) and data.actuator_force[0] == 0.0
-    with pytest.raises(HillStateError, match="no isometric equilibrium at the MTC length of the rest start"):
-        hill.check(data)
+    muscle = hill.muscle()
+    data.qpos[0] = -0.03  # l_MTC = 3.15 cm < l_SEE,0 = 4.5 cm: no l_CE stretches the tendon
+    mujoco.mj_forward(model, data)
+    l_pee0 = muscle.pee.l_pee0_rel * muscle.ce.l_ce_opt
+    assert data.act[1] == l_pee0  # the unloaded fibre at its slack length
+    st = hill.status(data)
+    assert st.ok and st.rest_starts == 1 and st.slack_starts == 1 and st.slack == 1
+    # no equilibrium: the basic activity creeps the CE shorter, against the serial damper only
+    q = K.activity(data.act[0], l_pee0, muscle.ce.l_ce_opt, *K.pack(muscle)[1:])
+    f = hillmj.mtc_forces(muscle, l_pee0, 0.0315, 0.0, q)
+    assert f.F_SEE == 0.0 and f.F_CE + f.F_PEE == pytest.approx(f.F_SDE, rel=1e-9)
+    assert data.act_dot[1] == pytest.approx(float(f.v_CE), rel=1e-12) and -2e-3 < data.act_dot[1] < -1e-3
+    assert data.actuator_force[0] == pytest.approx(-float(f.F_MTC), rel=1e-12) and 5e-4 < f.F_MTC < 1e-3
+    # the path lengthens to l_ref and the stimulated muscle takes up the slack and pulls
+    _hold(model, data, 0.0, 1.0, 0.3)
+    st = hill.status(data)
+    assert st.ok and st.slack > 0 and st.slack < st.evaluations
+    assert -data.actuator_force[0] > 0.5 * muscle.ce.f_max
+    assert data.act[1] < 0.0615 - muscle.see.l_see0  # taut
+
+
+def test_a_ce_as_long_as_the_path_is_carried_along_by_it():
+    model = model_of()
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    data.qpos[0] = -0.05  # l_MTC = 1.15 cm, shorter than l_PEE,0: the slack rest state fills the path
+    mujoco.mj_forward(model, data)
+    assert data.act[1] == data.actuator_length[0] and hill.status(data).slack_starts == 1
+    data.act[1] = 0.012  # a CE longer than the path (a tendon of negative length)
+    data.qvel[0] = -0.2  # the path shortens faster than the CE would: it carries the CE along
+    mujoco.mj_forward(model, data)
+    st = hill.status(data)
+    assert st.ok and st.collapsed == 1 and data.actuator_force[0] == 0.0
+    assert data.act_dot[1] == pytest.approx(data.actuator_velocity[0], rel=1e-12)
+    for v in (0.0, 0.2):  # a resting or lengthening path: the CE lags behind it, no longer carried
+        data.qvel[0] = v
+        mujoco.mj_forward(model, data)
+        assert data.act_dot[1] < data.actuator_velocity[0] and hill.status(data).collapsed == 1
+
+
+def test_slack_states_solve_the_ce_pee_sde_balance_in_both_implementations():
+    rng = np.random.default_rng(7)
+    muscle = hillmj.load_muscle("piglet_soleus", activation="start")
+    p = K.pack(muscle)[0]
+    n = 400
+    l_ce = rng.uniform(0.3, 1.6, n) * muscle.ce.l_ce_opt
+    l_mtc = l_ce + rng.uniform(0.0, 1.0, n) * muscle.see.l_see0  # a slack tendon
+    v_mtc = rng.uniform(-0.3, 0.3, n)
+    q = rng.uniform(0.005, 1.0, n)
+    f = hillmj.mtc_forces(muscle, l_ce, l_mtc, v_mtc, q)
+    assert np.all(f.F_SEE == 0.0)
+    np.testing.assert_allclose(f.F_CE + f.F_PEE, f.F_SDE, rtol=1e-9, atol=1e-12 * muscle.ce.f_max)
+    for k in range(0, n, 40):
+        c = P.force_law(l_ce[k], l_mtc[k], v_mtc[k], q[k], p)
+        assert c[0] == pytest.approx(float(f.F_MTC[k]), rel=1e-12, abs=1e-15)
+        assert c[1] == pytest.approx(float(f.v_CE[k]), rel=1e-12, abs=1e-15)
+
+
+@pytest.mark.parametrize("integrator", ["Euler", "implicitfast", "RK4"])
+def test_under_euler_type_integrators_the_ce_rate_is_the_linearly_implicit_one(integrator):
+    model = model_of()
+    model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+    model.opt.timestep = 2e-3
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    muscle = hill.muscle()
+    hill.set_equilibrium(data, 0.2)
+    data.ctrl[0] = 1.0
+    data.qvel[0] = 0.05
+    mujoco.mj_forward(model, data)
+    l_ce, l_mtc, v_mtc = data.act[1], data.actuator_length[0], data.actuator_velocity[0]
+    q = K.activity(data.act[0], l_ce, muscle.ce.l_ce_opt, *K.pack(muscle)[1:])
+    v = float(hillmj.mtc_forces(muscle, l_ce, l_mtc, v_mtc, q).v_CE)
+    dl = 1e-6 * muscle.ce.l_ce_opt  # the slope by central differences
+    slope = float(np.diff(hillmj.mtc_forces(muscle, [l_ce - dl, l_ce + dl], l_mtc, v_mtc, q).v_CE)[0]) / (2 * dl)
+    assert slope < -1.0  # h slope = -0.8 %: the two rates differ by far more than the tolerance
+    expected = v if integrator == "RK4" else v / (1.0 - 2e-3 * slope)
+    assert data.act_dot[1] == pytest.approx(expected, rel=1e-5)
+    explicit = model_of(config_xml({"implicit_ce": "false"}))
+    explicit.opt.integrator, explicit.opt.timestep = model.opt.integrator, 2e-3
+    other = mujoco.MjData(explicit)
+    HillMuscles(explicit).set_equilibrium(other, 0.2)
+    other.ctrl[0], other.qvel[0] = 1.0, 0.05
+    mujoco.mj_forward(explicit, other)
+    assert other.act_dot[1] == pytest.approx(v, rel=1e-12)
+
+
+def test_an_activation_state_beyond_q_1_relaxes_back_to_the_bound():
+    model = model_of()
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    muscle = hill.muscle()
+    hill.set_equilibrium(data, 1.0)
+    act = muscle.activation
+    u_max = (1.0 - act.q0) ** (1.0 / act.nu)
+    data.act[0] = 1.003 * u_max  # where an RK4 step at 1 ms can overshoot to
+    data.ctrl[0] = 1.0
+    mujoco.mj_forward(model, data)
+    assert hill.status(data).ok
+    assert data.act_dot[0] == pytest.approx(-act.m * 0.003 * u_max, rel=1e-9)  # back at rate m
+    f = hillmj.mtc_forces(muscle, data.act[1], data.actuator_length[0], data.actuator_velocity[0], 1.0)
+    assert -data.actuator_force[0] == pytest.approx(float(f.F_MTC), rel=1e-12)  # with q = 1
 
 
 def test_an_invalid_state_is_frozen_recorded_and_reported():
@@ -325,13 +431,13 @@ def test_an_invalid_state_is_frozen_recorded_and_reported():
     data = mujoco.MjData(model)
     hill = HillMuscles(model)
     hill.set_equilibrium(data, 0.0)
-    data.act[1] = 0.07  # a CE longer than the MTC
+    data.act[1] = -0.001  # a CE of negative length
     data.time = 0.25
     mujoco.mj_step(model, data)
     assert np.all(np.isfinite(data.act)) and data.actuator_force[0] == 0.0
     st = hill.status(data)
-    assert st.code == 2 and st.time == 0.25 and st.state["l_CE [m]"] == 0.07
-    with pytest.raises(HillStateError, match=r"'m' became invalid at t = 0.25 s: the CE length left"):
+    assert st.code == 2 and st.time == 0.25 and st.state["l_CE [m]"] == -0.001
+    with pytest.raises(HillStateError, match=r"'m' became invalid at t = 0.25 s: the CE length is not positive"):
         hill.check(data, " (hint)")
     hill.reset_status(data)
     hill.check(data)
@@ -342,7 +448,8 @@ def test_an_invalid_state_is_frozen_recorded_and_reported():
 
 
 def test_unstable_timestep_is_reported_with_muscle_name_and_time():
-    rig = IsometricRig(hillmj.load_muscle("piglet_soleus"), timestep=0.02, integrator="euler")
+    # RK4 takes the plain rates (Euler-type integrators the linearly implicit CE rate, stable here)
+    rig = IsometricRig(hillmj.load_muscle("piglet_soleus"), timestep=0.02, integrator="rk4")
     with pytest.raises(hillmj.SimulationError) as info:
         run(rig, hillmj.Isometric(), dt=0.02)
     msg = str(info.value)
@@ -484,7 +591,7 @@ def test_a_shared_instance_serves_each_actuator_with_its_own_status():
     assert hill.instance_ids[0] == hill.instance_ids[1] and hill.muscle("flexor").name == "mus01"
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    data.act[hill.act_adr[1] + 1] = 1.0  # the extensor's CE longer than its MTC
+    data.act[hill.act_adr[1] + 1] = -1.0  # the extensor's CE of negative length
     data.time = 0.5
     mujoco.mj_forward(model, data)
     assert hill.status(data, "flexor").ok and hill.status(data, "extensor").code == 2

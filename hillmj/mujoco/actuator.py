@@ -123,6 +123,9 @@ class MuscleStatus:
         no_real_root: evaluations with a negative discriminant (v_CE := 0).
         rest_starts: how often the plugin put the muscle at rest (l_CE was 0, as after a reset).
         bad_ctrl: evaluations that met a non-finite ctrl (read as σ = 0).
+        slack: evaluations with a slack tendon (l_MTC - l_CE <= l_SEE,0: F_SEE = 0).
+        collapsed: evaluations with the CE as long as the whole path, carried along by it.
+        slack_starts: rest starts at the slack rest state (no isometric equilibrium there).
     """
 
     code: int
@@ -134,6 +137,9 @@ class MuscleStatus:
     no_real_root: int
     rest_starts: int
     bad_ctrl: int
+    slack: int = 0
+    collapsed: int = 0
+    slack_starts: int = 0
 
     @property
     def ok(self) -> bool:
@@ -450,6 +456,9 @@ class HillMuscles:
             no_real_root=int(row[_S["no_real_root"]]),
             rest_starts=int(row[_S["rest_starts"]]),
             bad_ctrl=int(row[_S["bad_ctrl"]]),
+            slack=int(row[_S["slack"]]),
+            collapsed=int(row[_S["collapsed"]]),
+            slack_starts=int(row[_S["slack_starts"]]),
         )
 
     def check(self, data: mujoco.MjData, hint: str = "") -> None:
@@ -472,6 +481,8 @@ class HillMuscles:
             data.plugin_state[int(adr) : int(adr) + len(P.STATUS_FIELDS)] = 0.0
 
     def counters(self, data: mujoco.MjData, name: str | None = None) -> dict[str, int]:
-        """Evaluations of the muscle so far in ``data``: total, eccentric branch, negative discriminant."""
+        """Evaluations of the muscle so far in ``data``: total, eccentric branch, negative
+        discriminant, slack tendon, collapsed CE."""
         st = self.status(data, name)
-        return {"evaluations": st.evaluations, "eccentric": st.eccentric, "no_real_root": st.no_real_root}
+        return {"evaluations": st.evaluations, "eccentric": st.eccentric, "no_real_root": st.no_real_root,
+                "slack": st.slack, "collapsed": st.collapsed}  # fmt: skip

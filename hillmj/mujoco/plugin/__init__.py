@@ -127,6 +127,10 @@ _SIGNATURES = {
         ctypes.c_int,
         [ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p],
     ),
+    "hillmj_rest_state": (
+        ctypes.c_int,
+        [ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p],
+    ),
 }
 
 
@@ -245,13 +249,30 @@ def activity(state: float, l_ce: float, l_opt: float, kind: int, a: np.ndarray) 
 
 
 def equilibrium(l_mtc: float, sigma: float, p: np.ndarray, kind: int, a: np.ndarray) -> tuple[float, float, float] | None:
-    """The C rest state at l_MTC and σ: ``(l_CE, activation variable, q*)``, or None if there is none."""
+    """The C isometric equilibrium at l_MTC and σ: ``(l_CE, activation variable, q*)``, or None if there is none."""
     p = np.ascontiguousarray(p, dtype=float)
     a = np.ascontiguousarray(a, dtype=float)
     out = np.empty(3)
     if load().hillmj_equilibrium(float(l_mtc), float(sigma), p.ctypes.data, int(kind), a.ctypes.data, out.ctypes.data):
         return None
     return float(out[0]), float(out[1]), float(out[2])
+
+
+
+def rest_state(l_mtc: float, sigma: float, p: np.ndarray, kind: int, a: np.ndarray) -> tuple[float, float, float, bool]:
+    """The state the plugin starts a muscle from after a reset: ``(l_CE, activation variable, q, slack)``.
+
+    The isometric equilibrium where there is one; otherwise (a tendon too short to be stretched)
+    the slack rest state l_CE = min(l_PEE,0, l_MTC) with the steady activation at σ, ``slack``
+    True. Raises ValueError for a non-positive l_MTC.
+    """
+    p = np.ascontiguousarray(p, dtype=float)
+    a = np.ascontiguousarray(a, dtype=float)
+    out = np.empty(3)
+    rc = load().hillmj_rest_state(float(l_mtc), float(sigma), p.ctypes.data, int(kind), a.ctypes.data, out.ctypes.data)
+    if rc < 0:
+        raise ValueError(f"l_mtc = {l_mtc!r} m has no rest state: expected a positive MTC length")
+    return float(out[0]), float(out[1]), float(out[2]), rc == 1
 
 
 _COMPLETE = True

@@ -142,7 +142,11 @@ double hm_rho(double l_rel, const double* a) {
 
 double hm_activity(double state, double l_ce, double l_opt, int kind, const double* a) {
   if (kind == HM_ZAJAC) return state;
-  if (kind == HM_HATZE_COMPACT) return a[HM_Q0] + (state > 0.0 ? power(state, a[HM_NU]) : 0.0);
+  if (kind == HM_HATZE_COMPACT) {
+    /* u^nu <= 1 - q0: q = 1 is the bound an integrator may overshoot (see hm_activation_rate) */
+    double r = state > 0.0 ? power(state, a[HM_NU]) : 0.0;
+    return a[HM_Q0] + (r < 1.0 - a[HM_Q0] ? r : 1.0 - a[HM_Q0]);
+  }
   double rg = state > 0.0 ? pow(hm_rho(l_ce / l_opt, a) * state, a[HM_NU]) : 0.0;
   return (a[HM_Q0] + rg) / (1.0 + rg);
 }
@@ -167,7 +171,10 @@ double hm_activation_rate(double state, double sigma, double l_ce, double l_opt,
   double nu = a[HM_NU];
   double u = state > 0.0 ? state : 0.0;
   double w = 1.0 - q0 - power(u, nu);
-  if (!(w > 0.0)) w = 0.0;
+  /* Beyond q = 1 (u^nu > 1 - q0), where only a step of a fixed-step integrator can take u (RK4 at
+   * 1 ms under sigma 0 -> 1 does), the ODE has no meaning and, in u, would push u further out;
+   * relax u back to the bound at rate m instead, continuous with the zero rate at the bound */
+  if (!(w > 0.0)) return -a[HM_M] * (u - pow(1.0 - q0, 1.0 / nu));
   return a[HM_M] / (1.0 - q0) * (sigma * hm_rho(l_ce / l_opt, a) * pow(w, 1.0 + 1.0 / nu) - w * u);
 }
 
@@ -294,3 +301,19 @@ int hm_equilibrium(double l_mtc, double sigma, const double* p, int kind, const 
   hm_steady_activation(sigma, root, p[HM_L_OPT], kind, a, state, q);
   return 0;
 }
+
+int hm_rest_state(double l_mtc, double sigma, const double* p, int kind, const double* a, double* l_ce,
+                  double* state, double* q) {
+  if (hm_equilibrium(l_mtc, sigma, p, kind, a, l_ce, state, q) == 0) return HM_REST_TAUT;
+  if (!(l_mtc > 0.0) || !isfinite(l_mtc)) return -1;
+  /* No l_CE stretches the tendon against the CE's own force (l_MTC hardly exceeds l_SEE,0 or is
+   * shorter): the slack muscle has no equilibrium, since its basic activity q0 keeps shortening
+   * the CE at creep speed. An unloaded fibre rests at its slack length l_PEE,0, the longest length
+   * at which it carries no passive force; it cannot be longer than the path, so l_CE is at most
+   * l_MTC (the collapsed bound of the dynamics). */
+  double l_pee0 = p[HM_L_PEE0_REL] * p[HM_L_OPT];
+  *l_ce = l_pee0 < l_mtc ? l_pee0 : l_mtc;
+  hm_steady_activation(sigma, *l_ce, p[HM_L_OPT], kind, a, state, q);
+  return HM_REST_SLACK;
+}
+

@@ -96,4 +96,14 @@ double hm_equilibrium_residual(double l_ce, double l_mtc, double sigma, const do
 int hm_equilibrium(double l_mtc, double sigma, const double* p, int kind, const double* a,
                    double* l_ce, double* state, double* q);
 
+/* what hm_rest_state found */
+enum { HM_REST_TAUT = 0, HM_REST_SLACK = 1 };
+
+/* The state a muscle starts from at l_MTC and constant sigma: the isometric equilibrium
+ * (hm_equilibrium, HM_REST_TAUT) or, where none exists because the tendon cannot be stretched, the
+ * slack rest state (HM_REST_SLACK): l_CE = min(l_PEE,0, l_MTC) with the steady activation at
+ * sigma. Returns -1 only for a non-positive or non-finite l_MTC. */
+int hm_rest_state(double l_mtc, double sigma, const double* p, int kind, const double* a, double* l_ce,
+                  double* state, double* q);
+
 #endif  /* HILLMJ_HILL_MODEL_H_ */

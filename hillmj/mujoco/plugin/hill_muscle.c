@@ -32,12 +32,17 @@
  *
  * Rest start: an actuator whose l_CE is exactly 0 - what mj_resetData and a new mjData leave - is
  * put at its isometric equilibrium at the current l_MTC and stimulation initial_sigma (default 0:
- * the passive equilibrium) before its first rates are computed. Any other state is used as it is,
+ * the passive equilibrium) before its first rates are computed, or, where a slack tendon leaves no
+ * equilibrium, at the slack rest state (hm_rest_state). Any other state is used as it is,
  * including one set on purpose with mj_setState or a rollout's initial state.
  *
- * Invalid states (non-finite numbers, l_CE outside (0, l_MTC), l_CE at the pole of Hatze's rho, q
- * outside [0, 1], a non-finite force law result, no equilibrium for a rest start) freeze the
- * muscle (zero rates and force) instead of handing NaNs to MuJoCo, and the first one is recorded.
+ * Slack tendons are normal operation: F_SEE = 0 and the CE follows the CE/PEE/SDE balance; a CE
+ * as long as the whole path is carried along by it (v_CE <= v_MTC there, no force). Counted in the
+ * status (slack, collapsed, slack_starts), never an error.
+ *
+ * Invalid states (non-finite numbers, l_CE <= 0, l_CE at the pole of Hatze's rho, q outside
+ * [0, 1], a non-finite force law result, a rest start at l_MTC <= 0) freeze the muscle (zero rates
+ * and force) instead of handing NaNs to MuJoCo, and the first one is recorded.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -71,12 +76,13 @@ typedef struct {
   const char* what;   /* symbol and unit, for messages and docs */
 } hm_key;
 
-/* word keys (activation, hatze_form, eccentric) come first; the rest are numbers. The defaults are
+/* word keys (activation, hatze_form, eccentric, implicit_ce) come first; the rest are numbers. The defaults are
  * the piglet soleus of thesis Ch 7 with Hatze activation Lambda_start (hillmj.load_muscle()). */
 static const hm_key KEYS[] = {
   {"activation", T_WORD, 0, 0, 0, "activation dynamics: hatze or zajac"},
   {"hatze_form", T_WORD, 1, 0, 0, "Hatze form: compact (Eq 3.5) or gamma (Eq 3.2-3.4)"},
   {"eccentric", T_WORD, 2, 0, 0, "eccentric force-velocity branch: true or false"},
+  {"implicit_ce", T_WORD, 3, 0, 0, "linearly implicit l_CE update under MuJoCo's Euler-type integrators: true or false"},
   {"l_see0", T_MTC, HM_L_SEE0, 0.045, C_POSITIVE, "SEE slack length l_SEE,0, m"},
   {"delta_u_nll", T_MTC, HM_DU_NLL, 0.1825, C_POSITIVE, "relative SEE toe-zone stretch dU_SEE,nll, -"},
   {"delta_f_see0", T_MTC, HM_DF_SEE0, 60.0, C_POSITIVE, "SEE force at the toe-zone end dF_SEE,0, N"},
@@ -112,6 +118,7 @@ static const char* ATTRIBUTES[NKEYS];  /* KEYS[i].key, filled at registration */
 typedef struct {
   double p[HM_N_MTC + 1];
   int kind;
+  int implicit_ce;  /* linearly implicit l_CE rate under euler/implicit/implicitfast */
   double a[HM_N_ACT];
   double extra[HM_NEXTRA];
   hm_derived dv;  /* the force law's parameter-only subexpressions */
@@ -123,11 +130,13 @@ typedef struct {
 enum {
   S_CODE, S_TIME, S_ACT, S_L_CE, S_L_MTC, S_V_MTC, S_SIGMA,
   S_EVALUATIONS, S_ECCENTRIC, S_NO_REAL_ROOT, S_REST_STARTS, S_BAD_CTRL,
+  S_SLACK, S_COLLAPSED, S_SLACK_STARTS,
   HM_NSTATUS
 };
 static const char* const STATUS_FIELDS[HM_NSTATUS] = {
   "code", "time", "activation_state", "l_ce", "l_mtc", "v_mtc", "sigma",
   "evaluations", "eccentric", "no_real_root", "rest_starts", "bad_ctrl",
+  "slack", "collapsed", "slack_starts",
 };
 
 enum {
@@ -137,11 +146,11 @@ enum {
 static const char* const STATUS_TEXT[HM_NCODES] = {
   "ok",
   "a muscle state or the MTC length/velocity is not finite",
-  "the CE length left (0, l_MTC) (a CE longer than the whole MTC or of non-positive length)",
+  "the CE length is not positive",
   "l_CE/l_CE,opt reached the pole l_rho of Hatze's length dependency rho(l_rel)",
   "the activity q left [0, 1]",
   "the force law returned a non-finite force or CE velocity",
-  "no isometric equilibrium at the MTC length of the rest start (l_MTC does not exceed l_SEE,0)",
+  "no rest state: the MTC length of the rest start is not positive",
 };
 
 /* tolerance on q > 1 before it counts as invalid (integration error of a stable run is far below) */
@@ -261,6 +270,12 @@ static int parse_config(const mjModel* m, int instance, hm_config* c, char* err,
     if (word_is(v, "false") || word_is(v, "0")) c->p[HM_ECC_FLAG] = 0.0;
     else if (!(word_is(v, "true") || word_is(v, "1")))
       return fail(err, len, m, instance, "config key 'eccentric' = '%s' is invalid: expected 'true' or 'false'", v);
+  }
+  c->implicit_ce = 1;
+  if ((v = config_value(m, instance, "implicit_ce"))) {
+    if (word_is(v, "false") || word_is(v, "0")) c->implicit_ce = 0;
+    else if (!(word_is(v, "true") || word_is(v, "1")))
+      return fail(err, len, m, instance, "config key 'implicit_ce' = '%s' is invalid: expected 'true' or 'false'", v);
   }
   for (int k = 0; k < NKEYS; k++) {
     const hm_key* key = &KEYS[k];
@@ -405,7 +420,7 @@ static double stimulation(const mjModel* m, const mjData* d, int i, mjtNum* stat
 
 static int state_code(double state, double l_ce, double l_mtc, double v_mtc, double q, const hm_config* c) {
   if (!(isfinite(state) && isfinite(l_ce) && isfinite(l_mtc) && isfinite(v_mtc))) return ST_NONFINITE_STATE;
-  if (l_ce <= 0.0 || l_ce >= l_mtc) return ST_CE_LENGTH;
+  if (l_ce <= 0.0) return ST_CE_LENGTH;
   if (c->kind != HM_ZAJAC && l_ce / c->p[HM_L_OPT] >= c->a[HM_L_RHO]) return ST_HATZE_POLE;
   if (!(q >= 0.0 && q <= 1.0 + Q_TOLERANCE) || (c->kind != HM_ZAJAC && state < -Q_TOLERANCE))
     return ST_ACTIVATION_RANGE;
@@ -424,6 +439,21 @@ static void record(mjtNum* status, int code, const mjData* d, double state, doub
   status[S_SIGMA] = sigma;
 }
 
+/* The l_CE rate that makes MuJoCo's Euler update of act a linearly implicit (Rosenbrock-Euler)
+ * step, v_CE / (1 - h dv_CE/dl_CE). A short, stiff tendon makes the CE-SEE mode fast: its time
+ * constant (dF_CE/dv_CE) / k_SEE is ~1 ms for MyoSuite's finger, below the 2 ms step at which
+ * explicit Euler diverges (tested); the linearly implicit step is stable at any step and first
+ * order like Euler. The slope is a forward difference (one more force-law evaluation); where it
+ * is not negative, as at no physical state, the plain rate. */
+static double implicit_rate(const mjModel* m, const hm_config* c, const hm_forces* f, double l_ce, double l_mtc,
+                            double v_mtc, double q) {
+  hm_forces g;
+  double dl = 1e-7 * c->p[HM_L_OPT];
+  hm_force_law_derived(l_ce + dl, l_mtc, v_mtc, q, c->p, &c->dv, &g);
+  double slope = (g.v_ce - f->v_ce) / dl;
+  return slope < 0.0 && isfinite(slope) ? f->v_ce / (1.0 - m->opt.timestep * slope) : f->v_ce;
+}
+
 /* F_MTC of actuator i; with rates, also writes act_dot (and does the rest start). An invalid state
  * is recorded and frozen: zero rates and force. */
 static double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, mjtNum* status, int rates) {
@@ -435,10 +465,12 @@ static double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, m
   double l_opt = c->p[HM_L_OPT];
   if (rates && d->act[adr + 1] == 0.0) {
     double l_ce, state, q;
-    if (hm_equilibrium(l_mtc, c->extra[X_INITIAL_SIGMA], c->p, c->kind, c->a, &l_ce, &state, &q) == 0) {
+    int rest = hm_rest_state(l_mtc, c->extra[X_INITIAL_SIGMA], c->p, c->kind, c->a, &l_ce, &state, &q);
+    if (rest >= 0) {
       d->act[adr] = state;
       d->act[adr + 1] = l_ce;
       status[S_REST_STARTS] += 1.0;
+      if (rest == HM_REST_SLACK) status[S_SLACK_STARTS] += 1.0;
     } else {
       record(status, ST_NO_EQUILIBRIUM, d, d->act[adr], 0.0, l_mtc, v_mtc, sigma);
       d->act_dot[adr] = d->act_dot[adr + 1] = 0.0;
@@ -454,6 +486,17 @@ static double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, m
     hm_force_law_derived(l_ce, l_mtc, v_mtc, q, c->p, &c->dv, &f);
     f_mtc = f.f_mtc;
     v_ce = f.v_ce;
+    if (rates && c->implicit_ce && m->opt.integrator != mjINT_RK4) v_ce = implicit_rate(m, c, &f, l_ce, l_mtc, v_mtc, q);
+    /* A CE as long as the whole path has a tendon of zero length: it cannot lengthen faster than
+     * the path, and a path that shortens carries it along. The slack SEE and the SDE then carry
+     * no force (F_SDE ~ v_MTC - v_CE = 0), so the MTC pulls with nothing; the CE's own force
+     * meets the collapsed tendon, not the MTC's ends. Short of the bound a slack tendon is plain
+     * force-law territory: F_SEE = 0 and v_CE from the CE/PEE/SDE balance. */
+    int collapsed = l_ce >= l_mtc && v_ce > v_mtc;
+    if (collapsed) {
+      v_ce = v_mtc;
+      f_mtc = 0.0;
+    }
     rate = hm_activation_rate(state, sigma, l_ce, l_opt, c->kind, c->a);
     /* x * 0 is 0 for a finite x and NaN otherwise: one test for all three */
     if (isnan(f_mtc * 0.0 + v_ce * 0.0 + rate * 0.0)) {
@@ -463,6 +506,8 @@ static double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, m
       status[S_EVALUATIONS] += 1.0;
       if (f.branch == HM_NO_REAL_ROOT) status[S_NO_REAL_ROOT] += 1.0;
       else if (f.branch == HM_ECCENTRIC) status[S_ECCENTRIC] += 1.0;
+      if (l_mtc - l_ce <= c->p[HM_L_SEE0]) status[S_SLACK] += 1.0;
+      if (collapsed) status[S_COLLAPSED] += 1.0;
     }
   }
   if (code != ST_OK) record(status, code, d, state, l_ce, l_mtc, v_mtc, sigma);
@@ -624,4 +669,11 @@ HM_EXPORT double hillmj_activity(double state, double l_ce, double l_opt, int ki
 HM_EXPORT int hillmj_equilibrium(double l_mtc, double sigma, const double* p, int kind, const double* a,
                                  double* out) {
   return hm_equilibrium(l_mtc, sigma, p, kind, a, out, out + 1, out + 2);
+}
+
+/* out = (l_CE, activation variable, q) of the rest state; returns 0 (taut equilibrium), 1 (slack
+ * rest state) or -1 (l_MTC not positive) */
+HM_EXPORT int hillmj_rest_state(double l_mtc, double sigma, const double* p, int kind, const double* a,
+                                double* out) {
+  return hm_rest_state(l_mtc, sigma, p, kind, a, out, out + 1, out + 2);
 }
