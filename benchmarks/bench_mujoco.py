@@ -101,6 +101,31 @@ def bank_xml(n: int, hill: bool, shared: bool = True) -> str:
     )
 
 
+MYO_MODELS = ("elbow/myoelbow_1dof6muscles.xml", "osl/myolegs_osl.xml")
+
+
+def _myo_rates(path) -> tuple[float, float]:
+    """Steps/s of a MyoSuite model converted by hillmj convert and of the model itself, σ = 0.3."""
+    from hillmj.mujoco import conversion
+
+    native = mujoco.MjModel.from_xml_path(str(path))
+    hill = conversion(path).spec.compile()
+    datas = {}
+    for key, model in (("hill", hill), ("native", native)):
+        data = mujoco.MjData(model)  # the plugin's rest start puts the Hill muscles at rest
+        data.ctrl[:] = 0.3
+        mujoco.mj_step(model, data, nstep=200)
+        datas[key] = (model, data, _calibrate(model, data))
+    best = {"hill": np.inf, "native": np.inf}
+    for _ in range(REPEATS):
+        for key, (model, data, n) in datas.items():
+            t0 = time.perf_counter()
+            mujoco.mj_step(model, data, nstep=n)
+            best[key] = min(best[key], (time.perf_counter() - t0) / n)
+    HillMuscles(hill).check(datas["hill"][1])
+    return 1.0 / best["hill"], 1.0 / best["native"]
+
+
 def run() -> list[str]:
     rows = [
         "### MuJoCo: Hill muscle plugin vs native `<muscle>` (steps per second, one `mj_step(nstep)` call, σ = 0.5)",
@@ -131,6 +156,22 @@ def run() -> list[str]:
             f"| bank of {n} muscle unit{'s' if n > 1 else ''}, {how} | rk4, 0.0001 s | {hill_rate:,.0f} | "
             f"{native_rate:,.0f} | {hill_rate / native_rate:.2f} |"
         )
+    try:
+        import myo_sim
+    except ImportError:
+        myo_sim = None
+    if myo_sim is not None:
+        from pathlib import Path
+
+        legacy = Path(myo_sim.__file__).parent / "models" / "legacy"
+        for rel in MYO_MODELS:
+            model = mujoco.MjModel.from_xml_path(str(legacy / rel))
+            hill_rate, native_rate = _myo_rates(legacy / rel)
+            integrator = mujoco.mjtIntegrator(int(model.opt.integrator)).name.removeprefix("mjINT_").lower()
+            rows.append(
+                f"| MyoSuite {rel} converted ({model.nu} actuators) | {integrator}, {model.opt.timestep:g} s | "
+                f"{hill_rate:,.0f} | {native_rate:,.0f} | {hill_rate / native_rate:.2f} |"
+            )
     (h1, n1), (h50, n50) = per_muscle[1], per_muscle[50]
     extra_hill = (1 / h50 - 1 / h1) / 49 * 1e6
     extra_native = (1 / n50 - 1 / n1) / 49 * 1e6

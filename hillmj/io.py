@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["OutputDir", "OutputExistsError", "write_csv", "read_csv_columns"]
+__all__ = ["OutputDir", "OutputExistsError", "write_csv", "read_csv_columns", "read_parameter_table"]
 
 
 class OutputExistsError(FileExistsError):
@@ -143,3 +143,45 @@ def read_csv_columns(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """Read a numeric CSV with a header row into named float columns."""
     arr = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
     return {n: np.atleast_1d(arr[n]) for n in arr.dtype.names}
+
+
+def read_parameter_table(path: str | os.PathLike) -> dict[str, dict[str, str]]:
+    """Per-name parameter values from a JSON or CSV file: ``{name: {parameter: value text}}``.
+
+    Accepted layouts: JSON ``{"name": {"parameter": value, ...}, ...}``; a long CSV with the
+    columns ``actuator, parameter, value`` (any further column, such as ``source``, is ignored:
+    the table ``hillmj convert`` writes reads back); a wide CSV with an ``actuator`` column and
+    one column per parameter (empty cells are skipped). Values stay text for the caller to check.
+
+    Raises:
+        ValueError: naming the file, for a file that is missing, unreadable, or in none of these
+            layouts.
+    """
+    import csv
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read the parameter table ({exc})") from None
+    if path.suffix.lower() == ".json":
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}: not valid JSON ({exc})") from None
+        if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+            raise ValueError(f'{path}: expected a JSON object {{"actuator": {{"parameter": value}}}}')
+        return {str(k): {str(p): str(v) for p, v in row.items()} for k, row in data.items()}
+    rows = list(csv.DictReader(text.splitlines()))
+    columns = set(rows[0]) if rows else set()
+    if "actuator" not in columns:
+        raise ValueError(f"{path}: expected a CSV with an 'actuator' column (and parameter columns, or 'parameter' and 'value')")
+    out: dict[str, dict[str, str]] = {}
+    if {"parameter", "value"} <= columns:
+        for row in rows:
+            out.setdefault(row["actuator"], {})[row["parameter"]] = row["value"]
+    else:
+        for row in rows:
+            out.setdefault(row["actuator"], {}).update({k: v for k, v in row.items() if k != "actuator" and v not in ("", None)})
+    return out
+

@@ -14,7 +14,7 @@ from mujoco import rollout
 
 import hillmj
 from hillmj.mujoco import ConversionError, HillMuscles, conversion, convert
-from hillmj.mujoco.converter import map_muscle
+from hillmj.mujoco.converter import apply_overrides, map_muscle
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -109,10 +109,74 @@ def test_a_tendon_the_native_data_leave_no_room_for_falls_back_with_a_warning():
     assert any(re.search(r"muscle 'adab': .* imply a tendon of -0.02 m", w) for w in mapping.warnings)
     assert any("fvmax = 1 gives no eccentric force enhancement" in w for w in mapping.warnings)
     m = mapping.muscle
-    l_mtc_opt = 0.02 + 0.5 * 0.08
-    assert m.see.l_see0 > 0 and m.l_mtc_ref == pytest.approx(l_mtc_opt, rel=1e-12)
+    # a tendon of 10 % of lengthrange[0] at F_max, and the middle of the length range (6 cm) at
+    # the middle of MuJoCo's operating range (L = 1)
+    strain = m.see.delta_u_nll + (m.ce.f_max / m.see.delta_f_see0 - 1.0) * m.see.delta_u_l
+    assert m.see.l_see0 * (1.0 + strain) == pytest.approx(0.1 * 0.02, rel=1e-12)
+    assert (0.06 - 0.002) / m.ce.l_ce_opt == pytest.approx(1.0, rel=1e-12)
+    assert m.l_mtc_ref == pytest.approx(0.002 + m.ce.l_ce_opt, rel=1e-12)
     assert m.ce.f_e == 1.5
     assert mapping.sources["l_see0"].startswith("fallback")
+
+
+def test_overrides_replace_mapped_values_and_keep_the_muscle_consistent():
+    native = {"range0": 0.75, "range1": 1.05, "force": 400.0, "lmin": 0.5, "lmax": 1.6, "vmax": 10.0,
+              "fpmax": 1.3, "fvmax": 1.4, "lr0": 0.26, "lr1": 0.32, "tau_act": 0.01, "tau_deact": 0.04,
+              "force_given": True}  # fmt: skip
+    mapping = map_muscle("biceps", native)
+    m0 = mapping.muscle
+    # OpenSim's values: F_max doubled scales the tendon's force scale with it; new lengths move l_mtc_ref
+    new = apply_overrides(mapping, {"max_isometric_force": "800", "optimal_fiber_length": 0.12,
+                                    "tendon_slack_length": 0.15}, "biceps.osim").muscle  # fmt: skip
+    assert new.ce.f_max == 800.0 and new.see.delta_f_see0 == pytest.approx(2 * m0.see.delta_f_see0, rel=1e-12)
+    strain = m0.l_mtc_ref / m0.see.l_see0 - m0.ce.l_ce_opt / m0.see.l_see0 - 1.0  # unchanged by the scaling
+    assert new.l_mtc_ref == pytest.approx(0.15 * (1 + strain) + 0.12, rel=1e-12)
+    assert new.ce.delta_w_asc == m0.ce.delta_w_asc  # the rest is the mapping's
+    src = apply_overrides(mapping, {"f_max": 800}, "x.csv").sources
+    assert src["f_max"] == "x.csv" and "scales with F_max" in src["delta_f_see0"]
+    # a given ΔF_SEE,0 is kept; pennation folds into the line of action
+    kept = apply_overrides(mapping, {"f_max": 800, "delta_f_see0": 100}).muscle
+    assert kept.see.delta_f_see0 == 100.0
+    pen = apply_overrides(mapping, {"pennation_angle_at_optimal": math.pi / 3}).muscle
+    assert pen.ce.f_max == pytest.approx(200.0, rel=1e-12)
+    assert pen.ce.l_ce_opt == pytest.approx(0.5 * m0.ce.l_ce_opt, rel=1e-12)
+    for bad, message in [({"f_maxx": 1}, "override 'f_maxx' is not a parameter"),
+                         ({"f_max": "abc"}, "override f_max = 'abc' is invalid: expected a finite number"),
+                         ({"f_max": -5}, "the overrides are invalid"),
+                         ({"pennation": 2.0}, r"pennation 2.0 rad is invalid: expected an angle in \[0, pi/2\)")]:  # fmt: skip
+        with pytest.raises(ConversionError, match=f"muscle 'biceps': {message}"):
+            apply_overrides(mapping, bad)
+
+
+def test_cli_reads_its_own_table_back_as_overrides(tmp_path, arm_path, cli):
+    out = tmp_path / "arm_hill.xml"
+    assert cli(["convert", str(arm_path), "--out", str(out)])[0] == 0
+    table = out.with_name("arm_hill.muscles.csv")
+    rows = list(csv.DictReader(table.open(newline="")))
+    for row in rows:
+        if row["actuator"] == "flexor" and row["parameter"] == "l_see0":
+            row["value"] = "0.2"
+    edited = tmp_path / "edited.csv"
+    with edited.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    again = tmp_path / "again.xml"
+    code, cap = cli(["convert", str(arm_path), "--out", str(again), "--params", str(edited)])
+    assert code == 0, cap.err
+    hill = HillMuscles(mujoco.MjModel.from_xml_path(str(again)))
+    assert hill.muscle("flexor").see.l_see0 == 0.2
+    assert hill.muscle("extensor") == HillMuscles(mujoco.MjModel.from_xml_path(str(out))).muscle("extensor")
+    back = {(r["actuator"], r["parameter"]): r for r in csv.DictReader(again.with_name("again.muscles.csv").open())}
+    assert back["flexor", "l_see0"]["source"] == "--params edited.csv"
+    (tmp_path / "o.json").write_text('{"flexor": {"max_isometric_force": 900}}')
+    code, cap = cli(["convert", str(arm_path), "--out", str(tmp_path / "j.xml"), "--params", str(tmp_path / "o.json")])
+    assert code == 0 and HillMuscles(mujoco.MjModel.from_xml_path(str(tmp_path / "j.xml"))).muscle("flexor").ce.f_max == 900
+    (tmp_path / "bad.json").write_text('{"biceps": {"f_max": 900}}')
+    code, cap = cli(["convert", str(arm_path), "--out", str(tmp_path / "b.xml"), "--params", str(tmp_path / "bad.json")])
+    assert code == 2 and "overrides names 'biceps'" in cap.err and not (tmp_path / "b.xml").exists()
+    code, cap = cli(["convert", str(arm_path), "--out", str(tmp_path / "z.xml"), "--params", str(table), "--activation", "zajac"])
+    assert code == 2 and "has activation 'hatze' but --activation is 'zajac'" in cap.err
 
 
 def test_a_converted_model_runs_and_rollout_is_thread_independent(arm_path):
@@ -207,3 +271,19 @@ def test_the_docs_config_table_is_the_plugin_s():
     for k in keys:
         if k.default is not None:
             assert float(documented[k.key]) == k.default, k.key
+
+
+def test_the_docs_opensim_recipe_feeds_convert(tmp_path, arm_path, cli, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # opensim writes opensim.log where it is imported
+    opensim = pytest.importorskip("opensim")  # the optional extra hillmj[opensim]
+    model = opensim.Model()
+    model.addForce(opensim.Millard2012EquilibriumMuscle("flexor", 750.0, 0.05, 0.24, 0.2))
+    model.printToXML(str(tmp_path / "arm26.osim"))
+    text = (ROOT / "docs" / "mujoco.md").read_text()
+    recipe = text.split("From an OpenSim model", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    exec(compile(recipe, "docs/mujoco.md", "exec"), {})
+    code, cap = cli(["convert", str(arm_path), "--out", "arm_hill.xml", "--params", "arm26_params.csv"])
+    assert code == 0, cap.err
+    flexor = HillMuscles(mujoco.MjModel.from_xml_path(str(tmp_path / "arm_hill.xml"))).muscle("flexor")
+    assert flexor.ce.f_max == pytest.approx(750.0 * math.cos(0.2), rel=1e-12)
+    assert flexor.ce.l_ce_opt == pytest.approx(0.05 * math.cos(0.2), rel=1e-12) and flexor.see.l_see0 == 0.24

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..io import OutputDir
+from ..io import OutputDir, read_parameter_table
 
 
 def register(sub) -> None:
@@ -21,6 +21,13 @@ def register(sub) -> None:
     p.add_argument("model", metavar="IN.xml", help="the MJCF model to convert")
     p.add_argument("--out", required=True, metavar="OUT.xml", help="the converted model")
     p.add_argument("--activation", choices=("hatze", "zajac"), default="hatze", help="activation dynamics (default %(default)s)")
+    p.add_argument(
+        "--params", metavar="FILE", default=None,
+        help="per-muscle values that replace mapped ones: CSV (actuator,parameter,value - the table this command "
+        "writes reads back - or an actuator column and one column per parameter) or JSON {actuator: {parameter: "
+        "value}}; flat parameter names, l_mtc_ref, OpenSim's max_isometric_force, optimal_fiber_length, "
+        "tendon_slack_length, pennation_angle_at_optimal [rad]",
+    )  # fmt: skip
     p.add_argument("--force", action="store_true", help="overwrite OUT.xml and its table")
     p.set_defaults(func=run)
 
@@ -34,7 +41,20 @@ def run(args: argparse.Namespace) -> int:
     table_name = out.stem + ".muscles.csv"
     directory = OutputDir(out.parent if str(out.parent) else ".", force=args.force)
     directory.check([out.name, table_name])
-    result = conversion(args.model, activation=args.activation)
+    overrides = None
+    if args.params is not None:
+        table = read_parameter_table(args.params)
+        overrides = {}
+        for name, values in table.items():
+            kind = values.pop("activation", args.activation)
+            if kind != args.activation:
+                raise ValueError(
+                    f"--params {args.params}: muscle {name!r} has activation {kind!r} but --activation is "
+                    f"{args.activation!r}: expected the same (or no activation row)"
+                )
+            overrides[name] = values
+    result = conversion(args.model, activation=args.activation, overrides=overrides,
+                        overrides_origin=f"--params {Path(args.params).name}" if args.params else "override")  # fmt: skip
     xml = result.to_xml(out.parent)
     rows = result.table()
     columns = {key: [row[key] for row in rows] for key in ("actuator", "parameter", "value", "source")}

@@ -37,8 +37,10 @@ l_MTC,ref              the MTC length at MuJoCo's fibre optimum, ``l_SEE(F_max) 
 
 Where the native data cannot determine a value the mapping says so: a tendon length that is
 not positive (MuJoCo's ``range`` and ``lengthrange`` leave no room for a tendon beside a fibre
-of length L0) falls back to a tendon of 10 % of the MTC's optimum length, and an ``fvmax`` not
-above 1 to mus01's 1.5, each with a warning naming the muscle.
+of length L0: 2 of the 54 muscles of MyoSuite's myolegs_osl, 4 of the 5 of its finger) falls back to a tendon of
+10 % of ``lengthrange[0]`` at F_max and an l_CE,opt that puts the middle of the length range at
+the middle of ``range``, where MuJoCo's fibre works; an ``fvmax`` not above 1 falls back to
+mus01's 1.5. Each fallback is a warning naming the muscle.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ import math
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import mujoco
@@ -65,7 +67,10 @@ from ..presets import load_muscle
 from .actuator import plugin_config
 from .plugin import PLUGIN_NAME
 
-__all__ = ["ConversionError", "MuscleMapping", "Conversion", "map_muscle", "conversion", "convert", "ACTIVATIONS"]
+__all__ = [
+    "ConversionError", "MuscleMapping", "Conversion", "map_muscle", "apply_overrides", "conversion", "convert",
+    "ACTIVATIONS", "OPENSIM_NAMES",
+]  # fmt: skip
 
 ACTIVATIONS = ("hatze", "zajac")
 
@@ -152,6 +157,13 @@ class Conversion:
         return ET.tostring(root, encoding="unicode") + "\n"
 
 
+def _strain_at(see: SerialElastic, force: float) -> float:
+    """The SEE strain (l_SEE - l_SEE,0)/l_SEE,0 at which it carries ``force`` (Eq 7.11 inverted)."""
+    if force >= see.delta_f_see0:
+        return see.delta_u_nll + (force / see.delta_f_see0 - 1.0) * see.delta_u_l
+    return see.delta_u_nll * (force / see.delta_f_see0) ** (see.delta_u_l / see.delta_u_nll)
+
+
 def _native_parameters(model: mujoco.MjModel, i: int) -> dict[str, float]:
     g = model.actuator_gainprm[i]
     force = float(g[2]) if g[2] > 0 else float(g[3]) / max(float(model.actuator_acc0[i]), 1e-15)
@@ -197,24 +209,32 @@ def map_muscle(name: str, native: Mapping[str, float], activation: str = "hatze"
     src["f_max"] = "force" if n["force_given"] else "scale / acc0 (force = -1)"
 
     h = _HUMAN
-    strain = h.see.delta_u_nll + (1.0 - _SEE_FORCE_RATIO) / _SEE_FORCE_RATIO * h.see.delta_u_l  # at F_max
+    strain = _strain_at(replace(h.see, delta_f_see0=_SEE_FORCE_RATIO * f_max), f_max)  # mus01's 6.8 %
     l0 = span / width  # MuJoCo's optimal fibre length
     tendon = n["lr0"] - n["range0"] * l0  # MuJoCo's rigid tendon
-    l_mtc_opt = tendon + l0
     if tendon > 0.0:
         l_ce_opt = l0
         l_see0 = tendon / (1.0 + strain)
         src["l_ce_opt"] = "L0 = (lengthrange[1] - lengthrange[0]) / (range[1] - range[0])"
         src["l_see0"] = f"(lengthrange[0] - range[0] L0) / (1 + {strain:.3g}) (MuJoCo's tendon at F_max)"
     else:
-        l_see0 = _TENDON_FALLBACK * l_mtc_opt / (1.0 + strain)
-        l_ce_opt = l_mtc_opt - l_see0 * (1.0 + strain)
-        src["l_ce_opt"] = f"fallback: the MTC optimum length less a {_TENDON_FALLBACK:.0%} tendon"
-        src["l_see0"] = f"fallback: {_TENDON_FALLBACK:.0%} of the MTC optimum length lengthrange[0] + (1 - range[0]) L0"
+        # MuJoCo's fibre takes the whole path and more; keep where it works on its force-length
+        # curve instead: a tendon of 10 % of the shortest MTC, and the fibre optimum that puts the
+        # middle of the length range at the middle of MuJoCo's operating range
+        t = _TENDON_FALLBACK * n["lr0"]
+        l_see0 = t / (1.0 + strain)
+        mid_range = 0.5 * (n["range0"] + n["range1"])
+        l_ce_opt = (0.5 * (n["lr0"] + n["lr1"]) - t) / mid_range
+        src["l_ce_opt"] = (
+            f"fallback: (mid lengthrange - tendon) / mid range, the middle of the length range at L = {mid_range:.3g} "
+            "as in MuJoCo"
+        )
+        src["l_see0"] = f"fallback: a tendon of {_TENDON_FALLBACK:.0%} of lengthrange[0] at F_max"
         warnings.append(
             f"muscle {name!r}: MuJoCo's range and lengthrange imply a tendon of {tendon:.4g} m (not positive) beside "
-            f"a fibre of L0 = {l0:.4g} m; using a tendon of {_TENDON_FALLBACK:.0%} of the MTC optimum length "
-            f"{l_mtc_opt:.4g} m: l_SEE,0 = {l_see0:.4g} m, l_CE,opt = {l_ce_opt:.4g} m"
+            f"a fibre of L0 = {l0:.4g} m; using a tendon of {_TENDON_FALLBACK:.0%} of lengthrange[0] "
+            f"(l_SEE,0 = {l_see0:.4g} m) and l_CE,opt = {l_ce_opt:.4g} m, which puts the middle of the length range "
+            f"at L = {mid_range:.3g}, the middle of MuJoCo's operating range"
         )
     see = SerialElastic(
         l_see0=l_see0,
@@ -289,6 +309,73 @@ def map_muscle(name: str, native: Mapping[str, float], activation: str = "hatze"
     return MuscleMapping(actuator=name, muscle=muscle, sources=src, warnings=tuple(warnings))
 
 
+# OpenSim's names of the four values an .osim file gives per muscle (Millard2012/Thelen2003)
+OPENSIM_NAMES = {
+    "max_isometric_force": "f_max",
+    "optimal_fiber_length": "l_ce_opt",
+    "tendon_slack_length": "l_see0",
+    "pennation_angle_at_optimal": "pennation",
+}
+
+
+def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin: str = "override") -> MuscleMapping:
+    """The mapping with parameters replaced by given values (e.g. OpenSim's).
+
+    ``values`` are flat parameter names of :class:`hillmj.Muscle` (and ``l_mtc_ref``), OpenSim's
+    names (:data:`OPENSIM_NAMES`), or ``pennation`` [rad]. Two rules keep the muscle consistent:
+    a new F_max scales ΔF_SEE,0 with it (the tendon's stiffness relative to its muscle stays
+    mus01's) unless ``delta_f_see0`` is given too, and a new l_CE,opt or l_SEE,0 moves
+    ``l_mtc_ref`` (the MTC at its optimum) unless it is given. A pennation angle α0 at the
+    optimum is folded into the line of action, as a rigid-pennation model does at the optimum:
+    F_max cos α0 and l_CE,opt cos α0 (the Hill model here has no pennation of its own).
+
+    Raises:
+        ConversionError: naming the muscle and the key, for an unknown name or a value that is
+            not a finite number or that the muscle rejects.
+    """
+    muscle = mapping.muscle
+    given: dict[str, float] = {}
+    for key, value in values.items():
+        name = OPENSIM_NAMES.get(key, key)
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            number = math.nan
+        if not math.isfinite(number):
+            raise ConversionError(f"muscle {mapping.actuator!r}: override {key} = {value!r} is invalid: expected a finite number")
+        if name != "pennation" and name != "l_mtc_ref" and name not in muscle.parameter_names:
+            known = ", ".join((*muscle.parameter_names, "l_mtc_ref", *OPENSIM_NAMES))
+            raise ConversionError(f"muscle {mapping.actuator!r}: override {key!r} is not a parameter: expected one of {known}")
+        given[name] = number
+    src = dict(mapping.sources)
+    changes = {k: v for k, v in given.items() if k != "pennation"}
+    if "pennation" in given:
+        alpha = given["pennation"]
+        if not 0.0 <= alpha < math.pi / 2:
+            raise ConversionError(
+                f"muscle {mapping.actuator!r}: pennation {alpha!r} rad is invalid: expected an angle in [0, pi/2)"
+            )
+        for name in ("f_max", "l_ce_opt"):
+            changes[name] = changes.get(name, muscle.get(name)) * math.cos(alpha)
+            src[name] = f"{origin} x cos(pennation {alpha:.4g} rad)" if name in given else f"{src[name]} x cos(pennation)"
+    if "f_max" in changes and "delta_f_see0" not in changes:
+        changes["delta_f_see0"] = muscle.see.delta_f_see0 / muscle.ce.f_max * changes["f_max"]
+        src["delta_f_see0"] = f"{_SEE_FORCE_RATIO:g} F_max of the override (the SEE stiffness scales with F_max)"
+    if ({"l_ce_opt", "l_see0"} & set(changes)) and "l_mtc_ref" not in changes:
+        see = replace(muscle.see, **{k: changes[k] for k in ("l_see0", "delta_f_see0") if k in changes})
+        strain = _strain_at(see, changes.get("f_max", muscle.ce.f_max))
+        l_see0 = see.l_see0
+        changes["l_mtc_ref"] = l_see0 * (1.0 + strain) + changes.get("l_ce_opt", muscle.ce.l_ce_opt)
+    for name in given:
+        if name != "pennation" and not (name in ("f_max", "l_ce_opt") and "pennation" in given):
+            src[name] = origin
+    try:
+        muscle = muscle.with_parameters(**changes)
+    except (ValueError, KeyError) as exc:
+        raise ConversionError(f"muscle {mapping.actuator!r}: the overrides are invalid: {exc}") from None
+    return MuscleMapping(mapping.actuator, muscle, src, mapping.warnings)
+
+
 def _is_native_muscle(act) -> bool:
     return (
         act.dyntype == mujoco.mjtDyn.mjDYN_MUSCLE
@@ -314,14 +401,18 @@ def conversion(
     *,
     activation: str = "hatze",
     muscles: Mapping[str, Muscle] | None = None,
+    overrides: Mapping[str, Mapping[str, float]] | None = None,
+    overrides_origin: str = "override",
 ) -> Conversion:
     """Convert the MuJoCo muscles of a model into ``hillmj.muscle`` actuators.
 
     Args:
         source: an MJCF file or an :class:`mujoco.MjSpec` (not modified).
         activation: ``"hatze"`` (default) or ``"zajac"`` for every converted muscle.
-        muscles: Hill muscles that replace the mapped ones, by actuator name (e.g. from
-            OpenSim's parameters); their sources say so.
+        muscles: Hill muscles that replace the mapped ones, by actuator name; their sources say so.
+        overrides: per actuator name, parameter values that replace mapped ones
+            (:func:`apply_overrides`: flat names, OpenSim's names, ``pennation``).
+        overrides_origin: the source the table gives for overridden values (e.g. the file).
 
     Returns:
         The :class:`Conversion` (spec and per-muscle mapping).
@@ -350,9 +441,12 @@ def conversion(
                 f"muscle {name!r} acts on a {kind}, not a tendon: a Hill muscle-tendon complex is a tendon "
                 "(give it a <fixed> or <spatial> tendon)"
             )
-    extra = sorted(set(muscles or {}) - set(names))
-    if extra:
-        raise ConversionError(f"muscles names {extra[0]!r}, which is not a MuJoCo muscle of the model")
+    for what, given in (("muscles", muscles), ("overrides", overrides)):
+        extra = sorted(set(given or {}) - set(names))
+        if extra:
+            raise ConversionError(
+                f"{what} names {extra[0]!r}, which is not a MuJoCo muscle of the model (its muscles: {', '.join(names)})"
+            )
     taken = {p.name for p in spec.plugins}
     mappings = []
     spec.activate_plugin(PLUGIN_NAME)
@@ -361,6 +455,8 @@ def conversion(
         if muscles and name in muscles:
             given = muscles[name]
             mapping = MuscleMapping(name, given, dict.fromkeys(list(mapping.sources) + ["activation"], "given"))
+        if overrides and name in overrides:
+            mapping = apply_overrides(mapping, overrides[name], overrides_origin)
         mappings.append(mapping)
         instance = name
         while instance in taken:  # instances have their own namespace, shared with other plugins
@@ -386,6 +482,8 @@ def conversion(
     return Conversion(spec=spec, muscles=tuple(mappings))
 
 
-def convert(source: str | Path | mujoco.MjSpec, *, activation: str = "hatze", muscles=None) -> mujoco.MjSpec:
+def convert(
+    source: str | Path | mujoco.MjSpec, *, activation: str = "hatze", muscles=None, overrides=None
+) -> mujoco.MjSpec:
     """The converted :class:`mujoco.MjSpec` of :func:`conversion`."""
-    return conversion(source, activation=activation, muscles=muscles).spec
+    return conversion(source, activation=activation, muscles=muscles, overrides=overrides).spec
