@@ -29,11 +29,11 @@ def _backends():
     return out
 
 
-def _single(env_id: str, backend: str, n: int = 20_000) -> float:
-    env = gym.make(env_id, backend=backend)
+def _single(env_id: str, backend: str | None, n: int = 20_000, **kwargs) -> float:
+    env = gym.make(env_id, **({"backend": backend} if backend else {}), **kwargs)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
-    actions = rng.uniform(0, 1, (n, 1)).astype(np.float32)
+    actions = rng.uniform(0, 1, (n,) + env.action_space.shape).astype(np.float32)
     t0 = time.perf_counter()
     for a in actions:
         _, _, term, trunc, _ = env.step(a)
@@ -71,6 +71,14 @@ def run() -> list[str]:
                 _vectorised(env_id, backend, "subproc"),
             )
             rows.append(f"| {env_id} | {backend} | {single:,.0f} | {dummy:,.0f} | {subproc:,.0f} |")
+    try:
+        import myo_sim  # noqa: F401
+    except ImportError:
+        return rows
+    rows += ["", "HillMyoElbow-v0 (control interval 20 ms = 10 MuJoCo steps of 2 ms, six muscles), single process:", "",
+             "| environment | muscles | single process |", "|---|---|---|"]  # fmt: skip
+    for muscles in ("hill", "native"):
+        rows.append(f"| HillMyoElbow-v0 | {muscles} | {_single('HillMyoElbow-v0', None, muscles=muscles):,.0f} |")
     return rows
 
 

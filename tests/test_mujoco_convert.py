@@ -273,16 +273,26 @@ def test_the_docs_config_table_is_the_plugin_s():
             assert float(documented[k.key]) == k.default, k.key
 
 
-def test_the_docs_opensim_recipe_feeds_convert(tmp_path, arm_path, cli, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # opensim writes opensim.log where it is imported
-    opensim = pytest.importorskip("opensim")  # the optional extra hillmj[opensim]
-    model = opensim.Model()
-    model.addForce(opensim.Millard2012EquilibriumMuscle("flexor", 750.0, 0.05, 0.24, 0.2))
-    model.printToXML(str(tmp_path / "arm26.osim"))
+def test_the_docs_opensim_recipe_feeds_convert(tmp_path, arm_path, cli):
+    import importlib.util
+
+    if importlib.util.find_spec("opensim") is None:
+        pytest.skip("needs the optional extra hillmj[opensim]")
     text = (ROOT / "docs" / "mujoco.md").read_text()
     recipe = text.split("From an OpenSim model", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
-    exec(compile(recipe, "docs/mujoco.md", "exec"), {})
-    code, cap = cli(["convert", str(arm_path), "--out", "arm_hill.xml", "--params", "arm26_params.csv"])
+    make_osim = (
+        "import opensim\n"
+        "model = opensim.Model()\n"
+        "model.addForce(opensim.Millard2012EquilibriumMuscle('flexor', 750.0, 0.05, 0.24, 0.2))\n"
+        "model.printToXML('arm26.osim')\n"
+    )
+    # a process of its own, as a user runs the recipe (opensim's libraries clash with casadi's
+    # when both are loaded into one process)
+    proc = subprocess.run([sys.executable, "-c", make_osim + recipe], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300, check=False)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    code, cap = cli(["convert", str(arm_path), "--out", str(tmp_path / "arm_hill.xml"),
+                     "--params", str(tmp_path / "arm26_params.csv")])  # fmt: skip
     assert code == 0, cap.err
     flexor = HillMuscles(mujoco.MjModel.from_xml_path(str(tmp_path / "arm_hill.xml"))).muscle("flexor")
     assert flexor.ce.f_max == pytest.approx(750.0 * math.cos(0.2), rel=1e-12)
