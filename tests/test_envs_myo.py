@@ -70,14 +70,15 @@ def test_flexors_flex_and_extensors_extend(muscles):
     env = gym.make(ENV_ID, muscles=muscles).unwrapped
     for drive, sign in ((~env.extensors, +1.0), (env.extensors, -1.0)):
         env.reset(seed=0)
+        mujoco.mj_resetData(env.model, env.data)  # at rest at 1.1 rad: the plugin's rest start there
         env.data.qpos[env._qadr] = 1.1
         mujoco.mj_forward(env.model, env.data)
         start = env.angle()
-        for _ in range(10):
-            _, _, _, _, info = env.step(drive.astype(np.float32))
+        _, _, _, _, info = env.step(drive.astype(np.float32))
+        assert np.all(info["force"][drive] > 0.05 * env.f_max[drive])  # mid-range, the stimulated muscles pull
+        for _ in range(9):
+            env.step(drive.astype(np.float32))
         assert sign * (env.angle() - start) > 0.3, (muscles, sign, env.angle() - start)
-        driven = info["force"][drive]
-        assert np.all(driven > 0.05 * env.f_max[drive])  # the stimulated muscles pull
 
 
 def test_bad_arguments_are_named_errors():

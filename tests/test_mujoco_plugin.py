@@ -172,7 +172,6 @@ BAD_CONFIGS = [
     ({"tau": "0.02"}, "tau", "it is a parameter of Zajac activation"),
     ({"activation": "zajac", "rho_c": "7"}, "rho_c", "it is a parameter of Hatze activation"),
     ({"eccentric": "maybe"}, "eccentric", "expected 'true' or 'false'"),
-    ({"implicit_ce": "yes"}, "implicit_ce", "expected 'true' or 'false'"),
     ({"l_pee0_rel": "1.2"}, "l_pee0_rel", "expected a value below 1 \\+ delta_w_des"),
     ({"initial_sigma": "2"}, "initial_sigma", r"expected a number in \[0, 1\]"),
     ({"d_se": "1e400"}, "d_se", "expected a number >= 0"),
@@ -350,16 +349,41 @@ def test_a_ce_as_long_as_the_path_is_carried_along_by_it():
     data.qpos[0] = -0.05  # l_MTC = 1.15 cm, shorter than l_PEE,0: the slack rest state fills the path
     mujoco.mj_forward(model, data)
     assert data.act[1] == data.actuator_length[0] and hill.status(data).slack_starts == 1
-    data.act[1] = 0.012  # a CE longer than the path (a tendon of negative length)
     data.qvel[0] = -0.2  # the path shortens faster than the CE would: it carries the CE along
     mujoco.mj_forward(model, data)
     st = hill.status(data)
     assert st.ok and st.collapsed == 1 and data.actuator_force[0] == 0.0
     assert data.act_dot[1] == pytest.approx(data.actuator_velocity[0], rel=1e-12)
+    data.act[1] = 0.0116  # 0.1 mm longer than the path: taken back within one step
+    mujoco.mj_forward(model, data)
+    excess = data.act[1] - data.actuator_length[0]
+    assert data.act_dot[1] == pytest.approx(data.actuator_velocity[0] - excess / model.opt.timestep, rel=1e-12)
+    assert hill.status(data).collapsed == 2 and data.actuator_force[0] == 0.0
+    data.act[1] = data.actuator_length[0]
     for v in (0.0, 0.2):  # a resting or lengthening path: the CE lags behind it, no longer carried
         data.qvel[0] = v
         mujoco.mj_forward(model, data)
-        assert data.act_dot[1] < data.actuator_velocity[0] and hill.status(data).collapsed == 1
+        assert data.act_dot[1] < data.actuator_velocity[0] and hill.status(data).collapsed == 2
+
+
+def test_one_step_lengthens_the_ce_by_at_most_the_tendon_s_stretch():
+    model = model_of()
+    model.opt.integrator, model.opt.timestep = mujoco.mjtIntegrator.mjINT_EULER, 1e-3
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    muscle = hill.muscle()
+    hill.set_equilibrium(data, 0.0)
+    data.qpos[0] = 0.02  # the path 2 cm longer at once: F_SEE ~ 300 N, far beyond F_e q F_max
+    mujoco.mj_forward(model, data)
+    l_ce, l_mtc = data.act[1], data.actuator_length[0]
+    q = K.activity(data.act[0], l_ce, muscle.ce.l_ce_opt, *K.pack(muscle)[1:])
+    f = hillmj.mtc_forces(muscle, l_ce, l_mtc, 0.0, q)
+    stretch = l_mtc - l_ce - muscle.see.l_see0
+    assert f.F_SEE > 5 * muscle.ce.f_e * q * muscle.ce.f_max and f.v_CE * 1e-3 > stretch  # the runaway
+    assert data.act_dot[1] == pytest.approx(stretch / 1e-3, rel=1e-12)  # the CE yields the stretch, no more
+    data.qvel[0] = 0.0
+    mujoco.mj_step(model, data)
+    assert data.act[1] == pytest.approx(l_mtc - muscle.see.l_see0, rel=1e-12) and hill.status(data).ok
 
 
 def test_slack_states_solve_the_ce_pee_sde_balance_in_both_implementations():
@@ -378,35 +402,6 @@ def test_slack_states_solve_the_ce_pee_sde_balance_in_both_implementations():
         c = P.force_law(l_ce[k], l_mtc[k], v_mtc[k], q[k], p)
         assert c[0] == pytest.approx(float(f.F_MTC[k]), rel=1e-12, abs=1e-15)
         assert c[1] == pytest.approx(float(f.v_CE[k]), rel=1e-12, abs=1e-15)
-
-
-@pytest.mark.parametrize("integrator", ["Euler", "implicitfast", "RK4"])
-def test_under_euler_type_integrators_the_ce_rate_is_the_linearly_implicit_one(integrator):
-    model = model_of()
-    model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
-    model.opt.timestep = 2e-3
-    data = mujoco.MjData(model)
-    hill = HillMuscles(model)
-    muscle = hill.muscle()
-    hill.set_equilibrium(data, 0.2)
-    data.ctrl[0] = 1.0
-    data.qvel[0] = 0.05
-    mujoco.mj_forward(model, data)
-    l_ce, l_mtc, v_mtc = data.act[1], data.actuator_length[0], data.actuator_velocity[0]
-    q = K.activity(data.act[0], l_ce, muscle.ce.l_ce_opt, *K.pack(muscle)[1:])
-    v = float(hillmj.mtc_forces(muscle, l_ce, l_mtc, v_mtc, q).v_CE)
-    dl = 1e-6 * muscle.ce.l_ce_opt  # the slope by central differences
-    slope = float(np.diff(hillmj.mtc_forces(muscle, [l_ce - dl, l_ce + dl], l_mtc, v_mtc, q).v_CE)[0]) / (2 * dl)
-    assert slope < -1.0  # h slope = -0.8 %: the two rates differ by far more than the tolerance
-    expected = v if integrator == "RK4" else v / (1.0 - 2e-3 * slope)
-    assert data.act_dot[1] == pytest.approx(expected, rel=1e-5)
-    explicit = model_of(config_xml({"implicit_ce": "false"}))
-    explicit.opt.integrator, explicit.opt.timestep = model.opt.integrator, 2e-3
-    other = mujoco.MjData(explicit)
-    HillMuscles(explicit).set_equilibrium(other, 0.2)
-    other.ctrl[0], other.qvel[0] = 1.0, 0.05
-    mujoco.mj_forward(explicit, other)
-    assert other.act_dot[1] == pytest.approx(v, rel=1e-12)
 
 
 def test_an_activation_state_beyond_q_1_relaxes_back_to_the_bound():
@@ -448,7 +443,6 @@ def test_an_invalid_state_is_frozen_recorded_and_reported():
 
 
 def test_unstable_timestep_is_reported_with_muscle_name_and_time():
-    # RK4 takes the plain rates (Euler-type integrators the linearly implicit CE rate, stable here)
     rig = IsometricRig(hillmj.load_muscle("piglet_soleus"), timestep=0.02, integrator="rk4")
     with pytest.raises(hillmj.SimulationError) as info:
         run(rig, hillmj.Isometric(), dt=0.02)

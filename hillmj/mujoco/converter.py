@@ -15,9 +15,11 @@ length):
 =====================  ==========================================================================
 F_max                  MuJoCo's peak active force (``force``, or ``scale / acc0``)
 l_CE,opt               ``L0``
-l_SEE,0                MuJoCo's rigid tendon length ``lengthrange[0] - range[0] L0``, divided by
-                       1 + the SEE strain at F_max, so the CE is at l_CE,opt where MuJoCo's fibre
-                       is, at full isometric force
+l_SEE,0                the tendon's ``springlength`` where the model sets one (MyoSuite's newer
+                       models carry OpenSim's tendon slack length there); otherwise MuJoCo's
+                       rigid tendon length ``lengthrange[0] - range[0] L0``, divided by 1 + the
+                       SEE strain at F_max, so the CE is at l_CE,opt where MuJoCo's fibre is,
+                       at full isometric force
 SEE shape              the human elbow set mus01 (Haeufle 2014): ΔU_nll 0.0425, ΔU_l 0.017,
                        ΔF_SEE,0 = 0.4 F_max (the stiffness scales with F_max; 6.8 % strain at F_max)
 ΔW_asc, ΔW_des         MuJoCo's force-length is 0.5 halfway between ``lmin`` and 1 and between 1
@@ -53,6 +55,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from ..params import (
     ContractileElement,
@@ -164,8 +167,10 @@ def _strain_at(see: SerialElastic, force: float) -> float:
     return see.delta_u_nll * (force / see.delta_f_see0) ** (see.delta_u_l / see.delta_u_nll)
 
 
-def _native_parameters(model: mujoco.MjModel, i: int) -> dict[str, float]:
+def _native_parameters(model: mujoco.MjModel, i: int, spec: mujoco.MjSpec, length0: float) -> dict[str, float]:
     g = model.actuator_gainprm[i]
+    tendon = spec.tendon(model.tendon(int(model.actuator_trnid[i, 0])).name)
+    springlength = float(tendon.springlength[0]) if tendon is not None and tendon.springlength[0] >= 0 else math.nan
     force = float(g[2]) if g[2] > 0 else float(g[3]) / max(float(model.actuator_acc0[i]), 1e-15)
     return {
         "range0": float(g[0]), "range1": float(g[1]), "force": force, "lmin": float(g[4]), "lmax": float(g[5]),
@@ -173,6 +178,7 @@ def _native_parameters(model: mujoco.MjModel, i: int) -> dict[str, float]:
         "lr0": float(model.actuator_lengthrange[i, 0]), "lr1": float(model.actuator_lengthrange[i, 1]),
         "tau_act": float(model.actuator_dynprm[i, 0]), "tau_deact": float(model.actuator_dynprm[i, 1]),
         "force_given": float(g[2]) > 0,
+        "springlength": springlength, "length0": length0,
     }  # fmt: skip
 
 
@@ -182,7 +188,9 @@ def map_muscle(name: str, native: Mapping[str, float], activation: str = "hatze"
     Args:
         name: the actuator's name (for messages).
         native: MuJoCo's parameters of the compiled muscle: ``range0, range1, force, lmin,
-            lmax, vmax, fpmax, fvmax, lr0, lr1`` (its length range), ``tau_act, tau_deact``.
+            lmax, vmax, fpmax, fvmax, lr0, lr1`` (its length range), ``tau_act, tau_deact``,
+            optionally ``springlength`` (its tendon's, NaN if unset) and ``length0`` (the
+            tendon's length at the reference pose).
         activation: ``"hatze"`` or ``"zajac"``.
 
     Raises:
@@ -212,7 +220,22 @@ def map_muscle(name: str, native: Mapping[str, float], activation: str = "hatze"
     strain = _strain_at(replace(h.see, delta_f_see0=_SEE_FORCE_RATIO * f_max), f_max)  # mus01's 6.8 %
     l0 = span / width  # MuJoCo's optimal fibre length
     tendon = n["lr0"] - n["range0"] * l0  # MuJoCo's rigid tendon
-    if tendon > 0.0:
+    given = n.get("springlength", math.nan)
+    if math.isfinite(given) and abs(given - n.get("length0", math.nan)) <= 1e-9 * given:
+        warnings.append(
+            f"muscle {name!r}: its tendon's springlength {given:.6g} m equals the tendon's length at the reference "
+            "pose, which says nothing about a tendon slack length; using MuJoCo's range and lengthrange instead"
+        )
+        given = math.nan
+    mid_range = 0.5 * (n["range0"] + n["range1"])
+    if math.isfinite(given) and given > 0.0:
+        # the tendon slack length the model states (MyoSuite's models carry OpenSim's there),
+        # beside MuJoCo's optimal fibre length, which MyoSuite derives from OpenSim's too
+        l_see0 = given
+        l_ce_opt = l0
+        src["l_see0"] = "the tendon's springlength (the model's tendon slack length)"
+        src["l_ce_opt"] = "L0 = (lengthrange[1] - lengthrange[0]) / (range[1] - range[0])"
+    elif tendon > 0.0:
         l_ce_opt = l0
         l_see0 = tendon / (1.0 + strain)
         src["l_ce_opt"] = "L0 = (lengthrange[1] - lengthrange[0]) / (range[1] - range[0])"
@@ -223,7 +246,6 @@ def map_muscle(name: str, native: Mapping[str, float], activation: str = "hatze"
         # middle of the length range at the middle of MuJoCo's operating range
         t = _TENDON_FALLBACK * n["lr0"]
         l_see0 = t / (1.0 + strain)
-        mid_range = 0.5 * (n["range0"] + n["range1"])
         l_ce_opt = (0.5 * (n["lr0"] + n["lr1"]) - t) / mid_range
         src["l_ce_opt"] = (
             f"fallback: (mid lengthrange - tendon) / mid range, the middle of the length range at L = {mid_range:.3g} "
@@ -376,6 +398,56 @@ def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin:
     return MuscleMapping(mapping.actuator, muscle, src, mapping.warnings)
 
 
+def _tendon_inverse_masses(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """J M^-1 J^T of every tendon at the pose in ``data``: the inverse of the mass it moves.
+
+    The tendon Jacobian J by central differences of the tendon lengths over each degree of
+    freedom (MuJoCo keeps it sparse, and not for every tendon type in the same layout).
+    """
+    q0 = data.qpos.copy()
+    jac = np.empty((model.ntendon, model.nv))
+    eps = 1e-6
+    for k in range(model.nv):
+        lengths = []
+        for sign in (1.0, -1.0):
+            dq = np.zeros(model.nv)
+            dq[k] = sign * eps
+            q = q0.copy()
+            mujoco.mj_integratePos(model, q, dq, 1.0)
+            data.qpos[:] = q
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            mujoco.mj_tendon(model, data)
+            lengths.append(data.ten_length.copy())
+        jac[:, k] = (lengths[0] - lengths[1]) / (2.0 * eps)
+    data.qpos[:] = q0
+    mujoco.mj_forward(model, data)
+    x = np.zeros_like(jac)
+    mujoco.mj_solveM(model, data, x, jac)
+    return np.einsum("ij,ij->i", jac, x)
+
+
+def _stiff_tendon_warning(mapping: MuscleMapping, inverse_mass: float, timestep: float) -> str | None:
+    """A warning if the tendon, as a spring on the mass it moves, is too fast for the timestep.
+
+    MuJoCo's Euler step is semi-implicit in the joints and explicit in actuator forces: an
+    undamped spring-mass of frequency ω is stable for h ω < 2. The SEE's stiffness at F_max
+    (its linear zone, ΔF_SEE,0 / (ΔU_SEE,l l_SEE,0)) on the tendon's effective mass gives ω; the
+    warning starts at h ω > 1, half the limit, where the step resolves the oscillation poorly.
+    """
+    see = mapping.muscle.see
+    stiffness = see.delta_f_see0 / (see.delta_u_l * see.l_see0)
+    omega = math.sqrt(stiffness * max(inverse_mass, 0.0))
+    if not timestep * omega > 1.0:
+        return None
+    return (
+        f"muscle {mapping.actuator!r}: its tendon (stiffness {stiffness:.3g} N/m at F_max) on the mass it moves at the "
+        f"reference pose oscillates at {omega:.4g} rad/s; the model's timestep {timestep:g} s is h omega = "
+        f"{timestep * omega:.2f}, beyond 1 (Euler's stability limit is 2): expect chatter, or use a timestep of at "
+        f"most {1.0 / omega:.2g} s"
+    )
+
+
 def _is_native_muscle(act) -> bool:
     return (
         act.dyntype == mujoco.mjtDyn.mjDYN_MUSCLE
@@ -447,16 +519,24 @@ def conversion(
             raise ConversionError(
                 f"{what} names {extra[0]!r}, which is not a MuJoCo muscle of the model (its muscles: {', '.join(names)})"
             )
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)  # the reference pose qpos0: tendon lengths, mass matrix
+    inverse_mass = _tendon_inverse_masses(model, data)
     taken = {p.name for p in spec.plugins}
     mappings = []
     spec.activate_plugin(PLUGIN_NAME)
     for name in names:
-        mapping = map_muscle(name, _native_parameters(model, model.actuator(name).id), activation)
+        i = model.actuator(name).id
+        length0 = float(data.ten_length[model.actuator_trnid[i, 0]])
+        mapping = map_muscle(name, _native_parameters(model, i, spec, length0), activation)
         if muscles and name in muscles:
             given = muscles[name]
             mapping = MuscleMapping(name, given, dict.fromkeys(list(mapping.sources) + ["activation"], "given"))
         if overrides and name in overrides:
             mapping = apply_overrides(mapping, overrides[name], overrides_origin)
+        stiff = _stiff_tendon_warning(mapping, inverse_mass[model.actuator_trnid[i, 0]], float(model.opt.timestep))
+        if stiff:
+            mapping = replace(mapping, warnings=(*mapping.warnings, stiff))
         mappings.append(mapping)
         instance = name
         while instance in taken:  # instances have their own namespace, shared with other plugins

@@ -37,7 +37,9 @@
  * including one set on purpose with mj_setState or a rollout's initial state.
  *
  * Slack tendons are normal operation: F_SEE = 0 and the CE follows the CE/PEE/SDE balance; a CE
- * as long as the whole path is carried along by it (v_CE <= v_MTC there, no force). Counted in the
+ * as long as the whole path is carried along by it (v_CE <= v_MTC there, no force; an excess
+ * over the path is taken back within one step), and one step never lengthens the CE by more
+ * than the tendon's stretch (see evaluate). Counted in the
  * status (slack, collapsed, slack_starts), never an error.
  *
  * Invalid states (non-finite numbers, l_CE <= 0, l_CE at the pole of Hatze's rho, q outside
@@ -76,13 +78,12 @@ typedef struct {
   const char* what;   /* symbol and unit, for messages and docs */
 } hm_key;
 
-/* word keys (activation, hatze_form, eccentric, implicit_ce) come first; the rest are numbers. The defaults are
+/* word keys (activation, hatze_form, eccentric) come first; the rest are numbers. The defaults are
  * the piglet soleus of thesis Ch 7 with Hatze activation Lambda_start (hillmj.load_muscle()). */
 static const hm_key KEYS[] = {
   {"activation", T_WORD, 0, 0, 0, "activation dynamics: hatze or zajac"},
   {"hatze_form", T_WORD, 1, 0, 0, "Hatze form: compact (Eq 3.5) or gamma (Eq 3.2-3.4)"},
   {"eccentric", T_WORD, 2, 0, 0, "eccentric force-velocity branch: true or false"},
-  {"implicit_ce", T_WORD, 3, 0, 0, "linearly implicit l_CE update under MuJoCo's Euler-type integrators: true or false"},
   {"l_see0", T_MTC, HM_L_SEE0, 0.045, C_POSITIVE, "SEE slack length l_SEE,0, m"},
   {"delta_u_nll", T_MTC, HM_DU_NLL, 0.1825, C_POSITIVE, "relative SEE toe-zone stretch dU_SEE,nll, -"},
   {"delta_f_see0", T_MTC, HM_DF_SEE0, 60.0, C_POSITIVE, "SEE force at the toe-zone end dF_SEE,0, N"},
@@ -118,7 +119,6 @@ static const char* ATTRIBUTES[NKEYS];  /* KEYS[i].key, filled at registration */
 typedef struct {
   double p[HM_N_MTC + 1];
   int kind;
-  int implicit_ce;  /* linearly implicit l_CE rate under euler/implicit/implicitfast */
   double a[HM_N_ACT];
   double extra[HM_NEXTRA];
   hm_derived dv;  /* the force law's parameter-only subexpressions */
@@ -270,12 +270,6 @@ static int parse_config(const mjModel* m, int instance, hm_config* c, char* err,
     if (word_is(v, "false") || word_is(v, "0")) c->p[HM_ECC_FLAG] = 0.0;
     else if (!(word_is(v, "true") || word_is(v, "1")))
       return fail(err, len, m, instance, "config key 'eccentric' = '%s' is invalid: expected 'true' or 'false'", v);
-  }
-  c->implicit_ce = 1;
-  if ((v = config_value(m, instance, "implicit_ce"))) {
-    if (word_is(v, "false") || word_is(v, "0")) c->implicit_ce = 0;
-    else if (!(word_is(v, "true") || word_is(v, "1")))
-      return fail(err, len, m, instance, "config key 'implicit_ce' = '%s' is invalid: expected 'true' or 'false'", v);
   }
   for (int k = 0; k < NKEYS; k++) {
     const hm_key* key = &KEYS[k];
@@ -439,21 +433,6 @@ static void record(mjtNum* status, int code, const mjData* d, double state, doub
   status[S_SIGMA] = sigma;
 }
 
-/* The l_CE rate that makes MuJoCo's Euler update of act a linearly implicit (Rosenbrock-Euler)
- * step, v_CE / (1 - h dv_CE/dl_CE). A short, stiff tendon makes the CE-SEE mode fast: its time
- * constant (dF_CE/dv_CE) / k_SEE is ~1 ms for MyoSuite's finger, below the 2 ms step at which
- * explicit Euler diverges (tested); the linearly implicit step is stable at any step and first
- * order like Euler. The slope is a forward difference (one more force-law evaluation); where it
- * is not negative, as at no physical state, the plain rate. */
-static double implicit_rate(const mjModel* m, const hm_config* c, const hm_forces* f, double l_ce, double l_mtc,
-                            double v_mtc, double q) {
-  hm_forces g;
-  double dl = 1e-7 * c->p[HM_L_OPT];
-  hm_force_law_derived(l_ce + dl, l_mtc, v_mtc, q, c->p, &c->dv, &g);
-  double slope = (g.v_ce - f->v_ce) / dl;
-  return slope < 0.0 && isfinite(slope) ? f->v_ce / (1.0 - m->opt.timestep * slope) : f->v_ce;
-}
-
 /* F_MTC of actuator i; with rates, also writes act_dot (and does the rest start). An invalid state
  * is recorded and frozen: zero rates and force. */
 static double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, mjtNum* status, int rates) {
@@ -486,16 +465,30 @@ static double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, m
     hm_force_law_derived(l_ce, l_mtc, v_mtc, q, c->p, &c->dv, &f);
     f_mtc = f.f_mtc;
     v_ce = f.v_ce;
-    if (rates && c->implicit_ce && m->opt.integrator != mjINT_RK4) v_ce = implicit_rate(m, c, &f, l_ce, l_mtc, v_mtc, q);
     /* A CE as long as the whole path has a tendon of zero length: it cannot lengthen faster than
      * the path, and a path that shortens carries it along. The slack SEE and the SDE then carry
      * no force (F_SDE ~ v_MTC - v_CE = 0), so the MTC pulls with nothing; the CE's own force
      * meets the collapsed tendon, not the MTC's ends. Short of the bound a slack tendon is plain
      * force-law territory: F_SEE = 0 and v_CE from the CE/PEE/SDE balance. */
-    int collapsed = l_ce >= l_mtc && v_ce > v_mtc;
-    if (collapsed) {
-      v_ce = v_mtc;
-      f_mtc = 0.0;
+    /* A step limiter with the same argument: a tendon stretched beyond what the eccentric CE can
+     * hold (F_SEE > F_e q F_max F_isom) makes v_CE grow without bound, and one explicit step
+     * would throw the CE far past the path. One step may take up at most the tendon's stretch
+     * (then at most the path's slack): the CE yields, it does not jump. A step that leaves the
+     * CE longer than the path (the path is not linear in the step) is taken back in the next. */
+    double h = m->opt.timestep;
+    double gap = l_mtc - l_ce, stretch = gap - c->p[HM_L_SEE0];
+    int collapsed = 0;
+    if (gap <= 0.0) {
+      double v_cap = v_mtc + gap / h;
+      collapsed = v_ce >= v_cap;
+      if (collapsed) {
+        v_ce = v_cap;
+        f_mtc = 0.0;
+      }
+    } else {
+      /* only the CE's own lengthening is limited: a path that shortens may slacken the tendon */
+      double v_cap = (v_mtc > 0.0 ? v_mtc : 0.0) + (stretch > 0.0 ? stretch : gap) / h;
+      if (v_ce > v_cap) v_ce = v_cap;
     }
     rate = hm_activation_rate(state, sigma, l_ce, l_opt, c->kind, c->a);
     /* x * 0 is 0 for a finite x and NaN otherwise: one test for all three */
