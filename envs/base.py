@@ -14,6 +14,7 @@ extras; see :mod:`hillmj.envs.tasks` for the concrete environments and their doc
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -209,6 +210,14 @@ class HillTrackingEnv(gym.Env):
     # -- gym API --------------------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        limit = int(round(self.default_duration / 0.01))  # the registered TimeLimit (registration.TIME_LIMITS)
+        if self._k == limit < self.n_steps:
+            # Gymnasium's TimeLimit cut the episode short: say so instead of training on parts
+            warnings.warn(
+                f"{type(self).__name__} episode reset after {limit} of its {self.n_steps} steps: Gymnasium's TimeLimit "
+                f"is registered at {limit}; pass max_episode_steps={self.n_steps} to gymnasium.make",
+                stacklevel=2,
+            )
         super().reset(seed=seed)
         protocol = self._episode_protocol()
         if protocol is not self.protocol:

@@ -10,6 +10,16 @@ ENV_IDS = {
     "HillAntagonist-v0": "hillmj.envs.tasks:HillAntagonistEnv",
 }
 
+#: the episode length in steps Gymnasium's TimeLimit is registered with: the default duration at
+#: the default 10 ms control interval (an episode of another length needs max_episode_steps)
+TIME_LIMITS = {
+    "HillIsometric-v0": 160,
+    "HillIsotonic-v0": 160,
+    "HillQuickRelease-v0": 50,
+    "HillConcentric-v0": 100,
+    "HillAntagonist-v0": 200,
+}
+
 #: environments on real musculoskeletal models (need the optional myo-sim models), with their
 #: episode length in steps for Gymnasium's TimeLimit
 MODEL_ENV_IDS = {
@@ -23,7 +33,7 @@ def register_envs() -> None:
 
     for env_id, entry_point in ENV_IDS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point=entry_point)
+            gymnasium.register(id=env_id, entry_point=entry_point, max_episode_steps=TIME_LIMITS[env_id])
     for env_id, (entry_point, steps) in MODEL_ENV_IDS.items():
         if env_id not in gymnasium.registry:
             gymnasium.register(id=env_id, entry_point=entry_point, max_episode_steps=steps)

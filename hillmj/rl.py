@@ -132,7 +132,9 @@ def _make_env(env_id: str, **kwargs):
     # this import a worker spawned from a notebook or `python -c` has no hillmj ids registered.
     import hillmj  # noqa: F401
 
-    return gym.make(env_id, **kwargs)
+    # the environments end their episodes themselves, whatever their length (a recording's, or
+    # another duration); the registered TimeLimit would cut longer ones short
+    return gym.make(env_id, max_episode_steps=-1, **kwargs)
 
 
 def make_vec_env(

@@ -260,3 +260,20 @@ def test_antagonist_survives_bang_bang_stimulation_at_its_default_timestep():
         if terminated or truncated:
             env.reset()
     env.close()
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_the_registered_time_limit_is_the_default_episode_and_a_cut_is_reported(env_id):
+    from hillmj.envs.registration import TIME_LIMITS
+
+    env = gym.make(env_id)
+    assert env.spec.max_episode_steps == TIME_LIMITS[env_id] == env.unwrapped.n_steps
+    longer = gym.make(env_id, duration=1.5 * env.unwrapped.n_steps * 0.01)
+    longer.reset(seed=0)
+    steps, done = 0, False
+    while not done:
+        _, _, terminated, truncated, _ = longer.step(np.zeros(longer.action_space.shape, np.float32))
+        steps, done = steps + 1, terminated or truncated
+    assert steps == TIME_LIMITS[env_id] and truncated and not terminated
+    with pytest.warns(UserWarning, match=f"after {steps} of its {longer.unwrapped.n_steps} steps"):
+        longer.reset(seed=1)
