@@ -175,13 +175,16 @@ def read_parameter_table(path: str | os.PathLike) -> dict[str, dict[str, str]]:
     rows = list(csv.DictReader(text.splitlines()))
     columns = set(rows[0]) if rows else set()
     if "actuator" not in columns:
-        raise ValueError(f"{path}: expected a CSV with an 'actuator' column (and parameter columns, or 'parameter' and 'value')")
+        raise ValueError(
+            f"{path}: expected a CSV with an 'actuator' column (and parameter columns, or 'parameter' and 'value')"
+        )
     out: dict[str, dict[str, str]] = {}
     if {"parameter", "value"} <= columns:
         for row in rows:
             out.setdefault(row["actuator"], {})[row["parameter"]] = row["value"]
     else:
         for row in rows:
-            out.setdefault(row["actuator"], {}).update({k: v for k, v in row.items() if k != "actuator" and v not in ("", None)})
+            out.setdefault(row["actuator"], {}).update(
+                {k: v for k, v in row.items() if k != "actuator" and v not in ("", None)}
+            )
     return out
-

@@ -77,13 +77,17 @@ def main(argv=None) -> int:
         models[name] = model
         env = gym.make(ENV_ID, **cfg.env_kwargs).unwrapped
         n = env.n_muscles
+
+        def ppo(obs, rng, model=model):
+            return model.predict(obs, deterministic=True)[0]
+
         rows = {
-            "PPO": scores(env, lambda o, rng: model.predict(o, deterministic=True)[0]),
-            "zero stimulation": scores(env, lambda o, rng: np.zeros(n)),
-            "random stimulation": scores(env, lambda o, rng: rng.uniform(0.0, 1.0, n)),
+            "PPO": scores(env, ppo),
+            "zero stimulation": scores(env, lambda o, rng, n=n: np.zeros(n)),
+            "random stimulation": scores(env, lambda o, rng, n=n: rng.uniform(0.0, 1.0, n)),
         }
         table[cfg.env_kwargs["muscles"]] = rows
-        traces[name] = episode(env, lambda o, rng: model.predict(o, deterministic=True)[0], HELD_OUT[0])
+        traces[name] = episode(env, ppo, HELD_OUT[0])
         env.close()
         if res is not None:
             out.write_json(f"{name}.json", {
@@ -92,7 +96,10 @@ def main(argv=None) -> int:
             })  # fmt: skip
             print(f"{name}: {res.timesteps} steps in {res.wall_time_s:.0f} s")
     out.write_json("myoelbow_comparison.json", table)
-    lines = ["| muscles | controller | angle RMSE [deg] | effort (mean σ²) | co-contraction | return |", "|---|---|---|---|---|---|"]
+    lines = [
+        "| muscles | controller | angle RMSE [deg] | effort (mean σ²) | co-contraction | return |",
+        "|---|---|---|---|---|---|",
+    ]
     for muscles, rows in table.items():
         for who, s in rows.items():
             lines.append(f"| {muscles} | {who} | {s['angle_rmse_deg']:.2f} | {s['effort']:.3f} | "

@@ -171,11 +171,18 @@ def test_cli_reads_its_own_table_back_as_overrides(tmp_path, arm_path, cli):
     assert back["flexor", "l_see0"]["source"] == "--params edited.csv"
     (tmp_path / "o.json").write_text('{"flexor": {"max_isometric_force": 900}}')
     code, cap = cli(["convert", str(arm_path), "--out", str(tmp_path / "j.xml"), "--params", str(tmp_path / "o.json")])
-    assert code == 0 and HillMuscles(mujoco.MjModel.from_xml_path(str(tmp_path / "j.xml"))).muscle("flexor").ce.f_max == 900
+    assert (
+        code == 0
+        and HillMuscles(mujoco.MjModel.from_xml_path(str(tmp_path / "j.xml"))).muscle("flexor").ce.f_max == 900
+    )
     (tmp_path / "bad.json").write_text('{"biceps": {"f_max": 900}}')
-    code, cap = cli(["convert", str(arm_path), "--out", str(tmp_path / "b.xml"), "--params", str(tmp_path / "bad.json")])
+    code, cap = cli(
+        ["convert", str(arm_path), "--out", str(tmp_path / "b.xml"), "--params", str(tmp_path / "bad.json")]
+    )
     assert code == 2 and "overrides names 'biceps'" in cap.err and not (tmp_path / "b.xml").exists()
-    code, cap = cli(["convert", str(arm_path), "--out", str(tmp_path / "z.xml"), "--params", str(table), "--activation", "zajac"])
+    code, cap = cli(
+        ["convert", str(arm_path), "--out", str(tmp_path / "z.xml"), "--params", str(table), "--activation", "zajac"]
+    )
     assert code == 2 and "has activation 'hatze' but --activation is 'zajac'" in cap.err
 
 

@@ -108,7 +108,9 @@ def test_c_model_equals_the_kernels_on_random_states(activation):
         )
 
 
-@pytest.mark.parametrize("preset,activation", [("piglet_soleus", "start"), ("piglet_soleus", "ch7_zajac"), ("mus01", "haeufle")])
+@pytest.mark.parametrize(
+    "preset,activation", [("piglet_soleus", "start"), ("piglet_soleus", "ch7_zajac"), ("mus01", "haeufle")]
+)
 def test_c_equilibrium_equals_find_equilibrium(preset, activation):
     muscle = hillmj.load_muscle(preset, activation=activation)
     p, kind, a = K.pack(muscle)
@@ -130,7 +132,9 @@ def test_c_equilibrium_equals_find_equilibrium(preset, activation):
 
 def test_defaults_are_the_piglet_soleus_with_lambda_start():
     hill = HillMuscles(model_of())
-    assert hill.muscle().to_array().tolist() == hillmj.load_muscle("piglet_soleus", activation="start").to_array().tolist()
+    assert (
+        hill.muscle().to_array().tolist() == hillmj.load_muscle("piglet_soleus", activation="start").to_array().tolist()
+    )
     defaults = {k.key: k.default for k in P.config_keys()}
     muscle = hillmj.load_muscle("piglet_soleus", activation="start")
     for name in muscle.parameter_names:
@@ -252,7 +256,9 @@ def test_every_mjcf_compiles_and_steps_under_random_stimulation(path):
             data.ctrl[hill.ctrl_adr] = rng.uniform(0.0, 1.0, len(hill.names))
         mujoco.mj_step(model, data)
     hill.check(data)
-    assert np.all(data.warning.number == 0), [(mujoco.mjtWarning(i).name, c) for i, c in enumerate(data.warning.number) if c]
+    assert np.all(data.warning.number == 0), [
+        (mujoco.mjtWarning(i).name, c) for i, c in enumerate(data.warning.number) if c
+    ]
     for arr in (data.qpos, data.qvel, data.act, data.actuator_force):
         assert np.all(np.isfinite(arr))
     assert max(hill.state(data, n).q for n in hill.names) > 0.05
@@ -457,7 +463,9 @@ def test_unstable_timestep_is_reported_with_muscle_name_and_time():
 
 def test_stimulation_is_clipped_to_ctrlrange_and_unit_range_and_bad_ctrl_counted(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo logs its bad-ctrl warning to MUJOCO_LOG.TXT
-    wide = model_of(actuators=HILL.format(config="").replace('ctrllimited="true" ctrlrange="0 1"', 'ctrllimited="false"'))
+    wide = model_of(
+        actuators=HILL.format(config="").replace('ctrllimited="true" ctrlrange="0 1"', 'ctrllimited="false"')
+    )
     narrow = model_of(actuators=HILL.format(config="").replace('ctrlrange="0 1"', 'ctrlrange="0.2 0.6"'))
     for model, ctrl, sigma in ((wide, 3.0, 1.0), (wide, -1.0, 0.0), (narrow, 0.9, 0.6), (narrow, 0.0, 0.2)):
         data = mujoco.MjData(model)
@@ -492,7 +500,11 @@ def _many_muscles_xml(setups):
         sites.append(f'<site name="o{k}" pos="0 {0.05 * k} 0"/>')
         ends.append(f'<site name="e{k}" pos="{l_mtc!r} {0.05 * k} 0"/>')
         tendons.append(f'<spatial name="t{k}"><site site="o{k}"/><site site="e{k}"/></spatial>')
-        acts.append(HILL.format(config=config_xml(cfg)).replace('name="m"', f'name="m{k}"').replace('tendon="t"', f'tendon="t{k}"'))
+        acts.append(
+            HILL.format(config=config_xml(cfg))
+            .replace('name="m"', f'name="m{k}"')
+            .replace('tendon="t"', f'tendon="t{k}"')
+        )
     return (
         '<mujoco><option timestep="1e-4" integrator="RK4"/><extension><plugin plugin="hillmj.muscle"/></extension>'
         f"<worldbody>{''.join(sites)}{''.join(ends)}</worldbody>"

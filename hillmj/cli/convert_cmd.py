@@ -20,7 +20,9 @@ def register(sub) -> None:
     )
     p.add_argument("model", metavar="IN.xml", help="the MJCF model to convert")
     p.add_argument("--out", required=True, metavar="OUT.xml", help="the converted model")
-    p.add_argument("--activation", choices=("hatze", "zajac"), default="hatze", help="activation dynamics (default %(default)s)")
+    p.add_argument(
+        "--activation", choices=("hatze", "zajac"), default="hatze", help="activation dynamics (default %(default)s)"
+    )
     p.add_argument(
         "--params", metavar="FILE", default=None,
         help="per-muscle values that replace mapped ones: CSV (actuator,parameter,value - the table this command "

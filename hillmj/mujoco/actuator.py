@@ -171,7 +171,9 @@ def plugin_config(muscle: Muscle, *, initial_sigma: float | None = None) -> dict
     if initial_sigma is not None:
         s = float(initial_sigma)
         if not (math.isfinite(s) and 0.0 <= s <= 1.0):
-            raise HillDeclarationError(f"initial_sigma = {initial_sigma!r} is invalid: expected a stimulation in [0, 1]")
+            raise HillDeclarationError(
+                f"initial_sigma = {initial_sigma!r} is invalid: expected a stimulation in [0, 1]"
+            )
         cfg["initial_sigma"] = repr(s)
     return cfg
 
@@ -193,7 +195,9 @@ def _muscle_from_plugin(p: np.ndarray, kind: int, a: np.ndarray, l_mtc_ref: floa
             m=a[K.M_HATZE], nu=a[K.NU_HATZE], rho_c=a[K.RHO_C], l_rho=a[K.L_RHO], q0=a[K.Q0],
             form="compact" if kind == K.HATZE_COMPACT else "gamma",
         )  # fmt: skip
-    return Muscle(ce=ce, pee=pee, see=see, sde=sde, activation=act, l_mtc_ref=float(l_mtc_ref), name=name, variant="mjcf")
+    return Muscle(
+        ce=ce, pee=pee, see=see, sde=sde, activation=act, l_mtc_ref=float(l_mtc_ref), name=name, variant="mjcf"
+    )
 
 
 def _same_physics(a: Muscle, b: Muscle) -> bool:
@@ -240,7 +244,9 @@ def configure(spec: mujoco.MjSpec, muscles: Mapping[str, Muscle], *, initial_sig
             # refers to a named instance (the bindings cannot read such an actuator's own config)
             instance = next((p for p in spec.plugins if p.name == plugin.name), None)
             if instance is None:
-                raise HillDeclarationError(f"actuator {name!r} refers to plugin instance {plugin.name!r}, which is missing")
+                raise HillDeclarationError(
+                    f"actuator {name!r} refers to plugin instance {plugin.name!r}, which is missing"
+                )
             earlier = written.get(plugin.name)
             if earlier is not None and not _same_physics(earlier, muscle):
                 raise HillDeclarationError(
@@ -282,7 +288,7 @@ class HillMuscles:
         ids = [i for i in range(model.nu) if int(model.actuator_plugin[i]) in ours]
         if not ids:
             raise HillDeclarationError(
-                f"the model has no {P.PLUGIN_NAME} actuators: declare <extension><plugin plugin=\"{P.PLUGIN_NAME}\"/>"
+                f'the model has no {P.PLUGIN_NAME} actuators: declare <extension><plugin plugin="{P.PLUGIN_NAME}"/>'
                 f'</extension> and <plugin plugin="{P.PLUGIN_NAME}" tendon="..." actdim="2" dyntype="user"/> in '
                 "<actuator> (docs/mujoco.md)"
             )

@@ -59,7 +59,6 @@ import numpy as np
 
 from ..params import (
     ContractileElement,
-    HatzeActivation,
     Muscle,
     ParallelElastic,
     SerialDamping,
@@ -272,7 +271,9 @@ def map_muscle(name: str, native: Mapping[str, float], activation: str = "hatze"
     nu_asc, nu_des = h.ce.nu_asc, h.ce.nu_des
     lmin, lmax = n["lmin"], n["lmax"]
     if not (lmin < 1.0 < lmax):
-        raise ConversionError(f"muscle {name!r}: lmin = {lmin:g}, lmax = {lmax:g} are invalid: expected lmin < 1 < lmax")
+        raise ConversionError(
+            f"muscle {name!r}: lmin = {lmin:g}, lmax = {lmax:g} are invalid: expected lmin < 1 < lmax"
+        )
     dw_asc = (1.0 - 0.5 * (lmin + 1.0)) / ln2 ** (1.0 / nu_asc)
     dw_des = (0.5 * (1.0 + lmax) - 1.0) / ln2 ** (1.0 / nu_des)
     src["delta_w_asc"] = "F_isom = 0.5 where MuJoCo's force-length is: halfway between lmin and 1"
@@ -364,10 +365,14 @@ def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin:
         except (TypeError, ValueError):
             number = math.nan
         if not math.isfinite(number):
-            raise ConversionError(f"muscle {mapping.actuator!r}: override {key} = {value!r} is invalid: expected a finite number")
+            raise ConversionError(
+                f"muscle {mapping.actuator!r}: override {key} = {value!r} is invalid: expected a finite number"
+            )
         if name != "pennation" and name != "l_mtc_ref" and name not in muscle.parameter_names:
             known = ", ".join((*muscle.parameter_names, "l_mtc_ref", *OPENSIM_NAMES))
-            raise ConversionError(f"muscle {mapping.actuator!r}: override {key!r} is not a parameter: expected one of {known}")
+            raise ConversionError(
+                f"muscle {mapping.actuator!r}: override {key!r} is not a parameter: expected one of {known}"
+            )
         given[name] = number
     src = dict(mapping.sources)
     changes = {k: v for k, v in given.items() if k != "pennation"}
@@ -379,7 +384,9 @@ def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin:
             )
         for name in ("f_max", "l_ce_opt"):
             changes[name] = changes.get(name, muscle.get(name)) * math.cos(alpha)
-            src[name] = f"{origin} x cos(pennation {alpha:.4g} rad)" if name in given else f"{src[name]} x cos(pennation)"
+            src[name] = (
+                f"{origin} x cos(pennation {alpha:.4g} rad)" if name in given else f"{src[name]} x cos(pennation)"
+            )
     if "f_max" in changes and "delta_f_see0" not in changes:
         changes["delta_f_see0"] = muscle.see.delta_f_see0 / muscle.ce.f_max * changes["f_max"]
         src["delta_f_see0"] = f"{_SEE_FORCE_RATIO:g} F_max of the override (the SEE stiffness scales with F_max)"

@@ -108,8 +108,16 @@ _SIGNATURES = {
     "hillmj_status_text": (ctypes.c_char_p, [ctypes.c_int]),
     "hillmj_instance_config": (
         ctypes.c_int,
-        [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_int), ctypes.c_void_p,
-         ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int],
+        [
+            ctypes.c_void_p,
+            ctypes.c_int,
+            ctypes.c_void_p,
+            ctypes.POINTER(ctypes.c_int),
+            ctypes.c_void_p,
+            ctypes.c_void_p,
+            ctypes.c_char_p,
+            ctypes.c_int,
+        ],
     ),  # fmt: skip
     "hillmj_force_law": (
         None,
@@ -248,7 +256,9 @@ def activity(state: float, l_ce: float, l_opt: float, kind: int, a: np.ndarray) 
     return float(load().hillmj_activity(state, l_ce, l_opt, int(kind), a.ctypes.data))
 
 
-def equilibrium(l_mtc: float, sigma: float, p: np.ndarray, kind: int, a: np.ndarray) -> tuple[float, float, float] | None:
+def equilibrium(
+    l_mtc: float, sigma: float, p: np.ndarray, kind: int, a: np.ndarray
+) -> tuple[float, float, float] | None:
     """The C isometric equilibrium at l_MTC and σ: ``(l_CE, activation variable, q*)``, or None if there is none."""
     p = np.ascontiguousarray(p, dtype=float)
     a = np.ascontiguousarray(a, dtype=float)
@@ -256,7 +266,6 @@ def equilibrium(l_mtc: float, sigma: float, p: np.ndarray, kind: int, a: np.ndar
     if load().hillmj_equilibrium(float(l_mtc), float(sigma), p.ctypes.data, int(kind), a.ctypes.data, out.ctypes.data):
         return None
     return float(out[0]), float(out[1]), float(out[2])
-
 
 
 def rest_state(l_mtc: float, sigma: float, p: np.ndarray, kind: int, a: np.ndarray) -> tuple[float, float, float, bool]:
