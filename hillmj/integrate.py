@@ -1,11 +1,14 @@
 """Compiled adaptive integration of the phase dynamics (Dormand-Prince 5(4), dense output).
 
-:func:`integrate_segment` advances ``y`` through one experimental phase. It never steps
+:func:`dopri5_segment` is the one Dormand-Prince core, with the right-hand side passed in:
+:func:`integrate_segment` advances the states ``y`` through one experimental phase with it,
+and :mod:`hillmj.sensitivity.local` the states with their forward sensitivities. It never steps
 across a stimulation breakpoint (so piecewise-constant stimulation is integrated exactly
 piece by piece and piecewise-linear stimulation knot by knot), writes dense output at the
 requested sample times, and stops at the first sign change of the phase's event function
 (located on the continuous extension to ~1e-13 s). The Python driver in
-:mod:`hillmj.simulate` applies phase transitions between segments.
+:mod:`hillmj.simulate` (:class:`~hillmj.simulate.ProtocolRun`) applies phase transitions
+between segments.
 
 Stimulation encoding (see :class:`hillmj.stimulation.Stimulation`):
 
@@ -126,20 +129,78 @@ def _error_norm(y0, y1, err, rtol, atol):
     return math.sqrt(s / n)
 
 
-@njit(cache=True, error_model="numpy")
-def integrate_segment(
-    phase, t0, t1, y0, h, sig_kind, sig_t, sig_v, p, kind, a, aux,
+@njit(inline="always")
+def _kink_fraction(y, h, k, t, piece, sig_kind, sig_t, sig_v, phase, p, kind, a, aux, v0, v1, dy):
+    """Where in a step (as a fraction of h) dl_CE/dt changes sign: the far end of the bracket
+    found by Illinois regula falsi on the continuous extension (40 iterations at most)."""
+    lo, hi = 0.0, 1.0
+    g_lo, g_hi = v0, v1
+    probe = np.empty(y.shape[0])
+    for _ in range(40):
+        th = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+        if not (lo < th < hi):
+            th = 0.5 * (lo + hi)
+        _dense(y, h, k, th, probe)
+        phase_rhs(phase, probe, stimulation_value(t + th * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy)
+        g_m = dy[1]
+        if (g_m > 0.0) == (v1 > 0.0):
+            hi, g_hi = th, g_m
+            g_lo *= 0.5
+        else:
+            lo, g_lo = th, g_m
+            g_hi *= 0.5
+        if hi - lo < 1e-7:
+            break
+    return hi
+
+
+@njit(inline="always")
+def _event_fraction(y, h, k, phase, p, kind, a, aux, ev_kind, ev_level, g_old, g_new):
+    """Where in a step (as a fraction of h) the event function rises through 0: the far end of
+    the bracket found by Illinois regula falsi on the continuous extension, to ~1e-13 s."""
+    lo, hi = 0.0, 1.0
+    g_lo, g_hi = g_old, g_new
+    probe = np.empty(y.shape[0])
+    for _ in range(200):
+        th = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+        if not (lo < th < hi):
+            th = 0.5 * (lo + hi)
+        _dense(y, h, k, th, probe)
+        g_m = event_value(ev_kind, ev_level, phase, probe, p, kind, a, aux)
+        if g_m >= 0.0:
+            hi, g_hi = th, g_m
+            g_lo *= 0.5
+        else:
+            lo, g_lo = th, g_m
+            g_hi *= 0.5
+        if (hi - lo) * h < 1e-13:
+            break
+    return hi
+
+
+@njit(inline="always")
+def dopri5_segment(
+    rhs, work, phase, t0, t1, y0, h, sig_kind, sig_t, sig_v, p, kind, a, aux,
     ev_kind, ev_level, t_out, i_out, y_out, rtol, atol, h_max, max_steps, stats,
 ):  # fmt: skip
-    """Advance y from t0 towards t1 in one phase.
+    """The one adaptive Dormand-Prince 5(4) core: advance y from t0 towards t1 in one phase.
 
-    Samples y(t_out[i]) for t0 <= t_out[i] < t_stop are written to ``y_out[i]`` starting at
-    index ``i_out``; t_stop is t1, or the event time.
+    ``rhs(phase, y, sigma, p, kind, a, aux, work, dy) -> status`` is the right-hand side
+    integrated: the phase dynamics (:func:`integrate_segment`, ``y`` the 4 states) or the
+    states with their forward sensitivities (:mod:`hillmj.sensitivity.local`, ``y`` the
+    augmented state); ``work`` is passed through to it. The first four components of ``y`` are
+    always the states (a, l_CE, l_MTC, v_MTC): the concentric/eccentric kink and the phase's
+    event function are located on them.
+
+    The step never crosses a stimulation breakpoint; samples y(t_out[i]) for t0 <= t_out[i] <
+    t_stop are written to ``y_out[i]`` from index ``i_out``; t_stop is t1, or the time of the
+    first rising sign change of the event function. The function is inlined into each
+    (cached) caller, which fixes ``rhs`` at compile time.
 
     Returns:
         (status, t_stop, y_stop, i_out_next, h_next, rhs_status)
     """
-    n = N_STATE
+    n = y0.shape[0]
     y = y0.copy()
     t = t0
     k = np.empty((7, n))
@@ -147,6 +208,7 @@ def integrate_segment(
     ynew = np.empty(n)
     err = np.empty(n)
     dy = np.empty(n)
+    dy_kink = np.empty(N_STATE)
     n_out = t_out.shape[0]
     # samples at the segment start
     while i_out < n_out and t_out[i_out] <= t0:
@@ -182,7 +244,7 @@ def integrate_segment(
         # σ for this step: constant pieces use the piece value, linear pieces interpolate
         if need_k1:
             s1 = stimulation_value(t, piece, sig_kind, sig_t, sig_v)
-            st = phase_rhs(phase, y, s1, p, kind, a, aux, dy)
+            st = rhs(phase, y, s1, p, kind, a, aux, work, dy)
             stats[S_RHS] += 1
             if st >= 10:
                 return RHS_ERROR, t, y, i_out, h, st
@@ -191,32 +253,32 @@ def integrate_segment(
         # stages 2..7
         for j in range(n):
             ytmp[j] = y[j] + h * A21 * k[0, j]
-        st = phase_rhs(phase, ytmp, stimulation_value(t + C2 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy)
+        st = rhs(phase, ytmp, stimulation_value(t + C2 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
         k[1, :] = dy
         bad = st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A31 * k[0, j] + A32 * k[1, j])
-        st = phase_rhs(phase, ytmp, stimulation_value(t + C3 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy)
+        st = rhs(phase, ytmp, stimulation_value(t + C3 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
         k[2, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A41 * k[0, j] + A42 * k[1, j] + A43 * k[2, j])
-        st = phase_rhs(phase, ytmp, stimulation_value(t + C4 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy)
+        st = rhs(phase, ytmp, stimulation_value(t + C4 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
         k[3, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A51 * k[0, j] + A52 * k[1, j] + A53 * k[2, j] + A54 * k[3, j])
-        st = phase_rhs(phase, ytmp, stimulation_value(t + C5 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy)
+        st = rhs(phase, ytmp, stimulation_value(t + C5 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
         k[4, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A61 * k[0, j] + A62 * k[1, j] + A63 * k[2, j] + A64 * k[3, j] + A65 * k[4, j])
-        st = phase_rhs(phase, ytmp, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy)
+        st = rhs(phase, ytmp, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
         k[5, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ynew[j] = y[j] + h * (B1 * k[0, j] + B3 * k[2, j] + B4 * k[3, j] + B5 * k[4, j] + B6 * k[5, j])
-        st7 = phase_rhs(phase, ynew, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy)
+        st7 = rhs(phase, ynew, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
         k[6, :] = dy
         stats[S_RHS] += 6
         bad = bad or st7 >= 10
@@ -237,28 +299,11 @@ def integrate_segment(
                 return STEP_TOO_SMALL, t, y, i_out, h, 0
             continue
         # The force-velocity relation has a kink at v_CE = 0 (slope ratio S_e): a step across it
-        # loses the method's order. Retry the step so it ends just past the located kink.
+        # loses the method's order (and J_y of the sensitivity equations jumps there). Retry the
+        # step so it ends just past the located kink.
         v0, v1 = k[0, 1], k[6, 1]
         if not kink_retry and v0 * v1 < 0.0 and abs(v0) > V_KINK_TINY and abs(v1) > V_KINK_TINY:
-            lo, hi = 0.0, 1.0
-            g_lo, g_hi = v0, v1
-            for _ in range(40):
-                th = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
-                if not (lo < th < hi):
-                    th = 0.5 * (lo + hi)
-                _dense(y, h, k, th, ytmp)
-                phase_rhs(
-                    phase, ytmp, stimulation_value(t + th * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy
-                )
-                g_m = dy[1]
-                if (g_m > 0.0) == (v1 > 0.0):
-                    hi, g_hi = th, g_m
-                    g_lo *= 0.5
-                else:
-                    lo, g_lo = th, g_m
-                    g_hi *= 0.5
-                if hi - lo < 1e-7:
-                    break
+            hi = _kink_fraction(y, h, k, t, piece, sig_kind, sig_t, sig_v, phase, p, kind, a, aux, v0, v1, dy_kink)
             stats[S_RHS] += 40
             if hi < 0.999:
                 h = hi * h * (1.0 + 1e-6)
@@ -277,23 +322,7 @@ def integrate_segment(
         # event detection on the accepted step
         g_new = event_value(ev_kind, ev_level, phase, ynew, p, kind, a, aux)
         if ev_kind != EV_NONE and g_old < 0.0 and g_new >= 0.0:
-            lo, hi = 0.0, 1.0
-            g_lo, g_hi = g_old, g_new
-            for _ in range(200):
-                # Illinois regula falsi on the continuous extension
-                th = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
-                if not (lo < th < hi):
-                    th = 0.5 * (lo + hi)
-                _dense(y, h, k, th, ytmp)
-                g_m = event_value(ev_kind, ev_level, phase, ytmp, p, kind, a, aux)
-                if g_m >= 0.0:
-                    hi, g_hi = th, g_m
-                    g_lo *= 0.5
-                else:
-                    lo, g_lo = th, g_m
-                    g_hi *= 0.5
-                if (hi - lo) * h < 1e-13:
-                    break
+            hi = _event_fraction(y, h, k, phase, p, kind, a, aux, ev_kind, ev_level, g_old, g_new)
             t_ev = t + hi * h
             while i_out < n_out and t_out[i_out] < t_ev:
                 _dense(y, h, k, (t_out[i_out] - t) / h, ytmp)
@@ -313,6 +342,28 @@ def integrate_segment(
         fac = 0.9 * en**-0.2 if en > 1e-10 else 10.0
         h *= min(10.0, max(0.2, fac))
     return OK, t, y, i_out, h, 0
+
+
+@njit(inline="always")
+def _state_rhs(phase, y, sigma, p, kind, a, aux, work, dy):
+    return phase_rhs(phase, y, sigma, p, kind, a, aux, dy)
+
+
+@njit(cache=True, error_model="numpy")
+def integrate_segment(
+    phase, t0, t1, y0, h, sig_kind, sig_t, sig_v, p, kind, a, aux,
+    ev_kind, ev_level, t_out, i_out, y_out, rtol, atol, h_max, max_steps, stats,
+):  # fmt: skip
+    """Advance the states y = (a, l_CE, l_MTC, v_MTC) from t0 towards t1 in one phase
+    (:func:`dopri5_segment` with the phase dynamics :func:`hillmj.dynamics.phase_rhs`).
+
+    Returns:
+        (status, t_stop, y_stop, i_out_next, h_next, rhs_status)
+    """
+    return dopri5_segment(
+        _state_rhs, (), phase, t0, t1, y0, h, sig_kind, sig_t, sig_v, p, kind, a, aux,
+        ev_kind, ev_level, t_out, i_out, y_out, rtol, atol, h_max, max_steps, stats,
+    )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")

@@ -31,6 +31,7 @@ from .integrate import (
     S_RHS,
     S_STEPS,
     STATUS_TEXT,
+    STEP_TOO_SMALL,
     evaluate_outputs,
     event_value,
     integrate_segment,
@@ -279,6 +280,11 @@ class ProtocolRun:
         Samples at ``t_out`` (if given) in [t, t_target) go to ``y_out``/``phase_out`` from
         index ``i_out``; returns the next sample index. On failure :attr:`status` and
         :attr:`message` say why and the run stays at the failure time.
+
+        This is the one phase/event driver: a subclass changes what is integrated
+        (:meth:`_segment`) and how the state jumps at events and scheduled switches
+        (:meth:`_on_event`, :meth:`_on_switch`), e.g. the forward sensitivities of
+        :mod:`hillmj.sensitivity.local`.
         """
         if self.failed:
             return i_out
@@ -292,27 +298,26 @@ class ProtocolRun:
             ev_kind, ev_level = protocol.event(self.phase, t, l_mtc0)
             if ev_kind == EV_FORCE_ABOVE and event_value(ev_kind, ev_level, self.phase, self.y, p, kind, a, aux) >= 0.0:
                 # already past the threshold when the phase starts: switch at once
-                self._phase_change(*protocol.on_event(self.phase, self.y, l_mtc0))
+                self._on_event(ev_kind, located=False)
                 if self.failed:
                     return i_out
                 continue
             i_start = i_out
-            st, t_stop, y_stop, i_out, self._h, rhs_st = integrate_segment(
-                self.phase, t, t_next, self.y, self._h, stim_code, stim_t, stim_v, p, kind, a, aux,
-                ev_kind, ev_level, t_out, i_out, y_out, self.rtol, self.atol, self.h_max, self.max_steps, self.stats,
-            )  # fmt: skip
+            st, t_stop, y_stop, i_out, self._h, rhs_st = self._segment(
+                t, t_next, stim_code, stim_t, stim_v, ev_kind, ev_level, t_out, i_out, y_out
+            )
             if phase_out is not None:
                 phase_out[i_start:i_out] = self.phase
             self.y = np.asarray(y_stop, dtype=float)
             self.t = float(t_stop)
             if st == EVENT:
-                self._phase_change(*protocol.on_event(self.phase, self.y, l_mtc0))
+                self._on_event(ev_kind, located=True)
                 if self.failed:
                     return i_out
                 continue
             if st != OK:
-                self.status = {RHS_ERROR: SolverStatus.INVALID_STATE}.get(st, None) or (
-                    SolverStatus.STEP_TOO_SMALL if st == 2 else SolverStatus.MAX_STEPS
+                self.status = {RHS_ERROR: SolverStatus.INVALID_STATE, STEP_TOO_SMALL: SolverStatus.STEP_TOO_SMALL}.get(
+                    st, SolverStatus.MAX_STEPS
                 )
                 detail = STATUS_MESSAGES.get(rhs_st, "") if st == RHS_ERROR else ""
                 y = self.y
@@ -323,13 +328,28 @@ class ProtocolRun:
                 )
                 return i_out
             if self.t in self._switches:
-                # scheduled switch (release, ramp)
-                new_phase, y, desc = protocol.at_time(self.t, self.phase, self.y, l_mtc0)
-                if new_phase != self.phase or desc:
-                    self._phase_change(new_phase, y, desc)
-                self.phase, self.y = new_phase, y
+                self._on_switch()
                 self._h = 0.0
         return i_out
+
+    def _segment(self, t, t_next, stim_code, stim_t, stim_v, ev_kind, ev_level, t_out, i_out, y_out):
+        """Integrate the state from t towards t_next in the current phase (the compiled core)."""
+        return integrate_segment(
+            self.phase, t, t_next, self.y, self._h, stim_code, stim_t, stim_v, self.p, self.kind, self.a, self.aux,
+            ev_kind, ev_level, t_out, i_out, y_out, self.rtol, self.atol, self.h_max, self.max_steps, self.stats,
+        )  # fmt: skip
+
+    def _on_event(self, ev_kind: int, located: bool) -> None:
+        """The protocol's phase change at a state event (``located`` by the integrator, or
+        already true as the phase starts)."""
+        self._phase_change(*self.protocol.on_event(self.phase, self.y, self.l_mtc0))
+
+    def _on_switch(self) -> None:
+        """The protocol's scheduled switch (release, ramp) at the current time."""
+        new_phase, y, desc = self.protocol.at_time(self.t, self.phase, self.y, self.l_mtc0)
+        if new_phase != self.phase or desc:
+            self._phase_change(new_phase, y, desc)
+        self.phase, self.y = new_phase, y
 
     def outputs(self, y: np.ndarray | None = None, phase: int | None = None) -> np.ndarray:
         """(q, v_MTC, F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch) at the current state."""

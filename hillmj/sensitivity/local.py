@@ -52,7 +52,7 @@ from .. import kernels as K
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
 from ..protocols import Protocol, make_protocol
-from ..simulate import Event, ProtocolRun, SimulationResult, SolverStats, SolverStatus, output_grid, simulate
+from ..simulate import ProtocolRun, SimulationResult, SolverStats, SolverStatus, output_grid, simulate
 from ..stimulation import Stimulation
 
 __all__ = [
@@ -77,19 +77,6 @@ _FORCE_ROWS = (K.OUT_F_MTC, K.OUT_V_CE, K.OUT_F_SEE, K.OUT_F_PEE, K.OUT_F_CE, K.
 _Q_ROW = K.N_FORCE_OUT
 _FORCE_ROWS_C = np.array(_FORCE_ROWS, dtype=np.int64)
 
-# ----------------------------------------------------------------------------------------------
-# Dormand-Prince tableau as arrays (the numbers of hillmj.integrate, arranged for a stage loop)
-
-_A = np.zeros((7, 7))
-_A[1, 0] = I.A21
-_A[2, :2] = I.A31, I.A32
-_A[3, :3] = I.A41, I.A42, I.A43
-_A[4, :4] = I.A51, I.A52, I.A53, I.A54
-_A[5, :5] = I.A61, I.A62, I.A63, I.A64, I.A65
-_A[6, :6] = I.B1, 0.0, I.B3, I.B4, I.B5, I.B6  # first-same-as-last: stage 7 is the new point
-_C = np.array([0.0, I.C2, I.C3, I.C4, I.C5, 1.0, 1.0])
-_E = np.array([I.E1, 0.0, I.E3, I.E4, I.E5, I.E6, I.E7])
-
 # a parameter column index < 0 marks an initial-condition parameter (no inhomogeneous term)
 _NO_COLUMN = -1
 
@@ -112,45 +99,10 @@ def _augmented_rhs(phase, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out):
     return status
 
 
-_KINK, _EVENT = 0, 1
-
-
-@njit(cache=True, error_model="numpy")
-def _locate(
-    what, z, h, k, t, piece, sig_kind, sig_t, sig_v, phase, p, kind, a, aux, ev_kind, ev_level, g_lo, g_hi, tol
-):
-    """Bracket (lo, hi) in step fractions of a sign change on the step's continuous extension.
-
-    ``what`` = _KINK: g = dl_CE/dt (the concentric/eccentric kink); _EVENT: the phase's event
-    function (rising through 0). Illinois regula falsi; ``hi`` is on the far side.
-    """
-    lo, hi = 0.0, 1.0
-    g_end = g_hi
-    probe = np.empty(z.shape[0])
-    dy = np.empty(4)
-    for _ in range(200 if what == _EVENT else 40):
-        th = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
-        if not (lo < th < hi):
-            th = 0.5 * (lo + hi)
-        I._dense(z, h, k, th, probe)
-        if what == _KINK:
-            D.phase_rhs(
-                phase, probe, I.stimulation_value(t + th * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy
-            )
-            g_m = dy[1]
-            far = (g_m > 0.0) == (g_end > 0.0)
-        else:
-            g_m = I.event_value(ev_kind, ev_level, phase, probe, p, kind, a, aux)
-            far = g_m >= 0.0
-        if far:
-            hi, g_hi = th, g_m
-            g_lo *= 0.5
-        else:
-            lo, g_lo = th, g_m
-            g_hi *= 0.5
-        if hi - lo < tol:
-            break
-    return lo, hi
+@njit(inline="always")
+def _sensitivity_rhs(phase, z, sigma, p, kind, a, aux, work, dz):
+    cols, dy, jac, out = work
+    return _augmented_rhs(phase, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out)
 
 
 @njit(cache=True, error_model="numpy")
@@ -158,134 +110,18 @@ def _sensitivity_segment(
     phase, t0, t1, z0, h, sig_kind, sig_t, sig_v, p, kind, a, aux, cols,
     ev_kind, ev_level, t_out, i_out, z_out, rtol, atol, h_max, max_steps, stats,
 ):  # fmt: skip
-    """Advance the augmented state z from t0 towards t1 within one phase.
-
-    The same contract as :func:`hillmj.integrate.integrate_segment` (breakpoints, dense output
-    at ``t_out``, stop at the first rising sign change of the event function), for z.
+    """Advance the augmented state z = (y, S) from t0 towards t1 within one phase: the core's
+    Dormand-Prince segment (:func:`hillmj.integrate.dopri5_segment`) with the sensitivity
+    equations as right-hand side, error control on all of z.
 
     Returns:
         (status, t_stop, z_stop, i_out_next, h_next, rhs_status)
     """
-    n = z0.shape[0]
-    z = z0.copy()
-    t = t0
-    k = np.empty((7, n))
-    ztmp = np.empty(n)
-    err = np.empty(n)
-    dz = np.empty(n)
-    dy = np.empty(4)
-    jac = np.empty((4, D.N_W))
-    out = np.empty((K.N_FORCE_OUT + 1, D.N_W + 1))
-    n_out = t_out.shape[0]
-    while i_out < n_out and t_out[i_out] <= t0:
-        if t_out[i_out] >= t0 - 1e-15:
-            z_out[i_out, :] = z
-        i_out += 1
-    nb = sig_t.shape[0]
-    piece = I.piece_of(t, sig_t)
-    need_k1 = True
-    g_old = I.event_value(ev_kind, ev_level, phase, z, p, kind, a, aux)
-    h_min = 1e-14 * max(abs(t0), abs(t1), 1.0)
-    if h <= 0.0:
-        h = min(1e-4, t1 - t0)
-    steps = 0
-    kink_retry = False
-    while t < t1:
-        if steps >= max_steps:
-            return I.MAX_STEPS, t, z, i_out, h, 0
-        t_lim = t1
-        if piece < nb and sig_t[piece] < t_lim:
-            t_lim = sig_t[piece]
-        if t_lim - t <= h_min:
-            t = t_lim
-            if t >= t1:
-                break
-            piece += 1
-            need_k1 = True
-            continue
-        h = min(h, h_max, t_lim - t)
-        if need_k1:
-            st = _augmented_rhs(
-                phase, z, I.stimulation_value(t, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, cols, dz, dy, jac, out
-            )
-            stats[I.S_RHS] += 1
-            if st >= 10:
-                return I.RHS_ERROR, t, z, i_out, h, st
-            k[0, :] = dz
-            need_k1 = False
-        bad = False
-        st = 0
-        for s in range(1, 7):
-            for j in range(n):
-                acc = 0.0
-                for r in range(s):
-                    acc += _A[s, r] * k[r, j]
-                ztmp[j] = z[j] + h * acc
-            sig = I.stimulation_value(t + _C[s] * h, piece, sig_kind, sig_t, sig_v)
-            st = _augmented_rhs(phase, ztmp, sig, p, kind, a, aux, cols, dz, dy, jac, out)
-            k[s, :] = dz
-            bad = bad or st >= 10
-        stats[I.S_RHS] += 6
-        if bad:
-            h *= 0.25
-            stats[I.S_REJECTED] += 1
-            if h < h_min:
-                return I.RHS_ERROR, t, z, i_out, h, st
-            continue
-        # ztmp holds the 5th-order solution (stage 7 of the FSAL tableau)
-        for j in range(n):
-            acc = 0.0
-            for r in range(7):
-                acc += _E[r] * k[r, j]
-            err[j] = h * acc
-        en = I._error_norm(z, ztmp, err, rtol, atol)
-        if en > 1.0:
-            stats[I.S_REJECTED] += 1
-            h *= max(0.2, 0.9 * en**-0.2)
-            if h < h_min:
-                return I.STEP_TOO_SMALL, t, z, i_out, h, 0
-            continue
-        # J_y jumps where v_CE changes sign (slope ratio S_e): end the step just past the kink
-        v0, v1 = k[0, 1], k[6, 1]
-        if not kink_retry and v0 * v1 < 0.0 and abs(v0) > I.V_KINK_TINY and abs(v1) > I.V_KINK_TINY:
-            _, hi = _locate(
-                _KINK, z, h, k, t, piece, sig_kind, sig_t, sig_v, phase, p, kind, a, aux, 0, 0.0, v0, v1, 1e-7
-            )
-            stats[I.S_RHS] += 40
-            if hi < 0.999:
-                h = hi * h * (1.0 + 1e-6)
-                kink_retry = True
-                continue
-        kink_retry = False
-        steps += 1
-        stats[I.S_STEPS] += 1
-        t_new = t + h
-        if t_lim - t_new <= h_min:
-            t_new = t_lim
-        g_new = I.event_value(ev_kind, ev_level, phase, ztmp, p, kind, a, aux)
-        if ev_kind != I.EV_NONE and g_old < 0.0 and g_new >= 0.0:
-            _, hi = _locate(
-                _EVENT, z, h, k, t, piece, sig_kind, sig_t, sig_v, phase, p, kind, a, aux, ev_kind, ev_level,
-                g_old, g_new, 1e-13 / h,
-            )  # fmt: skip
-            t_ev = t + hi * h
-            probe = np.empty(n)
-            while i_out < n_out and t_out[i_out] < t_ev:
-                I._dense(z, h, k, (t_out[i_out] - t) / h, probe)
-                z_out[i_out, :] = probe
-                i_out += 1
-            I._dense(z, h, k, hi, probe)
-            return I.EVENT, t_ev, probe, i_out, h, 0
-        while i_out < n_out and t_out[i_out] < t_new:
-            I._dense(z, h, k, (t_out[i_out] - t) / h, z_out[i_out])
-            i_out += 1
-        z[:] = ztmp
-        k[0, :] = k[6, :]
-        t = t_new
-        g_old = g_new
-        fac = 0.9 * en**-0.2 if en > 1e-10 else 10.0
-        h *= min(10.0, max(0.2, fac))
-    return I.OK, t, z, i_out, h, 0
+    work = (cols, np.empty(4), np.empty((4, D.N_W)), np.empty((K.N_FORCE_OUT + 1, D.N_W + 1)))
+    return I.dopri5_segment(
+        _sensitivity_rhs, work, phase, t0, t1, z0, h, sig_kind, sig_t, sig_v, p, kind, a, aux,
+        ev_kind, ev_level, t_out, i_out, z_out, rtol, atol, h_max, max_steps, stats,
+    )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -478,6 +314,79 @@ def _protocol(mode, options) -> Protocol:
 # forward sensitivities
 
 
+class _SensitivityRun(ProtocolRun):
+    """The core's phase/event driver (:class:`hillmj.simulate.ProtocolRun`) advancing the
+    augmented state z = (y, S): the sensitivity equations between events, and the jump
+    conditions of the module docstring at state events and scheduled switches."""
+
+    def __init__(self, muscle: Muscle, protocol: Protocol, names: tuple[str, ...], *, initial: str,
+                 sensitivity_error_control: bool, initial_state, **options):  # fmt: skip
+        # the core's set-up: equilibrium (or the given state), tolerances, phase
+        super().__init__(muscle, protocol, initial_state=initial_state, **options)
+        p, kind, a, aux, phase, y0 = self.p, self.kind, self.a, self.aux, self.phase, self.y.copy()
+        self.stimulation = protocol.get_stimulation()
+        self.cols = cols = _columns(muscle, names)
+        n_s = len(names)
+        self.parameter_values = values = np.array([_nominal(muscle, n, initial_state) for n in names], dtype=float)
+        # the initial state's sensitivity
+        sigma0 = float(self.stimulation(self.t))
+        if initial == "equilibrium":
+            s0 = _equilibrium_sensitivity(phase, y0, sigma0, p, kind, a, aux, cols)
+        else:
+            s0 = _fixed_state_sensitivity(phase, y0, sigma0, p, kind, a, aux, cols)
+        for j, n in enumerate(names):
+            if n == "l_ce_init":
+                s0[1, j] = 1.0
+            elif n == "q_init":
+                # the integrated variable is u = (q - q0)^(1/ν) for Hatze's compact form: du/dq
+                dq_da = _dq_dstate(y0, p, kind, a)
+                if not (np.isfinite(dq_da) and dq_da > 0):
+                    raise ValueError(
+                        f"the sensitivity to the initial activity q_init = {values[j]!r} is undefined: Hatze's compact "
+                        "ODE is not Lipschitz at q = q0 (start above q0, e.g. q_init = 1.1 q0)"
+                    )
+                s0[0, j] = 1.0 / dq_da
+        self.y = np.concatenate([y0, s0.ravel()])
+        atol_y = self.atol
+        scale = np.maximum(np.abs(values), 1e-300)
+        atol_s = atol_y[:, None] / scale[None, :] if sensitivity_error_control else np.full((4, n_s), np.inf)
+        self.atol = np.concatenate([atol_y, atol_s.ravel()])
+        self.event_times: list[float] = []
+        self.event_sensitivities: list[np.ndarray] = []
+        self._last_dt = np.zeros(n_s)
+
+    def _segment(self, t, t_next, stim_code, stim_t, stim_v, ev_kind, ev_level, t_out, i_out, y_out):
+        return _sensitivity_segment(
+            self.phase, t, t_next, self.y, self._h, stim_code, stim_t, stim_v, self.p, self.kind, self.a, self.aux,
+            self.cols, ev_kind, ev_level, t_out, i_out, y_out, self.rtol, self.atol, self.h_max, self.max_steps,
+            self.stats,
+        )  # fmt: skip
+
+    def _on_event(self, ev_kind: int, located: bool) -> None:
+        # a located event at t_e(λ) moves with the parameters; one that is already true as the
+        # phase starts coincides with the previous event and inherits its dt_e/dλ
+        sigma = float(self.stimulation(self.t))
+        args = (self.p, self.kind, self.a, self.aux, self.cols)
+        dt_dl = _event_time_sensitivity(ev_kind, self.phase, self.y, sigma, *args) if located else self._last_dt
+        z, phase, desc = _apply_event(self.protocol, self.phase, self.y, self.t, sigma, *args, self.l_mtc0, dt_dl)
+        if located:
+            self._last_dt = dt_dl
+            self.event_times.append(self.t)
+            self.event_sensitivities.append(dt_dl)
+        self._phase_change(phase, z, desc)
+
+    def _on_switch(self) -> None:
+        # fixed time, so S⁺ = Δ_y S⁻
+        t, phase, z, l_mtc0, protocol = self.t, self.phase, self.y, self.l_mtc0, self.protocol
+        n_s = self.cols.shape[0]
+        new_phase, y_new, desc = protocol.at_time(t, phase, z[:4].copy(), l_mtc0)
+        reset = _reset_jacobian(lambda y: protocol.at_time(t, phase, y, l_mtc0)[1], z[:4])
+        z = np.concatenate([y_new, (reset @ z[4:].reshape(4, n_s)).ravel()])
+        if new_phase != phase or desc:
+            self._phase_change(new_phase, z, desc)
+        self.phase, self.y = new_phase, z
+
+
 def forward_sensitivities(
     muscle: Muscle,
     mode: str | Protocol = "isometric",
@@ -546,109 +455,21 @@ def forward_sensitivities(
     if not (np.isfinite(rtol) and 0 < rtol < 1):
         raise ValueError(f"rtol = {rtol!r} is invalid: expected a relative tolerance in (0, 1)")
     stim: Stimulation = protocol.get_stimulation()
-    t0, t1 = map(float, protocol.t_span)
     t_out = output_grid(protocol.t_span, t_eval, dt)
-    # the core's driver sets the run up: equilibrium (or the given state), tolerances, phase
-    setup = ProtocolRun(muscle, protocol, rtol=rtol, atol=atol, initial_state=initial_state)
-    p, kind, a, aux, l_mtc0 = setup.p, setup.kind, setup.a, setup.aux, setup.l_mtc0
-    y0, phase, atol_y = setup.y.copy(), setup.phase, setup.atol
-    cols = _columns(muscle, names)
-    n_s = len(names)
-    values = np.array([_nominal(muscle, n, initial_state) for n in names], dtype=float)
-
-    # the initial state's sensitivity
-    if initial == "equilibrium":
-        s0 = _equilibrium_sensitivity(phase, y0, float(stim(t0)), p, kind, a, aux, cols)
-    else:
-        s0 = _fixed_state_sensitivity(phase, y0, float(stim(t0)), p, kind, a, aux, cols)
-    for j, n in enumerate(names):
-        if n == "l_ce_init":
-            s0[1, j] = 1.0
-        elif n == "q_init":
-            # the integrated variable is u = (q - q0)^(1/ν) for Hatze's compact form: du/dq
-            dq_da = _dq_dstate(y0, p, kind, a)
-            if not (np.isfinite(dq_da) and dq_da > 0):
-                raise ValueError(
-                    f"the sensitivity to the initial activity q_init = {values[j]!r} is undefined: Hatze's compact ODE is "
-                    "not Lipschitz at q = q0 (start above q0, e.g. q_init = 1.1 q0)"
-                )
-            s0[0, j] = 1.0 / dq_da
-    z = np.concatenate([y0, s0.ravel()])
-    scale = np.maximum(np.abs(values), 1e-300)
-    atol_s = atol_y[:, None] / scale[None, :] if sensitivity_error_control else np.full((4, n_s), np.inf)
-    atol_z = np.concatenate([atol_y, atol_s.ravel()])
-
+    run = _SensitivityRun(muscle, protocol, names, initial=initial, sensitivity_error_control=sensitivity_error_control,
+                          rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps, max_events=max_events,
+                          initial_state=initial_state)  # fmt: skip
+    p, kind, a, aux, cols, n_s = run.p, run.kind, run.a, run.aux, run.cols, len(names)
     n_out = t_out.shape[0]
-    z_out = np.full((n_out, z.shape[0]), np.nan)
+    z_out = np.full((n_out, run.y.shape[0]), np.nan)
     phase_out = np.full(n_out, -1, dtype=np.int64)
-    stats = np.zeros(I.N_STATS, dtype=np.int64)
-    events: list[Event] = []
-    ev_times: list[float] = []
-    ev_sens: list[np.ndarray] = []
-    switches = sorted(ts for ts in protocol.switch_times() if t0 < ts < t1)  # as ProtocolRun
-    t = t0
-    i_out = 0
-    h = 0.0
-    status, message = SolverStatus.SUCCESS, "integration reached the end of the window"
-    last_dt = np.zeros(n_s)
-
-    def sigma_at(tt: float) -> float:
-        return float(stim(tt))
-
-    while True:
-        t_next = next((ts for ts in switches if ts > t + 1e-15), t1)
-        ev_kind, ev_level = protocol.event(phase, t, l_mtc0)
-        if ev_kind == I.EV_FORCE_ABOVE and I.event_value(ev_kind, ev_level, phase, z, p, kind, a, aux) >= 0.0:
-            # past the threshold as the phase starts: the event coincides with the previous one
-            before = phase
-            z, phase, desc = _apply_event(protocol, phase, z, t, sigma_at(t), p, kind, a, aux, cols, l_mtc0, last_dt)
-            events.append(Event(t, desc, D.PHASE_NAMES[before], D.PHASE_NAMES[phase]))
-            if len(events) > max_events:
-                status, message = SolverStatus.EVENT_LIMIT, f"more than {max_events} phase changes by t = {t:.6g} s"
-                break
-            continue
-        i_start = i_out
-        st, t_stop, z_stop, i_out, h, rhs_st = _sensitivity_segment(
-            phase, t, t_next, z, h, stim.code, stim.times, stim.values, p, kind, a, aux, cols,
-            ev_kind, ev_level, t_out, i_out, z_out, rtol, atol_z, float(max_step), max_steps, stats,
-        )  # fmt: skip
-        phase_out[i_start:i_out] = phase
-        z = np.asarray(z_stop, dtype=float)
-        t = float(t_stop)
-        if st == I.EVENT:
-            dt_dl = _event_time_sensitivity(ev_kind, phase, z, sigma_at(t), p, kind, a, aux, cols)
-            before = phase
-            z, phase, desc = _apply_event(protocol, phase, z, t, sigma_at(t), p, kind, a, aux, cols, l_mtc0, dt_dl)
-            last_dt = dt_dl
-            events.append(Event(t, desc, D.PHASE_NAMES[before], D.PHASE_NAMES[phase]))
-            ev_times.append(t)
-            ev_sens.append(dt_dl)
-            if len(events) > max_events:
-                status, message = SolverStatus.EVENT_LIMIT, f"more than {max_events} phase changes by t = {t:.6g} s"
-                break
-            continue
-        if st != I.OK:
-            status = SolverStatus.INVALID_STATE if st == I.RHS_ERROR else (
-                SolverStatus.STEP_TOO_SMALL if st == I.STEP_TOO_SMALL else SolverStatus.MAX_STEPS
-            )  # fmt: skip
-            detail = D.STATUS_MESSAGES.get(rhs_st, "") if st == I.RHS_ERROR else ""
-            message = f"{I.STATUS_TEXT[st]} at t = {t:.6g} s" + (f": {detail}" if detail else "")
-            break
-        if t >= t1:
-            break
-        # scheduled switch (release, ramp): fixed time, so S⁺ = Δ_y S⁻
-        before = phase
-        y_new_phase, y_new, desc = protocol.at_time(t, phase, z[:4].copy(), l_mtc0)
-        reset = _reset_jacobian(lambda y, t=t, ph=phase: protocol.at_time(t, ph, y, l_mtc0)[1], z[:4])
-        z = np.concatenate([y_new, (reset @ z[4:].reshape(4, n_s)).ravel()])
-        phase = y_new_phase
-        if phase != before or desc:
-            events.append(Event(t, desc, D.PHASE_NAMES[before], D.PHASE_NAMES[phase]))
-        h = 0.0
-    if status is SolverStatus.SUCCESS and i_out < n_out:
-        z_out[i_out:] = z
-        phase_out[i_out:] = phase
+    i_out = run.advance(run.t_end, stim.code, stim.times, stim.values, t_out, z_out, phase_out, 0)
+    if not run.failed and i_out < n_out:
+        z_out[i_out:] = run.y
+        phase_out[i_out:] = run.phase
         i_out = n_out
+    status, message, events, stats, values = run.status, run.message, run.events, run.stats, run.parameter_values
+    ev_times, ev_sens = run.event_times, run.event_sensitivities
     n_ok = i_out
     t_res = t_out[:n_ok]
     sig = np.asarray(stim(t_res), dtype=float)
