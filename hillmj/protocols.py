@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
 
 from .dynamics import CLAMPED, INERTIAL, ISOTONIC, PRESCRIBED
 from .integrate import EV_FORCE_ABOVE, EV_LENGTH_ABOVE, EV_NONE
@@ -33,6 +34,7 @@ __all__ = [
     "CONCENTRIC_MASSES",
     "thesis_protocols",
     "make_protocol",
+    "table_phase",
 ]
 
 ISOMETRIC_LENGTHS = (0.85, 0.88, 0.91, 0.94, 0.97, 1.00, 1.03, 1.06, 1.08, 1.10)
@@ -313,6 +315,19 @@ class Concentric(_Base):
                 f"already exceeds its weight {w:.4g} N, so it would not rest on the table; "
                 "use a shorter l_mtc_rel (the thesis' Ch 9 used 0.97) or a heavier mass"
             )
+
+
+@njit(cache=True)
+def table_phase(l_mtc: float, v_mtc: float, f_mtc: float, l_mtc0: float, weight: float) -> int:
+    """The :class:`Concentric` table contact as a rule on one state: CLAMPED while the mass
+    rests on the table (l_MTC >= l_MTC,0 at v_MTC = 0) and F_MTC <= m g, INERTIAL otherwise.
+
+    The protocol applies it through located events (lift-off when F_MTC rises through m g,
+    touchdown when l_MTC rises through l_MTC,0, then l_MTC = l_MTC,0, v_MTC = 0); a fixed-step
+    discretisation evaluates it at each step's start (:mod:`hillmj.control.muscle_ocp`)."""
+    if not (l_mtc >= l_mtc0 and v_mtc == 0.0) or f_mtc > weight:
+        return INERTIAL
+    return CLAMPED
 
 
 Protocol = Isometric | Isotonic | QuickRelease | Concentric

@@ -31,8 +31,8 @@ from .. import dynamics as D
 from .. import kernels as K
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
-from ..protocols import Concentric, Isometric
-from .ocp import adjoint_sweep, rk4_combine, rk4_condense, rk4_stage_control, rk4_stage_state, tangent_sweep
+from ..protocols import Concentric, Isometric, table_phase
+from .ocp import adjoint_sweep, rk4_sweep, tangent_sweep
 
 __all__ = ["MuscleSystem", "ISOMETRIC", "CONCENTRIC", "DEFAULT_LENGTH_SCALE", "default_output_scale", "muscle_sweep"]
 
@@ -91,77 +91,80 @@ def _output(mode, x, out, cols, y, C, D_, with_jac):
 
 
 @njit(cache=True, error_model="numpy")
+def _node(t, x, u, theta, y, C, D_):
+    """The sweep's output at a node, from the node's first-stage evaluation (kept in
+    ``theta`` for :func:`_first_stage`): the phase of the step starting here is chosen by the
+    Concentric protocol's table rule (the isometric MTC is always clamped), and F_MTC stored."""
+    mode, node, p, kind, a, aux, l_mtc, cols, with_jac, y4, dy4, jac, out, dx0, A0, B0, F = theta
+    i = node[0]
+    node[0] += 1
+    phase = D.CLAMPED
+    st = _stage(mode, phase, x, u[0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx0, A0, B0, with_jac)
+    if st >= 10:
+        return st
+    if mode == CONCENTRIC:
+        phase = table_phase(x[2], x[3], out[K.OUT_F_MTC, 0], l_mtc, aux[D.AUX_MASS] * aux[D.AUX_G])
+        if phase == D.INERTIAL:
+            st = _stage(mode, phase, x, u[0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx0, A0, B0, with_jac)
+            if st >= 10:
+                return st
+    node[1] = phase
+    F[i] = out[K.OUT_F_MTC, 0]
+    _output(mode, x, out, cols, y, C, D_, with_jac)
+    return st
+
+
+@njit(cache=True, error_model="numpy")
+def _first_stage(t, x, u, theta, dx, A, B):
+    """The first stage of the step from this node: evaluated by :func:`_node` already."""
+    dx0, A0, B0 = theta[13], theta[14], theta[15]
+    dx[:] = dx0
+    A[:, :] = A0
+    B[:, :] = B0
+    return 0
+
+
+@njit(cache=True, error_model="numpy")
+def _later_stage(t, x, u, theta, dx, A, B):
+    """Stages 2-4 of a step, in the phase chosen at its start node."""
+    mode, node, p, kind, a, aux, l_mtc, cols, with_jac, y4, dy4, jac, out = theta[:13]
+    return _stage(mode, node[1], x, u[0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx, A, B, with_jac)
+
+
+@njit(cache=True, error_model="numpy")
+def _land(x, theta, P):
+    """Π: a lifted mass that would end a step below the table lands on it inelastically
+    (l_MTC, v_MTC) = (l_MTC,0, 0), as the Concentric protocol's touchdown; identity otherwise."""
+    mode, l_mtc = theta[0], theta[6]
+    n = x.shape[0]
+    for r in range(n):
+        for c in range(n):
+            P[r, c] = 1.0 if r == c else 0.0
+    if mode == CONCENTRIC and x[2] > l_mtc:
+        x[2] = l_mtc
+        x[3] = 0.0
+        P[2, 2] = 0.0
+        P[3, 3] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
 def muscle_sweep(mode, p, kind, a, aux, l_mtc, t, x0, U, X, Y, F, PHI, GA, GB, OC, OD, with_jac, along=False):
-    """RK4 forward sweep of the muscle OCP storing the condensed step Jacobians (the layout of
-    :class:`hillmj.control.ocp.RK4System`). F receives F_MTC at the nodes. Returns (status, step).
+    """The RK4 forward sweep (:func:`hillmj.control.ocp.rk4_sweep`) of the muscle OCP, storing
+    the condensed step Jacobians (the layout of :class:`hillmj.control.ocp.RK4System`). F
+    receives F_MTC at the nodes. Returns (status, step).
 
     With ``along`` the states X are given (another model's trajectory, e.g. a MuJoCo rig's) and
     left unchanged: every step is taken and linearised from X[i] instead of from the previous
     step's result, and x0 is ignored.
     """
-    N = t.shape[0] - 1
     n = x0.shape[0]
     cols = _COLS_ISO if mode == ISOMETRIC else _COLS_CON
-    k = np.empty((4, n))
-    z = np.empty(n)
-    dx = np.empty(n)
-    A = np.empty((4, n, n))
-    B = np.empty((4, n, 1))
-    Pj = np.empty((n, n))
-    um = np.empty(1)
-    y4 = np.empty(4)
-    dy4 = np.empty(4)
-    jac = np.empty((4, D.N_W))
-    out = np.empty((K.N_FORCE_OUT + 1, D.N_W + 1))
-    weight = aux[D.AUX_MASS] * aux[D.AUX_G]
-    if not along:
-        X[0, :] = x0
-    for i in range(N + 1):
-        # the phase of this step: the isometric MTC is always clamped; the lifted mass is
-        # inertial unless it rests on the table with F_MTC <= m g
-        phase = D.CLAMPED
-        st = _stage(mode, phase, X[i], U[i, 0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx, A[0], B[0],
-                    with_jac)  # fmt: skip
-        if st >= 10:
-            return st, i
-        if mode == CONCENTRIC:
-            on_table = X[i, 2] >= l_mtc and X[i, 3] == 0.0
-            if not on_table or out[K.OUT_F_MTC, 0] > weight:
-                phase = D.INERTIAL
-                st = _stage(mode, phase, X[i], U[i, 0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx,
-                            A[0], B[0], with_jac)  # fmt: skip
-                if st >= 10:
-                    return st, i
-        F[i] = out[K.OUT_F_MTC, 0]
-        _output(mode, X[i], out, cols, Y[i], OC[i], OD[i], with_jac)
-        if i == N:
-            break
-        h = t[i + 1] - t[i]
-        k[0, :] = dx
-        for s in range(1, 4):
-            rk4_stage_state(X[i], k, s, h, z)
-            sg = rk4_stage_control(U, i, s, um)[0]
-            st = _stage(mode, phase, z, sg, p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx, A[s], B[s],
-                        with_jac)  # fmt: skip
-            if st >= 10:
-                return st, i
-            k[s, :] = dx
-        if not rk4_combine(X[i], k, h, z):
-            return 12, i
-        for r in range(n):
-            for c in range(n):
-                Pj[r, c] = 1.0 if r == c else 0.0
-        if mode == CONCENTRIC and z[2] > l_mtc:
-            # below the table: inelastic landing (or resting), Π(l_MTC, v_MTC) = (l_MTC,0, 0)
-            z[2] = l_mtc
-            z[3] = 0.0
-            Pj[2, 2] = 0.0
-            Pj[3, 3] = 0.0
-        if with_jac:
-            rk4_condense(A, B, h, Pj, PHI[i], GA[i], GB[i])
-        if not along:
-            X[i + 1, :] = z
-    return 0, N
+    node = np.zeros(2, dtype=np.int64)  # the next node's index, the current step's phase
+    work = (np.empty(4), np.empty(4), np.empty((4, D.N_W)), np.empty((K.N_FORCE_OUT + 1, D.N_W + 1)))
+    first = (np.empty(n), np.empty((n, n)), np.empty((n, 1)))
+    theta = (mode, node, p, kind, a, aux, l_mtc, cols, with_jac) + work + first + (F,)
+    return rk4_sweep(_first_stage, _later_stage, _node, _land, theta, t, x0, U, X, Y, PHI, GA, GB, OC, OD,
+                     with_jac, along)  # fmt: skip
 
 
 class MuscleSystem:

@@ -73,6 +73,7 @@ __all__ = [
     "adjoint_sweep",
     "tangent_sweep",
     "rk4_condense",
+    "rk4_sweep",
     "gauss_newton_apply",
 ]
 
@@ -215,9 +216,21 @@ def rk4_condense(A, B, h, Pj, Phi, Ga, Gb):
             Gb[r, j] = accb
 
 
-@njit
-def _forward(rhs, output, project, theta, t, x0, U, X, Y, PHI, GA, GB, OC, OD, with_jac):
-    """RK4 forward sweep storing the condensed step Jacobians; returns (status, failing step)."""
+@njit(inline="always")
+def rk4_sweep(first_stage, rhs, output, project, theta, t, x0, U, X, Y, PHI, GA, GB, OC, OD, with_jac, along):
+    """The one RK4 forward sweep, storing the condensed step Jacobians; returns (status,
+    failing step).
+
+    At every node the output is evaluated first (``output``), then the four stages of the
+    step: the first by ``first_stage``, the others by ``rhs`` (the same function for an
+    :class:`RK4System`; a system whose output evaluation already yields the first stage, as
+    the muscle's does, hands it over there). The step is projected (``project``) and, with
+    ``with_jac``, its linearisation condensed (:func:`rk4_condense`). With ``along`` the states
+    X are given (another model's trajectory) and left unchanged: every step is taken and
+    linearised from X[i], and x0 is ignored. The callbacks have the signatures of the module
+    docstring with ``theta`` passed through; the sweep is inlined into each caller, which
+    fixes them at compile time (so a caller with fixed callbacks can be cached).
+    """
     N = t.shape[0] - 1
     n = x0.shape[0]
     m = U.shape[1]
@@ -228,7 +241,8 @@ def _forward(rhs, output, project, theta, t, x0, U, X, Y, PHI, GA, GB, OC, OD, w
     B = np.empty((4, n, m))
     Pj = np.empty((n, n))
     um = np.empty(m)
-    X[0, :] = x0
+    if not along:
+        X[0, :] = x0
     for i in range(N + 1):
         st = output(t[i], X[i], U[i], theta, Y[i], OC[i], OD[i])
         if st >= 10:
@@ -239,7 +253,11 @@ def _forward(rhs, output, project, theta, t, x0, U, X, Y, PHI, GA, GB, OC, OD, w
         for s in range(4):
             rk4_stage_state(X[i], k, s, h, z)
             ts = t[i] if s == 0 else (t[i + 1] if s == 3 else t[i] + 0.5 * h)
-            st = rhs(ts, z, rk4_stage_control(U, i, s, um), theta, dx, A[s], B[s])
+            u = rk4_stage_control(U, i, s, um)
+            if s == 0:
+                st = first_stage(ts, z, u, theta, dx, A[s], B[s])
+            else:
+                st = rhs(ts, z, u, theta, dx, A[s], B[s])
             if st >= 10:
                 return st, i
             k[s, :] = dx
@@ -248,8 +266,16 @@ def _forward(rhs, output, project, theta, t, x0, U, X, Y, PHI, GA, GB, OC, OD, w
         project(z, theta, Pj)
         if with_jac:
             rk4_condense(A, B, h, Pj, PHI[i], GA[i], GB[i])
-        X[i + 1, :] = z
+        if not along:
+            X[i + 1, :] = z
     return 0, N
+
+
+@njit
+def _forward(rhs, output, project, theta, t, x0, U, X, Y, PHI, GA, GB, OC, OD, with_jac):
+    """:func:`rk4_sweep` for an :class:`RK4System`'s compiled functions (compiled once per
+    system and process: the functions are arguments here)."""
+    return rk4_sweep(rhs, rhs, output, project, theta, t, x0, U, X, Y, PHI, GA, GB, OC, OD, with_jac, False)
 
 
 @njit(cache=True)
