@@ -18,14 +18,12 @@ import numpy as np
 from timing import median_wall
 
 import hillmj
-from hillmj.control import (
-    linear_system_example,
-    reconstruct_asm,
-    reconstruct_direct,
-    reconstruct_ocp,
-    toy,
-)
+from hillmj.control.ocp import trapezoid_weights
+from hillmj.examples import toy
+from hillmj.examples.linear_system import linear_system_example
 from hillmj.protocols import ISOMETRIC_LENGTHS
+from hillmj.reconstruction import ReferenceForwardModel, reconstruct_asm, reconstruct_direct, reconstruct_ocp
+from hillmj.reconstruction.problem import evaluate_truth
 from hillmj.targets import synthesize
 
 ALPHA = 0.1
@@ -74,10 +72,6 @@ def _table_7_1(rows: list[str], variant: str) -> None:
         "| adjoint time | direct time | ASM J | ASM time |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    from hillmj.control import ReferenceForwardModel
-    from hillmj.control.ocp import trapezoid_weights
-    from hillmj.control.reconstruct import evaluate_truth
-
     sums = np.zeros(7)
     for rel in ISOMETRIC_LENGTHS:
         m, proto, rec = _ice(variant, rel)

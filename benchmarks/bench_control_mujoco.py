@@ -16,9 +16,9 @@ import numpy as np
 from timing import median_wall
 
 import hillmj
-from hillmj.control import ReferenceForwardModel, reconstruct_asm, reconstruct_ocp
-from hillmj.control.mujoco_engine import MujocoForwardModel, MujocoSystem
-from hillmj.control.reconstruct import evaluate_stimulation
+from hillmj.reconstruction import ReferenceForwardModel, reconstruct_asm, reconstruct_ocp
+from hillmj.reconstruction.mujoco_engine import MujocoForwardModel, MujocoSystem
+from hillmj.reconstruction.problem import evaluate_stimulation
 from hillmj.targets import synthesize
 
 F_MAX = 30.0

@@ -40,7 +40,20 @@ from .params import Muscle
 from .protocols import Protocol, make_protocol
 from .stimulation import Stimulation
 
-__all__ = ["simulate", "ProtocolRun", "SimulationResult", "SimulationError", "SolverStatus", "SolverStats", "Event"]
+__all__ = [
+    "simulate",
+    "ProtocolRun",
+    "SimulationResult",
+    "SimulationError",
+    "SolverStatus",
+    "SolverStats",
+    "Event",
+    "ENGINES",
+]
+
+ENGINES = ("reference", "mujoco")
+"""What can run an experiment, as :attr:`SimulationResult.engine` names it: hillmj's reference
+model (:func:`simulate`) or its MuJoCo rigs (:func:`hillmj.mujoco.run`)."""
 
 
 class SolverStatus(enum.Enum):

@@ -17,14 +17,13 @@ to overwrite earlier results without --force.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 
-from matplotlib.figure import Figure
-
 from hillmj.cli import main as hillmj
 from hillmj.io import OutputDir, OutputExistsError
+from hillmj.reconstruction.job import prepare_jobs, recording_files, run_job
+from hillmj.reconstruction.report import activation_comparison, write_job
 
 ACTIVATIONS = {"zajac": "ch7_zajac", "hatze": "model5b"}
 
@@ -48,13 +47,17 @@ def main(argv=None) -> int:
     if code:
         return code
     t1 = time.perf_counter()
+    summaries = {}
     for key, variant in ACTIVATIONS.items():
-        code = hillmj(["reconstruct", "--bundled", "artefact", "--method", "ocp", "--activation", variant,
-                       "--no-progress", "--out", str(out.root / f"{key}_artefact")] + force)  # fmt: skip
-        if code:
-            return code
-    summaries = {k: json.loads((out.root / f"{k}_artefact" / "summary.json").read_text()) for k in ACTIVATIONS}
-    table, fig = comparison(summaries)
+        # hillmj reconstruct --bundled artefact --method ocp --activation <variant>, in process
+        jobs = prepare_jobs(recording_files(bundled="artefact"), activation=variant)
+        for j in jobs:
+            for w in j.warnings:
+                print(f"demo: warning: {j.stem} ({variant}): {w}", file=sys.stderr)
+        jobs = [run_job(j, ["ocp"]) for j in jobs]
+        target = OutputDir(out.root / f"{key}_artefact", force=args.force)
+        summaries[key], _ = write_job(target, jobs, ["ocp"], engine="reference", alpha="auto", progress=False)
+    table, fig = activation_comparison(summaries, ACTIVATIONS)
     out.write_text("activation_comparison.md", table)
     out.write_figure("activation_comparison.png", fig)
     t2 = time.perf_counter()
@@ -64,50 +67,6 @@ def main(argv=None) -> int:
     print(f"demo: video   {(out.root / 'reconstruct' / 'video.mp4').resolve()}")
     print(f"demo: Zajac vs Hatze  {(out.root / 'activation_comparison.md').resolve()}")
     return 0
-
-
-def comparison(summaries: dict[str, dict]) -> tuple[str, Figure]:
-    """Plateau σ* and J per length for the two activation models (from the summary.json files)."""
-    rows = {}
-    for key, s in summaries.items():
-        for r in s["recordings"].values():
-            ocp = r["methods"]["ocp"]
-            rows.setdefault(round(r["l_mtc_rel"], 2), {})[key] = (ocp["features"]["plateau"], ocp["objective"]["total"],
-                                                       ocp["sigma_rmse"], r["truth_features"]["plateau"])  # fmt: skip
-    lines = [
-        "# Zajac vs Hatze activation: reconstructing the artefact recordings (thesis Ch 7.4.2, 8)",
-        "",
-        "The recordings were generated with Hatze activation (Model 5b) and carry the thesis' artefacts; the adjoint",
-        "OCP reconstructs σ with Zajac's activation (ch7_zajac) and with Hatze's. Plateau: mean σ* over 0.3-0.7 s",
-        "(true: 1). α per recording by the discrepancy principle.",
-        "",
-        "| l_MTC/l_ref | plateau σ* Zajac | plateau σ* Hatze | J Zajac | J Hatze | σ RMSE Zajac | σ RMSE Hatze |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    lengths = sorted(rows)
-    for rel in lengths:
-        z, h = rows[rel]["zajac"], rows[rel]["hatze"]
-        lines.append(f"| {rel:.2f} | {z[0]:.2f} | {h[0]:.2f} | {z[1]:.4g} | {h[1]:.4g} | {z[2]:.3f} | {h[2]:.3f} |")
-    jz = sum(rows[r]["zajac"][1] for r in lengths)
-    jh = sum(rows[r]["hatze"][1] for r in lengths)
-    lines += [
-        f"| Σ | | | {jz:.4g} | {jh:.4g} | | |",
-        "",
-        f"Σ J with Hatze is {100 * (1 - jh / jz):.0f} % lower than with Zajac (thesis Ch 8: about 40 %). Zajac's activity",
-        "does not depend on the CE length, so where Hatze's length dependence lowers the force at short lengths, a",
-        "Zajac model can only explain it by a lower σ (thesis Ch 7.4.2: σ* < 0.6 at 0.85 l_ref with real data).",
-    ]
-    fig = Figure(figsize=(7, 3.6), constrained_layout=True)
-    ax = fig.subplots()
-    for key, marker in (("zajac", "o"), ("hatze", "s")):
-        ax.plot(lengths, [rows[r][key][0] for r in lengths], marker=marker, label=f"{key} ({ACTIVATIONS[key]})")
-    ax.axhline(1.0, color="0.6", ls="--", label="true σ")
-    ax.set_xlabel("l_MTC / l_ref")
-    ax.set_ylabel("plateau σ* (0.3-0.7 s)")
-    ax.set_ylim(0, 1.1)
-    ax.legend(fontsize=8)
-    ax.set_title("Reconstructed stimulation by activation model (artefact recordings)", fontsize=9)
-    return "\n".join(lines) + "\n", fig
 
 
 if __name__ == "__main__":

@@ -7,8 +7,9 @@ objective; the optima against the closed forms and the corrected thesis values.
 import numpy as np
 import pytest
 
-from hillmj.control import dengue, ocp, toy
+from hillmj.control import ocp
 from hillmj.control.errors import InvalidRegularisationError
+from hillmj.examples import dengue, toy
 
 
 def _central_difference(problem, U, i, c, eps=1e-6):

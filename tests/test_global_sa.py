@@ -6,6 +6,7 @@ from SALib.analyze import sobol as salib_analyze
 from SALib.sample import sobol as salib_sample
 
 import hillmj
+from hillmj.examples import sobol_functions as F
 from hillmj.sensitivity import global_sa as G
 from hillmj.sensitivity.sweep import run_sweep
 from hillmj.sensitivity.tables import chapter5_muscle
@@ -14,10 +15,10 @@ from hillmj.sensitivity.tables import chapter5_muscle
 @pytest.mark.parametrize("scheme", ["thesis", "saltelli"])
 @pytest.mark.parametrize(
     "function,model,exact",
-    [("ishigami", G.ishigami, G.ishigami_indices()), ("sobol_g", G.sobol_g, G.sobol_g_indices())],
+    [("ishigami", F.ishigami, F.ishigami_indices()), ("sobol_g", F.sobol_g, F.sobol_g_indices())],
 )
 def test_known_indices(scheme, function, model, exact):
-    design = G.sample_design(G.problem_for(function), 2**13, seed=11, scheme=scheme)
+    design = G.sample_design(F.problem_for(function), 2**13, seed=11, scheme=scheme)
     res = G.sobol_indices(model(design.points), design, n_bootstrap=100, seed=2)
     first, total = exact
     np.testing.assert_allclose(res.first, first, atol=0.015)
@@ -30,12 +31,12 @@ def test_known_indices(scheme, function, model, exact):
 def test_thesis_design_is_more_accurate_than_saltellis():
     """The B_A^i points of the thesis' recipe halve the estimators' variance (same n)."""
     errors = {}
-    first, total = G.ishigami_indices()
+    first, total = F.ishigami_indices()
     for scheme in ("thesis", "saltelli"):
         errs = []
         for seed in range(8):
-            d = G.sample_design(G.problem_for("ishigami"), 512, seed=seed, scheme=scheme)
-            r = G.sobol_indices(G.ishigami(d.points), d)
+            d = G.sample_design(F.problem_for("ishigami"), 512, seed=seed, scheme=scheme)
+            r = G.sobol_indices(F.ishigami(d.points), d)
             errs.append(np.abs(np.r_[r.first - first, r.total - total]).mean())
         errors[scheme] = np.mean(errs)
     assert errors["thesis"] < errors["saltelli"]
@@ -104,9 +105,9 @@ def test_activation_vbs_tsi_table_3_1():
 
 
 def test_failed_runs_are_dropped():
-    problem = G.problem_for("ishigami")
+    problem = F.problem_for("ishigami")
     design = G.sample_design(problem, 256, seed=1)
-    y = G.ishigami(design.points)
+    y = F.ishigami(design.points)
     y[3] = np.nan  # a failed run in block A
     res = G.sobol_indices(y, design)
     assert res.n_used == 255 and np.all(np.isfinite(res.first))
@@ -131,14 +132,14 @@ class _CountingModel:
         self.calls += 1
         if self.calls == self.fail_at:
             raise KeyboardInterrupt
-        return G.ishigami(x)[:, None]
+        return F.ishigami(x)[:, None]
 
     def __reduce__(self):  # the fingerprint identifies the function, not the counter
         return (_CountingModel, ())
 
 
 def test_interrupted_sweep_resumes(tmp_path):
-    x = G.sample_design(G.problem_for("ishigami"), 64, seed=0).points
+    x = G.sample_design(F.problem_for("ishigami"), 64, seed=0).points
     store = tmp_path / "sweep"
     first = _CountingModel(fail_at=4)
     with pytest.raises(KeyboardInterrupt):
@@ -147,7 +148,7 @@ def test_interrupted_sweep_resumes(tmp_path):
     second = _CountingModel()
     y = run_sweep(second, x, chunk_size=32, workers=1, store=store)
     assert second.calls == x.shape[0] // 32 - 3  # only the missing chunks
-    np.testing.assert_array_equal(y[:, 0], G.ishigami(x))
+    np.testing.assert_array_equal(y[:, 0], F.ishigami(x))
     with pytest.raises(ValueError, match="different sweep"):
         run_sweep(second, x[:-32], chunk_size=32, workers=1, store=store)
 
@@ -172,8 +173,8 @@ def test_dask_local_cluster_on_loopback(muscle_model):
         (lambda: G.Problem(("a",), np.ones(1), np.ones(1)), "lower < upper"),
         (lambda: G.muscle_problem(chapter5_muscle(), ["r_se"], fraction=2.0), "fraction = 2.0"),
         (lambda: G.muscle_problem(chapter5_muscle(), ["bogus"]), "unknown parameter name 'bogus'"),
-        (lambda: G.sample_design(G.problem_for("ishigami"), 1), "n = 1"),
-        (lambda: run_sweep(G.ishigami, np.empty((0, 3))), "n >= 1"),
+        (lambda: G.sample_design(F.problem_for("ishigami"), 1), "n = 1"),
+        (lambda: run_sweep(F.ishigami, np.empty((0, 3))), "n >= 1"),
     ],
 )
 def test_bad_global_input(make, match):

@@ -9,11 +9,14 @@ linear system of Example 9.1.9 over several seeds instead.
 from __future__ import annotations
 
 import argparse
+import sys
 
-import numpy as np
-
+from ..examples.report import write_linear_system_study
 from ..io import OutputDir
-from .ocp_cmd import add_recording_options, engine_from_args, recording_from_args, run_quietly, write_results
+from ..reconstruction.errors import reach_warnings
+from ..reconstruction.methods import reconstruct_asm, reconstruct_ocp
+from ..reconstruction.report import write_method_comparison
+from .common import add_recording_options, engine_from_args, recording_from_args
 
 
 def register(sub) -> None:
@@ -45,58 +48,31 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..control import reconstruct_asm, reconstruct_ocp
-
     out = OutputDir(args.out, force=args.force)
     if args.linear_example:
-        return _linear_example(out, args.seeds)
+        names, table = write_linear_system_study(out, args.seeds)
+        print(table)
+        print(f"wrote {', '.join(str(out.root / n) for n in names)}")
+        return 0
     methods = ["asm"] + (["ocp"] if args.compare_ocp else [])
     out.check([f"{m}.csv" for m in methods] + ["summary.json", "reconstruction.png", "report.md"])
     muscle, protocol, recording = recording_from_args(args)
     engine = engine_from_args(args, muscle, protocol, recording.t)
-    results = [
-        run_quietly(reconstruct_asm, muscle, protocol, recording, alpha=args.alpha, tol=args.tol,
-                    max_iterations=args.max_iterations, delay=args.delay_ms * 1e-3, coarse=args.coarse, engine=engine)
-    ]  # fmt: skip
+    runs = [(reconstruct_asm, {"tol": args.tol, "max_iterations": args.max_iterations, "delay": args.delay_ms * 1e-3,
+                               "coarse": args.coarse})]  # fmt: skip
     if args.compare_ocp:
-        results.append(run_quietly(reconstruct_ocp, muscle, protocol, recording, alpha=args.alpha, engine=engine))
-    names = write_results(out, results, recording, muscle, protocol,
-                          title=f"Aggressive space mapping ({protocol.mode}, {muscle.name}/{muscle.variant})")  # fmt: skip
+        runs.append((reconstruct_ocp, {}))
+    results = []
+    for method, options in runs:
+        result, texts = reach_warnings(method, muscle, protocol, recording, alpha=args.alpha, engine=engine, **options)
+        for text in texts:
+            print(f"hillmj: warning: {text}", file=sys.stderr)
+        results.append(result)
+    names = write_method_comparison(out, results, recording, muscle, protocol,
+                                    title=f"Aggressive space mapping ({protocol.mode}, {muscle.name}/{muscle.variant})")  # fmt: skip
     for r in results:
         extra = f", L2 misfit {r.details['fine_l2_misfit']:.3g}" if r.method == "asm" else ""
         print(f"{r.method}: J = {r.objective.total:.6g}, output RMSE = {r.output_rmse:.4g}{extra}, "
               f"{r.iterations} iterations, {r.wall_time_s:.2f} s, {r.status}")  # fmt: skip
-    print(f"wrote {', '.join(str(out.root / n) for n in names)}")
-    return 0
-
-
-def _linear_example(out: OutputDir, seeds: int) -> int:
-    from ..control import linear_system_example
-
-    if seeds < 1:
-        raise ValueError(f"--seeds {seeds} is invalid: expected at least 1")
-    names = ["linear_system.md", "linear_system.csv"]
-    out.check(names)
-    cols: dict[str, list] = {"n": [], "seed": [], "iterations": [], "converged": [], "max_error": [], "wall_time_s": []}
-    lines = ["# Example 9.1.9: ASM on A x = y (A ~ U[-50, 50], y ~ U[-5, 5], ε = 1e-2)", "",
-             "| n | seeds | median iterations | range | all converged | max abs error vs A⁻¹y | median time |",
-             "|---|---|---|---|---|---|---|"]  # fmt: skip
-    for n in (10, 100):
-        its, errs, times, conv = [], [], [], []
-        for seed in range(seeds):
-            sol, exact = linear_system_example(n, seed)
-            its.append(sol.iterations)
-            errs.append(float(np.abs(sol.x - exact).max()))
-            times.append(sol.wall_time_s)
-            conv.append(sol.converged)
-            for k, v in zip(cols, (n, seed, sol.iterations, int(sol.converged), errs[-1], sol.wall_time_s)):
-                cols[k].append(v)
-        lines.append(f"| {n} | {seeds} | {np.median(its):g} | {min(its)}-{max(its)} | {all(conv)} | {max(errs):.2g} "
-                     f"| {np.median(times) * 1e3:.2f} ms |")  # fmt: skip
-    lines += ["", "Thesis (one unseeded run): 16 and 102 iterations. Algorithm 3 as printed (unit step +h/‖h‖, h = B⁻¹f) does "
-              "not converge; see hillmj.control.asm."]  # fmt: skip
-    out.write_text("linear_system.md", "\n".join(lines) + "\n")
-    out.write_csv("linear_system.csv", cols)
-    print("\n".join(lines))
     print(f"wrote {', '.join(str(out.root / n) for n in names)}")
     return 0

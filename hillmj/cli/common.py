@@ -1,4 +1,4 @@
-"""Options shared by several subcommands."""
+"""Options shared by several subcommands, and their translation into library objects."""
 
 from __future__ import annotations
 
@@ -7,8 +7,12 @@ import dataclasses
 
 from ..params import Muscle
 from ..presets import list_presets, load_muscle
-from ..protocols import make_protocol
+from ..protocols import Concentric, Isometric, make_protocol
+from ..reconstruction.engines import ENGINES, forward_model
+from ..reconstruction.experiment import muscle_for, setup_for
+from ..recordings import read_recording
 from ..stimulation import Stimulation
+from ..targets import synthesize
 
 
 def number_or(keyword: str):
@@ -54,9 +58,8 @@ def add_muscle_options(p: argparse.ArgumentParser, from_recording: bool = False)
     )
 
 
-def muscle_from_args(args: argparse.Namespace, recording=None) -> Muscle:
-    """The muscle of the options; with a ``recording``, a missing ``--preset`` is taken from its
-    sidecar (:func:`hillmj.reconstruct.muscle_for`), else piglet_soleus."""
+def muscle_overrides(args: argparse.Namespace) -> dict[str, float | str]:
+    """The parameter overrides of ``--set NAME=VALUE`` and ``--hatze-form``."""
     overrides: dict[str, float | str] = {}
     for item in args.set:
         if "=" not in item:
@@ -68,9 +71,14 @@ def muscle_from_args(args: argparse.Namespace, recording=None) -> Muscle:
             raise ValueError(f"--set {item!r} is invalid: {value!r} is not a number") from None
     if args.hatze_form:
         overrides["hatze_form"] = args.hatze_form
-    if recording is not None:
-        from ..reconstruct import muscle_for
+    return overrides
 
+
+def muscle_from_args(args: argparse.Namespace, recording=None) -> Muscle:
+    """The muscle of the options; with a ``recording``, a missing ``--preset`` is taken from its
+    sidecar (:func:`hillmj.reconstruction.experiment.muscle_for`), else piglet_soleus."""
+    overrides = muscle_overrides(args)
+    if recording is not None:
         return muscle_for(recording, args.preset, args.activation, **overrides)
     return load_muscle(args.preset or "piglet_soleus", activation=args.activation, **overrides)
 
@@ -134,3 +142,136 @@ def protocol_from_args(args: argparse.Namespace):
         changes["t_stim"] = t_stim
         changes["stimulation"] = Stimulation.step(t_stim, amplitude=amp)
     return dataclasses.replace(proto, **changes)
+
+
+# ------------------------------------------------------------------------------------------
+# MuJoCo rigs (simulate, video)
+
+RIGS = ("isometric", "lever", "pulley")
+
+
+def add_mujoco_options(p: argparse.ArgumentParser, rigs=RIGS) -> None:
+    """Options of the MuJoCo engine (``hillmj simulate``, ``hillmj video``)."""
+    g = p.add_argument_group("MuJoCo engine")
+    g.add_argument(
+        "--rig",
+        default=None,
+        choices=rigs,
+        help="MJCF rig (default: isometric for isometric, lever for isotonic, pulley for quick_release/concentric)",
+    )
+    g.add_argument(
+        "--apparatus",
+        default="ideal",
+        choices=("ideal", "realistic"),
+        help="apparatus setting: ideal reproduces the reference model (default: %(default)s)",
+    )
+    g.add_argument("--timestep", type=float, default=None, help="MuJoCo timestep [s] (default: the rig's)")
+    g.add_argument(
+        "--integrator",
+        default=None,
+        choices=("euler", "rk4", "implicit", "implicitfast"),
+        help="MuJoCo integrator (default: the rig's)",
+    )
+
+
+def rig_from_args(args: argparse.Namespace, muscle, protocol):
+    """The MuJoCo rig the options describe, for ``muscle`` (imports MuJoCo lazily)."""
+    from ..mujoco import apparatus_for, default_rig_for, make_rig
+
+    name = args.rig or default_rig_for(protocol)
+    return make_rig(
+        name,
+        muscle,
+        apparatus_for(name, args.apparatus),
+        timestep=args.timestep,
+        integrator=args.integrator,
+    )
+
+
+# ------------------------------------------------------------------------------------------
+# recordings and experiments (ocp, asm)
+
+
+def add_recording_options(p: argparse.ArgumentParser) -> None:
+    """The recording and experiment options of ``ocp`` and ``asm``."""
+    p.add_argument(
+        "recording", nargs="?", help="CSV with time_s and force_N (isometric) or l_mtc_m (concentric); optional sigma"
+    )
+    g = p.add_argument_group("experiment (default for a recording: its sidecar)")
+    g.add_argument("--mode", default=None, choices=("isometric", "concentric"), help="default isometric")
+    g.add_argument(
+        "--l-mtc", type=float, default=None, help="MTC length [m] (isometric) or initial length (concentric)"
+    )
+    g.add_argument("--l-mtc-rel", type=float, default=None,
+                   help="the same in units of l_mtc_ref (synthetic default 1.0 isometric, 0.97 concentric)")  # fmt: skip
+    g.add_argument("--mass-kg", type=float, default=None, help="lifted mass for --mode concentric (synthetic: 0.1)")
+    g.add_argument("--engine", default="reference", choices=ENGINES,
+                   help="forward model for the replay (default: %(default)s)")  # fmt: skip
+    g.add_argument("--timestep", type=float, default=None, help="MuJoCo timestep [s] for --engine mujoco")
+    s = p.add_argument_group("synthetic recording (twin experiment, MODEL.md §5)")
+    s.add_argument("--synthetic", action="store_true",
+                   help="generate the recording from the model: σ = 1 on [0.1, 1.1) s in [0, 1.6] s (isometric) or "
+                        "σ = 1 from 0.034 s in [0, 0.5] s (concentric)")  # fmt: skip
+    s.add_argument("--noise", type=float, default=None, help="noise std (default 0.05 N or 5 µm)")
+    s.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    s.add_argument("--rate-hz", type=float, default=500.0, help="sampling rate (default 500)")
+    add_muscle_options(p, from_recording=True)
+
+
+def experiment_from_args(args: argparse.Namespace, muscle):
+    """The Isometric/Concentric protocol of a synthetic recording (with its true stimulation)."""
+    if args.mode in (None, "isometric"):
+        opts = {"l_mtc": args.l_mtc} if args.l_mtc is not None else {"l_mtc_rel": args.l_mtc_rel or 1.0}
+        return Isometric(**opts)
+    opts = {"l_mtc": args.l_mtc} if args.l_mtc is not None else {"l_mtc_rel": args.l_mtc_rel or 0.97}
+    mass = 0.1 if args.mass_kg is None else args.mass_kg
+    return Concentric(mass=mass, t_stim=0.034, t_span=(0.0, 0.5), **opts)
+
+
+def synthetic_options(args: argparse.Namespace) -> dict:
+    """The keyword arguments of :func:`hillmj.targets.synthesize` the options ask for."""
+    noise = {} if args.noise is None else {"force_noise": args.noise, "length_noise": args.noise}
+    return {"seed": args.seed, "sample_rate": args.rate_hz, **noise}
+
+
+def synthetic_from_args(args: argparse.Namespace, muscle, protocol):
+    """The twin-experiment recording of the options."""
+    opts = synthetic_options(args)
+    return synthesize(muscle, protocol, opts.pop("seed"), **opts)
+
+
+def recording_from_args(args: argparse.Namespace):
+    """(muscle, protocol, recording): read (experiment from the options, else the sidecar) or
+    synthesised."""
+    if args.synthetic == (args.recording is not None):
+        raise ValueError("give either a RECORDING.csv or --synthetic")
+    if args.synthetic:
+        muscle = muscle_from_args(args)
+        protocol = experiment_from_args(args, muscle)
+        return muscle, protocol, synthetic_from_args(args, muscle, protocol)
+    rec = read_recording(args.recording)
+    muscle = muscle_from_args(args, rec)
+    l_mtc = (
+        args.l_mtc
+        if args.l_mtc is not None
+        else (None if args.l_mtc_rel is None else args.l_mtc_rel * muscle.l_mtc_ref)
+    )
+    setup = setup_for(rec, muscle, mode=args.mode, l_mtc=l_mtc, mass=args.mass_kg)
+    return muscle, setup.protocol, rec
+
+
+def engine_options(args: argparse.Namespace) -> dict:
+    """The options of the replay engine (``--timestep`` for MuJoCo)."""
+    if args.timestep is None:
+        return {}
+    if args.engine != "mujoco":
+        raise ValueError("--timestep needs --engine mujoco")
+    return {"timestep": args.timestep}
+
+
+def engine_from_args(args: argparse.Namespace, muscle, protocol, t):
+    """The replay engine (None: the methods' default, the reference model)."""
+    opts = engine_options(args)
+    if args.engine == "reference":
+        return None
+    return forward_model(args.engine, muscle, protocol, t, **opts)

@@ -18,6 +18,7 @@ import argparse
 import numpy as np
 
 from ..io import OutputDir
+from ..simulate import ENGINES
 from .common import add_muscle_options, add_protocol_options, muscle_from_args, protocol_from_args
 
 ANALYSES = ("local", "tables", "portraits", "activation", "global")
@@ -42,7 +43,7 @@ def register(sub) -> None:
     s.add_argument("--output", default="F_MTC", help="output to normalise (local; default F_MTC)")
     s.add_argument("--method", default="forward", choices=("forward", "central_difference"))
     s.add_argument("--modes", default="isometric,isotonic,quick_release,concentric", help="tables/portraits: modes")
-    s.add_argument("--engine", default="reference", choices=("reference", "mujoco"),
+    s.add_argument("--engine", default="reference", choices=ENGINES,
                    help="tables: also run the MuJoCo rigs and compare them with the reference")  # fmt: skip
     s.add_argument("--rel-step", type=float, default=1e-4, help="tables, mujoco: relative difference step")
     s.add_argument("--rig-timestep", type=float, default=None, help="tables, mujoco: the rigs' timestep [s]")

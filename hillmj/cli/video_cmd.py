@@ -6,8 +6,14 @@ import argparse
 import os
 
 from ..io import OutputDir
-from .common import add_muscle_options, add_protocol_options, muscle_from_args, protocol_from_args
-from .simulate_cmd import add_mujoco_options
+from .common import (
+    add_mujoco_options,
+    add_muscle_options,
+    add_protocol_options,
+    muscle_from_args,
+    protocol_from_args,
+    rig_from_args,
+)
 
 MODES = ("isometric", "isotonic", "quick_release", "concentric", "co_contraction")
 
@@ -52,7 +58,6 @@ def run(args: argparse.Namespace) -> int:
 
     from ..mujoco import AntagonistRig, CoContraction, apparatus_for
     from ..mujoco.video import VideoSettings, render_video
-    from .simulate_cmd import rig_from_args
 
     settings = VideoSettings(
         fps=args.fps,

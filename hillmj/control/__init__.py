@@ -1,92 +1,82 @@
-"""Optimal control (adjoint and direct collocation) and aggressive space mapping (thesis Ch 6-9).
+"""The optimal-control solvers of thesis Ch 6-9, independent of the muscle.
 
-Recover the neural stimulation σ(t) from a recorded MTC force (isometric) or MTC length
-(concentric lift). The three reconstructions share one signature and one result type::
+* :mod:`.ocp` — tracking-type optimal control, first discretised then optimised consistently:
+  the RK4 sweep with its exact discrete adjoint (:func:`~.ocp.rk4_sweep`), any system with box
+  bounds on the controls (:class:`RK4System`, :class:`TrackingProblem`), projected
+  Gauss-Newton, L-BFGS-B and the thesis' projected gradient method (:func:`solve_tracking`).
+* :mod:`.asm` — aggressive space mapping (Algorithm 3, corrected) with the good Broyden update
+  and the Sherman-Morrison inverse (:func:`aggressive_space_mapping`).
+* :mod:`.errors` — their named input errors.
 
-    from hillmj.control import reconstruct_ocp, reconstruct_direct, reconstruct_asm
-    from hillmj.recordings import read_recording
-    recording = read_recording("my_recording.csv")      # time_s, force_N [, sigma]
-    result = reconstruct_ocp(muscle, hillmj.Isometric(l_mtc=0.0615), recording, alpha=1e-3)
-    result.sigma, result.output, result.objective.total, result.sigma_rmse, result.status
+Applied to the muscle they reconstruct the stimulation behind a recording:
+:mod:`hillmj.reconstruction`. The thesis' toy problems, the dengue model and the random linear
+system they are proven on are :mod:`hillmj.examples`.
 
-Modules: :mod:`.ocp` (the general tracking-problem solver with discrete adjoints),
-:mod:`.muscle_ocp` (Eqs 7.18-7.23 on the reference model), :mod:`.reconstruct` (forward
-models, results, input checks, the indirect method), :mod:`.direct` (CasADi/IPOPT
-collocation), :mod:`.asm` (Algorithm 3), :mod:`.toy` (Ch 6 examples), :mod:`.dengue` (Ch 8),
-:mod:`.plots` (figures), :mod:`.mujoco_engine` (the MuJoCo rig as engine, fine model and OCP
-system; ``MujocoForwardModel`` and ``MujocoSystem`` are importable from here, and MuJoCo is
-imported only when they are first used).
+The reconstruction names this package used to export (``reconstruct_ocp``,
+``ReconstructionResult``, ``MuscleSystem``, ...) and its former modules (``toy``, ``dengue``,
+``reconstruct``, ...) still resolve here, with a :class:`DeprecationWarning` naming their new
+home.
 """
 
-from .asm import (
-    ASMSolution,
-    ConcentricCoarseModel,
-    IsometricCoarseModel,
-    aggressive_space_mapping,
-    linear_system_example,
-    reconstruct_asm,
-)
-from .direct import reconstruct_direct
-from .errors import (
-    EngineError,
-    InvalidRegularisationError,
-    MissingDependencyError,
-    ReconstructionError,
-    RecordingTooShortError,
-    TargetOutOfReachError,
-    TargetOutOfReachWarning,
-)
-from .muscle_ocp import MuscleSystem
+from __future__ import annotations
+
+import importlib
+import warnings
+
+from .asm import ASMIteration, ASMSolution, aggressive_space_mapping
+from .errors import InvalidRegularisationError, ReconstructionError
 from .ocp import OptimizerStatus, RK4System, TrackingProblem, TrackingSolution, solve_tracking
-from .reconstruct import (
-    RECONSTRUCTORS,
-    AchievableRange,
-    ForwardModel,
-    ObjectiveTerms,
-    ReconstructionResult,
-    ReferenceForwardModel,
-    reconstruct_ocp,
-)
 
 __all__ = [
-    "ReconstructionResult",
-    "ObjectiveTerms",
-    "AchievableRange",
-    "ForwardModel",
-    "ReferenceForwardModel",
-    "RECONSTRUCTORS",
-    "reconstruct_ocp",
-    "reconstruct_direct",
-    "reconstruct_asm",
     "RK4System",
-    "MuscleSystem",
     "TrackingProblem",
     "TrackingSolution",
     "OptimizerStatus",
     "solve_tracking",
     "aggressive_space_mapping",
     "ASMSolution",
-    "linear_system_example",
-    "IsometricCoarseModel",
-    "ConcentricCoarseModel",
+    "ASMIteration",
     "ReconstructionError",
-    "RecordingTooShortError",
     "InvalidRegularisationError",
-    "EngineError",
-    "MissingDependencyError",
-    "TargetOutOfReachError",
-    "TargetOutOfReachWarning",
-    "MujocoForwardModel",
-    "MujocoSystem",
 ]
 
-_MUJOCO_ENGINE = ("MujocoForwardModel", "MujocoSystem")
+# name -> the module it lives in now
+_MOVED = {
+    **dict.fromkeys(
+        (
+            "ReconstructionResult", "ObjectiveTerms", "AchievableRange", "ForwardModel", "ReferenceForwardModel",
+            "RECONSTRUCTORS", "reconstruct_ocp", "reconstruct_direct", "reconstruct_asm", "MuscleSystem",
+            "IsometricCoarseModel", "ConcentricCoarseModel", "RecordingTooShortError", "EngineError",
+            "MissingDependencyError", "TargetOutOfReachError", "TargetOutOfReachWarning", "MujocoForwardModel",
+            "MujocoSystem",
+        ),
+        "hillmj.reconstruction",
+    ),
+    "linear_system_example": "hillmj.examples.linear_system",
+}  # fmt: skip
+
+# former module -> its new home
+_MOVED_MODULES = {
+    "reconstruct": "hillmj.reconstruction",
+    "muscle_ocp": "hillmj.reconstruction.muscle_ocp",
+    "mujoco_engine": "hillmj.reconstruction.mujoco_engine",
+    "direct": "hillmj.reconstruction.methods.direct",
+    "policy": "hillmj.reconstruction.methods.rl",
+    "plots": "hillmj.reconstruction.plots",
+    "toy": "hillmj.examples.toy",
+    "dengue": "hillmj.examples.dengue",
+}
 
 
 def __getattr__(name: str):
-    # the MuJoCo engine on first use: importing hillmj.control must not import mujoco
-    if name in _MUJOCO_ENGINE:
-        from . import mujoco_engine
-
-        return getattr(mujoco_engine, name)
+    # deprecated re-exports, resolved on first use (importing hillmj.control imports neither the
+    # reconstruction nor the examples, nor MuJoCo)
+    if name in _MOVED_MODULES:
+        target = _MOVED_MODULES[name]
+        warnings.warn(f"hillmj.control.{name} moved to {target}", DeprecationWarning, stacklevel=2)
+        return importlib.import_module(target)
+    if name in _MOVED:
+        target = _MOVED[name]
+        warnings.warn(f"hillmj.control.{name} moved to {target}.{name}", DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module(target), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

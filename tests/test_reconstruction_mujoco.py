@@ -1,4 +1,4 @@
-"""The MuJoCo rig as a stimulation-reconstruction engine (hillmj.control.mujoco_engine).
+"""The MuJoCo rig as a stimulation-reconstruction engine (hillmj.reconstruction.mujoco_engine).
 
 Replay agreement with the reference forward model, the adjoint OCP optimised through the rig,
 ASM with the rig as fine model, apparatus effects, input errors. Numbers measured when the
@@ -14,17 +14,17 @@ import numpy as np
 import pytest
 
 import hillmj
-from hillmj.control import (
+from hillmj.control.ocp import TrackingProblem
+from hillmj.mujoco import IsometricRig, PulleyRig, callbacks_installed, run
+from hillmj.reconstruction import (
     EngineError,
     MuscleSystem,
     ReferenceForwardModel,
     reconstruct_asm,
     reconstruct_ocp,
 )
-from hillmj.control.mujoco_engine import MujocoForwardModel, MujocoSystem
-from hillmj.control.ocp import TrackingProblem
-from hillmj.control.reconstruct import evaluate_stimulation
-from hillmj.mujoco import IsometricRig, PulleyRig, callbacks_installed, run
+from hillmj.reconstruction.mujoco_engine import MujocoForwardModel, MujocoSystem
+from hillmj.reconstruction.problem import evaluate_stimulation
 from hillmj.stimulation import Stimulation
 from hillmj.targets import synthesize
 
@@ -283,10 +283,10 @@ def test_one_rig_serves_every_call_and_the_callbacks_are_removed(zajac, iso_rec)
     assert "MujocoSystem" in repr(system) and "isometric rig" in repr(fwd)
 
 
-def test_hillmj_control_does_not_import_mujoco():
+def test_hillmj_reconstruction_does_not_import_mujoco():
     code = (
-        "import sys, hillmj, hillmj.control as c; assert 'mujoco' not in sys.modules; "
-        "c.MujocoForwardModel; assert 'mujoco' in sys.modules"
+        "import sys, hillmj, hillmj.control, hillmj.reconstruction as r; assert 'mujoco' not in sys.modules; "
+        "r.MujocoForwardModel; assert 'mujoco' in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
 

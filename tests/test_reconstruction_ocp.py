@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 
 import hillmj
-from hillmj.control import (
+from hillmj.control import TrackingProblem
+from hillmj.reconstruction import (
     InvalidRegularisationError,
     MuscleSystem,
     RecordingTooShortError,
     ReferenceForwardModel,
     TargetOutOfReachWarning,
-    TrackingProblem,
     reconstruct_ocp,
 )
-from hillmj.control.reconstruct import estimate_noise_std, settling_time
+from hillmj.reconstruction.problem import estimate_noise_std, settling_time
 from hillmj.recordings import Recording, RecordingError
 from hillmj.targets import synthesize
 

@@ -6,12 +6,12 @@ import pytest
 
 import hillmj
 from hillmj import kernels as K
-from hillmj.control import reconstruct_direct, reconstruct_ocp
+from hillmj.reconstruction import reconstruct_direct, reconstruct_ocp
 from hillmj.targets import synthesize
 
 casadi = pytest.importorskip("casadi", reason="the direct method needs the 'direct' extra (CasADi)")
 
-from hillmj.control.direct import smoothed_model  # noqa: E402
+from hillmj.reconstruction.methods.direct import smoothed_model  # noqa: E402
 
 
 @pytest.mark.parametrize("variant", ["start", "ch7_zajac", "model1"])

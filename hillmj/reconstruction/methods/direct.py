@@ -39,13 +39,14 @@ import time
 
 import numpy as np
 
-from .. import kernels as K
-from ..params import Muscle
-from ..protocols import Isometric
-from ..recordings import Recording
-from .errors import MissingDependencyError
-from .muscle_ocp import ISOMETRIC, MuscleSystem
-from .reconstruct import ReconstructionResult, finish, initial_sigma, prepare
+from ... import kernels as K
+from ...params import Muscle
+from ...protocols import Isometric
+from ...recordings import Recording
+from ..coarse import initial_sigma
+from ..errors import MissingDependencyError
+from ..muscle_ocp import ISOMETRIC, MuscleSystem
+from ..problem import ReconstructionResult, finish, prepare
 
 __all__ = ["reconstruct_direct", "smoothed_model", "SMOOTHING_K", "DirectSolution"]
 
@@ -293,7 +294,7 @@ def reconstruct_direct(
 
     Args:
         muscle, protocol, recording, alpha, sigma0, output_scale, engine: as
-            :func:`hillmj.control.reconstruct_ocp` (``protocol`` must be Isometric).
+            :func:`~hillmj.reconstruction.methods.ocp.reconstruct_ocp` (``protocol`` must be Isometric).
         n_nodes: collocation nodes; default every sample of the recording, otherwise a
             uniform grid of ``n_nodes`` points on the recording's window (the thesis used 120),
             with the target interpolated linearly and σ interpolated back onto the samples.

@@ -1,4 +1,4 @@
-"""The main job: ``hillmj reconstruct`` and :mod:`hillmj.reconstruct` on the bundled recordings.
+"""The main job: ``hillmj reconstruct`` and :mod:`hillmj.reconstruction` on the bundled recordings.
 
 The quality bar of the issue (OCP σ RMSE <= 0.10 against the truth and force RMSE <= 1.5× the
 noise on recordings without artefacts) is asserted on bundled recordings; the errors are one
@@ -13,14 +13,15 @@ import numpy as np
 import pytest
 
 import hillmj
-from hillmj.control import IsometricCoarseModel, reconstruct_ocp
-from hillmj.control.asm import coarse_sigma
-from hillmj.control.errors import MissingDependencyError
-from hillmj.control.reconstruct import discrepancy_alpha
 from hillmj.io import read_csv_columns
-from hillmj.reconstruct import (
+from hillmj.reconstruction import (
+    IsometricCoarseModel,
+    MissingDependencyError,
+    coarse_sigma,
+    discrepancy_alpha,
     method_available,
     reconstruct,
+    reconstruct_ocp,
     saturation_sigma,
     setup_for,
     stimulation_features,
@@ -273,7 +274,7 @@ def test_cli_force_replaces_an_earlier_run_entirely(tmp_path, cli):
 
 
 def test_a_failing_method_is_reported_and_the_others_kept(tmp_path, cli, monkeypatch):
-    import hillmj.control.asm as asm
+    import hillmj.reconstruction.methods.asm as asm
 
     def broken(*a, **k):
         raise RuntimeError("solver exploded")
@@ -293,7 +294,7 @@ def test_a_failing_method_is_reported_and_the_others_kept(tmp_path, cli, monkeyp
 def test_force_removes_the_csv_of_a_method_that_fails_in_the_new_run(tmp_path, cli, monkeypatch):
     """The directory must hold one run's results only: asm's CSV of the first run would
     otherwise sit beside a summary that says asm failed."""
-    import hillmj.control.asm as asm
+    import hillmj.reconstruction.methods.asm as asm
 
     out = tmp_path / "r"
     args = ["reconstruct", BUNDLED["iso_clean_0.94"], "--method", "ocp,asm", "--alpha", "0.01", "--out", out,

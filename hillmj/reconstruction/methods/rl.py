@@ -4,7 +4,7 @@ recording in its Gymnasium environment, and the σ(t) it applies is the reconstr
 Unlike the optimisers, the policy never sees the whole recording: it acts every control
 interval (10 ms) on the current output and the next ``lookahead`` of the target, so its σ is
 piecewise constant and lags where the target changes quickly. It is scored like every other
-method (:func:`hillmj.control.reconstruct.finish`).
+method (:func:`hillmj.reconstruction.problem.finish`).
 
 Requires the ``rl`` extra (stable-baselines3 and torch).
 """
@@ -16,10 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..params import Muscle
-from ..recordings import Recording
-from .muscle_ocp import ISOMETRIC
-from .reconstruct import ForwardModel, ReconstructionResult, finish, prepare
+from ...params import Muscle
+from ...recordings import Recording
+from ...rl import bundled_policy, load_policy, policy_stimulation
+from ..engines import ForwardModel
+from ..muscle_ocp import ISOMETRIC
+from ..problem import ReconstructionResult, finish, prepare
 
 __all__ = ["reconstruct_rl", "BUNDLED_POLICIES"]
 
@@ -42,17 +44,15 @@ def reconstruct_rl(
     """σ(t) applied by a trained PPO policy tracking the recording.
 
     Args:
-        muscle, protocol, recording: as for :func:`~hillmj.control.reconstruct_ocp`.
+        muscle, protocol, recording: as for :func:`~hillmj.reconstruction.methods.ocp.reconstruct_ocp`.
         alpha: α of the reported objective (the policy does not use it).
         policy: a saved policy file (default: the bundled policy for the experiment).
-        output_scale, engine: as for :func:`~hillmj.control.reconstruct_ocp`.
+        output_scale, engine: as for :func:`~hillmj.reconstruction.methods.ocp.reconstruct_ocp`.
 
     Returns:
         A :class:`ReconstructionResult` with ``iterations = 0`` (one deterministic episode)
         and ``n_model_evaluations`` = the environment steps.
     """
-    from ..rl import bundled_policy, load_policy, policy_stimulation
-
     prep = prepare(muscle, protocol, recording, alpha=alpha, output_scale=output_scale, engine=engine)
     mode = "isometric" if prep.mode == ISOMETRIC else "concentric"
     wall0 = time.perf_counter()

@@ -29,16 +29,39 @@ from numba import njit
 
 from .. import dynamics as D
 from .. import kernels as K
+from ..control.ocp import InvalidStateError, adjoint_sweep, rk4_sweep, tangent_sweep
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
 from ..protocols import Concentric, Isometric, table_phase
-from .ocp import adjoint_sweep, rk4_sweep, tangent_sweep
+from .errors import EngineError
 
-__all__ = ["MuscleSystem", "ISOMETRIC", "CONCENTRIC", "DEFAULT_LENGTH_SCALE", "default_output_scale", "muscle_sweep"]
+__all__ = [
+    "MuscleSystem",
+    "ISOMETRIC",
+    "CONCENTRIC",
+    "DEFAULT_LENGTH_SCALE",
+    "default_output_scale",
+    "experiment_mode",
+    "muscle_sweep",
+]
 
 ISOMETRIC, CONCENTRIC = 0, 1
 DEFAULT_LENGTH_SCALE = 1e-4
 """ℓ_scale [m] of the concentric tracking term ½∫((l_MTC - l̄_MTC)/ℓ_scale)² dt."""
+
+
+def experiment_mode(protocol) -> int:
+    """ISOMETRIC or CONCENTRIC for a reconstruction's experiment; other protocols raise
+    :class:`~hillmj.reconstruction.errors.EngineError` (no forward model runs them)."""
+    if isinstance(protocol, Isometric):
+        return ISOMETRIC
+    if isinstance(protocol, Concentric):
+        return CONCENTRIC
+    raise EngineError(
+        f"experiment {type(protocol).__name__} is not supported: expected hillmj.Isometric (force recording) "
+        "or hillmj.Concentric (MTC length recording)"
+    )
+
 
 _COLS_ISO = np.array([D.W_A, D.W_L_CE], dtype=np.int64)
 _COLS_CON = np.array([D.W_A, D.W_L_CE, D.W_L_MTC, D.W_V_MTC], dtype=np.int64)
@@ -188,15 +211,7 @@ class MuscleSystem:
         self.t = np.ascontiguousarray(t, dtype=float)
         if self.t.ndim != 1 or self.t.shape[0] < 2 or np.any(np.diff(self.t) <= 0):
             raise ValueError("MuscleSystem: t must be a strictly increasing grid of at least 2 times [s]")
-        if isinstance(protocol, Isometric):
-            self.mode = ISOMETRIC
-        elif isinstance(protocol, Concentric):
-            self.mode = CONCENTRIC
-        else:
-            raise ValueError(
-                f"protocol {type(protocol).__name__} is not supported: expected Isometric (force recording) or "
-                "Concentric (MTC length recording)"
-            )
+        self.mode = experiment_mode(protocol)
         self.p, self.kind, self.a = K.pack(muscle)
         self.aux = np.ascontiguousarray(protocol.aux(muscle), dtype=float)
         self.l_mtc = float(protocol.initial_length(muscle))
@@ -240,8 +255,6 @@ class MuscleSystem:
         st, i = muscle_sweep(self.mode, self.p, self.kind, self.a, self.aux, self.l_mtc, self.t, self.x0, U,
                              X, Y, F, PHI, GA, GB, OC, OD, with_jac, X_along is not None)  # fmt: skip
         if st >= 10:
-            from .ocp import InvalidStateError
-
             msg = D.STATUS_MESSAGES.get(st, f"status {st}")
             raise InvalidStateError(f"muscle forward model failed in step {i} (t = {self.t[i]:.6g} s): {msg}")
         return X, Y, F, PHI, GA, GB, OC, OD
@@ -267,7 +280,7 @@ class MuscleSystem:
         σ_i, σ_i+1, and C_i that of its output at X[i] (the concentric phase of step i is
         chosen at X[i] as in :meth:`simulate`: on the table if l_MTC >= l_MTC,0 and v_MTC = 0
         and F_MTC <= m g). The returned Y is this model's output at X. Used to optimise through
-        another model of the same muscle (:class:`hillmj.control.mujoco_engine.MujocoSystem`).
+        another model of the same muscle (:class:`hillmj.reconstruction.mujoco_engine.MujocoSystem`).
         """
         X, Y, F, PHI, GA, GB, OC, OD = self._run(U, True, X_along=X)
         return X, Y, PHI, GA, GB, OC, OD

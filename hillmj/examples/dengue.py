@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .ocp import RK4System, TrackingProblem, TrackingSolution, solve_tracking
+from ..control.ocp import RK4System, TrackingProblem, TrackingSolution, solve_tracking
 
 __all__ = [
     "DengueParameters",

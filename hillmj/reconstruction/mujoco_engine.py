@@ -1,18 +1,18 @@
 """The MuJoCo rig as a stimulation-reconstruction engine: replay, ASM's fine model, OCP system.
 
-Two objects put the rigs of :mod:`hillmj.mujoco` under :mod:`hillmj.control`:
+Two objects put the rigs of :mod:`hillmj.mujoco` under :mod:`hillmj.reconstruction`:
 
 * :class:`MujocoForwardModel` is a forward map σ samples on the recording grid -> rig output
-  samples, with the call contract of :class:`~hillmj.control.ReferenceForwardModel`: the
+  samples, with the call contract of :class:`~hillmj.reconstruction.ReferenceForwardModel`: the
   transducer force [N] of the isometric rig or the MTC length [m] on the pulley rig, starting
   at rest (the σ = 0 equilibrium at the experiment's length, whatever σ(t_0) is), σ linear
   between the samples. It is the ``engine=`` every reconstruction replays its σ on, and the
-  ``fine=`` model of :func:`~hillmj.control.reconstruct_asm` (the engine is ASM's fine model
+  ``fine=`` model of :func:`~hillmj.reconstruction.reconstruct_asm` (the engine is ASM's fine model
   when ``fine`` is not given).
-* :class:`MujocoSystem` is the ``system=`` of :func:`~hillmj.control.reconstruct_ocp`: the
+* :class:`MujocoSystem` is the ``system=`` of :func:`~hillmj.reconstruction.reconstruct_ocp`: the
   adjoint OCP optimised through the rig. Its ``simulate`` runs the rig; its ``linearise`` runs
   the rig too and evaluates the reference model's analytic RK4 step Jacobians (those of
-  :class:`~hillmj.control.MuscleSystem`) at the rig's states, read from MuJoCo at every sample.
+  :class:`~hillmj.reconstruction.MuscleSystem`) at the rig's states, read from MuJoCo at every sample.
 
 The approximation of :class:`MujocoSystem`. J and every line-search value are the rig's own
 (its residuals, replayed exactly). The gradient and the Gauss-Newton Hessian are those of the
@@ -45,7 +45,7 @@ the reference model to 6e-7 F_max (isometric, RMS) against 1.4e-4 F_max with σ(
 step start (``hold="step_start"``, :func:`hillmj.mujoco.run`'s plain convention, a lag of h/2).
 The timestep must divide every sampling interval (500 Hz: 0.1, 0.2, 0.25, 0.4, 0.5, 1, 2 ms).
 
-Only this module of :mod:`hillmj.control` imports MuJoCo.
+Only this module of :mod:`hillmj.reconstruction` imports MuJoCo.
 """
 
 from __future__ import annotations
@@ -63,8 +63,7 @@ from ..protocols import Concentric, Isometric
 from ..simulate import SimulationResult
 from ..stimulation import Stimulation
 from .errors import EngineError
-from .muscle_ocp import CONCENTRIC, ISOMETRIC, MuscleSystem
-from .reconstruct import experiment_mode
+from .muscle_ocp import CONCENTRIC, ISOMETRIC, MuscleSystem, experiment_mode
 
 __all__ = ["MujocoForwardModel", "MujocoSystem", "HOLDS", "LINEARISATIONS"]
 
@@ -129,7 +128,7 @@ def _same_experiment(a, b, muscle: Muscle) -> bool:
 class MujocoForwardModel:
     """A MuJoCo rig as a forward map σ -> output, for replay and as ASM's fine model.
 
-    The call contract of :class:`~hillmj.control.ReferenceForwardModel`: σ samples on the
+    The call contract of :class:`~hillmj.reconstruction.ReferenceForwardModel`: σ samples on the
     grid t, linear between the samples, clipped to [0, 1]; the experiment starts from the
     passive (σ = 0) equilibrium at its MTC length; the output is the isometric rig's
     transducer force F [N] (what a force transducer reads; the MTC force plus the inertia of
@@ -293,7 +292,7 @@ class MujocoSystem:
     ``simulate(U)`` runs the rig (states: the activation state and l_CE, plus l_MTC and v_MTC
     for the lift, read from MuJoCo at the samples; output: the rig's transducer force or MTC
     length). ``linearise(U)`` runs the rig and returns the reference model's RK4 step
-    Jacobians (:meth:`hillmj.control.MuscleSystem.linearise_along`) evaluated at those states
+    Jacobians (:meth:`hillmj.reconstruction.MuscleSystem.linearise_along`) evaluated at those states
     (or along the reference model's own trajectory, ``linearise_along="reference"``), with the
     rig's output; ``adjoint`` and ``tangent`` are the reference model's sweeps over them. See
     the module docstring for what the gradient is.
@@ -308,7 +307,7 @@ class MujocoSystem:
 
     Attributes:
         forward: the :class:`MujocoForwardModel`. reference: the
-        :class:`~hillmj.control.MuscleSystem` whose Jacobians are used. t, n_controls,
+        :class:`~hillmj.reconstruction.MuscleSystem` whose Jacobians are used. t, n_controls,
         n_outputs, n_states, state_names, output_name, mode: the system interface.
         linearise_along_mode: ``"rig"`` or ``"reference"`` (``auto`` resolved).
         n_simulations, n_linearisations: calls so far.
