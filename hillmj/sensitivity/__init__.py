@@ -13,6 +13,7 @@ Modules:
 * :mod:`~hillmj.sensitivity.estimation` — Ch 4: switching times, EMD, least squares, twin experiment.
 * :mod:`~hillmj.sensitivity.design` — Ch 4.3.4: the S_e experiment design.
 * :mod:`~hillmj.sensitivity.plots` — the figures (matplotlib Figures, never saved here).
+* :mod:`~hillmj.sensitivity.report` — what ``hillmj sensitivity`` and ``hillmj estimate`` write.
 """
 
 from .activation import ActivationSensitivity, activation_sensitivities, second_order_extremes
