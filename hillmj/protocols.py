@@ -324,7 +324,7 @@ def table_phase(l_mtc: float, v_mtc: float, f_mtc: float, l_mtc0: float, weight:
 
     The protocol applies it through located events (lift-off when F_MTC rises through m g,
     touchdown when l_MTC rises through l_MTC,0, then l_MTC = l_MTC,0, v_MTC = 0); a fixed-step
-    discretisation evaluates it at each step's start (:mod:`hillmj.control.muscle_ocp`)."""
+    discretisation evaluates it at each step's start (:mod:`hillmj.reconstruction.muscle_ocp`)."""
     if not (l_mtc >= l_mtc0 and v_mtc == 0.0) or f_mtc > weight:
         return INERTIAL
     return CLAMPED

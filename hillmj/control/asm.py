@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._deprecated import forward_names
 from .ocp import OptimizerStatus
 
 __all__ = ["ASMIteration", "ASMSolution", "aggressive_space_mapping"]
@@ -222,3 +223,12 @@ def aggressive_space_mapping(
         fine_output=y,
         iterate=it,
     )
+
+
+# deprecated since issue 13: the muscle's space mapping and its coarse models are the
+# reconstruction's, Example 9.1.9 is an example
+__getattr__ = forward_names(__name__, {
+    "hillmj.reconstruction.coarse": ("IsometricCoarseModel", "ConcentricCoarseModel", "EMD_DELAY"),
+    "hillmj.reconstruction.methods.asm": ("reconstruct_asm",),
+    "hillmj.examples.linear_system": ("linear_system_example",),
+})  # fmt: skip

@@ -4,6 +4,8 @@ reports them as one line with exit code 2). The reconstruction's own errors, whi
 
 from __future__ import annotations
 
+from .._deprecated import forward_names
+
 __all__ = ["ReconstructionError", "InvalidRegularisationError"]
 
 
@@ -14,3 +16,10 @@ class ReconstructionError(ValueError):
 
 class InvalidRegularisationError(ReconstructionError):
     """The regularisation weight α (Eq 6.2, 7.18) is not a positive finite number."""
+
+
+# deprecated since issue 13: the reconstruction's own errors
+__getattr__ = forward_names(__name__, {
+    "hillmj.reconstruction.errors": ("RecordingTooShortError", "EngineError", "TargetOutOfReachError",
+                                     "TargetOutOfReachWarning", "MissingDependencyError"),
+})  # fmt: skip

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._deprecated import forward_names
 from ..equilibrium import NoEquilibriumError
 from ..params import Muscle
 from ..protocols import Protocol
@@ -390,3 +391,9 @@ class MuscleResponse:
             except (SimulationError, NoEquilibriumError, ValueError, FloatingPointError):
                 continue
         return out
+
+
+# deprecated since issue 13: the analytic test functions are examples
+__getattr__ = forward_names(__name__, {
+    "hillmj.examples.sobol_functions": ("ishigami", "ishigami_indices", "sobol_g", "sobol_g_indices"),
+})  # fmt: skip
