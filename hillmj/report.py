@@ -11,7 +11,7 @@ import numpy as np
 from . import stability as S
 from .io import OutputDir
 from .params import Muscle
-from .plotting import plot_equilibrium_map, plot_phi_curves, plot_simulation, plot_slope_fields
+from .plots import plot_equilibrium_map, plot_phi_curves, plot_simulation, plot_slope_fields
 from .simulate import SimulationResult
 
 __all__ = ["write_simulation", "STABILITY_FIGURES", "STABILITY_TABLES", "write_stability"]
@@ -19,7 +19,7 @@ __all__ = ["write_simulation", "STABILITY_FIGURES", "STABILITY_TABLES", "write_s
 
 def write_simulation(out: OutputDir, name: str, result: SimulationResult) -> list[str]:
     """``<name>.csv`` (the trajectory), ``<name>.json`` (set-up, events, status, solver work)
-    and ``<name>.png`` (:func:`~hillmj.plotting.plot_simulation`) of a simulation by either
+    and ``<name>.png`` (:func:`~hillmj.plots.plot_simulation`) of a simulation by either
     engine (``hillmj simulate``). Returns the names written."""
     out.write_csv(f"{name}.csv", result.columns())
     out.write_json(

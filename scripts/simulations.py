@@ -16,7 +16,7 @@ import time
 import hillmj
 from hillmj.cli import main as cli_main
 from hillmj.io import OutputDir
-from hillmj.plotting import plot_simulations
+from hillmj.plots import plot_simulations
 from hillmj.protocols import thesis_protocols
 
 MODES = ("isometric", "isotonic", "quick_release", "concentric")

@@ -11,7 +11,7 @@ from hillmj._deprecated import FORWARDS, MOVED_MODULES
 
 # the modules that register forwards when imported
 OLD_PLACES = ("hillmj.control", "hillmj.control.asm", "hillmj.control.errors", "hillmj.sensitivity.global_sa",
-              "hillmj.reconstruct")  # fmt: skip
+              "hillmj.reconstruct", "hillmj.plotting")  # fmt: skip
 
 
 def _forwards():
@@ -47,7 +47,7 @@ def test_former_modules_import_and_warn():
 
 
 def test_old_places_import_nothing_of_the_new_homes():
-    code = ("import sys, hillmj.control, hillmj.control.asm, hillmj.reconstruct, hillmj.sensitivity.global_sa; "
+    code = ("import sys, hillmj.control, hillmj.control.asm, hillmj.reconstruct, hillmj.plotting, hillmj.sensitivity.global_sa; "
             "print(sorted(m for m in sys.modules if m.startswith(('hillmj.reconstruction', 'hillmj.examples', "
             "'mujoco'))))")  # fmt: skip
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

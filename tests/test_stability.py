@@ -103,7 +103,7 @@ def test_slope_fields_have_their_equilibria():
 
 
 def test_figures_render():
-    from hillmj import plotting as PL
+    from hillmj import plots as PL
 
     piglet = hillmj.load_muscle()
     figs = [
