@@ -21,6 +21,8 @@ from typing import Literal
 
 import numpy as np
 
+from .validation import check, finite, in_closed, in_open, positive
+
 __all__ = [
     "ContractileElement",
     "ParallelElastic",
@@ -35,38 +37,6 @@ __all__ = [
     "HATZE_PARAMETER_NAMES",
     "PARAMETER_GROUPS",
 ]
-
-
-# --------------------------------------------------------------------------------------------
-# validation helpers
-
-
-def _check(owner: str, name: str, value: float, ok: bool, expected: str) -> None:
-    if not ok:
-        raise ValueError(f"{owner}.{name} = {value!r} is invalid: expected {expected}")
-
-
-def _finite(owner: str, name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ValueError(f"{owner}.{name} = {value!r} is invalid: expected a real number")
-    v = float(value)
-    _check(owner, name, value, math.isfinite(v), "a finite number (got NaN or infinity)")
-    return v
-
-
-def _positive(owner: str, name: str, value: float, what: str) -> None:
-    v = _finite(owner, name, value)
-    _check(owner, name, value, v > 0.0, f"a value > 0 ({what})")
-
-
-def _in_open(owner: str, name: str, value: float, lo: float, hi: float, what: str) -> None:
-    v = _finite(owner, name, value)
-    _check(owner, name, value, lo < v < hi, f"a value in ({lo:g}, {hi:g}) ({what})")
-
-
-def _in_closed(owner: str, name: str, value: float, lo: float, hi: float, what: str) -> None:
-    v = _finite(owner, name, value)
-    _check(owner, name, value, lo <= v <= hi, f"a value in [{lo:g}, {hi:g}] ({what})")
 
 
 # --------------------------------------------------------------------------------------------
@@ -108,17 +78,17 @@ class ContractileElement:
 
     def __post_init__(self) -> None:
         o = "ContractileElement"
-        _positive(o, "f_max", self.f_max, "maximum isometric force, N")
-        _positive(o, "l_ce_opt", self.l_ce_opt, "optimal CE length, m")
-        _positive(o, "delta_w_asc", self.delta_w_asc, "ascending width, -")
-        _positive(o, "delta_w_des", self.delta_w_des, "descending width, -")
-        _positive(o, "nu_asc", self.nu_asc, "ascending exponent, -")
-        _positive(o, "nu_des", self.nu_des, "descending exponent, -")
-        _positive(o, "a_rel0", self.a_rel0, "Hill constant a_rel,0, -")
-        _positive(o, "b_rel0", self.b_rel0, "Hill constant b_rel,0, 1/s")
-        _positive(o, "s_e", self.s_e, "eccentric slope ratio, -")
-        v = _finite(o, "f_e", self.f_e)
-        _check(o, "f_e", self.f_e, v > 1.0, "a value > 1 (eccentric force asymptote F_e, -)")
+        positive(o, "f_max", self.f_max, "maximum isometric force, N")
+        positive(o, "l_ce_opt", self.l_ce_opt, "optimal CE length, m")
+        positive(o, "delta_w_asc", self.delta_w_asc, "ascending width, -")
+        positive(o, "delta_w_des", self.delta_w_des, "descending width, -")
+        positive(o, "nu_asc", self.nu_asc, "ascending exponent, -")
+        positive(o, "nu_des", self.nu_des, "descending exponent, -")
+        positive(o, "a_rel0", self.a_rel0, "Hill constant a_rel,0, -")
+        positive(o, "b_rel0", self.b_rel0, "Hill constant b_rel,0, 1/s")
+        positive(o, "s_e", self.s_e, "eccentric slope ratio, -")
+        v = finite(o, "f_e", self.f_e)
+        check(o, "f_e", self.f_e, v > 1.0, "a value > 1 (eccentric force asymptote F_e, -)")
         if not isinstance(self.eccentric, bool):
             raise ValueError(f"{o}.eccentric = {self.eccentric!r} is invalid: expected True or False")
 
@@ -142,9 +112,9 @@ class ParallelElastic:
 
     def __post_init__(self) -> None:
         o = "ParallelElastic"
-        _positive(o, "l_pee0_rel", self.l_pee0_rel, "PEE slack length / l_CE,opt, -")
-        _positive(o, "f_pee", self.f_pee, "PEE force scale, -")
-        _positive(o, "nu_pee", self.nu_pee, "PEE exponent, -")
+        positive(o, "l_pee0_rel", self.l_pee0_rel, "PEE slack length / l_CE,opt, -")
+        positive(o, "f_pee", self.f_pee, "PEE force scale, -")
+        positive(o, "nu_pee", self.nu_pee, "PEE exponent, -")
 
 
 @dataclass(frozen=True, slots=True)
@@ -168,10 +138,10 @@ class SerialElastic:
 
     def __post_init__(self) -> None:
         o = "SerialElastic"
-        _positive(o, "l_see0", self.l_see0, "SEE slack length, m")
-        _positive(o, "delta_u_nll", self.delta_u_nll, "relative toe-zone stretch, -")
-        _positive(o, "delta_u_l", self.delta_u_l, "relative linear stretch, -")
-        _positive(o, "delta_f_see0", self.delta_f_see0, "SEE transition force, N")
+        positive(o, "l_see0", self.l_see0, "SEE slack length, m")
+        positive(o, "delta_u_nll", self.delta_u_nll, "relative toe-zone stretch, -")
+        positive(o, "delta_u_l", self.delta_u_l, "relative linear stretch, -")
+        positive(o, "delta_f_see0", self.delta_f_see0, "SEE transition force, N")
 
     @property
     def l_see_nll(self) -> float:
@@ -201,8 +171,8 @@ class SerialDamping:
 
     def __post_init__(self) -> None:
         o = "SerialDamping"
-        _in_closed(o, "d_se", self.d_se, 0.0, math.inf, "damping scale D_SE >= 0, -")
-        _in_closed(o, "r_se", self.r_se, 0.0, 1.0, "relative rest damping R_SE, -")
+        in_closed(o, "d_se", self.d_se, 0.0, math.inf, "damping scale D_SE >= 0, -")
+        in_closed(o, "r_se", self.r_se, 0.0, 1.0, "relative rest damping R_SE, -")
 
 
 @dataclass(frozen=True, slots=True)
@@ -226,10 +196,10 @@ class ZajacActivation:
 
     def __post_init__(self) -> None:
         o = "ZajacActivation"
-        _positive(o, "tau", self.tau, "activation time constant, s")
-        _in_closed(o, "beta", self.beta, 0.0, 1.0, "activation-deactivation ratio")
-        _check(o, "beta", self.beta, self.beta > 0.0, "a value in (0, 1] (activation-deactivation ratio)")
-        _in_open(o, "q0", self.q0, 0.0, 1.0, "basic activity")
+        positive(o, "tau", self.tau, "activation time constant, s")
+        in_closed(o, "beta", self.beta, 0.0, 1.0, "activation-deactivation ratio")
+        check(o, "beta", self.beta, self.beta > 0.0, "a value in (0, 1] (activation-deactivation ratio)")
+        in_open(o, "q0", self.q0, 0.0, 1.0, "basic activity")
 
 
 @dataclass(frozen=True, slots=True)
@@ -268,12 +238,12 @@ class HatzeActivation:
 
     def __post_init__(self) -> None:
         o = "HatzeActivation"
-        _positive(o, "m", self.m, "activation frequency constant, 1/s")
-        _positive(o, "nu", self.nu, "Hatze exponent")
-        _positive(o, "rho_c", self.rho_c, "scaled Ca2+ concentration")
-        v = _finite(o, "l_rho", self.l_rho)
-        _check(o, "l_rho", self.l_rho, v > 1.0, "a value > 1 (pole of rho(l_rel) above l_CE,opt)")
-        _in_open(o, "q0", self.q0, 0.0, 1.0, "basic activity")
+        positive(o, "m", self.m, "activation frequency constant, 1/s")
+        positive(o, "nu", self.nu, "Hatze exponent")
+        positive(o, "rho_c", self.rho_c, "scaled Ca2+ concentration")
+        v = finite(o, "l_rho", self.l_rho)
+        check(o, "l_rho", self.l_rho, v > 1.0, "a value > 1 (pole of rho(l_rel) above l_CE,opt)")
+        in_open(o, "q0", self.q0, 0.0, 1.0, "basic activity")
         if self.form not in ("compact", "gamma"):
             raise ValueError(
                 f"{o}.form = {self.form!r} is invalid: expected 'compact' (Eq 3.5) or 'gamma' (Eq 3.2-3.4)"
@@ -371,7 +341,7 @@ class Muscle:
             raise ValueError(
                 f"Muscle.activation = {self.activation!r} is invalid: expected ZajacActivation or HatzeActivation"
             )
-        _positive("Muscle", "l_mtc_ref", self.l_mtc_ref, "reference MTC length, m")
+        positive("Muscle", "l_mtc_ref", self.l_mtc_ref, "reference MTC length, m")
         denom = 1.0 + self.ce.delta_w_des - self.pee.l_pee0_rel
         if denom <= 0.0:
             raise ValueError(

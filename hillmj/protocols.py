@@ -21,6 +21,7 @@ from .dynamics import CLAMPED, INERTIAL, ISOTONIC, PRESCRIBED
 from .integrate import EV_FORCE_ABOVE, EV_LENGTH_ABOVE, EV_NONE
 from .params import Muscle
 from .stimulation import Stimulation
+from .validation import positive
 
 __all__ = [
     "Isometric",
@@ -45,11 +46,6 @@ QUICK_RELEASE_MASSES = (0.2, 0.4, 0.6, 0.8, 1.0, 1.5)
 """Quick-release masses [kg] (Table 5.4)."""
 CONCENTRIC_MASSES = (0.1, 0.2, 0.4, 0.6, 0.8, 1.0, 1.4, 1.8)
 """Masses lifted from a table [kg] (Table 5.5)."""
-
-
-def _positive(owner: str, name: str, value: float, unit: str) -> None:
-    if not (np.isfinite(value) and value > 0):
-        raise ValueError(f"{owner}.{name} = {value!r} is invalid: expected a positive value in {unit}")
 
 
 CALLABLE_SAMPLING_DT = 1e-3
@@ -85,9 +81,9 @@ class _Base:
     def __post_init__(self) -> None:
         name = type(self).__name__
         if self.l_mtc is None:
-            _positive(name, "l_mtc_rel", self.l_mtc_rel, "units of l_mtc_ref")
+            positive(name, "l_mtc_rel", self.l_mtc_rel, "MTC length relative to l_mtc_ref, -")
         else:
-            _positive(name, "l_mtc", self.l_mtc, "m")
+            positive(name, "l_mtc", self.l_mtc, "MTC length, m")
         t0, t1 = self.t_span
         if not (np.isfinite(t0) and np.isfinite(t1) and t1 > t0):
             raise ValueError(f"{name}.t_span = {self.t_span!r} is invalid: expected (t0, t1) with t1 > t0, in s")
@@ -169,8 +165,8 @@ class Isotonic(_Base):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _positive("Isotonic", "load", self.load, "N")
-        _positive("Isotonic", "v_ramp", self.v_ramp, "m/s")
+        positive("Isotonic", "load", self.load, "lever load, N")
+        positive("Isotonic", "v_ramp", self.v_ramp, "ramp velocity, m/s")
         if not (self.t_span[0] <= self.t_stim < self.t_ramp):
             raise ValueError(
                 f"Isotonic.t_stim = {self.t_stim!r}, t_ramp = {self.t_ramp!r} are invalid: expected "
@@ -240,8 +236,8 @@ class QuickRelease(_Base):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _positive("QuickRelease", "mass", self.mass, "kg")
-        _positive("QuickRelease", "g", self.g, "m/s^2")
+        positive("QuickRelease", "mass", self.mass, "released mass, kg")
+        positive("QuickRelease", "g", self.g, "gravitational acceleration, m/s^2")
         if not (self.t_span[0] <= self.t_release < self.t_span[1]):
             raise ValueError(f"QuickRelease.t_release = {self.t_release!r} is invalid: expected a time inside t_span")
 
@@ -285,8 +281,8 @@ class Concentric(_Base):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _positive("Concentric", "mass", self.mass, "kg")
-        _positive("Concentric", "g", self.g, "m/s^2")
+        positive("Concentric", "mass", self.mass, "lifted mass, kg")
+        positive("Concentric", "g", self.g, "gravitational acceleration, m/s^2")
 
     def default_stimulation(self) -> Stimulation:
         return Stimulation.step(self.t_stim)

@@ -1,6 +1,7 @@
 """The four contraction modes against an independent solve_ivp implementation, and solver behaviour."""
 
 import dataclasses
+import math
 
 import independent_model as IM
 import numpy as np
@@ -163,9 +164,10 @@ def test_property_no_nan_q_bounded_see_nonnegative(scale, activation, levels, l_
         (dict(mode="isometric", initial_state=(0.5, 0.01)), "initial_state"),
         (dict(mode="isometric", initial_state=(2.0, 0.01, 0.06, 0.0)), "initial_state q = 2.0"),
         (dict(mode="isometric", l_mtc_rel=-1.0), "Isometric.l_mtc_rel = -1.0"),
-        (dict(mode="isotonic", load=-5.0), "Isotonic.load = -5.0"),
+        (dict(mode="isotonic", load=-5.0), r"Isotonic.load = -5.0 is invalid: expected a value > 0 \(lever load, N\)"),
         (dict(mode="isotonic", load=1.0), "passive force is already"),
-        (dict(mode="quick_release", mass=0.0), "QuickRelease.mass = 0.0"),
+        (dict(mode="quick_release", mass=0.0), r"QuickRelease.mass = 0.0 is invalid: expected a value > 0 \(released"),
+        (dict(mode="concentric", mass=math.nan), "Concentric.mass = nan is invalid: expected a finite number"),
         (dict(mode="concentric", mass=0.05, l_mtc_rel=1.0), "already exceeds its weight"),
         (dict(mode="flying"), "unknown contraction mode 'flying'"),
         (dict(mode="isometric", mass=1.0), "unknown option"),
