@@ -6,7 +6,9 @@ inefficiency is cheap while PPO's clipped updates are robust to the reward scale
 parallelises naturally over vectorised environments (one per core); the deterministic
 policy mean gives a smooth σ(t) for evaluation and reconstruction.
 
-Everything here is seeded. Training writes checkpoints through :class:`hillmj.io.OutputDir`,
+This module is the one home of the RL baseline: training, evaluation, the bundled policies and
+the σ(t) a policy applies; :mod:`hillmj.reconstruction.methods.rl` runs it as a reconstruction
+method, scored like the others. Everything here is seeded. Training writes checkpoints through :class:`hillmj.io.OutputDir`,
 so an existing file is never overwritten without ``force``.
 
 Requires the ``rl`` extra (``pip install torch==2.13.0`` first, then ``hillmj[rl]``).
@@ -33,6 +35,8 @@ __all__ = [
     "Evaluation",
     "make_vec_env",
     "VEC_ENVS",
+    "ENV_IDS",
+    "BUNDLED_POLICIES",
     "train",
     "evaluate",
     "load_policy",
@@ -69,6 +73,12 @@ def _require_sb3():
 
 VEC_ENVS = ("subproc", "dummy")
 """Ways to run parallel environments: one worker process each, or in turn in the trainer's process."""
+
+ENV_IDS = {"isometric": "HillIsometric-v0", "concentric": "HillConcentric-v0"}
+"""The tracking environment of each experiment a policy can reconstruct."""
+
+BUNDLED_POLICIES = {"isometric": "ppo_isometric", "concentric": "ppo_concentric"}
+"""The shipped policy per experiment (``hillmj/data/policies``, trained by scripts/train_rl.py)."""
 
 
 @dataclass(frozen=True)
@@ -317,7 +327,7 @@ def policy_stimulation(
     """
     import gymnasium as gym
 
-    env_id = env_id or ("HillIsometric-v0" if recording.mode == "isometric" else "HillConcentric-v0")
+    env_id = env_id or ENV_IDS["isometric" if recording.mode == "isometric" else "concentric"]
     kwargs = dict(env_kwargs or {})
     kwargs["target"] = recording
     env = gym.make(env_id, **kwargs).unwrapped

@@ -18,17 +18,12 @@ import numpy as np
 
 from ...params import Muscle
 from ...recordings import Recording
-from ...rl import bundled_policy, load_policy, policy_stimulation
+from ...rl import BUNDLED_POLICIES, ENV_IDS, bundled_policy, load_policy, policy_stimulation
 from ..engines import ForwardModel
 from ..muscle_ocp import ISOMETRIC
 from ..problem import ReconstructionResult, finish, prepare
 
-__all__ = ["reconstruct_rl", "BUNDLED_POLICIES"]
-
-BUNDLED_POLICIES = {"isometric": "ppo_isometric", "concentric": "ppo_concentric"}
-"""The shipped policy per experiment (``hillmj/data/policies``, trained by scripts/train_rl.py)."""
-
-_ENV_IDS = {"isometric": "HillIsometric-v0", "concentric": "HillConcentric-v0"}
+__all__ = ["reconstruct_rl", "BUNDLED_POLICIES"]  # BUNDLED_POLICIES: hillmj.rl's, re-exported
 
 
 def reconstruct_rl(
@@ -68,7 +63,7 @@ def reconstruct_rl(
         "backend": "reference",
         "protocol_options": options,
     }
-    t_ctrl, sigma_ctrl, _ = policy_stimulation(model, recording, _ENV_IDS[mode], env_kwargs)
+    t_ctrl, sigma_ctrl, _ = policy_stimulation(model, recording, ENV_IDS[mode], env_kwargs)
     # σ[k] is held over [t_ctrl[k], t_ctrl[k+1]); the last value to the end of the recording
     index = np.clip(np.searchsorted(t_ctrl, prep.t + 1e-12, side="right") - 1, 0, len(sigma_ctrl) - 1)
     sigma = np.asarray(sigma_ctrl, float)[index]
