@@ -345,6 +345,24 @@ class ProtocolRun:
                 self._h = 0.0
         return i_out
 
+    def sample_window(self, stim: Stimulation, t_out: np.ndarray, phase_dtype=np.int8):
+        """Advance to the end of the window, sampling at ``t_out``.
+
+        Returns ``(y_out, phase_out, n)``: the state (all of :attr:`y`, NaN where not reached)
+        and the phase at every sample, and the number of samples reached, all of them unless
+        the run failed (samples at the very end hold the end state).
+        """
+        n_out = t_out.shape[0]
+        y_out = np.full((n_out, self.y.shape[0]), np.nan)
+        phase_out = np.full(n_out, -1, dtype=phase_dtype)
+        i_out = self.advance(self.t_end, stim.code, stim.times, stim.values, t_out, y_out, phase_out, 0)
+        if not self.failed and i_out < n_out:
+            # the last sample is the end state
+            y_out[i_out:] = self.y
+            phase_out[i_out:] = self.phase
+            i_out = n_out
+        return y_out, phase_out, i_out
+
     def _segment(self, t, t_next, stim_code, stim_t, stim_v, ev_kind, ev_level, t_out, i_out, y_out):
         """Integrate the state from t towards t_next in the current phase (the compiled core)."""
         return integrate_segment(
@@ -423,15 +441,7 @@ def simulate(
     t_out = output_grid(protocol.t_span, t_eval, dt)
     run = ProtocolRun(muscle, protocol, rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps,
                       max_events=max_events, initial_state=initial_state)  # fmt: skip
-    n_out = t_out.shape[0]
-    y_out = np.full((n_out, N_STATE), np.nan)
-    phase_out = np.full(n_out, -1, dtype=np.int8)
-    i_out = run.advance(run.t_end, stim.code, stim.times, stim.values, t_out, y_out, phase_out, 0)
-    if not run.failed and i_out < n_out:
-        # the last sample is the end state
-        y_out[i_out:] = run.y
-        phase_out[i_out:] = run.phase
-        i_out = n_out
+    y_out, phase_out, i_out = run.sample_window(stim, t_out)
     t_res = t_out[:i_out]
     y_res = y_out[:i_out]
     ph = phase_out[:i_out]

@@ -460,14 +460,7 @@ def forward_sensitivities(
                           rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps, max_events=max_events,
                           initial_state=initial_state)  # fmt: skip
     p, kind, a, aux, cols, n_s = run.p, run.kind, run.a, run.aux, run.cols, len(names)
-    n_out = t_out.shape[0]
-    z_out = np.full((n_out, run.y.shape[0]), np.nan)
-    phase_out = np.full(n_out, -1, dtype=np.int64)
-    i_out = run.advance(run.t_end, stim.code, stim.times, stim.values, t_out, z_out, phase_out, 0)
-    if not run.failed and i_out < n_out:
-        z_out[i_out:] = run.y
-        phase_out[i_out:] = run.phase
-        i_out = n_out
+    z_out, phase_out, i_out = run.sample_window(stim, t_out, phase_dtype=np.int64)
     status, message, events, stats, values = run.status, run.message, run.events, run.stats, run.parameter_values
     ev_times, ev_sens = run.event_times, run.event_sensitivities
     n_ok = i_out
