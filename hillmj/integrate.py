@@ -180,15 +180,17 @@ def _event_fraction(y, h, k, phase, p, kind, a, aux, ev_kind, ev_level, g_old, g
 
 @njit(inline="always")
 def dopri5_segment(
-    rhs, work, phase, t0, t1, y0, h, sig_kind, sig_t, sig_v, p, kind, a, aux,
+    rhs, rhs_aux, phase, t0, t1, y0, h, sig_kind, sig_t, sig_v, p, kind, a, aux,
     ev_kind, ev_level, t_out, i_out, y_out, rtol, atol, h_max, max_steps, stats,
 ):  # fmt: skip
     """The one adaptive Dormand-Prince 5(4) core: advance y from t0 towards t1 in one phase.
 
-    ``rhs(phase, y, sigma, p, kind, a, aux, work, dy) -> status`` is the right-hand side
-    integrated: the phase dynamics (:func:`integrate_segment`, ``y`` the 4 states) or the
-    states with their forward sensitivities (:mod:`hillmj.sensitivity.local`, ``y`` the
-    augmented state); ``work`` is passed through to it. The first four components of ``y`` are
+    ``rhs(phase, y, sigma, p, kind, a, rhs_aux, dy) -> status`` is the right-hand side
+    integrated: the phase dynamics themselves (:func:`hillmj.dynamics.phase_rhs` with
+    ``rhs_aux = aux``, ``y`` the 4 states) or the states with their forward sensitivities
+    (:mod:`hillmj.sensitivity.local`, ``y`` the augmented state, ``rhs_aux`` what that needs
+    besides). ``phase_rhs`` is passed as it is, not wrapped: through a wrapper, even one inlined,
+    the compiled phase dynamics ran 30 % slower. The first four components of ``y`` are
     always the states (a, l_CE, l_MTC, v_MTC): the concentric/eccentric kink and the phase's
     event function are located on them.
 
@@ -244,7 +246,7 @@ def dopri5_segment(
         # σ for this step: constant pieces use the piece value, linear pieces interpolate
         if need_k1:
             s1 = stimulation_value(t, piece, sig_kind, sig_t, sig_v)
-            st = rhs(phase, y, s1, p, kind, a, aux, work, dy)
+            st = rhs(phase, y, s1, p, kind, a, rhs_aux, dy)
             stats[S_RHS] += 1
             if st >= 10:
                 return RHS_ERROR, t, y, i_out, h, st
@@ -253,32 +255,32 @@ def dopri5_segment(
         # stages 2..7
         for j in range(n):
             ytmp[j] = y[j] + h * A21 * k[0, j]
-        st = rhs(phase, ytmp, stimulation_value(t + C2 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
+        st = rhs(phase, ytmp, stimulation_value(t + C2 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
         k[1, :] = dy
         bad = st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A31 * k[0, j] + A32 * k[1, j])
-        st = rhs(phase, ytmp, stimulation_value(t + C3 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
+        st = rhs(phase, ytmp, stimulation_value(t + C3 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
         k[2, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A41 * k[0, j] + A42 * k[1, j] + A43 * k[2, j])
-        st = rhs(phase, ytmp, stimulation_value(t + C4 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
+        st = rhs(phase, ytmp, stimulation_value(t + C4 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
         k[3, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A51 * k[0, j] + A52 * k[1, j] + A53 * k[2, j] + A54 * k[3, j])
-        st = rhs(phase, ytmp, stimulation_value(t + C5 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
+        st = rhs(phase, ytmp, stimulation_value(t + C5 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
         k[4, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A61 * k[0, j] + A62 * k[1, j] + A63 * k[2, j] + A64 * k[3, j] + A65 * k[4, j])
-        st = rhs(phase, ytmp, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
+        st = rhs(phase, ytmp, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
         k[5, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ynew[j] = y[j] + h * (B1 * k[0, j] + B3 * k[2, j] + B4 * k[3, j] + B5 * k[4, j] + B6 * k[5, j])
-        st7 = rhs(phase, ynew, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, work, dy)
+        st7 = rhs(phase, ynew, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
         k[6, :] = dy
         stats[S_RHS] += 6
         bad = bad or st7 >= 10
@@ -344,11 +346,6 @@ def dopri5_segment(
     return OK, t, y, i_out, h, 0
 
 
-@njit(inline="always")
-def _state_rhs(phase, y, sigma, p, kind, a, aux, work, dy):
-    return phase_rhs(phase, y, sigma, p, kind, a, aux, dy)
-
-
 @njit(cache=True, error_model="numpy")
 def integrate_segment(
     phase, t0, t1, y0, h, sig_kind, sig_t, sig_v, p, kind, a, aux,
@@ -361,7 +358,7 @@ def integrate_segment(
         (status, t_stop, y_stop, i_out_next, h_next, rhs_status)
     """
     return dopri5_segment(
-        _state_rhs, (), phase, t0, t1, y0, h, sig_kind, sig_t, sig_v, p, kind, a, aux,
+        phase_rhs, aux, phase, t0, t1, y0, h, sig_kind, sig_t, sig_v, p, kind, a, aux,
         ev_kind, ev_level, t_out, i_out, y_out, rtol, atol, h_max, max_steps, stats,
     )  # fmt: skip
 

@@ -100,8 +100,8 @@ def _augmented_rhs(phase, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out):
 
 
 @njit(inline="always")
-def _sensitivity_rhs(phase, z, sigma, p, kind, a, aux, work, dz):
-    cols, dy, jac, out = work
+def _sensitivity_rhs(phase, z, sigma, p, kind, a, work, dz):
+    aux, cols, dy, jac, out = work
     return _augmented_rhs(phase, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out)
 
 
@@ -117,7 +117,7 @@ def _sensitivity_segment(
     Returns:
         (status, t_stop, z_stop, i_out_next, h_next, rhs_status)
     """
-    work = (cols, np.empty(4), np.empty((4, D.N_W)), np.empty((K.N_FORCE_OUT + 1, D.N_W + 1)))
+    work = (aux, cols, np.empty(4), np.empty((4, D.N_W)), np.empty((K.N_FORCE_OUT + 1, D.N_W + 1)))
     return I.dopri5_segment(
         _sensitivity_rhs, work, phase, t0, t1, z0, h, sig_kind, sig_t, sig_v, p, kind, a, aux,
         ev_kind, ev_level, t_out, i_out, z_out, rtol, atol, h_max, max_steps, stats,
