@@ -113,7 +113,10 @@ def _output(mode, x, out, cols, y, C, D_, with_jac):
             C[0, c] = 1.0 if c == 2 else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+# The sweep's callbacks are inlined into muscle_sweep (which is cached): compiled separately,
+# every call crossed a function boundary with the 17-element theta tuple, and the sweep ran
+# 15-20 % slower than the hand-written one of dfbe0ea; inlined, within a few per cent.
+@njit(inline="always")
 def _node(t, x, u, theta, y, C, D_):
     """The sweep's output at a node, from the node's first-stage evaluation (kept in
     ``theta`` for :func:`_first_stage`): the phase of the step starting here is chosen by the
@@ -137,7 +140,7 @@ def _node(t, x, u, theta, y, C, D_):
     return st
 
 
-@njit(cache=True, error_model="numpy")
+@njit(inline="always")
 def _first_stage(t, x, u, theta, dx, A, B):
     """The first stage of the step from this node: evaluated by :func:`_node` already."""
     dx0, A0, B0 = theta[13], theta[14], theta[15]
@@ -147,14 +150,14 @@ def _first_stage(t, x, u, theta, dx, A, B):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(inline="always")
 def _later_stage(t, x, u, theta, dx, A, B):
     """Stages 2-4 of a step, in the phase chosen at its start node."""
     mode, node, p, kind, a, aux, l_mtc, cols, with_jac, y4, dy4, jac, out = theta[:13]
     return _stage(mode, node[1], x, u[0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx, A, B, with_jac)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(inline="always")
 def _land(x, theta, P):
     """Π: a lifted mass that would end a step below the table lands on it inelastically
     (l_MTC, v_MTC) = (l_MTC,0, 0), as the Concentric protocol's touchdown; identity otherwise."""
