@@ -1,92 +1,78 @@
-"""Optimal control (adjoint and direct collocation) and aggressive space mapping (thesis Ch 6-9).
+"""The optimal-control solvers of thesis Ch 6-9, independent of the muscle.
 
-Recover the neural stimulation σ(t) from a recorded MTC force (isometric) or MTC length
-(concentric lift). The three reconstructions share one signature and one result type::
+* :mod:`.ocp` — tracking-type optimal control, first discretised then optimised consistently:
+  the RK4 sweep with its exact discrete adjoint (:func:`~.ocp.rk4_sweep`), any system with box
+  bounds on the controls (:class:`RK4System`, :class:`TrackingProblem`), projected
+  Gauss-Newton, L-BFGS-B and the thesis' projected gradient method (:func:`solve_tracking`).
+* :mod:`.asm` — aggressive space mapping (Algorithm 3, corrected) with the good Broyden update
+  and the Sherman-Morrison inverse (:func:`aggressive_space_mapping`).
+* :mod:`.errors` — their named input errors.
 
-    from hillmj.control import reconstruct_ocp, reconstruct_direct, reconstruct_asm
-    from hillmj.recordings import read_recording
-    recording = read_recording("my_recording.csv")      # time_s, force_N [, sigma]
-    result = reconstruct_ocp(muscle, hillmj.Isometric(l_mtc=0.0615), recording, alpha=1e-3)
-    result.sigma, result.output, result.objective.total, result.sigma_rmse, result.status
+Applied to the muscle they reconstruct the stimulation behind a recording:
+:mod:`hillmj.reconstruction`. The thesis' toy problems, the dengue model and the random linear
+system they are proven on are :mod:`hillmj.examples`.
 
-Modules: :mod:`.ocp` (the general tracking-problem solver with discrete adjoints),
-:mod:`.muscle_ocp` (Eqs 7.18-7.23 on the reference model), :mod:`.reconstruct` (forward
-models, results, input checks, the indirect method), :mod:`.direct` (CasADi/IPOPT
-collocation), :mod:`.asm` (Algorithm 3), :mod:`.toy` (Ch 6 examples), :mod:`.dengue` (Ch 8),
-:mod:`.plots` (figures), :mod:`.mujoco_engine` (the MuJoCo rig as engine, fine model and OCP
-system; ``MujocoForwardModel`` and ``MujocoSystem`` are importable from here, and MuJoCo is
-imported only when they are first used).
+The reconstruction names this package used to export (``reconstruct_ocp``,
+``ReconstructionResult``, ``MuscleSystem``, ...) and its former modules (``toy``, ``dengue``,
+``reconstruct``, ...) still resolve here, with a :class:`DeprecationWarning` naming their new
+home.
 """
 
-from .asm import (
-    ASMSolution,
-    ConcentricCoarseModel,
-    IsometricCoarseModel,
-    aggressive_space_mapping,
-    linear_system_example,
-    reconstruct_asm,
-)
-from .direct import reconstruct_direct
-from .errors import (
-    EngineError,
-    InvalidRegularisationError,
-    MissingDependencyError,
-    ReconstructionError,
-    RecordingTooShortError,
-    TargetOutOfReachError,
-    TargetOutOfReachWarning,
-)
-from .muscle_ocp import MuscleSystem
+from __future__ import annotations
+
+from .._deprecated import forward_names, moved_module
+from .asm import ASMIteration, ASMSolution, aggressive_space_mapping
+from .errors import InvalidRegularisationError, ReconstructionError
 from .ocp import OptimizerStatus, RK4System, TrackingProblem, TrackingSolution, solve_tracking
-from .reconstruct import (
-    RECONSTRUCTORS,
-    AchievableRange,
-    ForwardModel,
-    ObjectiveTerms,
-    ReconstructionResult,
-    ReferenceForwardModel,
-    reconstruct_ocp,
-)
 
 __all__ = [
-    "ReconstructionResult",
-    "ObjectiveTerms",
-    "AchievableRange",
-    "ForwardModel",
-    "ReferenceForwardModel",
-    "RECONSTRUCTORS",
-    "reconstruct_ocp",
-    "reconstruct_direct",
-    "reconstruct_asm",
     "RK4System",
-    "MuscleSystem",
     "TrackingProblem",
     "TrackingSolution",
     "OptimizerStatus",
     "solve_tracking",
     "aggressive_space_mapping",
     "ASMSolution",
-    "linear_system_example",
-    "IsometricCoarseModel",
-    "ConcentricCoarseModel",
+    "ASMIteration",
     "ReconstructionError",
-    "RecordingTooShortError",
     "InvalidRegularisationError",
-    "EngineError",
-    "MissingDependencyError",
-    "TargetOutOfReachError",
-    "TargetOutOfReachWarning",
-    "MujocoForwardModel",
-    "MujocoSystem",
 ]
 
-_MUJOCO_ENGINE = ("MujocoForwardModel", "MujocoSystem")
+# Deprecated since issue 13: what this package and its former modules exported at dfbe0ea, by
+# the module it lives in now. They resolve on first use: importing hillmj.control imports
+# neither the reconstruction nor the examples, nor MuJoCo.
+_R, _M = "hillmj.reconstruction", "hillmj.reconstruction.methods"
+_PROBLEM = ("settling_time", "achievable_range", "estimate_noise_std", "evaluate_stimulation", "evaluate_truth",
+            "objective_terms")  # fmt: skip
+_FORMER_MODULES = {
+    "reconstruct": {
+        _R: ("ObjectiveTerms", "AchievableRange", "ReconstructionResult", "ForwardModel", "ReferenceForwardModel",
+             "reconstruct_ocp", "RECONSTRUCTORS", "METHOD_NAMES", "ENGINES", "forward_model", "AlphaChoice",
+             "discrepancy_alpha"),
+        f"{_R}.problem": _PROBLEM,
+    },
+    "muscle_ocp": {f"{_R}.muscle_ocp": ("MuscleSystem", "muscle_sweep", "default_output_scale", "DEFAULT_LENGTH_SCALE",
+                                        "ISOMETRIC", "CONCENTRIC")},
+    "mujoco_engine": {f"{_R}.mujoco_engine": ("MujocoForwardModel", "MujocoSystem", "HOLDS", "LINEARISATIONS")},
+    "direct": {f"{_M}.direct": ("reconstruct_direct", "DirectSolution", "smoothed_model", "SMOOTHING_K")},
+    "policy": {f"{_M}.rl": ("reconstruct_rl", "BUNDLED_POLICIES")},
+    "plots": {f"{_R}.plots": ("plot_reconstruction", "plot_reconstruction_grid"),
+              "hillmj.examples.plots": ("plot_toy_solutions", "plot_dengue")},
+    "toy": {"hillmj.examples.toy": ("ToySolution", "THESIS_GRID_STEP", "EXAMPLE_6_2_2_OMEGAS", "EXAMPLE_6_2_3_OMEGAS",
+                                    "example_6_2_2_system", "example_6_2_2_target", "example_6_2_2_exact",
+                                    "example_6_2_3_target", "solve_example_6_2_2", "solve_example_6_2_3")},
+    "dengue": {"hillmj.examples.dengue": ("DengueParameters", "DengueSolution", "dengue_system", "solve_dengue",
+                                          "DENGUE_OMEGAS", "TABLE_8_1", "TABLE_8_2")},
+}  # fmt: skip
+for _name, _homes in _FORMER_MODULES.items():
+    moved_module(f"{__name__}.{_name}", _homes)
+del _name, _homes
 
-
-def __getattr__(name: str):
-    # the MuJoCo engine on first use: importing hillmj.control must not import mujoco
-    if name in _MUJOCO_ENGINE:
-        from . import mujoco_engine
-
-        return getattr(mujoco_engine, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = forward_names(__name__, {
+    _R: ("ReconstructionResult", "ObjectiveTerms", "AchievableRange", "ForwardModel", "ReferenceForwardModel",
+         "RECONSTRUCTORS", "reconstruct_ocp", "reconstruct_direct", "reconstruct_asm", "MuscleSystem",
+         "IsometricCoarseModel", "ConcentricCoarseModel", "RecordingTooShortError", "EngineError",
+         "MissingDependencyError", "TargetOutOfReachError", "TargetOutOfReachWarning", "MujocoForwardModel",
+         "MujocoSystem"),
+    "hillmj.examples.linear_system": ("linear_system_example",),
+}, former_modules=_FORMER_MODULES)  # fmt: skip
