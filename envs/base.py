@@ -28,6 +28,7 @@ from hillmj.protocols import Protocol
 from hillmj.recordings import Recording, read_recording
 from hillmj.simulate import simulate
 from hillmj.targets import PATTERNS, random_stimulation
+from hillmj.validation import nonnegative, positive
 
 from .backends import Backend, ReferenceBackend
 
@@ -35,20 +36,6 @@ __all__ = ["HillTrackingEnv", "BACKENDS"]
 
 BACKENDS = ("reference", "mujoco")
 OBS_BOUND = 100.0
-
-
-def _nonneg(name: str, value: float, unit: str) -> float:
-    v = float(value)
-    if not np.isfinite(v) or v < 0:
-        raise ValueError(f"{name} = {value!r} is invalid: expected a non-negative value in {unit}")
-    return v
-
-
-def _pos(name: str, value: float, unit: str) -> float:
-    v = float(value)
-    if not np.isfinite(v) or v <= 0:
-        raise ValueError(f"{name} = {value!r} is invalid: expected a positive value in {unit}")
-    return v
 
 
 class HillTrackingEnv(gym.Env):
@@ -96,12 +83,14 @@ class HillTrackingEnv(gym.Env):
             )
         if pattern is not None and pattern not in PATTERNS:
             raise ValueError(f"pattern = {pattern!r} is invalid: expected None or one of {', '.join(PATTERNS)}")
-        self.control_dt = _pos("control_dt", control_dt, "s")
-        self.lookahead = _nonneg("lookahead", lookahead, "s")
-        self.target_noise = _nonneg("target_noise", target_noise, "output units (N or m)")
-        self.observation_noise = _nonneg("observation_noise", observation_noise, "output units (N or m)")
+        self.control_dt = positive(type(self).__name__, "control_dt", control_dt, "s")
+        self.lookahead = nonnegative(type(self).__name__, "lookahead", lookahead, "s")
+        self.target_noise = nonnegative(type(self).__name__, "target_noise", target_noise, "output units (N or m)")
+        self.observation_noise = nonnegative(
+            type(self).__name__, "observation_noise", observation_noise, "output units (N or m)"
+        )
         for name, w in (("w_tracking", w_tracking), ("w_effort", w_effort), ("w_smoothness", w_smoothness)):
-            _nonneg(name, w, "reward weight units")
+            nonnegative(type(self).__name__, name, w, "reward weight units")
         if not (0.0 < float(max_level) <= 1.0):
             raise ValueError(f"max_level = {max_level!r} is invalid: expected a stimulation level in (0, 1]")
         self.w_tracking, self.w_effort, self.w_smoothness = float(w_tracking), float(w_effort), float(w_smoothness)
@@ -132,7 +121,7 @@ class HillTrackingEnv(gym.Env):
             raise ValueError(
                 f"duration = {duration!r} conflicts with the recording's span {t1 - t0:g} s; omit duration"
             )
-        _pos("duration", t1 - t0, "s")
+        positive(type(self).__name__, "duration", t1 - t0, "s")
         self.n_steps = int(round((t1 - t0) / self.control_dt))
         if self.n_steps < 2:
             raise ValueError(

@@ -50,7 +50,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from .base import _pos
+from hillmj.validation import nonnegative, positive
 
 __all__ = ["HillMyoElbowEnv", "myo_model_path", "MUSCLES"]
 
@@ -142,25 +142,22 @@ class HillMyoElbowEnv(gym.Env):
                 f"[{j_lo:g}, {j_hi:g}] rad"
             )
         self.target_range = (lo, hi)
-        self.control_dt = _pos("control_dt", control_dt, "s")
+        self.control_dt = positive(type(self).__name__, "control_dt", control_dt, "s")
         timestep = float(self.model.opt.timestep)
         self.frame_skip = int(round(self.control_dt / timestep))
         if self.frame_skip < 1 or abs(self.frame_skip * timestep - self.control_dt) > 1e-9:
             raise ValueError(
                 f"control_dt = {control_dt!r} is invalid: expected a multiple of the model's timestep {timestep:g} s"
             )
-        self.duration = _pos("duration", duration, "s")
-        self.waypoint_dt = _pos("waypoint_dt", waypoint_dt, "s")
+        self.duration = positive(type(self).__name__, "duration", duration, "s")
+        self.waypoint_dt = positive(type(self).__name__, "waypoint_dt", waypoint_dt, "s")
         self.n_steps = int(round(self.duration / self.control_dt))
         if self.n_steps < 2:
             raise ValueError(f"duration = {duration!r} is invalid: expected at least two control intervals")
-        lookahead = float(lookahead)
-        if not (np.isfinite(lookahead) and lookahead >= 0):
-            raise ValueError(f"lookahead = {lookahead!r} is invalid: expected a non-negative time in s")
+        lookahead = nonnegative(type(self).__name__, "lookahead", lookahead, "s")
         self.n_lookahead = int(round(lookahead / self.control_dt))
         for name, w in (("w_tracking", w_tracking), ("w_effort", w_effort), ("w_smoothness", w_smoothness)):
-            if not (np.isfinite(float(w)) and float(w) >= 0):
-                raise ValueError(f"{name} = {w!r} is invalid: expected a non-negative weight")
+            nonnegative(type(self).__name__, name, w, "reward weight")
         self.w_tracking, self.w_effort, self.w_smoothness = float(w_tracking), float(w_effort), float(w_smoothness)
         self.render_mode = render_mode
         self.times = self.control_dt * np.arange(self.n_steps + 1)

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-__all__ = ["check", "finite", "positive", "in_open", "in_closed"]
+__all__ = ["check", "finite", "positive", "nonnegative", "in_open", "in_closed"]
 
 
 def check(owner: str, name: str, value, ok: bool, expected: str) -> None:
@@ -36,6 +36,13 @@ def positive(owner: str, name: str, value, what: str) -> float:
     """A finite ``value`` > 0."""
     v = finite(owner, name, value)
     check(owner, name, value, v > 0.0, f"a value > 0 ({what})")
+    return v
+
+
+def nonnegative(owner: str, name: str, value, what: str) -> float:
+    """A finite ``value`` >= 0."""
+    v = finite(owner, name, value)
+    check(owner, name, value, v >= 0.0, f"a value >= 0 ({what})")
     return v
 
 

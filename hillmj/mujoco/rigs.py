@@ -38,6 +38,7 @@ import numpy as np
 
 from .. import models
 from ..params import Muscle
+from ..validation import nonnegative, positive
 from .actuator import HillDeclarationError, HillMuscles, MuscleState, configure, hill_actuators
 
 __all__ = [
@@ -62,16 +63,6 @@ INTEGRATORS = {
     "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
-
-
-def _nonnegative(owner: str, name: str, value: float, unit: str) -> None:
-    if not (np.isfinite(value) and value >= 0.0):
-        raise ValueError(f"{owner}.{name} = {value!r} is invalid: expected a value >= 0 in {unit}")
-
-
-def _positive(owner: str, name: str, value: float, unit: str) -> None:
-    if not (np.isfinite(value) and value > 0.0):
-        raise ValueError(f"{owner}.{name} = {value!r} is invalid: expected a value > 0 in {unit}")
 
 
 def _linear(value: float) -> list[float]:
@@ -101,9 +92,9 @@ class IsometricApparatus:
     def __post_init__(self) -> None:
         o = "IsometricApparatus"
         if self.transducer_stiffness is not None:
-            _positive(o, "transducer_stiffness", self.transducer_stiffness, "N/m (or None for rigid)")
-        _nonnegative(o, "transducer_damping", self.transducer_damping, "N s/m")
-        _positive(o, "transducer_mass", self.transducer_mass, "kg")
+            positive(o, "transducer_stiffness", self.transducer_stiffness, "N/m (or None for rigid)")
+        nonnegative(o, "transducer_damping", self.transducer_damping, "N s/m")
+        positive(o, "transducer_mass", self.transducer_mass, "kg")
 
     @classmethod
     def ideal(cls) -> IsometricApparatus:
@@ -142,11 +133,11 @@ class LeverApparatus:
 
     def __post_init__(self) -> None:
         o = "LeverApparatus"
-        _positive(o, "lever_mass", self.lever_mass, "kg")
-        _nonnegative(o, "friction", self.friction, "N")
-        _positive(o, "servo_gain", self.servo_gain, "N s/m")
+        positive(o, "lever_mass", self.lever_mass, "kg")
+        nonnegative(o, "friction", self.friction, "N")
+        positive(o, "servo_gain", self.servo_gain, "N s/m")
         if self.position_time_constant is not None:
-            _positive(o, "position_time_constant", self.position_time_constant, "s")
+            positive(o, "position_time_constant", self.position_time_constant, "s")
 
     @classmethod
     def ideal(cls) -> LeverApparatus:
@@ -193,13 +184,13 @@ class PulleyApparatus:
     def __post_init__(self) -> None:
         o = "PulleyApparatus"
         if self.rope_stiffness is not None:
-            _positive(o, "rope_stiffness", self.rope_stiffness, "N/m (or None for inextensible)")
-        _nonnegative(o, "rope_damping", self.rope_damping, "N s/m")
-        _nonnegative(o, "pulley_inertia", self.pulley_inertia, "kg m^2")
-        _positive(o, "pulley_radius", self.pulley_radius, "m")
-        _nonnegative(o, "axle_friction", self.axle_friction, "N m")
-        _nonnegative(o, "guide_friction", self.guide_friction, "N")
-        _positive(o, "hook_mass", self.hook_mass, "kg")
+            positive(o, "rope_stiffness", self.rope_stiffness, "N/m (or None for inextensible)")
+        nonnegative(o, "rope_damping", self.rope_damping, "N s/m")
+        nonnegative(o, "pulley_inertia", self.pulley_inertia, "kg m^2")
+        positive(o, "pulley_radius", self.pulley_radius, "m")
+        nonnegative(o, "axle_friction", self.axle_friction, "N m")
+        nonnegative(o, "guide_friction", self.guide_friction, "N")
+        positive(o, "hook_mass", self.hook_mass, "kg")
 
     @classmethod
     def ideal(cls) -> PulleyApparatus:
@@ -259,9 +250,9 @@ class ArmApparatus:
 
     def __post_init__(self) -> None:
         o = "ArmApparatus"
-        _positive(o, "segment_mass", self.segment_mass, "kg")
-        _positive(o, "segment_length", self.segment_length, "m")
-        _nonnegative(o, "joint_damping", self.joint_damping, "N m s")
+        positive(o, "segment_mass", self.segment_mass, "kg")
+        positive(o, "segment_length", self.segment_length, "m")
+        nonnegative(o, "joint_damping", self.joint_damping, "N m s")
 
     @classmethod
     def ideal(cls) -> ArmApparatus:
@@ -326,7 +317,7 @@ class Rig:
         spec = mujoco.MjSpec.from_file(str(models.path(self.xml)))
         self.apparatus.apply(spec)
         if timestep is not None:
-            _positive(type(self).__name__, "timestep", timestep, "s")
+            positive(type(self).__name__, "timestep", timestep, "s")
             spec.option.timestep = float(timestep)
         if integrator is not None:
             if integrator not in INTEGRATORS:
@@ -571,7 +562,7 @@ class PulleyRig(Rig):
 
     def set_mass(self, mass: float) -> None:
         """Set the hanging mass [kg] and update MuJoCo's derived constants."""
-        _positive("PulleyRig", "mass", mass, "kg")
+        positive("PulleyRig", "mass", mass, "kg")
         m = self.model
         m.body_mass[self.mass_body] = float(mass)
         m.body_inertia[self.mass_body] = self._mass_inertia * float(mass)
