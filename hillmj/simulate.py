@@ -434,6 +434,11 @@ def simulate(
         A :class:`SimulationResult`.
     """
     wall0 = time.perf_counter()
+    if not isinstance(muscle, Muscle):
+        hint = f" (hillmj.load_muscle({muscle!r}) makes one from a preset name)" if isinstance(muscle, str) else ""
+        raise TypeError(f"muscle = {muscle!r} is invalid: expected a hillmj.Muscle{hint}")
+    if not isinstance(mode, (str, Protocol)):
+        raise TypeError(f"mode = {mode!r} is invalid: expected a protocol object or a mode name")
     if not isinstance(mode, str) and options:
         raise ValueError(f"options {sorted(options)} given together with a protocol object; set them on the protocol")
     protocol = mode if not isinstance(mode, str) else make_protocol(mode, **options)

@@ -481,6 +481,10 @@ def test_stimulation_is_clipped_to_ctrlrange_and_unit_range_and_bad_ctrl_counted
     data.ctrl[0] = np.nan
     mujoco.mj_step(wide, data)
     assert hill.status(data).bad_ctrl > 0 and data.warning[mujoco.mjtWarning.mjWARN_BADCTRL].number > 0
+    with pytest.raises(
+        HillStateError, match=r"'m' became invalid at t = .* its ctrl was not finite in \d+ evaluations"
+    ):
+        hill.check(data)
     assert np.all(np.isfinite(data.act))
 
 

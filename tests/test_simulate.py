@@ -251,3 +251,12 @@ def test_incremental_run_matches_one_shot(piglet, proto):
     assert not run.failed
     np.testing.assert_allclose(forces, ref.F_MTC, atol=1e-6 * piglet.ce.f_max)
     assert [e.description for e in run.events] == [e.description for e in ref.events]
+
+
+def test_a_preset_name_or_a_wrong_protocol_is_a_named_error():
+    with pytest.raises(
+        TypeError, match=r"muscle = 'piglet_soleus' is invalid: expected a hillmj.Muscle \(hillmj.load_muscle"
+    ):
+        hillmj.simulate("piglet_soleus", hillmj.Isometric())
+    with pytest.raises(TypeError, match=r"mode = 3 is invalid: expected a protocol object or a mode name"):
+        hillmj.simulate(hillmj.load_muscle("piglet_soleus"), 3)

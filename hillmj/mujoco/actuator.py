@@ -85,7 +85,8 @@ class HillStateError(RuntimeError):
         self.reason = reason
         self.state = dict(state)
         values = ", ".join(f"{k} = {v:.6g}" for k, v in self.state.items())
-        super().__init__(f"Hill muscle {muscle!r} became invalid at t = {time:.6g} s: {reason} ({values}){hint}")
+        values = f" ({values})" if values else ""
+        super().__init__(f"Hill muscle {muscle!r} became invalid at t = {time:.6g} s: {reason}{values}{hint}")
 
 
 @dataclass(frozen=True)
@@ -468,13 +469,23 @@ class HillMuscles:
         )
 
     def check(self, data: mujoco.MjData, hint: str = "") -> None:
-        """Raise :class:`HillStateError` for the earliest invalid state any muscle met in ``data``.
+        """Raise :class:`HillStateError` for the earliest invalid state any muscle met in ``data``,
+        or, if there is none, for a muscle whose ctrl was not finite.
 
         Call it after stepping; the plugin freezes a muscle at its first invalid state, so
         nothing non-finite reaches MuJoCo meanwhile.
         """
         bad = [st for st in (self.status(data, n) for n in self.names) if not st.ok]
         if not bad:
+            # a non-finite ctrl (MuJoCo warns, and the plugin reads sigma = 0) is the caller's error
+            for name in self.names:
+                st = self.status(data, name)
+                if st.bad_ctrl:
+                    reason = (
+                        f"its ctrl was not finite in {st.bad_ctrl} evaluations since the last reset (read as "
+                        "sigma = 0): expected a stimulation in [0, 1]"
+                    )
+                    raise HillStateError(name, float(data.time), reason, {}, hint)
             return
         first = min(range(len(bad)), key=lambda k: bad[k].time)
         names = [n for n in self.names if not self.status(data, n).ok]
