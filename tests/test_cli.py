@@ -96,3 +96,38 @@ def test_outputs_get_umask_permissions(tmp_path):
     finally:
         os.umask(old)
     assert (p.stat().st_mode & 0o777) == 0o644
+
+
+def test_a_failing_simulation_is_one_line_and_exit_2(tmp_path, cli):
+    code, cap = cli(["simulate", "--l-mtc", "1.0", "--out", tmp_path / "o"])  # the pole of Hatze's rho
+    assert code == 2 and "pole l_rho" in cap.err and cap.err.strip().count("\n") == 0
+    assert "Traceback" not in cap.err and not (tmp_path / "o" / "simulation.csv").exists()
+
+
+def test_internal_errors_interrupts_and_debug(tmp_path, cli, monkeypatch):
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("a bug")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    import hillmj.cli as cli_pkg
+
+    argv = ["simulate", "--out", tmp_path / "o"]
+    parser_func = cli_pkg.build_parser
+    monkeypatch.setattr(cli_pkg, "build_parser", lambda: _with_func(parser_func(), "simulate", broken))
+    code, cap = cli(argv)
+    assert code == 1 and cap.err.strip().count("\n") == 0
+    assert "internal error: ZeroDivisionError: a bug (please report it; hillmj --debug shows the traceback)" in cap.err
+    with pytest.raises(ZeroDivisionError):
+        cli(["--debug", *argv])
+    monkeypatch.setattr(cli_pkg, "build_parser", lambda: _with_func(parser_func(), "simulate", interrupted))
+    code, cap = cli(argv)
+    assert code == 130 and cap.err.strip() == "hillmj simulate: interrupted"
+
+
+def _with_func(parser, command, func):
+    """The parser with ``command``'s function replaced (argparse keeps it as a sub-parser default)."""
+    for action in parser._subparsers._group_actions:
+        action.choices[command].set_defaults(func=func)
+    return parser

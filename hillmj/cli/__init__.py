@@ -3,14 +3,18 @@
 Each subcommand lives in its own module exposing ``register(subparsers)``, which adds an
 argparse parser whose ``func`` default takes the parsed arguments and returns an exit code.
 Argument parsing stays here and in those modules; the numerics they call never print.
-Errors a user can fix (bad values, existing outputs, missing optional dependencies) end the
-program with a one-line message and exit code 2.
+One error boundary for every command: an error a user can fix (bad values, existing or
+unwritable outputs, missing optional dependencies, hillmj's named errors such as a simulation
+that fails for the given parameters) ends the program with a one-line message and exit code 2;
+anything else with a one-line message, a request to report it and exit code 1; Ctrl-C with one
+line and exit code 130. ``hillmj --debug ...`` (or ``HILLMJ_DEBUG=1``) shows the traceback instead.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 from collections.abc import Sequence
@@ -38,10 +42,25 @@ def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
     parser.add_argument("--version", action="version", version=f"hillmj {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error instead of one line")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in _subcommands():
         importlib.import_module(f"{__name__}.{name}_cmd").register(sub)
     return parser
+
+
+_INPUT_ERRORS = (UsageError, OutputExistsError, OSError, ValueError, KeyError, TypeError, ImportError)
+
+
+def _is_input_error(exc: BaseException) -> bool:
+    # hillmj's own named errors (SimulationError, HillStateError, InvalidStateError, ...) come from
+    # the parameters, data or options a user gave
+    return isinstance(exc, _INPUT_ERRORS) or type(exc).__module__.split(".")[0] == "hillmj"
+
+
+def _one_line(exc: BaseException) -> str:
+    msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+    return " ".join(str(msg).split()) or type(exc).__name__
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -50,12 +69,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    debug = args.debug or os.environ.get("HILLMJ_DEBUG", "") not in ("", "0")
     try:
         return int(args.func(args) or 0)
-    except (UsageError, OutputExistsError, ValueError, KeyError, FileNotFoundError, ImportError) as exc:
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
-        print(f"hillmj {args.command}: error: {msg}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print(f"hillmj {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if debug:
+            raise
+        if _is_input_error(exc):
+            print(f"hillmj {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+            return 2
+        print(
+            f"hillmj {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)} "
+            "(please report it; hillmj --debug shows the traceback)",
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover
