@@ -38,6 +38,30 @@ BACKENDS = ("reference", "mujoco")
 OBS_BOUND = 100.0
 
 
+def checked_action(action, n_muscles: int) -> np.ndarray:
+    """An action as σ per muscle: the right shape, finite, in [0, 1] up to float32 round-off."""
+    a = np.asarray(action, dtype=float).reshape(-1)
+    if a.shape != (n_muscles,):
+        raise ValueError(f"action has shape {np.shape(action)}, expected ({n_muscles},)")
+    if not np.all(np.isfinite(a)) or a.min() < -1e-6 or a.max() > 1 + 1e-6:
+        raise ValueError(f"action {a.tolist()} is invalid: expected stimulations in [0, 1]")
+    return np.minimum(np.maximum(a, 0.0), 1.0)  # only float32 round-off is removed here
+
+
+def warn_if_cut(name: str, k: int, limit: int, n_steps: int) -> None:
+    """Warn at a reset after exactly the registered TimeLimit of a longer episode.
+
+    Gymnasium's TimeLimit cut the episode short (the environment cannot see the wrapper): say so
+    instead of letting a caller train on parts of episodes.
+    """
+    if k == limit < n_steps:
+        warnings.warn(
+            f"{name} episode reset after {limit} of its {n_steps} steps: Gymnasium's TimeLimit is registered at "
+            f"{limit}; pass max_episode_steps={n_steps} to gymnasium.make",
+            stacklevel=3,
+        )
+
+
 class HillTrackingEnv(gym.Env):
     """Base class; see the subclasses' docstrings for the task, spaces and arguments."""
 
@@ -199,14 +223,8 @@ class HillTrackingEnv(gym.Env):
     # -- gym API --------------------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        limit = int(round(self.default_duration / 0.01))  # the registered TimeLimit (registration.TIME_LIMITS)
-        if self._k == limit < self.n_steps:
-            # Gymnasium's TimeLimit cut the episode short: say so instead of training on parts
-            warnings.warn(
-                f"{type(self).__name__} episode reset after {limit} of its {self.n_steps} steps: Gymnasium's TimeLimit "
-                f"is registered at {limit}; pass max_episode_steps={self.n_steps} to gymnasium.make",
-                stacklevel=2,
-            )
+        # the registered TimeLimit (registration.TIME_LIMITS): the default duration at 10 ms
+        warn_if_cut(type(self).__name__, self._k, int(round(self.default_duration / 0.01)), self.n_steps)
         super().reset(seed=seed)
         protocol = self._episode_protocol()
         if protocol is not self.protocol:
@@ -221,12 +239,7 @@ class HillTrackingEnv(gym.Env):
         return self._observe(m), info
 
     def step(self, action):
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != (self.n_muscles,):
-            raise ValueError(f"action has shape {np.shape(action)}, expected ({self.n_muscles},)")
-        if not np.all(np.isfinite(a)) or a.min() < -1e-6 or a.max() > 1 + 1e-6:
-            raise ValueError(f"action {a.tolist()} is invalid: expected stimulations in [0, 1]")
-        a = np.minimum(np.maximum(a, 0.0), 1.0)  # only float32 round-off is removed here
+        a = checked_action(action, self.n_muscles)
         if self._k >= self.n_steps:
             raise RuntimeError("step() called after the episode ended; call reset()")
         self._k += 1

@@ -41,7 +41,6 @@ activities and forces.
 from __future__ import annotations
 
 import functools
-import warnings
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -51,6 +50,8 @@ import numpy as np
 from gymnasium import spaces
 
 from hillmj.validation import nonnegative, positive
+
+from .base import checked_action, warn_if_cut
 
 __all__ = ["HillMyoElbowEnv", "myo_model_path", "MUSCLES"]
 
@@ -213,13 +214,7 @@ class HillMyoElbowEnv(gym.Env):
     # -- gym API ---------------------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        if self._k == TIME_LIMIT < self.n_steps:
-            # the registered TimeLimit cut the episode short: say so instead of training on halves
-            warnings.warn(
-                f"HillMyoElbow-v0 episode reset after {TIME_LIMIT} of its {self.n_steps} steps: Gymnasium's "
-                f"TimeLimit is registered at {TIME_LIMIT}; pass max_episode_steps={self.n_steps} to gymnasium.make",
-                stacklevel=2,
-            )
+        warn_if_cut("HillMyoElbow-v0", self._k, TIME_LIMIT, self.n_steps)
         super().reset(seed=seed)
         self._target = self._draw_target()
         mujoco.mj_resetData(self.model, self.data)
@@ -230,14 +225,9 @@ class HillMyoElbowEnv(gym.Env):
         return self._observe(), {"target": self._target[: self.n_steps + 1].copy(), "times": self.times.copy()}
 
     def step(self, action):
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != (self.n_muscles,):
-            raise ValueError(f"action has shape {np.shape(action)}, expected ({self.n_muscles},)")
-        if not np.all(np.isfinite(a)) or a.min() < -1e-6 or a.max() > 1 + 1e-6:
-            raise ValueError(f"action {a.tolist()} is invalid: expected stimulations in [0, 1]")
+        a = checked_action(action, self.n_muscles)
         if self._k >= self.n_steps:
             raise RuntimeError("step() called after the episode ended; call reset()")
-        a = np.minimum(np.maximum(a, 0.0), 1.0)  # only float32 round-off is removed here
         self.data.ctrl[:] = a
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         if not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.act).all()):
