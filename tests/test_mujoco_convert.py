@@ -304,3 +304,37 @@ def test_the_docs_opensim_recipe_feeds_convert(tmp_path, arm_path, cli):
     flexor = HillMuscles(mujoco.MjModel.from_xml_path(str(tmp_path / "arm_hill.xml"))).muscle("flexor")
     assert flexor.ce.f_max == pytest.approx(750.0 * math.cos(0.2), rel=1e-12)
     assert flexor.ce.l_ce_opt == pytest.approx(0.05 * math.cos(0.2), rel=1e-12) and flexor.see.l_see0 == 0.24
+
+
+def test_a_stated_springlength_is_the_tendon_slack_length_unless_it_is_just_the_current_length():
+    spec = mujoco.MjSpec.from_string(ARM)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    data_len = float(data.ten_length[model.tendon("flexor_t").id])
+    stated = ARM.replace('<spatial name="flexor_t">', '<spatial name="flexor_t" springlength="0.2">')
+    conv = conversion(mujoco.MjSpec.from_string(stated))
+    flexor = next(m for m in conv.muscles if m.actuator == "flexor")
+    assert flexor.muscle.see.l_see0 == 0.2 and flexor.sources["l_see0"].startswith("the tendon's springlength")
+    assert flexor.muscle.ce.l_ce_opt == pytest.approx((0.32 - 0.26) / (1.05 - 0.75), rel=1e-12)  # L0
+    same = ARM.replace('<spatial name="flexor_t">', f'<spatial name="flexor_t" springlength="{data_len!r}">')
+    conv = conversion(mujoco.MjSpec.from_string(same))
+    flexor = next(m for m in conv.muscles if m.actuator == "flexor")
+    assert any("equals the tendon's length at the reference pose" in w for w in flexor.warnings)
+    assert not flexor.sources["l_see0"].startswith("the tendon's springlength")
+
+
+def test_the_converted_hatze_activation_saturates_early_and_zajac_less():
+    # docs/mujoco.md: q* = 0.98 at sigma = 0.5 (Hatze, mus01) against 0.80 (Zajac with MyoSuite's
+    # time constants 0.01 / 0.04 s); MuJoCo's own activation equals sigma at steady state
+    from hillmj import kernels as K
+
+    native = {"range0": 0.75, "range1": 1.05, "force": 400.0, "lmin": 0.5, "lmax": 1.6, "vmax": 10.0,
+              "fpmax": 1.3, "fvmax": 1.4, "lr0": 0.26, "lr1": 0.32, "tau_act": 0.01, "tau_deact": 0.04,
+              "force_given": True}  # fmt: skip
+    q = {}
+    for kind in ("hatze", "zajac"):
+        m = map_muscle("m", native, kind).muscle
+        _, k, a = K.pack(m)
+        q[kind] = K.steady_activation(0.5, m.ce.l_ce_opt, m.ce.l_ce_opt, k, a)[1]
+    assert q["hatze"] == pytest.approx(0.979, abs=5e-4) and q["zajac"] == pytest.approx(0.801, abs=5e-4)
