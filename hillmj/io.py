@@ -1,41 +1,135 @@
-"""File output at the edges: output directories that never overwrite silently, atomic writes.
+"""File output at the edges: output directories that never overwrite silently, results that
+are whole or absent.
 
 Every writer goes through :class:`OutputDir`: it refuses a file that already exists unless
-``force`` was given, and writes to a temporary sibling that is renamed into place only once
-complete, so an interrupted run never leaves a half-written file that looks like a result.
+``force`` was given. A command's results are one transaction (``with OutputDir(...) as out``):
+they appear together, replacing the earlier result as a whole, or not at all.
 """
 
 from __future__ import annotations
 
+import errno
+import glob
 import json
 import os
+import shutil
 import tempfile
+import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["OutputDir", "OutputExistsError", "write_csv", "read_csv_columns", "read_parameter_table"]
+__all__ = [
+    "OutputDir",
+    "OutputExistsError",
+    "OutputLocationError",
+    "write_csv",
+    "read_csv_columns",
+    "read_parameter_table",
+]
 
 
 class OutputExistsError(FileExistsError):
     """An output file exists and ``force`` was not given."""
 
 
+class OutputLocationError(OSError):
+    """The output location cannot hold results (not a directory, not writable, ...)."""
+
+
+_STAGING_TAG = ".hillmj-"
+
+
 class OutputDir:
     """A directory receiving result files.
+
+    Used as a context manager it is a transaction: every file goes into a hidden sibling
+    directory (created on entry, so an unwritable location fails before any work), which
+    replaces the directory in one atomic exchange (Linux ``renameat2(RENAME_EXCHANGE)``) when
+    the block ends without an error. The user's own files in the directory are carried over as
+    hard links (same inode, content and timestamps untouched). After an interruption or failure
+    at any point the directory holds the complete old result or the complete new one. Where
+    the exchange is impossible (no ``renameat2``, the directory is a mount point or the current
+    working directory, hard links refused, a parent that is not writable) the new files replace
+    the old ones one by one, each atomically, and :meth:`commit` warns that the set was not
+    replaced as a whole.
+
+    Without ``with``, each write goes straight into the directory, atomically per file: that is
+    for stores whose files must survive an interruption (checkpoints, sweep chunks).
 
     Args:
         path: the directory (created if missing).
         force: allow replacing existing files.
+
+    Raises:
+        OutputLocationError: naming the path, if it exists and is not a directory.
     """
 
     def __init__(self, path: str | os.PathLike, force: bool = False):
         self.root = Path(path)
         self.force = force
         if self.root.exists() and not self.root.is_dir():
-            raise OutputExistsError(f"output path {self.root} exists and is not a directory")
+            raise OutputLocationError(f"output path {self.root} exists and is not a directory")
+        self._stage: Path | None = None
+        self._written: set[str] = set()
+        self._discard: set[str] = set()
+        self._created: list[Path] = []
+
+    # -- the transaction ------------------------------------------------------------------
+
+    def __enter__(self) -> OutputDir:
+        if self._stage is not None:
+            raise RuntimeError(f"the output transaction on {self.root} is already open")
+        self._written.clear()
+        self._discard.clear()
+        self._stage = _open_stage(_absolute(self.root), self._created)
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.abort()
+
+    def commit(self) -> None:
+        """Put this run's files in place (see the class docs); called by a clean ``with`` exit."""
+        stage, self._stage = self._require_stage(), None
+        try:
+            _commit(stage, _absolute(self.root), self._written, self._discard)
+        finally:
+            # whatever is left there is this run's unused stage or, after the exchange, the old result
+            shutil.rmtree(stage, ignore_errors=True)
+            self._created.clear()
+
+    def abort(self) -> None:
+        """Drop this run's files; the directory keeps what it held. Called when ``with`` fails."""
+        stage, self._stage = self._stage, None
+        if stage is not None:
+            shutil.rmtree(stage, ignore_errors=True)
+        for d in reversed(self._created):  # directories made only to hold the stage
+            try:
+                d.rmdir()
+            except OSError:
+                break
+        self._created.clear()
+
+    def discard(self, name: str) -> None:
+        """Leave the earlier run's file ``name`` out of the committed directory (a stale result);
+        outside a transaction, delete it now (and its directory, if that becomes empty)."""
+        rel = _relative(name)
+        if self._stage is not None:
+            self._discard.add(rel)
+            return
+        _remove_files(_absolute(self.root), {rel})
+
+    def _require_stage(self) -> Path:
+        if self._stage is None:
+            raise RuntimeError(f"no output transaction is open on {self.root} (use `with OutputDir(...)`)")
+        return self._stage
+
+    # -- writing --------------------------------------------------------------------------
 
     def check(self, names: Iterable[str]) -> None:
         """Raise before any work if one of ``names`` would be overwritten without force."""
@@ -47,26 +141,37 @@ class OutputDir:
                 f"{self.root} already contains {', '.join(existing)}; pass --force (force=True) to overwrite"
             )
 
-    def _target(self, name: str) -> Path:
-        target = self.root / name
-        if target.exists() and not self.force:
-            raise OutputExistsError(f"{target} exists; pass --force (force=True) to overwrite")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        return target
+    def _target(self, name: str, durable: bool = False) -> tuple[Path, Path]:
+        """(where the bytes go now, where the file will be)."""
+        final = self.root / name
+        if final.exists() and not self.force:
+            raise OutputExistsError(f"{final} exists; pass --force (force=True) to overwrite")
+        if self._stage is None or durable:
+            where = final
+        else:
+            rel = _relative(name)
+            self._written.add(rel)
+            self._discard.discard(rel)
+            where = self._stage / rel
+        try:
+            where.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputLocationError(f"cannot create the output directory {final.parent}: {exc.strerror}") from None
+        return where, final
 
-    def _atomic(self, name: str, write) -> Path:
-        target = self._target(name)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    def _atomic(self, name: str, write, durable: bool = False) -> Path:
+        where, final = self._target(name, durable)
+        fd, tmp = tempfile.mkstemp(prefix=f".{where.name}.", suffix=".part", dir=where.parent)
         os.close(fd)
         try:
             write(tmp)
             # mkstemp creates the file private (0600); results get the usual umask permissions
             os.chmod(tmp, 0o666 & ~_umask())
-            os.replace(tmp, target)
+            os.replace(tmp, where)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
-        return target
+        return final
 
     def write_text(self, name: str, text: str) -> Path:
         return self._atomic(name, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
@@ -82,9 +187,171 @@ class OutputDir:
         fmt = Path(name).suffix.lstrip(".") or "png"
         return self._atomic(name, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt))
 
-    def write_bytes_from(self, name: str, writer) -> Path:
-        """Call ``writer(tmp_path)`` and move the finished file into place."""
-        return self._atomic(name, writer)
+    def write_bytes_from(self, name: str, writer, durable: bool = False) -> Path:
+        """Call ``writer(tmp_path)`` and move the finished file into place; ``durable`` puts it
+        into the directory at once, even inside a transaction (a checkpoint that must outlive an
+        interruption of the run that writes it)."""
+        return self._atomic(name, writer, durable)
+
+
+def _absolute(path: Path) -> Path:
+    # the real directory: a symlinked output directory is replaced behind its link
+    return Path(os.path.realpath(path))
+
+
+def _relative(name: str) -> str:
+    rel = Path(name)
+    if rel.is_absolute() or ".." in rel.parts or not rel.parts:
+        raise ValueError(f"output name {name!r} is invalid: expected a relative path inside the output directory")
+    return rel.as_posix()
+
+
+def _open_stage(root: Path, created: list[Path]) -> Path:
+    """Create the hidden sibling that receives a run's files; the probe of the location."""
+    missing = []
+    for d in [root.parent, *root.parent.parents]:
+        if d.exists():
+            break
+        missing.append(d)
+    for d in reversed(missing):
+        try:
+            d.mkdir()
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise OutputLocationError(f"cannot create the output directory {d}: {exc.strerror}") from None
+        created.append(d)
+    if not root.parent.is_dir():
+        raise OutputLocationError(f"cannot write results to {root}: {root.parent} is not a directory")
+    _remove_abandoned_stages(root)
+    prefix = f".{root.name}{_STAGING_TAG}{os.getpid()}."
+    for base in (root.parent, root):  # beside the directory; inside it if only it is writable
+        try:
+            stage = Path(tempfile.mkdtemp(prefix=prefix, dir=base))
+        except OSError:
+            continue
+        try:
+            os.chmod(stage, (root.stat().st_mode if root.is_dir() else 0o777 & ~_umask()) & 0o7777)
+        except OSError:
+            pass
+        return stage
+    reason = "is not writable" if root.exists() else "cannot be created"
+    raise OutputLocationError(f"cannot write results to {root}: the directory {reason}")
+
+
+def _remove_abandoned_stages(root: Path) -> None:
+    """Stages of runs that were killed before they could clean up (their process is gone)."""
+    for base in (root.parent, root):
+        try:
+            candidates = list(base.glob(f".{glob.escape(root.name)}{_STAGING_TAG}*"))
+        except OSError:
+            continue
+        for stage in candidates:
+            try:
+                pid = int(stage.name[len(root.name) + 1 + len(_STAGING_TAG) :].split(".")[0])
+            except ValueError:
+                continue
+            if pid != os.getpid() and not _alive(pid):
+                shutil.rmtree(stage, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def _commit(stage: Path, root: Path, written: set[str], discard: set[str]) -> None:
+    inside = stage.parent == root
+    if not inside and not root.exists():
+        try:
+            os.rename(stage, root)  # a new directory: one rename
+            return
+        except OSError:
+            pass  # it appeared meanwhile: exchange below
+    if not inside and not _cwd_within(root):
+        try:
+            _link_preserved(root, stage, written | discard)
+            _exchange(stage, root)
+        except OSError:
+            pass  # fall back to replacing file by file, below
+        else:
+            return  # the old directory is at ``stage`` now; commit removes it
+    _replace_files(stage, root, written, discard)
+    warnings.warn(
+        f"{root}: the results were replaced file by file, not as one set (an interruption now could "
+        "have mixed old and new files)",
+        stacklevel=3,
+    )
+
+
+def _cwd_within(root: Path) -> bool:
+    # exchanging the directory a shell sits in would leave that shell in the deleted old one
+    try:
+        Path.cwd().resolve().relative_to(root)
+    except (ValueError, OSError):
+        return False
+    return True
+
+
+def _link_preserved(root: Path, stage: Path, replaced: set[str]) -> None:
+    """Hard-link every entry of ``root`` that this run neither writes nor discards into ``stage``."""
+    for dirpath, dirnames, filenames in os.walk(root):
+        rel_dir = Path(dirpath).relative_to(root)
+        dirnames[:] = [d for d in dirnames if not (rel_dir == Path(".") and _STAGING_TAG in d)]
+        for d in list(dirnames):
+            if os.path.islink(os.path.join(dirpath, d)):
+                filenames.append(d)  # a symlink to a directory is carried over as the link
+                dirnames.remove(d)
+        target_dir = stage / rel_dir
+        if not filenames and not dirnames and rel_dir != Path("."):
+            target_dir.mkdir(parents=True, exist_ok=True)  # the user's empty directory
+        for f in filenames:
+            rel = (rel_dir / f).as_posix()
+            if rel in replaced:
+                continue
+            target_dir.mkdir(parents=True, exist_ok=True)
+            src = os.path.join(dirpath, f)
+            if os.path.islink(src):
+                os.symlink(os.readlink(src), target_dir / f)
+            else:
+                os.link(src, target_dir / f, follow_symlinks=False)
+
+
+def _exchange(a: Path, b: Path) -> None:
+    """Swap two directory entries atomically (Linux renameat2 with RENAME_EXCHANGE)."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    renameat2 = getattr(libc, "renameat2", None)
+    if renameat2 is None:
+        raise OSError(errno.ENOSYS, "renameat2 is not available")
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) != 0:
+        err = ctypes.get_errno()
+        raise OSError(err, os.strerror(err), str(b))
+
+
+def _replace_files(stage: Path, root: Path, written: set[str], discard: set[str]) -> None:
+    root.mkdir(parents=True, exist_ok=True)
+    for rel in sorted(written):
+        target = root / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(stage / rel, target)
+    _remove_files(root, discard - written)
+
+
+def _remove_files(root: Path, names: set[str]) -> None:
+    for rel in sorted(names):
+        (root / rel).unlink(missing_ok=True)
+        parent = (root / rel).parent
+        while parent != root and parent.is_dir() and not any(parent.iterdir()):
+            parent.rmdir()
+            parent = parent.parent
 
 
 def _umask() -> int:
