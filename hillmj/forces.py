@@ -10,7 +10,7 @@ from numba import njit
 from . import kernels as K
 from .params import Muscle
 
-__all__ = ["MTCForces", "mtc_forces", "mtc_force_gradients"]
+__all__ = ["MTCForces", "mtc_forces", "mtc_force_gradients", "validity", "invalid_state_reason"]
 
 
 @dataclass(frozen=True)
@@ -24,6 +24,8 @@ class MTCForces:
         F_isom: isometric force-length factor [-].
         branch: 0 concentric, 1 eccentric, 2 no real root (v_CE set to 0; see
             :data:`hillmj.kernels.BRANCH_NAMES`).
+        valid: True where the state lies in the model's valid region (:func:`validity`);
+            the forces elsewhere are what the equations give, not a muscle's.
     """
 
     F_MTC: np.ndarray
@@ -34,6 +36,12 @@ class MTCForces:
     F_CE: np.ndarray
     F_SDE: np.ndarray
     branch: np.ndarray
+    valid: np.ndarray
+
+    @property
+    def n_invalid(self) -> int:
+        """How many states lie outside the model's valid region."""
+        return int(np.count_nonzero(~self.valid))
 
     @property
     def n_no_real_root(self) -> int:
@@ -102,7 +110,51 @@ def mtc_forces(muscle: Muscle, l_ce, l_mtc, v_mtc, q) -> MTCForces:
     out = np.empty((7, a.shape[0]))
     branch = np.empty(a.shape[0], dtype=np.int64)
     _eval_many(a, b, c, d, p, out, branch)
-    return MTCForces(*(out[i].reshape(shape) for i in range(7)), branch=branch.astype(np.int8).reshape(shape))
+    return MTCForces(*(out[i].reshape(shape) for i in range(7)), branch=branch.astype(np.int8).reshape(shape),
+                     valid=validity(muscle, a, b).reshape(shape))  # fmt: skip
+
+
+def see_strain_limit(muscle: Muscle) -> float:
+    """The largest SEE strain (l_SEE - l_SEE,0)/l_SEE,0 of the model's valid region:
+    ΔU_SEE,nll + ΔU_SEE,l, where the linear part of the tendon law (Eq 7.6) carries
+    2 ΔF_SEE,0. The thesis states the tendon by its nonlinear range ΔU_SEE,nll (up to
+    ΔF_SEE,0) and the linear slope per ΔU_SEE,l; hillmj calls one ΔU_SEE,l past the toe the
+    end of that statement (2 ΔF_SEE,0 = 4 F_max for the piglet soleus), far beyond any force
+    of the thesis' experiments."""
+    return muscle.see.delta_u_nll + muscle.see.delta_u_l
+
+
+def validity(muscle: Muscle, l_ce, l_mtc) -> np.ndarray:
+    """True where (l_CE, l_MTC) lies in the model's valid region: a serial element of positive
+    length (l_CE < l_MTC), its strain at most :func:`see_strain_limit`, and, with Hatze
+    activation, l_CE/l_CE,opt below the pole ℓ_ρ of ρ (Eq 3.4)."""
+    l_ce, l_mtc = np.broadcast_arrays(np.asarray(l_ce, float), np.asarray(l_mtc, float))
+    l_see = l_mtc - l_ce
+    ok = (l_see > 0) & ((l_see - muscle.see.l_see0) / muscle.see.l_see0 <= see_strain_limit(muscle))
+    if muscle.activation.kind == "hatze":
+        ok &= l_ce / muscle.ce.l_ce_opt < muscle.activation.l_rho
+    return ok
+
+
+def invalid_state_reason(muscle: Muscle, l_ce: float, l_mtc: float, *, strain: bool = True) -> str | None:
+    """Why the state (l_CE, l_MTC) lies outside :func:`validity`'s region, naming the quantity
+    and the bound, or None if it lies inside. ``strain=False`` leaves the tendon strain out (a
+    phase portrait starts trajectories far from any equilibrium on purpose)."""
+    l_see = l_mtc - l_ce
+    if not l_see > 0:
+        return f"l_CE = {l_ce:.6g} m is not shorter than l_MTC = {l_mtc:.6g} m (the serial element would have length {l_see:.3g} m)"
+    see_strain, limit = (l_see - muscle.see.l_see0) / muscle.see.l_see0, see_strain_limit(muscle)
+    if strain and see_strain > limit:
+        return (
+            f"the SEE strain (l_SEE - l_SEE,0)/l_SEE,0 = {see_strain:.4g} at l_MTC = {l_mtc:.6g} m is past the model's "
+            f"range ΔU_SEE,nll + ΔU_SEE,l = {limit:.4g} (a tendon force above 2 ΔF_SEE,0 = {2 * muscle.see.delta_f_see0:g} N)"
+        )
+    if muscle.activation.kind == "hatze" and not l_ce / muscle.ce.l_ce_opt < muscle.activation.l_rho:
+        return (
+            f"l_CE/l_CE,opt = {l_ce / muscle.ce.l_ce_opt:.4g} is at or past the pole ℓ_ρ = {muscle.activation.l_rho:g} "
+            "of Hatze's length dependency ρ (Eq 3.4)"
+        )
+    return None
 
 
 def mtc_force_gradients(muscle: Muscle, l_ce, l_mtc, v_mtc, q) -> tuple[MTCForces, np.ndarray]:
@@ -120,5 +172,6 @@ def mtc_force_gradients(muscle: Muscle, l_ce, l_mtc, v_mtc, q) -> tuple[MTCForce
     grad = np.empty((n, K.N_FORCE_OUT, K.N_FORCE_IN))
     branch = np.empty(n, dtype=np.int64)
     _grad_many(a, b, c, d, p, out, grad, branch)
-    forces = MTCForces(*(out[i].reshape(shape) for i in range(7)), branch=branch.astype(np.int8).reshape(shape))
+    forces = MTCForces(*(out[i].reshape(shape) for i in range(7)), branch=branch.astype(np.int8).reshape(shape),
+                       valid=validity(muscle, a, b).reshape(shape))  # fmt: skip
     return forces, grad.reshape(shape + (K.N_FORCE_OUT, K.N_FORCE_IN))

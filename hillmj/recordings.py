@@ -47,6 +47,7 @@ __all__ = [
     "bundled_recordings",
     "bundled_sets",
     "stimulation_from_truth",
+    "checked_truth",
 ]
 
 MAX_SAMPLE_INTERVAL = 5e-3
@@ -71,6 +72,8 @@ class Recording:
         meta: metadata (mode, l_mtc / l_mtc_rel / mass, preset, activation, ...).
         truth: generating stimulation, parameters and noise (scoring only), or {}.
         source: file path or description.
+        warnings: what reading it found and left out (a malformed truth is dropped, since it
+            is never used to reconstruct); the caller reports them.
     """
 
     t: np.ndarray
@@ -80,6 +83,7 @@ class Recording:
     meta: dict[str, Any] = field(default_factory=dict)
     truth: dict[str, Any] = field(default_factory=dict)
     source: str = ""
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         where = self.source or "recording"
@@ -193,9 +197,16 @@ def read_recording(path: str | Path, **meta_overrides: Any) -> Recording:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"recording {path} does not exist")
-    # utf-8-sig: spreadsheet exports start with a byte-order mark
-    with open(path, newline="", encoding="utf-8-sig") as fh:
-        rows = list(csv.reader(fh))
+    try:
+        # utf-8-sig: spreadsheet exports start with a byte-order mark
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            rows = list(csv.reader(fh))
+    except UnicodeDecodeError as exc:
+        raise RecordingError(
+            f"{path}: not a text CSV (byte {exc.start} is not UTF-8); expected a header row and numbers"
+        ) from None
+    except csv.Error as exc:
+        raise RecordingError(f"{path}: not a readable CSV ({exc})") from None
     rows = [r for r in rows if r and any(c.strip() for c in r)]
     if not rows:
         raise RecordingError(f"{path}: the file is empty")
@@ -216,15 +227,18 @@ def read_recording(path: str | Path, **meta_overrides: Any) -> Recording:
     sidecar = path.with_suffix(".json")
     meta: dict[str, Any] = {}
     truth: dict[str, Any] = {}
+    notes: list[str] = []
     if sidecar.is_file():
         try:
             doc = json.loads(sidecar.read_text(encoding="utf-8"))
+        except UnicodeDecodeError as exc:
+            raise RecordingError(f"{sidecar}: not a text JSON file (byte {exc.start} is not UTF-8)") from None
         except json.JSONDecodeError as exc:
             raise RecordingError(f"{sidecar}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
         if not isinstance(doc, dict):
             raise RecordingError(f"{sidecar}: expected a JSON object of metadata, got a {type(doc).__name__}")
-        truth = doc.pop("truth", {}) or {}
-        meta = doc
+        truth, notes = checked_truth(doc.pop("truth", None), f"{sidecar}", len(data["time_s"]))
+        meta = _checked_meta(doc, f"{sidecar}")
     meta.update({k: v for k, v in meta_overrides.items() if v is not None})
     arr = {c: np.asarray(v, dtype=float) for c, v in data.items()}
     return Recording(
@@ -235,7 +249,84 @@ def read_recording(path: str | Path, **meta_overrides: Any) -> Recording:
         meta=meta,
         truth=truth,
         source=str(path),
+        warnings=tuple(notes),
     )
+
+
+_META_TEXT = {"mode": ("isometric", "concentric"), "preset": None, "activation": None, "family": None}
+_META_NUMBERS = ("l_mtc", "l_mtc_rel", "mass")
+
+
+def _checked_meta(doc: dict[str, Any], where: str) -> dict[str, Any]:
+    """The sidecar's metadata with the types hillmj reads checked (the values are checked
+    against the model where they are used, naming the sidecar)."""
+    for key, allowed in _META_TEXT.items():
+        value = doc.get(key)
+        if value is None:
+            continue
+        if not isinstance(value, str):
+            raise RecordingError(f"{where}: {key} = {value!r} is invalid: expected a string")
+        if allowed is not None and value not in allowed:
+            raise RecordingError(f"{where}: {key} = {value!r} is invalid: expected one of {', '.join(allowed)}")
+    for key in _META_NUMBERS:
+        value = doc.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise RecordingError(f"{where}: {key} = {value!r} is invalid: expected a number")
+    return doc
+
+
+def checked_truth(truth: Any, where: str, n_samples: int) -> tuple[dict[str, Any], list[str]]:
+    """A sidecar's ``truth`` with every part hillmj scores with checked: ``(the usable truth,
+    warnings naming what was dropped)``. A malformed truth is never an error, because it is
+    never used to reconstruct; it only means that part of the scoring is skipped."""
+    if truth is None or truth == {}:
+        return {}, []
+    if not isinstance(truth, dict):
+        return {}, [f"{where}: truth is a {type(truth).__name__}, expected an object; scoring against it is skipped"]
+    kept = dict(truth)
+    notes = []
+
+    def drop(key: str, why: str) -> None:
+        kept.pop(key, None)
+        notes.append(f"{where}: truth.{key} {why}; scoring that uses it is skipped")
+
+    if "stimulation" in kept:
+        s = kept["stimulation"]
+        try:
+            if not isinstance(s, dict):
+                raise TypeError(f"is a {type(s).__name__}, expected an object with kind, times and values")
+            missing = [k for k in ("kind", "times", "values") if k not in s]
+            if missing:
+                raise KeyError(f"lacks {', '.join(missing)}")
+            for k in ("times", "values"):
+                if not isinstance(s[k], list) or not all(_is_number(x) for x in s[k]):
+                    raise TypeError(f"{k} = {s[k]!r} is not a list of numbers")
+            Stimulation(s["kind"], np.asarray(s["times"], float), np.asarray(s["values"], float))
+        except (TypeError, KeyError, ValueError) as exc:
+            drop("stimulation", f"is invalid ({exc.args[0] if exc.args else exc})")
+    if "noise" in kept:
+        noise = kept["noise"]
+        bad = (
+            [f"is a {type(noise).__name__}"]
+            if not isinstance(noise, dict)
+            else [f"{k} = {v!r}" for k, v in noise.items() if not (_is_number(v) and v >= 0)]
+        )
+        if bad:
+            drop("noise", f"is invalid ({', '.join(bad)}; expected standard deviations >= 0)")
+    for key in ("muscle", "artefacts"):
+        if key in kept and not isinstance(kept[key], dict):
+            drop(key, f"is a {type(kept[key]).__name__}, expected an object")
+    if isinstance(kept.get("muscle"), dict) and not isinstance(kept["muscle"].get("variant", ""), str):
+        drop("muscle", f"variant = {kept['muscle']['variant']!r} is not a string")
+    if "clean_output" in kept:
+        c = kept["clean_output"]
+        if not isinstance(c, list) or len(c) != n_samples or not all(_is_number(x) for x in c):
+            drop("clean_output", f"is not a list of {n_samples} numbers (one per sample)")
+    return kept, notes
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and bool(np.isfinite(x))
 
 
 def recording_columns(rec: Recording, include_sigma: bool = True) -> dict[str, np.ndarray]:

@@ -17,6 +17,7 @@ Requires the ``rl`` extra (``pip install torch==2.13.0`` first, then ``hillmj[rl
 from __future__ import annotations
 
 import functools
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +38,8 @@ __all__ = [
     "VEC_ENVS",
     "ENV_IDS",
     "BUNDLED_POLICIES",
+    "bundled_policy_names",
+    "policy_environment",
     "train",
     "evaluate",
     "load_policy",
@@ -202,16 +205,16 @@ def train(
 
         def _on_training_start(self):
             if progress:
-                from tqdm import tqdm
+                from .progress import progress_bar
 
-                self.bar = tqdm(total=config.total_timesteps, unit="step", desc=f"PPO {config.env_id}")
+                self.bar = progress_bar(total=config.total_timesteps, unit="step", desc=f"PPO {config.env_id}")
 
         def _on_step(self):
             if self.bar is not None:
                 self.bar.update(self.training_env.num_envs)
             if out is not None and self.num_timesteps >= self.next_ckpt:
                 step = int(self.next_ckpt)
-                checkpoints.append(out.write_bytes_from(f"{name}_checkpoint_{step}.zip", lambda p: self.model.save(p)))
+                checkpoints.append(out.write_bytes_from(f"{name}_checkpoint_{step}.zip", self.model.save, durable=True))
                 self.next_ckpt += config.checkpoint_every
             return True
 
@@ -222,6 +225,8 @@ def train(
     venv = make_vec_env(config.env_id, config.n_envs, config.seed, config.env_kwargs, config.vec_env)
     try:
         model = PPO("MlpPolicy", venv, seed=config.seed, verbose=0, device="cpu", **config.hyperparameters)
+        # saved inside every checkpoint and the final zip: evaluation needs the training environment
+        model.hillmj_env = {"env_id": config.env_id, "env_kwargs": dict(config.env_kwargs)}
         t0 = time.perf_counter()
         model.learn(total_timesteps=config.total_timesteps, callback=_Callback())
         wall = time.perf_counter() - t0
@@ -232,24 +237,56 @@ def train(
 
 
 def load_policy(path: str | Path):
-    """Load a saved PPO policy."""
+    """Load a saved PPO policy. Its training environment (:func:`policy_environment`) comes
+    from the zip (policies trained by :func:`train`) or from the ``<stem>.json`` beside it."""
     _require_sb3()
     from stable_baselines3 import PPO
 
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"policy file {path} does not exist")
-    return PPO.load(str(path), device="cpu")
+    try:
+        model = PPO.load(str(path), device="cpu")
+    except Exception as exc:  # a truncated or foreign zip fails deep inside stable-baselines3
+        raise ValueError(f"{path}: not a stable-baselines3 PPO policy ({type(exc).__name__}: {exc})") from None
+    if getattr(model, "hillmj_env", None) is None:
+        model.hillmj_env = _sidecar_environment(path.with_suffix(".json"))
+    return model
+
+
+def _sidecar_environment(path: Path) -> dict[str, Any] | None:
+    try:
+        config = json.loads(path.read_text(encoding="utf-8"))["config"]
+        env = {"env_id": str(config["env_id"]), "env_kwargs": dict(config.get("env_kwargs") or {})}
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{path}: the policy's training record is unreadable ({exc!r})") from None
+    return env
+
+
+def policy_environment(model) -> tuple[str, dict[str, Any]] | None:
+    """``(env_id, env_kwargs)`` the policy was trained on, or None where that was not recorded."""
+    env = getattr(model, "hillmj_env", None)
+    return None if env is None else (env["env_id"], dict(env["env_kwargs"]))
+
+
+def bundled_policy_names() -> list[str]:
+    """The names :func:`bundled_policy` accepts."""
+    from importlib import resources
+
+    folder = resources.files("hillmj") / "data" / "policies"
+    return sorted(p.name[: -len(".zip")] for p in folder.iterdir() if p.name.endswith(".zip"))
 
 
 def bundled_policy(name: str = "ppo_isometric"):
     """A policy trained by ``scripts/train_rl.py`` and shipped in ``hillmj/data/policies``."""
     from importlib import resources
 
-    ref = resources.files("hillmj") / "data" / "policies" / f"{name}.zip"
-    if not ref.is_file():
-        raise FileNotFoundError(f"no bundled policy {name!r} (hillmj/data/policies/{name}.zip)")
-    return load_policy(Path(str(ref)))
+    names = bundled_policy_names()
+    if name not in names:
+        raise ValueError(f"no bundled policy {name!r}: expected one of {', '.join(names)}")
+    return load_policy(Path(str(resources.files("hillmj") / "data" / "policies" / f"{name}.zip")))
 
 
 @dataclass(frozen=True)

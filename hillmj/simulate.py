@@ -19,6 +19,7 @@ import numpy as np
 from . import kernels as K
 from .dynamics import N_STATE, PHASE_NAMES, STATUS_MESSAGES
 from .equilibrium import find_equilibrium
+from .forces import invalid_state_reason
 from .integrate import (
     EV_FORCE_ABOVE,
     EVENT,
@@ -261,6 +262,13 @@ class ProtocolRun:
                     f"initial_state q = {float(y[0])!r} is invalid: expected an activity in [q0, 1] = [{q0:g}, 1]"
                 )
             y[0] = K.state_from_activity(y[0], y[1], l_opt, self.kind, self.a)
+        # the protocol's own start must be a muscle's; a caller's initial_state may be any state
+        # of positive tendon length (phase portraits start far from equilibrium on purpose)
+        reason = invalid_state_reason(muscle, float(y[1]), float(y[2]), strain=initial_state is None)
+        if reason is not None:
+            raise ValueError(
+                f"the initial state of this {protocol.mode} protocol is outside the model's valid region: {reason}"
+            )
         self.t = t0
         self.y = y
         self.phase = protocol.initial_phase

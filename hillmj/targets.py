@@ -21,6 +21,7 @@ from .protocols import Concentric, Isometric
 from .recordings import Recording
 from .simulate import simulate
 from .stimulation import Stimulation
+from .validation import nonnegative, positive
 
 __all__ = ["PATTERNS", "random_stimulation", "Artefacts", "synthesize"]
 
@@ -129,6 +130,9 @@ def synthesize(
     reduced while it decays), and ``passive_offset`` shifts the whole trace. ``rng`` is a
     generator or a seed.
     """
+    positive("synthesize", "sample_rate", sample_rate, "samples per second, Hz")
+    nonnegative("synthesize", "force_noise", force_noise, "standard deviation of the force noise, N")
+    nonnegative("synthesize", "length_noise", length_noise, "standard deviation of the length noise, m")
     rng = np.random.default_rng(rng)
     t0, t1 = protocol.t_span
     n = int(round((t1 - t0) * sample_rate)) + 1

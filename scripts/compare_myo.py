@@ -58,7 +58,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="out/myo_compare")
     ap.add_argument("--force", action="store_true")
     args = ap.parse_args(argv)
-    out = OutputDir(args.out, force=args.force)
+    with OutputDir(args.out, force=args.force) as out:
+        return _main(args, out)
+
+
+def _main(args: argparse.Namespace, out: OutputDir) -> int:
     out.check(["myo_elbow_native.png", "myo_elbow_native.md"])
     path = myo_model_path()
     native = mujoco.MjModel.from_xml_path(str(path))

@@ -22,6 +22,7 @@ import time
 
 from hillmj.cli import main as hillmj
 from hillmj.io import OutputDir, OutputExistsError
+from hillmj.progress import progress_bar
 from hillmj.reconstruction.job import prepare_jobs, recording_files, run_job
 from hillmj.reconstruction.report import activation_comparison, write_job
 
@@ -42,7 +43,8 @@ def main(argv=None) -> int:
         return 2
     force = ["--force"] if args.force else []
     t0 = time.perf_counter()
-    code = hillmj(["reconstruct", "--bundled", "default", "--method", "all", "--video", "--no-progress",
+    # progress bars on a terminal; in a pipe or CI they stay silent by themselves
+    code = hillmj(["reconstruct", "--bundled", "default", "--method", "all", "--video",
                    "--out", str(out.root / "reconstruct")] + force)  # fmt: skip
     if code:
         return code
@@ -54,12 +56,13 @@ def main(argv=None) -> int:
         for j in jobs:
             for w in j.warnings:
                 print(f"demo: warning: {j.stem} ({variant}): {w}", file=sys.stderr)
-        jobs = [run_job(j, ["ocp"]) for j in jobs]
-        target = OutputDir(out.root / f"{key}_artefact", force=args.force)
-        summaries[key], _ = write_job(target, jobs, ["ocp"], engine="reference", alpha="auto", progress=False)
+        jobs = [run_job(j, ["ocp"]) for j in progress_bar(jobs, desc=f"activation comparison ({variant})", unit="rec")]
+        with OutputDir(out.root / f"{key}_artefact", force=args.force) as target:
+            summaries[key], _ = write_job(target, jobs, ["ocp"], engine="reference", alpha="auto", progress=False)
     table, fig = activation_comparison(summaries, ACTIVATIONS)
-    out.write_text("activation_comparison.md", table)
-    out.write_figure("activation_comparison.png", fig)
+    with out:
+        out.write_text("activation_comparison.md", table)
+        out.write_figure("activation_comparison.png", fig)
     t2 = time.perf_counter()
     print(f"demo: reconstruction {t1 - t0:.0f} s, activation comparison {t2 - t1:.0f} s")
     print(f"demo: report  {(out.root / 'reconstruct' / 'report.md').resolve()}")

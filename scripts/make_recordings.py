@@ -45,39 +45,43 @@ def main(argv=None) -> int:
     ap.add_argument("--force", action="store_true")
     args = ap.parse_args(argv)
     out = OutputDir(args.out, force=args.force)
-    muscle = hillmj.load_muscle("piglet_soleus", activation=VARIANT)
-    rng = np.random.default_rng(SEED)
-    sets: dict[str, list[str]] = {"clean": [], "artefact": [], "pattern": [], "concentric": []}
-    for rel in ISOMETRIC_LENGTHS:
-        name = f"iso_clean_{rel:.2f}"
-        proto = hillmj.Isometric(l_mtc_rel=rel)
-        write_recording(out, name, synthesize(muscle, proto, rng, meta={"family": "clean"}))
-        sets["clean"].append(name)
-    for rel in ISOMETRIC_LENGTHS:
-        name = f"iso_artefact_{rel:.2f}"
-        proto = hillmj.Isometric(l_mtc_rel=rel, stimulation=hillmj.Stimulation.pulse(0.1, SWITCH_OFF.get(rel, 1.1)))
-        art = Artefacts(decline_per_s=0.03, decline_start=0.5, passive_offset=OFFSETS.get(rel, 0.0))
-        write_recording(out, name, synthesize(muscle, proto, rng, artefacts=art, meta={"family": "artefact"}))
-        sets["artefact"].append(name)
-    for pattern, rel in PATTERN_CASES:
-        name = f"iso_{pattern}_{rel:.2f}"
-        stim, desc = random_stimulation(rng, (0.0, 1.6), pattern=pattern)
-        rec = synthesize(
-            muscle, hillmj.Isometric(l_mtc_rel=rel, stimulation=stim), rng, meta={"family": "pattern", "pattern": desc}
-        )
-        write_recording(out, name, rec)
-        sets["pattern"].append(name)
-    conc = hillmj.Concentric(mass=0.1, l_mtc_rel=0.97, t_stim=0.034, t_span=(0.0, 0.5))
-    write_recording(out, "conc_100g", synthesize(muscle, conc, rng, meta={"family": "concentric"}))
-    sets["concentric"].append("conc_100g")
-    index = {
-        "generator": "scripts/make_recordings.py",
-        "seed": SEED,
-        "muscle": {"preset": "piglet_soleus", "activation": VARIANT},
-        "sets": sets,
-        "default": ["iso_clean_0.94", "iso_clean_1.00", "iso_artefact_1.00", "iso_plateau_0.94", "conc_100g"],
-    }
-    out.write_text("index.json", json.dumps(index, indent=2) + "\n")
+    with out:
+        muscle = hillmj.load_muscle("piglet_soleus", activation=VARIANT)
+        rng = np.random.default_rng(SEED)
+        sets: dict[str, list[str]] = {"clean": [], "artefact": [], "pattern": [], "concentric": []}
+        for rel in ISOMETRIC_LENGTHS:
+            name = f"iso_clean_{rel:.2f}"
+            proto = hillmj.Isometric(l_mtc_rel=rel)
+            write_recording(out, name, synthesize(muscle, proto, rng, meta={"family": "clean"}))
+            sets["clean"].append(name)
+        for rel in ISOMETRIC_LENGTHS:
+            name = f"iso_artefact_{rel:.2f}"
+            proto = hillmj.Isometric(l_mtc_rel=rel, stimulation=hillmj.Stimulation.pulse(0.1, SWITCH_OFF.get(rel, 1.1)))
+            art = Artefacts(decline_per_s=0.03, decline_start=0.5, passive_offset=OFFSETS.get(rel, 0.0))
+            write_recording(out, name, synthesize(muscle, proto, rng, artefacts=art, meta={"family": "artefact"}))
+            sets["artefact"].append(name)
+        for pattern, rel in PATTERN_CASES:
+            name = f"iso_{pattern}_{rel:.2f}"
+            stim, desc = random_stimulation(rng, (0.0, 1.6), pattern=pattern)
+            rec = synthesize(
+                muscle,
+                hillmj.Isometric(l_mtc_rel=rel, stimulation=stim),
+                rng,
+                meta={"family": "pattern", "pattern": desc},
+            )
+            write_recording(out, name, rec)
+            sets["pattern"].append(name)
+        conc = hillmj.Concentric(mass=0.1, l_mtc_rel=0.97, t_stim=0.034, t_span=(0.0, 0.5))
+        write_recording(out, "conc_100g", synthesize(muscle, conc, rng, meta={"family": "concentric"}))
+        sets["concentric"].append("conc_100g")
+        index = {
+            "generator": "scripts/make_recordings.py",
+            "seed": SEED,
+            "muscle": {"preset": "piglet_soleus", "activation": VARIANT},
+            "sets": sets,
+            "default": ["iso_clean_0.94", "iso_clean_1.00", "iso_artefact_1.00", "iso_plateau_0.94", "conc_100g"],
+        }
+        out.write_text("index.json", json.dumps(index, indent=2) + "\n")
     print(f"wrote {sum(len(v) for v in sets.values())} recordings to {out.root}")
     return 0
 

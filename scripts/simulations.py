@@ -37,20 +37,22 @@ def main(argv=None) -> int:
         print(f"simulations: {exc} (pass --force)", file=sys.stderr)
         return 2
     muscle = hillmj.load_muscle(args.preset, activation=args.activation)
-    t0 = time.perf_counter()
-    for mode in MODES:
-        protos = thesis_protocols(mode)
-        results = [hillmj.simulate(muscle, p) for p in protos]
-        labels = []
-        for p, r in zip(protos, results):
-            tag = {"isometric": f"{p.l_mtc_rel:.2f}lref", "isotonic": f"{getattr(p, 'load', 0):g}N"}.get(
-                mode, f"{getattr(p, 'mass', 0) * 1000:g}g"
+    with out:
+        t0 = time.perf_counter()
+        for mode in MODES:
+            protos = thesis_protocols(mode)
+            results = [hillmj.simulate(muscle, p) for p in protos]
+            labels = []
+            for p, r in zip(protos, results):
+                tag = {"isometric": f"{p.l_mtc_rel:.2f}lref", "isotonic": f"{getattr(p, 'load', 0):g}N"}.get(
+                    mode, f"{getattr(p, 'mass', 0) * 1000:g}g"
+                )
+                labels.append(tag)
+                out.write_csv(f"{mode}/{mode}_{tag}.csv", r.columns())
+            out.write_figure(
+                f"{mode}.png",
+                plot_simulations(results, labels, title=f"{mode}: thesis protocol set ({muscle.variant})"),
             )
-            labels.append(tag)
-            out.write_csv(f"{mode}/{mode}_{tag}.csv", r.columns())
-        out.write_figure(
-            f"{mode}.png", plot_simulations(results, labels, title=f"{mode}: thesis protocol set ({muscle.variant})")
-        )
     stab = ["stability", "--out", str(out.root / "stability")] + (["--force"] if args.force else [])
     code = cli_main(stab)
     print(

@@ -65,7 +65,11 @@ def main(argv=None) -> int:
     ap.add_argument("--policies", default=None, help="score the policies in this directory instead of training")
     ap.add_argument("--force", action="store_true")
     args = ap.parse_args(argv)
-    out = OutputDir(args.out, force=args.force)
+    with OutputDir(args.out, force=args.force) as out:
+        return _main(args, out)
+
+
+def _main(args: argparse.Namespace, out: OutputDir) -> int:
     out.check(["myoelbow_comparison.json", "myoelbow_comparison.md", "myoelbow_episode.png"])
     models, table, traces = {}, {}, {}
     for name, base in POLICIES.items():

@@ -51,13 +51,14 @@ def main(argv=None) -> int:
         if args.only and name != args.only:
             continue
         cfg = dataclasses.replace(base, total_timesteps=args.timesteps)
-        model, res = train(cfg, out, name=name, progress=True)
-        ev = evaluate(model, cfg.env_id, cfg.env_kwargs, n_episodes=20)
-        out.write_json(f"{name}.json", {
-            "config": dataclasses.asdict(cfg), "timesteps": res.timesteps, "wall_time_s": res.wall_time_s,
-            "mean_output_rmse": ev.mean_output_rmse, "mean_sigma_rmse": ev.mean_sigma_rmse,
-            "episodes": [dataclasses.asdict(e) for e in ev.episodes],
-        })  # fmt: skip
+        with out:  # the policy and its record appear together
+            model, res = train(cfg, out, name=name, progress=True)
+            ev = evaluate(model, cfg.env_id, cfg.env_kwargs, n_episodes=20)
+            out.write_json(f"{name}.json", {
+                "config": dataclasses.asdict(cfg), "timesteps": res.timesteps, "wall_time_s": res.wall_time_s,
+                "mean_output_rmse": ev.mean_output_rmse, "mean_sigma_rmse": ev.mean_sigma_rmse,
+                "episodes": [dataclasses.asdict(e) for e in ev.episodes],
+            })  # fmt: skip
         print(f"{name}: {res.timesteps} steps in {res.wall_time_s:.0f} s; held-out output RMSE "
               f"{ev.mean_output_rmse:.4f}, sigma RMSE {ev.mean_sigma_rmse:.4f}")  # fmt: skip
     return 0

@@ -99,8 +99,8 @@ def test_outputs_get_umask_permissions(tmp_path):
 
 
 def test_a_failing_simulation_is_one_line_and_exit_2(tmp_path, cli):
-    code, cap = cli(["simulate", "--l-mtc", "1.0", "--out", tmp_path / "o"])  # the pole of Hatze's rho
-    assert code == 2 and "pole l_rho" in cap.err and cap.err.strip().count("\n") == 0
+    code, cap = cli(["simulate", "--l-mtc", "1.0", "--out", tmp_path / "o"])  # a 1 m MTC: a tendon at 1600 % strain
+    assert code == 2 and "valid region: the SEE strain" in cap.err and cap.err.strip().count("\n") == 0
     assert "Traceback" not in cap.err and not (tmp_path / "o" / "simulation.csv").exists()
 
 

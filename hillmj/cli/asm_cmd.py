@@ -48,7 +48,11 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    out = OutputDir(args.out, force=args.force)
+    with OutputDir(args.out, force=args.force) as out:
+        return _run(args, out)
+
+
+def _run(args: argparse.Namespace, out: OutputDir) -> int:
     if args.linear_example:
         names, table = write_linear_system_study(out, args.seeds)
         print(table)

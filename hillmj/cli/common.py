@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 
 from ..params import Muscle
 from ..presets import list_presets, load_muscle
@@ -250,6 +251,8 @@ def recording_from_args(args: argparse.Namespace):
         protocol = experiment_from_args(args, muscle)
         return muscle, protocol, synthetic_from_args(args, muscle, protocol)
     rec = read_recording(args.recording)
+    for text in rec.warnings:
+        print(f"hillmj: warning: {text}", file=sys.stderr)
     muscle = muscle_from_args(args, rec)
     l_mtc = (
         args.l_mtc

@@ -16,6 +16,7 @@ A recording is the project's format (:mod:`hillmj.recordings`): a CSV with ``tim
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ..io import OutputDir
@@ -67,7 +68,11 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    out = OutputDir(args.out, force=args.force)
+    with OutputDir(args.out, force=args.force) as out:
+        return _run(args, out)
+
+
+def _run(args: argparse.Namespace, out: OutputDir) -> int:
     if args.analysis == "switching":
         f_max = args.f_max if args.f_max is not None else muscle_from_args(args).ce.f_max
         written = R.write_switching_times(out, [_read(spec) for spec in args.recording], f_max=f_max,
@@ -96,6 +101,8 @@ def _read(spec: str):
     except ValueError:
         raise ValueError(f"--recording {spec!r} is invalid: {rel!r} is not a relative length") from None
     rec = read_recording(path, l_mtc_rel=l_rel)
+    for text in rec.warnings:
+        print(f"hillmj estimate: warning: {text}", file=sys.stderr)
     if rel:  # an explicit relative length wins over an absolute one in the sidecar
         rec = rec.with_meta(mode="isometric")
         rec.meta.pop("l_mtc", None)

@@ -60,7 +60,11 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    out = OutputDir(args.out, force=args.force)
+    with OutputDir(args.out, force=args.force) as out:
+        return _run(args, out)
+
+
+def _run(args: argparse.Namespace, out: OutputDir) -> int:
     if args.examples:
         names, tables = write_chapter_examples(out)
         print(tables)

@@ -8,6 +8,7 @@ import importlib.util
 import sys
 
 from ..io import OutputDir
+from ..progress import progress_bar
 from ..reconstruction.engines import ENGINES
 from ..reconstruction.job import DEFAULT_ALPHA, prepare_jobs, recording_files, run_job, video_job
 from ..reconstruction.registry import METHOD_NAMES, method_available
@@ -76,22 +77,32 @@ def run(args: argparse.Namespace) -> int:
     engine_opts = engine_options(args)
     if args.video:
         video_job(jobs, args.video_of)  # an unknown --video-of fails before any work
-    out = OutputDir(args.out, force=args.force)
-    if args.video:
-        preflight_video()
-    out.check(output_names(jobs, methods, video=args.video))
-    for i, j in enumerate(jobs):
-        for w in j.warnings:
-            print(f"hillmj reconstruct: warning: {j.stem}: {w}", file=sys.stderr)
-        jobs[i] = j = run_job(j, methods, alpha=args.alpha, engine=args.engine, engine_options=engine_opts)
-        if not args.no_progress:
-            print(f"{j.stem} (α = {j.run.alpha:.3g}): " + ", ".join(
-                f"{r.method} J = {r.objective.total:.4g} ({r.wall_time_s:.2f} s, {r.status})" for r in j.run.results),
-                flush=True)  # fmt: skip
-    filmed = video_job(jobs, args.video_of) if args.video else None
-    _, best = write_job(out, jobs, methods, engine=args.engine, alpha=args.alpha, video=filmed,
-                        progress=not args.no_progress)  # fmt: skip
-    print(f"reconstructed {len(jobs)} recording(s) with {', '.join(methods)}; report: {out.root / 'report.md'}")
-    if filmed is not None:
-        print(f"video: {out.root / 'video.mp4'} ({best.method} on {filmed.stem})")
+    with OutputDir(args.out, force=args.force) as out:
+        if args.video:
+            preflight_video()
+        out.check(output_names(jobs, methods, video=args.video))
+        for j in jobs:
+            for w in j.warnings:
+                print(f"hillmj reconstruct: warning: {j.stem}: {w}", file=sys.stderr)
+        with progress_bar(total=len(jobs) * len(methods), unit="method", enabled=not args.no_progress) as bar:
+            for i, j in enumerate(jobs):
+
+                def started(k: int, method: str, i=i, stem=j.stem) -> None:
+                    bar.n = i * len(methods) + k
+                    bar.set_description(f"{stem}: {method}")
+
+                jobs[i] = j = run_job(j, methods, alpha=args.alpha, engine=args.engine, engine_options=engine_opts,
+                                      on_method=started)  # fmt: skip
+                bar.n = (i + 1) * len(methods)
+                bar.refresh()
+                if not args.no_progress:
+                    bar.write(f"{j.stem} (α = {j.run.alpha:.3g}): " + ", ".join(
+                        f"{r.method} J = {r.objective.total:.4g} ({r.wall_time_s:.2f} s, {r.status})"
+                        for r in j.run.results))  # fmt: skip
+        filmed = video_job(jobs, args.video_of) if args.video else None
+        _, best = write_job(out, jobs, methods, engine=args.engine, alpha=args.alpha, video=filmed,
+                            progress=not args.no_progress)  # fmt: skip
+        print(f"reconstructed {len(jobs)} recording(s) with {', '.join(methods)}; report: {out.root / 'report.md'}")
+        if filmed is not None:
+            print(f"video: {out.root / 'video.mp4'} ({best.method} on {filmed.stem})")
     return 0

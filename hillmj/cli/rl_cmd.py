@@ -45,8 +45,10 @@ def register(sub) -> None:
     t.set_defaults(func=run_train)
     e = rsub.add_parser("evaluate", help="score a policy on held-out generated targets")
     e.add_argument("--policy", required=True, help="policy .zip (or 'bundled:<name>')")
-    e.add_argument("--env", default="HillIsometric-v0")
-    e.add_argument("--env-kw", action="append", default=[], metavar="KEY=VALUE")
+    e.add_argument("--env", default=None,
+                   help="environment id (default: the one the policy was trained on, else HillIsometric-v0)")  # fmt: skip
+    e.add_argument("--env-kw", action="append", default=[], metavar="KEY=VALUE",
+                   help="environment keyword over the policy's training options (same --env) or alone")  # fmt: skip
     e.add_argument("--episodes", type=int, default=20)
     e.add_argument("--seed", type=int, default=10_000, help="first held-out seed (training uses small seeds)")
     e.add_argument("--out", required=True)
@@ -57,37 +59,50 @@ def register(sub) -> None:
 def run_train(args: argparse.Namespace) -> int:
     from ..rl import TrainConfig, train
 
-    out = OutputDir(args.out, force=args.force)
     cfg = TrainConfig(env_id=args.env, env_kwargs=_kv(args.env_kw), total_timesteps=args.timesteps, n_envs=args.n_envs, vec_env=args.vec_env,
                       seed=args.seed, checkpoint_every=args.checkpoint_every)  # fmt: skip
-    _, res = train(cfg, out, name=args.name, progress=not args.no_progress)
-    out.write_json(
-        f"{args.name}.json",
-        {"config": dataclasses.asdict(cfg), "timesteps": res.timesteps, "wall_time_s": res.wall_time_s},
-    )
+    with OutputDir(args.out, force=args.force) as out:
+        out.check([f"{args.name}.json"])
+        _, res = train(cfg, out, name=args.name, progress=not args.no_progress)
+        out.write_json(
+            f"{args.name}.json",
+            {"config": dataclasses.asdict(cfg), "timesteps": res.timesteps, "wall_time_s": res.wall_time_s},
+        )
     print(f"trained {res.timesteps} steps in {res.wall_time_s:.1f} s; wrote {res.policy_path}")
     return 0
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
-    from ..rl import bundled_policy, evaluate, load_policy
+    from ..rl import bundled_policy, evaluate, load_policy, policy_environment
 
-    out = OutputDir(args.out, force=args.force)
-    out.check(["evaluation.csv", "evaluation.json"])
-    model = (
-        bundled_policy(args.policy.split(":", 1)[1]) if args.policy.startswith("bundled:") else load_policy(args.policy)
-    )
-    ev = evaluate(model, args.env, _kv(args.env_kw), n_episodes=args.episodes, seed=args.seed)
-    out.write_csv("evaluation.csv", {
-        "episode": list(range(len(ev.episodes))),
-        "output_rmse": [e.output_rmse for e in ev.episodes],
-        "sigma_rmse": [float("nan") if e.sigma_rmse is None else e.sigma_rmse for e in ev.episodes],
-        "reward": [e.reward for e in ev.episodes],
-        "target": [e.description for e in ev.episodes],
-    })  # fmt: skip
-    out.write_json("evaluation.json", {"env": args.env, "policy": args.policy, "mean_output_rmse": ev.mean_output_rmse,
-                                       "mean_sigma_rmse": ev.mean_sigma_rmse, "episodes": len(ev.episodes)})  # fmt: skip
-    print(
-        f"mean output RMSE {ev.mean_output_rmse:.4f} (normalised), mean sigma RMSE {ev.mean_sigma_rmse}; wrote {out.root}"
-    )
+    with OutputDir(args.out, force=args.force) as out:
+        out.check(["evaluation.csv", "evaluation.json"])
+        is_bundled = args.policy.startswith("bundled:")
+        model = bundled_policy(args.policy.split(":", 1)[1]) if is_bundled else load_policy(args.policy)
+        env_id, env_kwargs = _evaluation_environment(args, policy_environment(model))
+        ev = evaluate(model, env_id, env_kwargs, n_episodes=args.episodes, seed=args.seed)
+        out.write_csv("evaluation.csv", {
+            "episode": list(range(len(ev.episodes))),
+            "output_rmse": [e.output_rmse for e in ev.episodes],
+            "sigma_rmse": [float("nan") if e.sigma_rmse is None else e.sigma_rmse for e in ev.episodes],
+            "reward": [e.reward for e in ev.episodes],
+            "target": [e.description for e in ev.episodes],
+        })  # fmt: skip
+        out.write_json("evaluation.json", {"env": env_id, "env_kwargs": env_kwargs, "policy": args.policy,
+                                           "mean_output_rmse": ev.mean_output_rmse,
+                                           "mean_sigma_rmse": ev.mean_sigma_rmse, "episodes": len(ev.episodes)})  # fmt: skip
+    print(f"{env_id} {json.dumps(env_kwargs)}: mean output RMSE {ev.mean_output_rmse:.4f} (normalised), "
+          f"mean sigma RMSE {ev.mean_sigma_rmse}; wrote {out.root}")  # fmt: skip
     return 0
+
+
+def _evaluation_environment(args: argparse.Namespace, trained: tuple[str, dict] | None) -> tuple[str, dict]:
+    """The training environment of the policy, with the user's --env/--env-kw over it: a
+    policy scored on other options than it learnt on scores the options, not the policy."""
+    given = _kv(args.env_kw)
+    if trained is None:
+        return args.env or "HillIsometric-v0", given
+    env_id, kwargs = trained
+    if args.env is not None and args.env != env_id:
+        return args.env, given
+    return env_id, {**kwargs, **given}

@@ -87,7 +87,11 @@ def _modes(args) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    out = OutputDir(args.out, force=args.force)
+    with OutputDir(args.out, force=args.force) as out:
+        return _run(args, out)
+
+
+def _run(args: argparse.Namespace, out: OutputDir) -> int:
     if args.analysis == "local":
         written = R.write_local(out, _muscle(args), protocol_from_args(args), _names(args), method=args.method,
                                 initial=args.initial, output=args.output, dt=args.dt)  # fmt: skip

@@ -42,7 +42,11 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--engine {args.engine!r} is not available: expected one of {', '.join(ENGINES)}")
     if args.engine != "mujoco" and (args.rig or args.timestep or args.integrator or args.apparatus != "ideal"):
         raise ValueError("--rig, --apparatus, --timestep and --integrator need --engine mujoco")
-    out = OutputDir(args.out, force=args.force)
+    with OutputDir(args.out, force=args.force) as out:
+        return _run(args, out)
+
+
+def _run(args: argparse.Namespace, out: OutputDir) -> int:
     names = [f"{args.name}.csv", f"{args.name}.json", f"{args.name}.png"]
     out.check(names)
     muscle = muscle_from_args(args)

@@ -28,7 +28,11 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    out = OutputDir(args.out, force=args.force)
+    with OutputDir(args.out, force=args.force) as out:
+        return _run(args, out)
+
+
+def _run(args: argparse.Namespace, out: OutputDir) -> int:
     out.check(STABILITY_FIGURES + STABILITY_TABLES)
     overrides: dict = {}
     if args.preset == "piglet_soleus":

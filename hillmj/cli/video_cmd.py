@@ -53,7 +53,11 @@ def register(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
-    out = OutputDir(args.out, force=args.force)
+    with OutputDir(args.out, force=args.force) as out:
+        return _run(args, out)
+
+
+def _run(args: argparse.Namespace, out: OutputDir) -> int:
     out.check([f"{args.name}.{f}" for f in args.format])
 
     from ..mujoco import AntagonistRig, CoContraction, apparatus_for

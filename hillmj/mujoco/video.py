@@ -251,7 +251,7 @@ def render_frames(
     Returns:
         The result of the traced run.
     """
-    from tqdm.auto import tqdm
+    from ..progress import progress_bar
 
     width, height, panel_w = settings.size
     m = rig.model
@@ -269,7 +269,7 @@ def render_frames(
     original_rgba = m.tendon_rgba[tendons].copy()
     renderer = mujoco.Renderer(m, height=height, width=width)
     state: dict = {}
-    bar = tqdm(total=len(times), desc=f"rendering {protocol.mode}", unit="frame", disable=not progress)
+    bar = progress_bar(total=len(times), desc=f"rendering {protocol.mode}", unit="frame", enabled=progress)
 
     def frame(rig_: Rig, t: float) -> None:
         if "camera" not in state:
@@ -359,7 +359,11 @@ def render_video(
         raise ValueError(f"video formats {list(formats)} are invalid: expected 'mp4' and/or 'gif'")
     if not (0.0 < gif_scale <= 1.0):
         raise ValueError(f"gif_scale = {gif_scale!r} is invalid: expected a factor in (0, 1]")
-    outdir = out if isinstance(out, OutputDir) else OutputDir(out, force=force)
+    if not isinstance(out, OutputDir):
+        with OutputDir(out, force=force) as outdir:
+            return render_video(rig, protocol, outdir, name, formats, settings, progress=progress, overlays=overlays,
+                                title=title, initial_sigma=initial_sigma, gif_scale=gif_scale)  # fmt: skip
+    outdir = out
     files = {f: f"{name}.{f}" for f in formats}
     outdir.check(files.values())
     step = max(1, int(round(1.0 / gif_scale)))

@@ -194,6 +194,14 @@ def initial_sigma(sigma0, muscle: Muscle, protocol, prep: Prepared) -> np.ndarra
             raise ValueError(f"sigma0 = {sigma0!r} is invalid: expected a number in [0, 1], samples or 'coarse'")
         return coarse_sigma(muscle, protocol, prep.t, prep.target)
     s0 = np.broadcast_to(np.asarray(sigma0, dtype=float).ravel(), prep.t.shape).astype(float)
-    if not np.all(np.isfinite(s0)):
-        raise ValueError("sigma0 has non-finite values: expected numbers in [0, 1]")
-    return np.clip(s0, 0.0, 1.0)
+    return checked_sigma0(s0)
+
+
+def checked_sigma0(s0: np.ndarray) -> np.ndarray:
+    """σ0 samples, refused (not clipped) unless all are numbers in [0, 1]."""
+    bad = ~(np.isfinite(s0) & (s0 >= 0.0) & (s0 <= 1.0))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        where = "" if s0.size == 1 or np.all(s0 == s0.flat[0]) else f" (sample {k})"
+        raise ValueError(f"sigma0 = {float(s0.flat[k])!r}{where} is invalid: expected a stimulation in [0, 1]")
+    return s0

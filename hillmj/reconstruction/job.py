@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -123,6 +123,7 @@ def reconstruct(
     alpha: float | str = DEFAULT_ALPHA,
     engine: ForwardModel | None = None,
     options: dict[str, dict[str, Any]] | None = None,
+    on_method: Callable[[int, str], None] | None = None,
 ) -> ReconstructionRun:
     """Run each method on one recording and score it on the same forward model.
 
@@ -138,6 +139,7 @@ def reconstruct(
         engine: forward model for the replay (default: the reference model).
         options: per-method keyword arguments, e.g. ``{"ocp": {"max_iterations": 50}}``, on top
             of :data:`METHOD_DEFAULTS`.
+        on_method: called as ``on_method(k, name)`` when the k-th method starts (a progress bar).
     """
     for m in methods:
         method_available(m)
@@ -145,11 +147,15 @@ def reconstruct(
     prep = check_inputs(setup, recording, alpha=alpha, engine=engine)
     choice = None
     if isinstance(alpha, str):
+        if on_method is not None:
+            on_method(methods.index("ocp") if "ocp" in methods else 0, "α search")
         ocp_opts = opts.get("ocp", METHOD_DEFAULTS["ocp"])
         choice = discrepancy_alpha(setup.muscle, setup.protocol, recording, engine=prep.engine, **ocp_opts)
         alpha = choice.alpha
     results = []
-    for m in methods:
+    for k, m in enumerate(methods):
+        if on_method is not None:
+            on_method(k, m)
         if m == "ocp" and choice is not None:
             # its cost is the whole search: the α and the σ came out of it together
             results.append(dataclasses.replace(
@@ -261,7 +267,7 @@ def prepare_jobs(
         muscle = muscle_for(rec, preset, activation, **(overrides or {}))
         setup = setup_for(rec, muscle, mode=mode, l_mtc=l_mtc, mass=mass)
         _, texts = reach_warnings(check_inputs, setup, rec, alpha=alpha)
-        jobs.append(RecordingJob(Path(f).stem, rec, setup, tuple(texts)))
+        jobs.append(RecordingJob(Path(f).stem, rec, setup, rec.warnings + tuple(texts)))
     return jobs
 
 
@@ -272,13 +278,15 @@ def run_job(
     alpha: float | str = DEFAULT_ALPHA,
     engine: str = "reference",
     engine_options: dict[str, Any] | None = None,
+    on_method: Callable[[int, str], None] | None = None,
 ) -> RecordingJob:
     """``job`` with its :class:`ReconstructionRun`: every method on the recording, replayed and
     scored on the forward model ``engine`` (:func:`hillmj.reconstruction.engines.forward_model`);
     the warnings are those of :attr:`RecordingJob.warnings` (reported by the caller)."""
     setup = job.setup
     model = forward_model(engine, setup.muscle, setup.protocol, job.recording.t, **(engine_options or {}))
-    run, _ = reach_warnings(reconstruct, job.recording, setup, list(methods), alpha=alpha, engine=model)
+    run, _ = reach_warnings(reconstruct, job.recording, setup, list(methods), alpha=alpha, engine=model,
+                            on_method=on_method)  # fmt: skip
     return dataclasses.replace(job, run=run)
 
 

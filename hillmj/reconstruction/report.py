@@ -8,7 +8,6 @@ from __future__ import annotations
 import dataclasses
 import json
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -93,10 +92,8 @@ def write_job(
     stale = _stale_outputs(out, [n for n in names if n not in unwritten]) if out.force else []
     if video is not None:
         render_best(out, video, best, progress=progress)
-    for path in stale:
-        path.unlink()
-        if path.parent != out.root and not any(path.parent.iterdir()):
-            path.parent.rmdir()
+    for name in stale:
+        out.discard(name)
     for j in jobs:
         for r in j.run.results:
             if r.status not in NO_CSV:  # those are in summary.json, with the reason
@@ -268,7 +265,7 @@ def _plottable(results: list) -> list:
     return finite or results[:1]
 
 
-def _stale_outputs(out: OutputDir, names: list[str]) -> list[Path]:
+def _stale_outputs(out: OutputDir, names: list[str]) -> list[str]:
     """Files of an earlier run in ``out`` (listed by its summary.json) that this run will not
     rewrite: with --force they go, so that the directory holds one run's results only."""
     try:
@@ -284,7 +281,7 @@ def _stale_outputs(out: OutputDir, names: list[str]) -> list[Path]:
         if multi:
             files.append(f"{stem}/reconstruction.png")
     keep = set(names)
-    return [out.root / f for f in dict.fromkeys(files) if f not in keep and (out.root / f).is_file()]
+    return [f for f in dict.fromkeys(files) if f not in keep and (out.root / f).is_file()]
 
 
 # ------------------------------------------------------------------------------------------
@@ -365,47 +362,64 @@ def write_table_7_1(out: OutputDir, study: LengthStudy) -> list[str]:
         "σ̄ (rectangular, Eq 7.17) is the twin experiment's stimulation.",
         "",
     ]
-    head = "| l_MTC/l_ref | adjoint J | adjoint σ RMSE | adjoint time"
-    sep = "|---|---|---|---"
+    head = "| l_MTC/l_ref | adjoint J | adjoint σ RMSE | adjoint time | adjoint status"
+    sep = "|---|---|---|---|---"
     if direct:
-        head += " | direct J | direct σ RMSE | direct time | ½‖F*-F_P‖² + α/2‖σ*-σ_P‖² | σ* - σ_P RMS"
-        sep += "|---|---|---|---|---"
+        head += (" | direct J | direct σ RMSE | direct time | direct status | ½‖F*-F_P‖² + α/2‖σ*-σ_P‖² "
+                 "| σ* - σ_P RMS")  # fmt: skip
+        sep += "|---|---|---|---|---|---"
     head += " | direct output J(σ̄) |"
     sep += "|---|"
     lines += [head, sep]
     csv_cols: dict[str, list] = {"l_mtc_rel": [], "J_adjoint": [], "sigma_rmse_adjoint": [], "time_adjoint_s": [],
-                                 "J_true_sigma": []}  # fmt: skip
+                                 "status_adjoint": [], "J_true_sigma": [], "in_sums": []}  # fmt: skip
     if direct:
-        csv_cols.update({"J_direct": [], "sigma_rmse_direct": [], "time_direct_s": [], "J_difference": []})
+        csv_cols.update({"J_direct": [], "sigma_rmse_direct": [], "time_direct_s": [], "status_direct": [],
+                         "J_difference": []})  # fmt: skip
+    excluded = []
     for rel in study.lengths:
         res, jtrue = study.results[rel], study.truth[rel]
         a = res[0]
         w = trapezoid_weights(a.t)
-        cells = [f"{rel:g}", f"{a.objective.total:.5g}", f"{a.sigma_rmse:.3f}", f"{a.wall_time_s:.2f} s"]
+        failed = [r for r in res if r.status in NO_CSV]
+        if failed:
+            excluded.append(f"{rel:g} ({', '.join(f'{r.method}: {r.status}, {r.message}' for r in failed)})")
+        cells = [f"{rel:g}", f"{a.objective.total:.5g}", f"{a.sigma_rmse:.3f}", f"{a.wall_time_s:.2f} s", a.status]
         csv_cols["l_mtc_rel"].append(rel)
         csv_cols["J_adjoint"].append(a.objective.total)
         csv_cols["sigma_rmse_adjoint"].append(a.sigma_rmse)
         csv_cols["time_adjoint_s"].append(a.wall_time_s)
+        csv_cols["status_adjoint"].append(a.status)
         csv_cols["J_true_sigma"].append(jtrue.total)
+        csv_cols["in_sums"].append(not failed)
         if direct:
             d = res[1]
             jd = 0.5 * float(np.sum(w * (a.output - d.output) ** 2)) + 0.5 * study.alpha * float(
                 np.sum(w * (a.sigma - d.sigma) ** 2)
             )
-            cells += [f"{d.objective.total:.5g}", f"{d.sigma_rmse:.3f}", f"{d.wall_time_s:.2f} s", f"{jd:.3g}",
-                      f"{np.sqrt(np.mean((a.sigma - d.sigma) ** 2)):.3f}"]  # fmt: skip
+            cells += [f"{d.objective.total:.5g}", f"{d.sigma_rmse:.3f}", f"{d.wall_time_s:.2f} s", d.status,
+                      f"{jd:.3g}", f"{np.sqrt(np.mean((a.sigma - d.sigma) ** 2)):.3f}"]  # fmt: skip
             csv_cols["J_direct"].append(d.objective.total)
             csv_cols["sigma_rmse_direct"].append(d.sigma_rmse)
             csv_cols["time_direct_s"].append(d.wall_time_s)
+            csv_cols["status_direct"].append(d.status)
             csv_cols["J_difference"].append(jd)
         cells.append(f"{jtrue.total:.5g}")
         lines.append("| " + " | ".join(cells) + " |")
-    total = ["Σ", f"{sum(csv_cols['J_adjoint']):.5g}", "", f"{sum(csv_cols['time_adjoint_s']):.2f} s"]
+    keep = np.asarray(csv_cols["in_sums"], bool)
+
+    def total_of(key: str) -> float:
+        return float(np.sum(np.asarray(csv_cols[key], float)[keep]))
+
+    total = ["Σ", f"{total_of('J_adjoint'):.5g}", "", f"{total_of('time_adjoint_s'):.2f} s", ""]
     if direct:
-        total += [f"{sum(csv_cols['J_direct']):.5g}", "", f"{sum(csv_cols['time_direct_s']):.2f} s",
-                  f"{sum(csv_cols['J_difference']):.3g}", ""]  # fmt: skip
-    total.append(f"{sum(csv_cols['J_true_sigma']):.5g}")
+        total += [f"{total_of('J_direct'):.5g}", "", f"{total_of('time_direct_s'):.2f} s", "",
+                  f"{total_of('J_difference'):.3g}", ""]  # fmt: skip
+    total.append(f"{total_of('J_true_sigma'):.5g}")
     lines.append("| " + " | ".join(total) + " |")
+    if excluded:
+        lines += ["", f"Σ is over the {int(keep.sum())} of {keep.size} lengths where no solve failed; left out: "
+                  + "; ".join(excluded) + "."]  # fmt: skip
     out.write_text("table_7_1.md", "\n".join(lines) + "\n")
     out.write_csv("table_7_1.csv", csv_cols)
     labels = {rel: f"{rel:g} l_ref" for rel in study.lengths}

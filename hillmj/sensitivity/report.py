@@ -116,10 +116,10 @@ def write_tables(
     if "isometric" in modes:
         names += ["table_5_2_vs_thesis.csv", "table_5_2_vs_thesis.png"]
     out.check(names)
-    from tqdm.auto import tqdm
+    from ..progress import progress_bar
 
     tables = {}
-    for mode in tqdm(modes, desc="Ch 5 tables", unit="mode"):
+    for mode in progress_bar(modes, desc="Ch 5 tables", unit="mode"):
         tables[mode] = T.sensitivity_table(muscle, mode, parameters=parameters, initial=initial, dt=dt,
                                            method=method)  # fmt: skip
         out.write_csv(f"table_{TABLE_NUMBERS[mode]}.csv", tables[mode].as_columns())
@@ -327,9 +327,9 @@ def write_fit(
     names = ["fit_parameters.csv", "fit_residuals.csv", "fit.json", "fit.png"]
     out.check(names)
     recs = [experiment_from_recording(rec, stimulation=stimulation, f_max=f_max, smooth=smooth) for rec in recordings]
-    from tqdm.auto import tqdm
+    from ..progress import progress_bar
 
-    with tqdm(desc="model evaluations", unit="eval") as bar:
+    with progress_bar(desc="model evaluations", unit="eval") as bar:
         fit = fit_parameters(muscle, recs, list(parameters), bounds=dict(bounds or {}), max_nfev=max_nfev,
                              progress=lambda k, cost: (bar.update(1), bar.set_postfix(cost=f"{cost:.4g}")))  # fmt: skip
     out.write_csv("fit_parameters.csv", fit.as_columns())
@@ -372,9 +372,9 @@ def write_twin(
     names = ["table_4_1.csv", "table_4_1.md", "recovery.csv", "recovery_model5b.csv", "twin_fits.png"]
     names += [f"recordings/recording_{r.label}.{ext}" for r in recs for ext in ("csv", "json")]
     out.check(names)
-    from tqdm.auto import tqdm
+    from ..progress import progress_bar
 
-    with tqdm(total=7, desc="twin experiment", unit="model") as bar:
+    with progress_bar(total=7, desc="twin experiment", unit="model") as bar:
         tw = twin_experiment(recs, progress=lambda name: (bar.set_postfix(model=name), bar.update(1)))
     cols = tw.table_4_1()
     out.write_csv("table_4_1.csv", cols)

@@ -162,9 +162,9 @@ def run_sweep(
                 results[k] = st.load(k)
     todo = [k for k in range(len(bounds)) if k not in results]
 
-    from tqdm.auto import tqdm
+    from ..progress import progress_bar
 
-    bar = tqdm(total=len(bounds), initial=len(results), desc=description, unit="chunk", disable=not progress)
+    bar = progress_bar(total=len(bounds), initial=len(results), desc=description, unit="chunk", enabled=progress)
 
     def finish(k: int, y: np.ndarray) -> None:
         results[k] = y

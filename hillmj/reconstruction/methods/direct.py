@@ -43,7 +43,7 @@ from ... import kernels as K
 from ...params import Muscle
 from ...protocols import Isometric
 from ...recordings import Recording
-from ..coarse import initial_sigma
+from ..coarse import checked_sigma0, initial_sigma
 from ..errors import MissingDependencyError
 from ..muscle_ocp import ISOMETRIC, MuscleSystem
 from ..problem import ReconstructionResult, finish, prepare
@@ -244,7 +244,7 @@ def solve_direct(
     lbx[0] = ubx[0] = x0[0]
     lbx[N1] = ubx[N1] = x0[1] / l_opt
     # initial guess: the model's response to σ0 (a feasible start, like the adjoint method's)
-    U0 = np.broadcast_to(np.asarray(sigma0, dtype=float).ravel(), (N1,)).astype(float)
+    U0 = checked_sigma0(np.broadcast_to(np.asarray(sigma0, dtype=float).ravel(), (N1,)).astype(float))
     X0, _ = system.simulate(U0)
     V0 = np.array([K.force_law(xx[1], l_mtc, 0.0, K.activity(xx[0], xx[1], l_opt, system.kind, system.a),
                                system.p)[1] for xx in X0])  # fmt: skip
