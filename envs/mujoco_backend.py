@@ -213,9 +213,13 @@ class AntagonistBackend(Backend):
         self.env_times = env.times
         self.control_dt = env.control_dt
         self.tone = env.tone
+        # the rig's own muscles unless the caller chose one (HillAntagonistEnv.muscle_chosen); the
+        # target rig is built alike: a Muscle read back from the plugin is not its whole config
+        self._muscle_argument = env.muscle if env.muscle_chosen else None
         self.rig = AntagonistRig(
-            env.muscle, apparatus_for("antagonist", rig), timestep=1e-3 if timestep is None else timestep
+            self._muscle_argument, apparatus_for("antagonist", rig), timestep=1e-3 if timestep is None else timestep
         )
+        env.muscle = self.rig.muscle()
         self.h = self.rig.timestep
         n = self.control_dt / self.h if frame_skip is None else frame_skip
         if abs(n - round(n)) > 1e-6 or round(n) < 1:
@@ -237,7 +241,11 @@ class AntagonistBackend(Backend):
     close = MujocoBackend.close
 
     def reset(self) -> None:
-        rig = self.rig
+        self._start(self.rig)
+        self._n = 0
+        self.time = float(self.env_times[0])
+
+    def _start(self, rig) -> None:
         t0 = float(self.env_times[0])
         task = task_for(rig, self.protocol)
         rig.reset()
@@ -245,18 +253,19 @@ class AntagonistBackend(Backend):
         task.setup()
         rig.data.time = t0
         rig.forward()
-        self._n = 0
-        self.time = t0
 
-    def step(self, sigma: np.ndarray, t_next: float) -> None:
-        d = self.rig.data
+    def _advance(self, rig, sigma) -> None:
+        d = rig.data
         for adr, s in zip(self._ctrl, sigma):
             d.ctrl[adr] = float(s)
-        mujoco.mj_step(self.rig.model, d, self.frame_skip)
+        mujoco.mj_step(rig.model, d, self.frame_skip)
+        rig.forward()
+        rig.check(f" (MuJoCo timestep {self.h:g} s; pass a smaller mujoco_timestep)")
+
+    def step(self, sigma: np.ndarray, t_next: float) -> None:
+        self._advance(self.rig, sigma)
         self._n += self.frame_skip
         self.time = float(self.env_times[0]) + self._n * self.h
-        self.rig.forward()
-        self.rig.check(f" (MuJoCo timestep {self.h:g} s; pass a smaller mujoco_timestep)")
 
     def measure(self) -> dict[str, float]:
         rig = self.rig
@@ -268,29 +277,32 @@ class AntagonistBackend(Backend):
     render = MujocoBackend.render
 
     def trajectory(self, stimulations, times: np.ndarray) -> np.ndarray:
-        """Elbow angle at ``times`` under per-muscle stimulations (for generated targets)."""
-        from hillmj.mujoco import CoContraction, run
-
+        """Elbow angle at ``times`` under per-muscle stimulations (for generated targets), made
+        the way an episode runs: from the same start, each σ(t_k) held over its control
+        interval, so that replaying the target's stimulation reproduces the target exactly."""
         # a second instance of the rig, so the episode's state is untouched
         if self._target_rig is None:
             from hillmj.mujoco import AntagonistRig
 
-            self._target_rig = AntagonistRig(self.rig.muscle(), self.rig.apparatus, timestep=self.h)
-        proto = CoContraction(
-            stimulations=tuple(zip(self.rig.muscle_names, stimulations)), t_span=(float(times[0]), float(times[-1]))
-        )
-        res = run(self._target_rig, proto, t_eval=times)
-        return np.asarray(res.extra["elbow_angle_rad"], float)
+            self._target_rig = AntagonistRig(self._muscle_argument, self.rig.apparatus, timestep=self.h)
+        rig = self._target_rig
+        self._start(rig)
+        angles = [rig.elbow_angle()]
+        for t in times[:-1]:
+            self._advance(rig, [float(stim(t)) for stim in stimulations])
+            angles.append(rig.elbow_angle())
+        return np.asarray(angles, float)
 
     def __getstate__(self):
         d = self.rig.data
-        return {"args": self._args, "env": (self.env_times, self.control_dt, self.tone, self.rig.muscle()), "n": self._n,
+        return {"args": self._args, "env": (self.env_times, self.control_dt, self.tone, self._muscle_argument), "n": self._n,
                 "physics": {k: getattr(d, k).copy() for k in ("qpos", "qvel", "act", "ctrl", "qacc_warmstart")},
                 "time": float(d.time)}  # fmt: skip
 
     def __setstate__(self, state):
         times, dt, tone, muscle = state["env"]
-        shim = type("_Env", (), {"times": times, "control_dt": dt, "tone": tone, "muscle": muscle})
+        shim = type("_Env", (), {"times": times, "control_dt": dt, "tone": tone, "muscle": muscle,
+                                 "muscle_chosen": muscle is not None})  # fmt: skip
         rig, frame_skip, timestep, render_size = state["args"]
         self.__init__(shim, rig=rig, frame_skip=frame_skip, timestep=timestep, render_size=render_size)
         self.reset()

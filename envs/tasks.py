@@ -279,7 +279,7 @@ class HillAntagonistEnv(HillTrackingEnv):
     ## Arguments
     Common arguments (``backend`` must be "mujoco"); ``tone`` (0.04): both muscles' resting
     stimulation at the start. Default duration 2.0 s, control interval 10 ms, MuJoCo RK4 at
-    1 ms (0.4 mrad from the 0.2 ms reference run of the rig).
+    1 ms (0.26 mrad from 0.2 ms steps on the target of seed 2, the largest of seeds 0-2; tested).
     """
 
     output: ClassVar[str] = "angle"
@@ -298,6 +298,9 @@ class HillAntagonistEnv(HillTrackingEnv):
         if kwargs.get("target", "generated") != "generated":
             raise ValueError("target is invalid for HillAntagonistEnv: only generated targets exist for joint angles")
         self.tone = float(tone)
+        # the rig's own muscles (models/antagonist.xml: mus01, f_max 1420 N on a 0.264 m path) unless
+        # the caller chose one; a 6 cm piglet soleus on that path would start at 400 % tendon strain
+        self.muscle_chosen = any(k in kwargs for k in ("preset", "activation", "muscle_parameters"))
         super().__init__(max_level=max_level, **kwargs)
         self.scale = 1.0
 

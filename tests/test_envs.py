@@ -235,13 +235,18 @@ def test_antagonist_env():
     sb3_check_env(env)
     obs, info = env.reset(seed=2)
     assert env.action_space.shape == (2,) and info["target_sigma"].shape == (env.n_steps + 1, 2)
-    # the target was made on the rig itself: replaying its stimulation reproduces it exactly
-    errs = []
-    for k in range(env.n_steps):
-        _, r, _, _, inf = env.step(info["target_sigma"][k].astype(np.float32))
-        errs.append(inf["measured"] - inf["target"])
-        assert r == pytest.approx(inf["reward_tracking"] + inf["reward_effort"] + inf["reward_smoothness"], abs=1e-12)
-    assert np.max(np.abs(errs)) < 1e-9
+    # the target was made on the rig itself, stepped as an episode is: replaying its stimulation
+    # reproduces it exactly; rounded to float32 actions, within 1e-6 rad (measured: 1.2e-8 rad)
+    for dtype, tol in ((np.float64, 0.0), (np.float32, 1e-6)):
+        obs, info = env.reset(seed=2)
+        errs = []
+        for k in range(env.n_steps):
+            _, r, _, _, inf = env.step(info["target_sigma"][k].astype(dtype))
+            errs.append(inf["measured"] - inf["target"])
+            assert r == pytest.approx(
+                inf["reward_tracking"] + inf["reward_effort"] + inf["reward_smoothness"], abs=1e-12
+            )
+        assert np.max(np.abs(errs)) <= tol, dtype
     clone = pickle.loads(pickle.dumps(env))
     with pytest.raises(ValueError, match="reference model has no hinge"):
         gym.make("HillAntagonist-v0", backend="reference")
@@ -277,3 +282,14 @@ def test_the_registered_time_limit_is_the_default_episode_and_a_cut_is_reported(
     assert steps == TIME_LIMITS[env_id] and truncated and not terminated
     with pytest.warns(UserWarning, match=f"after {steps} of its {longer.unwrapped.n_steps} steps"):
         longer.reset(seed=1)
+
+
+def test_antagonist_default_timestep_agrees_with_a_five_times_finer_one():
+    """The docstring's figure: RK4 at 1 ms against 0.2 ms, the target of seed 2 replayed."""
+    angles = []
+    for ts in (1e-3, 2e-4):
+        env = gym.make("HillAntagonist-v0", mujoco_timestep=ts).unwrapped
+        _, info = env.reset(seed=2)
+        angles.append([env.step(info["target_sigma"][k])[4]["measured"] for k in range(env.n_steps)])
+        env.close()
+    assert np.max(np.abs(np.subtract(*angles))) < 3e-4  # rad

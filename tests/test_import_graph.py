@@ -24,7 +24,7 @@ SOURCES = {"hillmj": REPO / "hillmj", "hillmj.envs": REPO / "envs", "hillmj.mode
 # The layers, bottom first (the data flow of STYLE.md and issue 13): a module may import from
 # its own layer and the layers below, never from one above. The first matching prefix wins.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("core", ("_deprecated", "validation", "io", "params", "kernels", "forces", "dynamics", "integrate", "stimulation",
+    ("core", ("_deprecated", "validation", "io", "progress", "params", "kernels", "forces", "dynamics", "integrate", "stimulation",
               "protocols", "equilibrium", "simulate", "presets", "recordings", "targets")),
     ("engines", ("mujoco", "envs", "models")),
     ("analyses", ("stability", "sensitivity", "control", "examples", "rl", "plots", "plotting")),

@@ -178,6 +178,8 @@ def test_a_start_outside_the_valid_region_is_an_error_not_a_success(cli, tmp_pat
     code, cap = cli(["simulate", "--l-mtc-rel", "5", "--out", tmp_path / "o"])
     assert code == 2 and "SEE strain" in cap.err and not (tmp_path / "o").exists()
     assert hillmj.simulate(MUSCLE, hillmj.Isometric(l_mtc_rel=1.1)).status.value == "success"
+    code, cap = cli(["simulate", "--engine", "mujoco", "--l-mtc-rel", "5", "--out", tmp_path / "m"])
+    assert code == 2 and "muscle 'mtc' of this isometric protocol is outside" in cap.err, cap.err
 
 
 @pytest.mark.parametrize("sigma0", [2.0, -0.1, float("nan")])

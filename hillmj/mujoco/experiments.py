@@ -40,7 +40,7 @@ import numpy as np
 
 from ..dynamics import CLAMPED, INERTIAL, ISOTONIC, PHASE_NAMES, PRESCRIBED
 from ..equilibrium import find_equilibrium
-from ..forces import mtc_forces
+from ..forces import invalid_state_reason, mtc_forces
 from ..protocols import Concentric, Isometric, Isotonic, QuickRelease
 from ..simulate import Event, SimulationError, SimulationResult, SolverStats, SolverStatus, output_grid
 from ..stimulation import Stimulation
@@ -394,6 +394,18 @@ def _warnings(data: mujoco.MjData) -> list[str]:
     return [f"{mujoco.mjtWarning(k).name} ({int(c)}x)" for k, c in enumerate(counts) if c > 0]
 
 
+def _check_start(rig: Rig, protocol) -> None:
+    """The rest state every muscle starts from must be a muscle's (as in :func:`hillmj.simulate`)."""
+    rig.forward()
+    for name in rig.muscle_names:
+        st = rig.muscle_state(name)
+        reason = invalid_state_reason(rig.muscle(name), st.l_ce, st.l_mtc)
+        if reason is not None:
+            mode = getattr(protocol, "mode", type(protocol).__name__)
+            raise ValueError(f"the initial state of muscle {name!r} of this {mode} protocol is outside the model's "
+                             f"valid region: {reason}")  # fmt: skip
+
+
 def run(
     rig: Rig,
     protocol,
@@ -434,6 +446,8 @@ def run(
     Raises:
         SimulationError: when a muscle became invalid (e.g. the timestep is too large; the
             message names the muscle and the time) or MuJoCo issued a warning.
+        ValueError: when a muscle starts outside the model's valid region
+            (:func:`hillmj.forces.invalid_state_reason`).
     """
     wall0 = _time.perf_counter()
     task = task_for(rig, protocol, initial_sigma=initial_sigma)
@@ -471,6 +485,7 @@ def run(
         rig.data.time = t0
         task.setup()
         rig.data.time = t0
+        _check_start(rig, protocol)
         for n in range(n_steps + 1):
             t = t0 + n * h
             task.control(n, t)
