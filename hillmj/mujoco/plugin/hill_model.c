@@ -8,41 +8,6 @@
 
 #include <math.h>
 
-/* q F_isom is floored in b_rel,e = b_rel (1 - F_e) / (S_e (1 + a_rel/(q F_isom))) because F_isom
- * underflows towards zero at very short l_CE (kernels.QF_ECC_MIN) */
-static const double QF_ECC_MIN = 1e-12;
-
-/* x^e for x >= 0, with multiplications for the exponents the presets use (kernels.power) */
-static inline double power(double x, double e) {
-  if (e == 3.0) return x * x * x;
-  if (e == 4.0) {
-    double y = x * x;
-    return y * y;
-  }
-  if (fabs(e - 2.5) <= 1e-14) return x * x * sqrt(x);
-  if (e == 2.0) return x * x;
-  if (fabs(e - 1.5) <= 1e-14) return x * sqrt(x);
-  return pow(x, e);
-}
-
-/* root of c2 v^2 + c1 v + c0 = 0 with the sign of the square root given by plus; the form
- * 2 c0/(-c1 -/+ sqrt) where it avoids cancellation (kernels._quadratic_root). Returns 0 for a
- * negative discriminant (then *v = 0). */
-static int quadratic_root(double c2, double c1, double c0, int plus, double* v) {
-  double disc = c1 * c1 - 4.0 * c2 * c0;
-  if (disc < 0.0) {
-    *v = 0.0;
-    return 0;
-  }
-  double s = sqrt(disc);
-  if (plus) {
-    *v = c1 > 0.0 ? 2.0 * c0 / (-c1 - s) : (-c1 + s) / (2.0 * c2);
-  } else {
-    *v = c1 < 0.0 ? 2.0 * c0 / (-c1 + s) : (-c1 - s) / (2.0 * c2);
-  }
-  return 1;
-}
-
 void hm_derive(const double* p, hm_derived* dv) {
   double l_opt = p[HM_L_OPT];
   dv->l_pee0 = p[HM_L_PEE0_REL] * l_opt;
@@ -52,103 +17,47 @@ void hm_derive(const double* p, hm_derived* dv) {
   dv->nu_see = p[HM_DU_NLL] / p[HM_DU_L];
   dv->see_lin = p[HM_DU_L] * p[HM_L_SEE0];
   dv->d_se_max = p[HM_D_SE] * p[HM_F_MAX] * p[HM_A_REL0] / (l_opt * p[HM_B_REL0]);
+  dv->f_pee_max = p[HM_F_MAX] * p[HM_F_PEE];
+  dv->a_rel_4 = p[HM_A_REL0] * 0.25;
+  dv->one_r_se = 1.0 - p[HM_R_SE];
+  dv->pow_des = hm_power_kind(p[HM_NU_DES]);
+  dv->pow_asc = hm_power_kind(p[HM_NU_ASC]);
+  dv->pow_pee = hm_power_kind(p[HM_NU_PEE]);
+  dv->pow_see = hm_power_kind(dv->nu_see);
+  dv->eccentric = p[HM_ECC_FLAG] > 0.5;
 }
 
 void hm_force_law(double l_ce, double l_mtc, double v_mtc, double q, const double* p, hm_forces* out) {
   hm_derived dv;
   hm_derive(p, &dv);
-  hm_force_law_derived(l_ce, l_mtc, v_mtc, q, p, &dv, out);
+  hm_force_law_inline(l_ce / p[HM_L_OPT], l_ce, l_mtc, v_mtc, q, p, &dv, out);
 }
 
-void hm_force_law_derived(double l_ce, double l_mtc, double v_mtc, double q, const double* p, const hm_derived* dv,
-                          hm_forces* out) {
-  double l_opt = p[HM_L_OPT];
-  double f_max = p[HM_F_MAX];
+double hm_rho(double l_rel, const double* a) { return hm_rho_inline(l_rel, a); }
 
-  /* F_isom, Eq 7.4 */
-  double x = l_ce / l_opt - 1.0;
-  int desc = l_ce >= l_opt;
-  double f_isom = desc ? exp(-power(fabs(x / p[HM_DW_DES]), p[HM_NU_DES]))
-                       : exp(-power(fabs(x / p[HM_DW_ASC]), p[HM_NU_ASC]));
-
-  /* PEE, Eq 7.10 */
-  double f_pee = 0.0;
-  if (l_ce >= dv->l_pee0) {
-    double r = (l_ce - dv->l_pee0) / dv->pee_span;
-    f_pee = f_max * p[HM_F_PEE] * power(r, p[HM_NU_PEE]);
+void hm_act_derive(int kind, const double* a, hm_act_derived* ad) {
+  double q0 = a[HM_Q0];
+  ad->kind = kind;
+  ad->one_q0 = 1.0 - q0;
+  if (kind == HM_ZAJAC) {
+    ad->pow_nu = HM_POW_GENERAL;
+    ad->m_q0 = ad->w_exp = ad->u_max = 0.0;
+    ad->zajac_den = a[HM_TAU] * (1.0 - q0);
+    return;
   }
-
-  /* SEE, Eq 7.11 with argument l_SEE = l_MTC - l_CE */
-  double l_see = l_mtc - l_ce;
-  double l_see0 = p[HM_L_SEE0];
-  double f_see;
-  if (l_see <= l_see0) {
-    f_see = 0.0;
-  } else if (l_see < dv->l_nll) {
-    f_see = p[HM_DF_SEE0] * power((l_see - l_see0) / dv->see_toe, dv->nu_see);
-  } else {
-    f_see = p[HM_DF_SEE0] * (1.0 + (l_see - dv->l_nll) / dv->see_lin);
-  }
-
-  /* Hill constants, Eq 7.8, 7.9 */
-  double a_rel = p[HM_A_REL0] * 0.25 * (1.0 + 3.0 * q);
-  if (desc) a_rel *= f_isom;
-  double b_rel = p[HM_B_REL0] * (3.0 + 4.0 * q) / 7.0;
-  double qf = q * f_isom;
-
-  double d_se_max = dv->d_se_max;
-  double r_se = p[HM_R_SE];
-  double fpn = f_pee / f_max;
-
-  /* CE velocity from the quadratic force balance (Eq 2.11/7.13), concentric (-sqrt) root */
-  double a = a_rel, b = b_rel;
-  double d0 = l_opt * b * d_se_max * (r_se + (1.0 - r_se) * (qf + fpn));
-  double c2 = d_se_max * (r_se - (a - fpn) * (1.0 - r_se));
-  double c1 = -(c2 * v_mtc + d0 + f_see - f_pee + f_max * a);
-  double c0 = d0 * v_mtc + l_opt * b * (f_see - f_pee - f_max * qf);
-  double v;
-  int ok = quadratic_root(c2, c1, c0, 0, &v);
-  int branch = ok ? HM_CONCENTRIC : HM_NO_REAL_ROOT;
-  if (v > 0.0 && p[HM_ECC_FLAG] > 0.5) {
-    /* eccentric Hill constants and re-solve with the physical +sqrt root (never "the root
-     * nearest 0") */
-    double qf_e = qf > QF_ECC_MIN ? qf : QF_ECC_MIN;
-    b = b_rel * (1.0 - p[HM_F_E]) / (p[HM_S_E] * (1.0 + a_rel / qf_e));
-    a = -p[HM_F_E] * qf;
-    d0 = l_opt * b * d_se_max * (r_se + (1.0 - r_se) * (qf + fpn));
-    c2 = d_se_max * (r_se - (a - fpn) * (1.0 - r_se));
-    c1 = -(c2 * v_mtc + d0 + f_see - f_pee + f_max * a);
-    c0 = d0 * v_mtc + l_opt * b * (f_see - f_pee - f_max * qf);
-    ok = quadratic_root(c2, c1, c0, 1, &v);
-    branch = ok ? HM_ECCENTRIC : HM_NO_REAL_ROOT;
-  }
-
-  /* CE force with the branch's Hill constants (Eq 7.5), SDE (Eq 7.12), MTC (Eq 7.3) */
-  double f_ce = f_max * ((qf + a) / (1.0 - v / (b * l_opt)) - a);
-  double f_sde = d_se_max * ((1.0 - r_se) * (f_ce + f_pee) / f_max + r_se) * (v_mtc - v);
-  out->f_mtc = f_see + f_sde;
-  out->v_ce = v;
-  out->f_see = f_see;
-  out->f_pee = f_pee;
-  out->f_isom = f_isom;
-  out->f_ce = f_ce;
-  out->f_sde = f_sde;
-  out->branch = branch;
-}
-
-double hm_rho(double l_rel, const double* a) {
-  return a[HM_RHO_C] * l_rel * (a[HM_L_RHO] - 1.0) / (a[HM_L_RHO] - l_rel);
+  double nu = a[HM_NU];
+  ad->pow_nu = hm_power_kind(nu);
+  ad->m_q0 = a[HM_M] / (1.0 - q0);
+  ad->w_exp = 1.0 + 1.0 / nu;
+  ad->u_max = pow(1.0 - q0, 1.0 / nu);
+  ad->zajac_den = 0.0;
 }
 
 double hm_activity(double state, double l_ce, double l_opt, int kind, const double* a) {
-  if (kind == HM_ZAJAC) return state;
-  if (kind == HM_HATZE_COMPACT) {
-    /* u^nu <= 1 - q0: q = 1 is the bound an integrator may overshoot (see hm_activation_rate) */
-    double r = state > 0.0 ? power(state, a[HM_NU]) : 0.0;
-    return a[HM_Q0] + (r < 1.0 - a[HM_Q0] ? r : 1.0 - a[HM_Q0]);
-  }
-  double rg = state > 0.0 ? pow(hm_rho(l_ce / l_opt, a) * state, a[HM_NU]) : 0.0;
-  return (a[HM_Q0] + rg) / (1.0 + rg);
+  hm_act_derived ad;
+  hm_act_derive(kind, a, &ad);
+  double un = kind == HM_HATZE_COMPACT ? hm_compact_power(state, a, &ad) : 0.0;
+  return hm_activity_inline(state, l_ce / l_opt, un, a, &ad);
 }
 
 double hm_state_from_activity(double q, double l_ce, double l_opt, int kind, const double* a) {
@@ -160,22 +69,10 @@ double hm_state_from_activity(double q, double l_ce, double l_opt, int kind, con
 }
 
 double hm_activation_rate(double state, double sigma, double l_ce, double l_opt, int kind, const double* a) {
-  double q0 = a[HM_Q0];
-  if (kind == HM_ZAJAC) {
-    double tau = a[HM_TAU], beta = a[HM_BETA];
-    double d = state - q0;
-    return (sigma * (1.0 - q0) - sigma * (1.0 - beta) * d - beta * d) / (tau * (1.0 - q0));
-  }
-  if (kind == HM_HATZE_GAMMA) return a[HM_M] * (sigma - state);
-  /* compact Hatze ODE (Eq 3.5) in u = (q - q0)^(1/nu), Lipschitz at u = 0 (kernels.activation_rate) */
-  double nu = a[HM_NU];
-  double u = state > 0.0 ? state : 0.0;
-  double w = 1.0 - q0 - power(u, nu);
-  /* Beyond q = 1 (u^nu > 1 - q0), where only a step of a fixed-step integrator can take u (RK4 at
-   * 1 ms under sigma 0 -> 1 does), the ODE has no meaning and, in u, would push u further out;
-   * relax u back to the bound at rate m instead, continuous with the zero rate at the bound */
-  if (!(w > 0.0)) return -a[HM_M] * (u - pow(1.0 - q0, 1.0 / nu));
-  return a[HM_M] / (1.0 - q0) * (sigma * hm_rho(l_ce / l_opt, a) * pow(w, 1.0 + 1.0 / nu) - w * u);
+  hm_act_derived ad;
+  hm_act_derive(kind, a, &ad);
+  double un = kind == HM_HATZE_COMPACT ? hm_compact_power(state, a, &ad) : 0.0;
+  return hm_activation_rate_inline(state, sigma, l_ce / l_opt, un, a, &ad);
 }
 
 void hm_steady_activation(double sigma, double l_ce, double l_opt, int kind, const double* a,

@@ -16,6 +16,8 @@
 #ifndef HILLMJ_HILL_MODEL_H_
 #define HILLMJ_HILL_MODEL_H_
 
+#include <math.h>
+
 /* MTC parameter indices (hillmj.params.MTC_PARAMETER_NAMES order) */
 enum {
   HM_L_SEE0 = 0, HM_DU_NLL, HM_DF_SEE0, HM_DU_L,
@@ -48,6 +50,34 @@ typedef struct {
   int branch;     /* HM_CONCENTRIC, HM_ECCENTRIC or HM_NO_REAL_ROOT (v_CE := 0) */
 } hm_forces;
 
+/* how power(x, e) computes x^e: the multiplications kernels.power uses for the presets' exponents,
+ * decided once per parameter set instead of per call (hm_power_kind) */
+enum { HM_POW_3 = 0, HM_POW_4, HM_POW_2_5, HM_POW_2, HM_POW_1_5, HM_POW_GENERAL };
+
+static inline int hm_power_kind(double e) {
+  if (e == 3.0) return HM_POW_3;
+  if (e == 4.0) return HM_POW_4;
+  if (fabs(e - 2.5) <= 1e-14) return HM_POW_2_5;
+  if (e == 2.0) return HM_POW_2;
+  if (fabs(e - 1.5) <= 1e-14) return HM_POW_1_5;
+  return HM_POW_GENERAL;
+}
+
+/* x^e for x >= 0 (kernels.power) with kind = hm_power_kind(e) */
+static inline double hm_power(double x, double e, int kind) {
+  switch (kind) {
+    case HM_POW_3: return x * x * x;
+    case HM_POW_4: {
+      double y = x * x;
+      return y * y;
+    }
+    case HM_POW_2_5: return x * x * sqrt(x);
+    case HM_POW_2: return x * x;
+    case HM_POW_1_5: return x * sqrt(x);
+    default: return pow(x, e);
+  }
+}
+
 /* the parameter-only subexpressions of the force law, computed once per parameter set with the
  * same operations as hm_force_law would (so the results are bit-identical) */
 typedef struct {
@@ -58,6 +88,11 @@ typedef struct {
   double nu_see;      /* dU_nll / dU_l */
   double see_lin;     /* dU_l l_SEE,0 [m] */
   double d_se_max;    /* D_SE F_max a_rel,0 / (l_CE,opt b_rel,0) [N s/m] */
+  double f_pee_max;   /* F_max F_PEE [N] */
+  double a_rel_4;     /* a_rel,0 / 4 (as a_rel,0 0.25) */
+  double one_r_se;    /* 1 - R_SE */
+  int pow_des, pow_asc, pow_pee, pow_see;  /* hm_power_kind of nu_des, nu_asc, nu_PEE, nu_SEE */
+  int eccentric;      /* p[HM_ECC_FLAG] > 0.5 */
 } hm_derived;
 
 void hm_derive(const double* p, hm_derived* dv);
@@ -65,12 +100,163 @@ void hm_derive(const double* p, hm_derived* dv);
 /* the force law at one state (l_CE, l_MTC [m], v_MTC [m/s], activity q) */
 void hm_force_law(double l_ce, double l_mtc, double v_mtc, double q, const double* p, hm_forces* out);
 
-/* the same with the parameter-only subexpressions precomputed by hm_derive */
-void hm_force_law_derived(double l_ce, double l_mtc, double v_mtc, double q, const double* p, const hm_derived* dv,
-                          hm_forces* out);
+/* root of c2 v^2 + c1 v + c0 = 0 with the sign of the square root given by plus; the form
+ * 2 c0/(-c1 -/+ sqrt) where it avoids cancellation (kernels._quadratic_root). Returns 0 for a
+ * negative discriminant (then *v = 0). */
+static inline int hm_quadratic_root(double c2, double c1, double c0, int plus, double* v) {
+  double disc = c1 * c1 - 4.0 * c2 * c0;
+  if (disc < 0.0) {
+    *v = 0.0;
+    return 0;
+  }
+  double s = sqrt(disc);
+  if (plus) {
+    *v = c1 > 0.0 ? 2.0 * c0 / (-c1 - s) : (-c1 + s) / (2.0 * c2);
+  } else {
+    *v = c1 < 0.0 ? 2.0 * c0 / (-c1 + s) : (-c1 - s) / (2.0 * c2);
+  }
+  return 1;
+}
+
+/* q F_isom is floored in b_rel,e = b_rel (1 - F_e) / (S_e (1 + a_rel/(q F_isom))) because F_isom
+ * underflows towards zero at very short l_CE (kernels.QF_ECC_MIN) */
+#define HM_QF_ECC_MIN 1e-12
+
+/* The force law with the parameter-only subexpressions precomputed by hm_derive and l_rel =
+ * l_CE / l_CE,opt computed by the caller (the plugin shares it with the activation). Inline, so the
+ * plugin's evaluation compiles into one function; hm_force_law is this with dv derived per call. */
+static inline void hm_force_law_inline(double l_rel, double l_ce, double l_mtc, double v_mtc, double q,
+                                       const double* p, const hm_derived* dv, hm_forces* out) {
+  double l_opt = p[HM_L_OPT];
+  double f_max = p[HM_F_MAX];
+
+  /* F_isom, Eq 7.4 */
+  double x = l_rel - 1.0;
+  int desc = l_ce >= l_opt;
+  double f_isom = desc ? exp(-hm_power(fabs(x / p[HM_DW_DES]), p[HM_NU_DES], dv->pow_des))
+                       : exp(-hm_power(fabs(x / p[HM_DW_ASC]), p[HM_NU_ASC], dv->pow_asc));
+
+  /* PEE, Eq 7.10 */
+  double f_pee = 0.0;
+  if (l_ce >= dv->l_pee0) {
+    double r = (l_ce - dv->l_pee0) / dv->pee_span;
+    f_pee = dv->f_pee_max * hm_power(r, p[HM_NU_PEE], dv->pow_pee);
+  }
+
+  /* SEE, Eq 7.11 with argument l_SEE = l_MTC - l_CE */
+  double l_see = l_mtc - l_ce;
+  double l_see0 = p[HM_L_SEE0];
+  double f_see;
+  if (l_see <= l_see0) {
+    f_see = 0.0;
+  } else if (l_see < dv->l_nll) {
+    f_see = p[HM_DF_SEE0] * hm_power((l_see - l_see0) / dv->see_toe, dv->nu_see, dv->pow_see);
+  } else {
+    f_see = p[HM_DF_SEE0] * (1.0 + (l_see - dv->l_nll) / dv->see_lin);
+  }
+
+  /* Hill constants, Eq 7.8, 7.9 */
+  double a_rel = dv->a_rel_4 * (1.0 + 3.0 * q);
+  if (desc) a_rel *= f_isom;
+  double b_rel = p[HM_B_REL0] * (3.0 + 4.0 * q) / 7.0;
+  double qf = q * f_isom;
+
+  double d_se_max = dv->d_se_max;
+  double r_se = p[HM_R_SE];
+  double one_r_se = dv->one_r_se;
+  double fpn = f_pee / f_max;
+
+  /* CE velocity from the quadratic force balance (Eq 2.11/7.13), concentric (-sqrt) root */
+  double a = a_rel, b = b_rel;
+  double d0 = l_opt * b * d_se_max * (r_se + one_r_se * (qf + fpn));
+  double c2 = d_se_max * (r_se - (a - fpn) * one_r_se);
+  double c1 = -(c2 * v_mtc + d0 + f_see - f_pee + f_max * a);
+  double c0 = d0 * v_mtc + l_opt * b * (f_see - f_pee - f_max * qf);
+  double v;
+  int ok = hm_quadratic_root(c2, c1, c0, 0, &v);
+  int branch = ok ? HM_CONCENTRIC : HM_NO_REAL_ROOT;
+  if (v > 0.0 && dv->eccentric) {
+    /* eccentric Hill constants and re-solve with the physical +sqrt root (never "the root
+     * nearest 0") */
+    double qf_e = qf > HM_QF_ECC_MIN ? qf : HM_QF_ECC_MIN;
+    b = b_rel * (1.0 - p[HM_F_E]) / (p[HM_S_E] * (1.0 + a_rel / qf_e));
+    a = -p[HM_F_E] * qf;
+    d0 = l_opt * b * d_se_max * (r_se + one_r_se * (qf + fpn));
+    c2 = d_se_max * (r_se - (a - fpn) * one_r_se);
+    c1 = -(c2 * v_mtc + d0 + f_see - f_pee + f_max * a);
+    c0 = d0 * v_mtc + l_opt * b * (f_see - f_pee - f_max * qf);
+    ok = hm_quadratic_root(c2, c1, c0, 1, &v);
+    branch = ok ? HM_ECCENTRIC : HM_NO_REAL_ROOT;
+  }
+
+  /* CE force with the branch's Hill constants (Eq 7.5), SDE (Eq 7.12), MTC (Eq 7.3) */
+  double f_ce = f_max * ((qf + a) / (1.0 - v / (b * l_opt)) - a);
+  double f_sde = d_se_max * (one_r_se * (f_ce + f_pee) / f_max + r_se) * (v_mtc - v);
+  out->f_mtc = f_see + f_sde;
+  out->v_ce = v;
+  out->f_see = f_see;
+  out->f_pee = f_pee;
+  out->f_isom = f_isom;
+  out->f_ce = f_ce;
+  out->f_sde = f_sde;
+  out->branch = branch;
+}
 
 /* Hatze's length dependency rho(l_rel) (Eq 3.4) */
 double hm_rho(double l_rel, const double* a);
+
+/* the parameter-only subexpressions of the activation dynamics, computed once per parameter set
+ * (hm_act_derive) with the same operations as hm_activity and hm_activation_rate would */
+typedef struct {
+  int kind;
+  int pow_nu;         /* hm_power_kind(nu) */
+  double one_q0;      /* 1 - q0 */
+  double m_q0;        /* m / (1 - q0) [1/s] */
+  double w_exp;       /* 1 + 1/nu */
+  double u_max;       /* (1 - q0)^(1/nu): u at q = 1 */
+  double zajac_den;   /* tau (1 - q0) [s] */
+} hm_act_derived;
+
+void hm_act_derive(int kind, const double* a, hm_act_derived* ad);
+
+static inline double hm_rho_inline(double l_rel, const double* a) {
+  return a[HM_RHO_C] * l_rel * (a[HM_L_RHO] - 1.0) / (a[HM_L_RHO] - l_rel);
+}
+
+/* u^nu of the compact Hatze form (0 for u <= 0): q - q0 before the bound, shared by the activity
+ * and the rate */
+static inline double hm_compact_power(double state, const double* a, const hm_act_derived* ad) {
+  return state > 0.0 ? hm_power(state, a[HM_NU], ad->pow_nu) : 0.0;
+}
+
+/* activity q at l_rel = l_CE / l_CE,opt; un = hm_compact_power(state) for the compact form */
+static inline double hm_activity_inline(double state, double l_rel, double un, const double* a,
+                                        const hm_act_derived* ad) {
+  if (ad->kind == HM_ZAJAC) return state;
+  /* u^nu <= 1 - q0: q = 1 is the bound an integrator may overshoot (see hm_activation_rate) */
+  if (ad->kind == HM_HATZE_COMPACT) return a[HM_Q0] + (un < ad->one_q0 ? un : ad->one_q0);
+  double rg = state > 0.0 ? pow(hm_rho_inline(l_rel, a) * state, a[HM_NU]) : 0.0;
+  return (a[HM_Q0] + rg) / (1.0 + rg);
+}
+
+/* the activation rate at l_rel; un = hm_compact_power(state) for the compact form */
+static inline double hm_activation_rate_inline(double state, double sigma, double l_rel, double un, const double* a,
+                                               const hm_act_derived* ad) {
+  if (ad->kind == HM_ZAJAC) {
+    double q0 = a[HM_Q0], beta = a[HM_BETA];
+    double d = state - q0;
+    return (sigma * ad->one_q0 - sigma * (1.0 - beta) * d - beta * d) / ad->zajac_den;
+  }
+  if (ad->kind == HM_HATZE_GAMMA) return a[HM_M] * (sigma - state);
+  /* compact Hatze ODE (Eq 3.5) in u = (q - q0)^(1/nu), Lipschitz at u = 0 (kernels.activation_rate) */
+  double u = state > 0.0 ? state : 0.0;
+  double w = ad->one_q0 - un;
+  /* Beyond q = 1 (u^nu > 1 - q0), where only a step of a fixed-step integrator can take u (RK4 at
+   * 1 ms under sigma 0 -> 1 does), the ODE has no meaning and, in u, would push u further out;
+   * relax u back to the bound at rate m instead, continuous with the zero rate at the bound */
+  if (!(w > 0.0)) return -a[HM_M] * (u - ad->u_max);
+  return ad->m_q0 * (sigma * hm_rho_inline(l_rel, a) * pow(w, ad->w_exp) - w * u);
+}
 
 /* activity q from the integrated activation variable (q, u = (q-q0)^(1/nu) or gamma) */
 double hm_activity(double state, double l_ce, double l_opt, int kind, const double* a);

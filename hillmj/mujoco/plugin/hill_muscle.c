@@ -121,7 +121,8 @@ typedef struct {
   int kind;
   double a[HM_N_ACT];
   double extra[HM_NEXTRA];
-  hm_derived dv;  /* the force law's parameter-only subexpressions */
+  hm_derived dv;      /* the force law's parameter-only subexpressions */
+  hm_act_derived ad;  /* the activation dynamics' */
 } hm_config;
 
 /* ------------------------------------------------------------------------------------------ */
@@ -300,6 +301,7 @@ static int parse_config(const mjModel* m, int instance, hm_config* c, char* err,
                 "normalisation length l_CE,opt (1 + dW_des) must exceed the PEE slack length)",
                 c->p[HM_L_PEE0_REL], 1.0 + c->p[HM_DW_DES]);
   hm_derive(c->p, &c->dv);
+  hm_act_derive(c->kind, c->a, &c->ad);
   return 0;
 }
 
@@ -412,10 +414,12 @@ static double stimulation(const mjModel* m, const mjData* d, int i, mjtNum* stat
   return s < 0.0 ? 0.0 : (s > 1.0 ? 1.0 : s);
 }
 
-static int state_code(double state, double l_ce, double l_mtc, double v_mtc, double q, const hm_config* c) {
+/* l_rel = l_CE / l_CE,opt */
+static inline int state_code(double state, double l_ce, double l_rel, double l_mtc, double v_mtc, double q,
+                             const hm_config* c) {
   if (!(isfinite(state) && isfinite(l_ce) && isfinite(l_mtc) && isfinite(v_mtc))) return ST_NONFINITE_STATE;
   if (l_ce <= 0.0) return ST_CE_LENGTH;
-  if (c->kind != HM_ZAJAC && l_ce / c->p[HM_L_OPT] >= c->a[HM_L_RHO]) return ST_HATZE_POLE;
+  if (c->kind != HM_ZAJAC && l_rel >= c->a[HM_L_RHO]) return ST_HATZE_POLE;
   if (!(q >= 0.0 && q <= 1.0 + Q_TOLERANCE) || (c->kind != HM_ZAJAC && state < -Q_TOLERANCE))
     return ST_ACTIVATION_RANGE;
   return ST_OK;
@@ -435,7 +439,7 @@ static void record(mjtNum* status, int code, const mjData* d, double state, doub
 
 /* F_MTC of actuator i; with rates, also writes act_dot (and does the rest start). An invalid state
  * is recorded and frozen: zero rates and force. */
-static double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, mjtNum* status, int rates) {
+static inline double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, mjtNum* status, int rates) {
   int adr = m->actuator_actadr[i];
   int out = m->actuator_outadr[i];
   double l_mtc = d->actuator_length[out];
@@ -457,12 +461,18 @@ static double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, m
     }
   }
   double state = d->act[adr], l_ce = d->act[adr + 1];
-  double q = isfinite(state) && isfinite(l_ce) ? hm_activity(state, l_ce, l_opt, c->kind, c->a) : NAN;
-  int code = state_code(state, l_ce, l_mtc, v_mtc, q, c);
+  /* l_CE / l_CE,opt for the force law, rho(l_rel) and the pole test; u^nu for q and the rate */
+  double l_rel = l_ce / l_opt;
+  double un = 0.0, q = NAN;
+  if (isfinite(state) && isfinite(l_ce)) {
+    if (c->kind == HM_HATZE_COMPACT) un = hm_compact_power(state, c->a, &c->ad);
+    q = hm_activity_inline(state, l_rel, un, c->a, &c->ad);
+  }
+  int code = state_code(state, l_ce, l_rel, l_mtc, v_mtc, q, c);
   double f_mtc = 0.0, rate = 0.0, v_ce = 0.0;
   if (code == ST_OK) {
     hm_forces f;
-    hm_force_law_derived(l_ce, l_mtc, v_mtc, q, c->p, &c->dv, &f);
+    hm_force_law_inline(l_rel, l_ce, l_mtc, v_mtc, q, c->p, &c->dv, &f);
     f_mtc = f.f_mtc;
     v_ce = f.v_ce;
     /* A CE as long as the whole path has a tendon of zero length: it cannot lengthen faster than
@@ -486,11 +496,16 @@ static double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, m
         f_mtc = 0.0;
       }
     } else {
-      /* only the CE's own lengthening is limited: a path that shortens may slacken the tendon */
-      double v_cap = (v_mtc > 0.0 ? v_mtc : 0.0) + (stretch > 0.0 ? stretch : gap) / h;
-      if (v_ce > v_cap) v_ce = v_cap;
+      /* only the CE's own lengthening is limited: a path that shortens may slacken the tendon. The
+       * cap is v_pos + take/h > v_pos: a CE no faster than v_pos (or than v_pos + take/(2h), a
+       * margin far above rounding) is below it, and only a faster one needs the division */
+      double v_pos = v_mtc > 0.0 ? v_mtc : 0.0, take = stretch > 0.0 ? stretch : gap;
+      if (v_ce > v_pos && !((v_ce - v_pos) * h < 0.5 * take)) {
+        double v_cap = v_pos + take / h;
+        if (v_ce > v_cap) v_ce = v_cap;
+      }
     }
-    rate = hm_activation_rate(state, sigma, l_ce, l_opt, c->kind, c->a);
+    rate = hm_activation_rate_inline(state, sigma, l_rel, un, c->a, &c->ad);
     /* x * 0 is 0 for a finite x and NaN otherwise: one test for all three */
     if (isnan(f_mtc * 0.0 + v_ce * 0.0 + rate * 0.0)) {
       code = ST_NONFINITE_OUTPUT;
