@@ -259,3 +259,57 @@ def _policy_record(name: str) -> str:
     from importlib import resources
 
     return (resources.files("hillmj") / "data" / "policies" / f"{name}.json").read_text(encoding="utf-8")
+
+
+# -- item 6: progress on a terminal, silence in pipes -------------------------------------------
+
+
+class _Terminal(__import__("io").StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bars_draw_on_a_terminal_only():
+    import io
+
+    from hillmj.progress import progress_bar
+
+    for file, enabled, drawn in ((_Terminal(), True, True), (io.StringIO(), True, False), (_Terminal(), False, False)):
+        with progress_bar(total=3, enabled=enabled, file=file, desc="work") as bar:
+            bar.update(3)
+        assert ("work" in file.getvalue()) is drawn
+
+
+def test_reconstruct_reports_progress_per_method(cli, tmp_path, monkeypatch):
+    """The bar of `hillmj reconstruct` advances per method and names recording and method."""
+    import hillmj.cli.reconstruct_cmd as cmd
+
+    seen = []
+
+    class Bar:
+        n = 0
+
+        def __init__(self, **kw):
+            seen.append(("total", kw["total"]))
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def set_description(self, text):
+            seen.append(text)
+
+        def refresh(self):
+            seen.append(("n", self.n))
+
+        def write(self, text):
+            pass
+
+    monkeypatch.setattr(cmd, "progress_bar", lambda **kw: Bar(**kw))
+    code, cap = cli(["reconstruct", _bundled("iso_clean_1.00"), "--method", "ocp,asm", "--out", tmp_path / "o"])
+    assert code == 0, cap.err
+    # the default α = auto searches α with the adjoint method first
+    assert seen[:4] == [("total", 2), "iso_clean_1.00: α search", "iso_clean_1.00: ocp", "iso_clean_1.00: asm"]
+    assert seen[-1] == ("n", 2)
