@@ -5,6 +5,7 @@ import pytest
 
 from hillmj import kernels as K
 from hillmj.sensitivity import activation as A
+from hillmj.sensitivity.thesis_values import CH3
 
 
 def _zajac_params(**kw):
@@ -118,8 +119,12 @@ def test_zajac_second_order_extremes():
 
 
 def test_hatze_second_order_extremes_against_the_thesis():
-    """MODEL.md §4E: only R̃_νν (13.9) matches the thesis' 13.4; the others are about half its ±8/13.4."""
+    """MODEL.md §4E: R̃_νν (13.9) matches the thesis' 13.4 and R̃_νℓ (-6.95) is 87 % of its -8,
+    but R̃_ℓℓ, the largest positive entry besides R̃_νν, is 48 % of 13.4 (README, docs)."""
     ex = A.second_order_extremes("hatze")
+    low, high = CH3["hatze_R_extremes"]
+    assert round(ex[("nu", "l_ce_rel")][0] / low, 2) == 0.87
+    assert round(ex[("l_ce_rel", "l_ce_rel")][2] / high, 2) == 0.48
     assert ex[("nu", "nu")][2] == pytest.approx(13.9, abs=0.05) and ex[("nu", "nu")][3] == ("nu=2", 0)
     assert ex[("nu", "l_ce_rel")][0] == pytest.approx(-6.95, abs=0.05)
     assert ex[("l_ce_rel", "l_ce_rel")][2] == pytest.approx(6.38, abs=0.05)
