@@ -25,7 +25,7 @@ SOURCES = {"hillmj": REPO / "hillmj", "hillmj.envs": REPO / "envs", "hillmj.mode
 # its own layer and the layers below, never from one above. The first matching prefix wins.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("core", ("_deprecated", "validation", "io", "params", "kernels", "forces", "dynamics", "integrate", "stimulation",
-              "protocols", "equilibrium", "simulate", "presets", "recordings", "targets")),
+              "protocols", "equilibrium", "simulate", "presets", "recordings", "targets", "plotstyle")),
     ("engines", ("mujoco", "envs", "models")),
     ("analyses", ("stability", "sensitivity", "control", "examples", "rl", "plots", "plotting")),
     ("reconstruction", ("reconstruction", "reconstruct")),
