@@ -89,8 +89,18 @@ def write_local(
     out.write_csv(names[0], res.as_columns(output, floor=floor))
     out.write_csv(names[1], res.as_columns(output, normalised=False))
     out.write_csv(names[2], {"parameter": list(res.parameter_names), "linf": res.linf(output, floor=floor)})
-    out.write_figure(names[3], plot_local_sensitivity(res, output, floor=floor))
+    out.write_figure(names[3], plot_local_sensitivity(res, output, floor=floor, title=_experiment(muscle, protocol)))
     return names
+
+
+def _experiment(muscle: Muscle, protocol) -> str:
+    """A figure title's experiment: mode, its set-up and the muscle."""
+    setup = f"l_MTC = {protocol.l_mtc_rel:g} l_ref"
+    if protocol.mode == "isotonic":
+        setup += f", load {protocol.load:g} N"
+    elif protocol.mode in ("quick_release", "concentric"):
+        setup += f", mass {protocol.mass * 1e3:g} g"
+    return f"{protocol.mode} ({setup}), {muscle.name}/{muscle.variant}"
 
 
 def write_tables(
@@ -261,12 +271,12 @@ def write_global(
         problem = G.muscle_problem(muscle, parameters, fraction=fraction)
         t = np.arange(protocol.t_span[0], protocol.t_span[1] + 1e-9, max(dt, 0.01))
         response = G.MuscleResponse(muscle, problem.names, protocol, tuple(t))
-        title = f"{protocol.mode}: VBS/TSI of F_MTC, ±{fraction:g} box"
+        title = f"VBS/TSI of F_MTC, {_experiment(muscle, protocol)}, parameters uniform in ±{fraction:g} of nominal"
     else:
         problem = G.table_3_1_problem(model)
         t = np.linspace(0.0, 0.3, 61)
         response = G.ActivationResponse(model, tuple(t))
-        title = f"{model} activation: VBS/TSI of q, Table 3.1 box"
+        title = f"VBS/TSI of q, {model} activation alone (Figs 3.4/3.5), parameters uniform in Table 3.1's box"
     res, design, _ = G.sobol_analysis(
         response, problem, n, seed=seed, scheme=scheme, n_bootstrap=bootstrap,
         workers=workers, scheduler=scheduler, store=store, progress=True,
@@ -298,7 +308,7 @@ def write_switching_times(
     for (path, rec), fig_name in zip(recordings, names[1:]):
         st = switching_times(rec.t, rec.force, f_max=f_max, smooth=smooth)
         rows.append((path.name, st))
-        out.write_figure(fig_name, plot_switching_times(rec.t, rec.force, st))
+        out.write_figure(fig_name, plot_switching_times(rec.t, rec.force, st, title=path.name))
     out.write_csv("switching_times.csv", {
         "recording": [r[0] for r in rows],
         "t_start_s": np.array([r[1].t_on for r in rows]), "t_end_s": np.array([r[1].t_off for r in rows]),
@@ -347,7 +357,9 @@ def write_fit(
         "start": [simulate(muscle, r.protocol, t_eval=r.t).F_MTC for r in recs],
         "fit": [simulate(fit.muscle, r.protocol, t_eval=r.t).F_MTC for r in recs],
     }
-    out.write_figure("fit.png", plot_recordings(recs, models))
+    out.write_figure("fit.png", plot_recordings(recs, models, title=(
+        f"Least-squares fit of {', '.join(parameters)} (Eq 4.8) to {len(recs)} isometric recordings, "
+        f"{muscle.name}/{muscle.variant}: start and fitted model")))  # fmt: skip
     return names
 
 
@@ -389,7 +401,10 @@ def write_twin(
         write_recording(out, f"recordings/recording_{rec.label}", rec.recording)
     fitted = {k: [simulate(f.muscle, r.protocol, t_eval=r.t).F_MTC for r in recs] for k, f in tw.fits.items()
               if k != "recovery"}  # fmt: skip
-    out.write_figure("twin_fits.png", plot_recordings(recs, fitted))
+    source = "synthetic" if synthetic else "bundled"
+    out.write_figure("twin_fits.png", plot_recordings(recs, fitted, title=(
+        f"Twin experiment (Table 4.1): Models 1-5b fitted to {len(recs)} {source} isometric Model 5b recordings"
+        f"{' with artefacts' if artefacts else ''}, F_MTC over time")))  # fmt: skip
     return names
 
 
@@ -426,9 +441,9 @@ def write_se_design(
     traces = {}
     b = res.best_l2
     for lab, stim, rel, s0 in (
-        (f"best: a={b.amplitude:g}, f={b.frequency:g} Hz, d={b.mean:g}", rectangle_wave(b.amplitude, b.frequency, b.mean), b.l_mtc_rel, b.mean),
-        ("thesis σ_R*: a=0.2, f=2 Hz, d=0.5", rectangle_wave(0.2, 2.0, 0.5), 1.03, 0.5),
-        (f"pulse σ̄ at {b.l_mtc_rel:g}", Stimulation.pulse(0.1, 1.1), b.l_mtc_rel, 0.0),
+        (f"best: a={b.amplitude:g}, f={b.frequency:g} Hz, d={b.mean:g}, at {b.l_mtc_rel:g} l_ref", rectangle_wave(b.amplitude, b.frequency, b.mean), b.l_mtc_rel, b.mean),
+        ("thesis σ_R*: a=0.2, f=2 Hz, d=0.5, at 1.03 l_ref", rectangle_wave(0.2, 2.0, 0.5), 1.03, 0.5),
+        (f"pulse σ̄ at {b.l_mtc_rel:g} l_ref", Stimulation.pulse(0.1, 1.1), b.l_mtc_rel, 0.0),
     ):  # fmt: skip
         protocol = Isometric(l_mtc_rel=rel, stimulation=stim)
         eq = find_equilibrium(muscle, protocol.initial_length(muscle), s0)
