@@ -8,21 +8,11 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..plotstyle import DATA_COLOR, legend_outside, method_style
 from ..recordings import Recording
 from .problem import ReconstructionResult
 
 __all__ = ["plot_reconstruction", "plot_reconstruction_grid", "plot_activation_comparison"]
-
-_STYLE = {
-    "ocp": ("k", "-", 1.6),
-    "direct": ("tab:blue", "--", 1.2),
-    "asm": ("tab:red", "-.", 1.2),
-    "rl": ("tab:green", ":", 1.4),
-}
-
-
-def _style(method: str):
-    return _STYLE.get(method, ("tab:purple", ":", 1.2))
 
 
 def plot_reconstruction(
@@ -33,15 +23,15 @@ def plot_reconstruction(
     results = list(results)
     r0 = results[0]
     concentric = r0.mode == "concentric"
-    fig = Figure(figsize=(8, 8.5 if concentric else 6.5), constrained_layout=True)
+    fig = Figure(figsize=(10, 8.5 if concentric else 6.5), constrained_layout=True)
     axs = fig.subplots(3 if concentric else 2, 1, sharex=True)
     truth = None if recording is None else recording.sigma
     if truth is not None:
-        axs[0].plot(r0.t, truth, color="0.65", lw=3.0, label="σ̄ (true)")
+        axs[0].plot(r0.t, truth, color=DATA_COLOR, lw=3.0, label="σ̄ (true)")
     scale, unit = (1.0, "N") if not concentric else (1e3, "mm")
-    axs[1].plot(r0.t, r0.target * scale, color="0.65", lw=2.5, label="recorded")
+    axs[1].plot(r0.t, r0.target * scale, color=DATA_COLOR, lw=2.5, label="recorded")
     for r in results:
-        c, ls, lw = _style(r.method)
+        c, ls, lw = method_style(r.method)
         lab = f"{r.method}: J = {r.objective.total:.4g}"
         axs[0].plot(r.t, r.sigma, color=c, ls=ls, lw=lw, label=lab)
         axs[1].plot(r.t, r.output * scale, color=c, ls=ls, lw=lw, label=f"{r.method} (replayed on {r.engine})")
@@ -51,15 +41,15 @@ def plot_reconstruction(
             axs[0].plot(r.t, np.clip(r.details["sigma_coarse_optimum"], 0, 1), color="tab:red", lw=0.7, alpha=0.5,
                         label="asm: coarse optimum σ̂*")  # fmt: skip
     if concentric:
-        axs[2].plot(r0.t, np.gradient(r0.target, r0.t) * 1e3, color="0.65", lw=2.5, label="recorded", zorder=0)
+        axs[2].plot(r0.t, np.gradient(r0.target, r0.t) * 1e3, color=DATA_COLOR, lw=2.5, label="recorded", zorder=0)
         axs[2].set_ylabel("dl_MTC/dt [mm/s]")
-        axs[2].legend(fontsize=7)
-    axs[0].set_ylabel("σ")
+        legend_outside(axs[2])
+    axs[0].set_ylabel("σ [-]")
     axs[0].set_ylim(-0.05, 1.1)
     axs[1].set_ylabel(("F_MTC" if not concentric else "l_MTC") + f" [{unit}]")
     axs[-1].set_xlabel("t [s]")
     for ax in axs[:2]:
-        ax.legend(fontsize=7, loc="best")
+        legend_outside(ax)
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
@@ -74,17 +64,17 @@ def plot_reconstruction_grid(
     column per recording (labelled by its key), recorded vs replayed output above, σ of every
     method against the truth (grey) below."""
     labels = list(results)
-    fig = Figure(figsize=(2.3 * len(labels) + 1, 5.4), constrained_layout=True)
+    fig = Figure(figsize=(2.3 * len(labels) + 2.4, 5.4), constrained_layout=True)
     axs = fig.subplots(2, len(labels), sharex=False, squeeze=False)
     for j, label in enumerate(labels):
         res = list(results[label])
         r0 = res[0]
         scale, unit = (1.0, "F_MTC [N]") if r0.output_name == "force_N" else (1e3, "l_MTC [mm]")
-        axs[0, j].plot(r0.t, r0.target * scale, color="0.65", lw=2.0, label="recorded")
+        axs[0, j].plot(r0.t, r0.target * scale, color=DATA_COLOR, lw=2.0, label="recorded")
         if recordings is not None and recordings[label].sigma is not None:
-            axs[1, j].plot(r0.t, recordings[label].sigma, color="0.65", lw=2.0, label="true σ")
+            axs[1, j].plot(r0.t, recordings[label].sigma, color=DATA_COLOR, lw=2.0, label="true σ")
         for r in res:
-            c, ls, lw = _style(r.method)
+            c, ls, lw = method_style(r.method)
             axs[0, j].plot(r.t, r.output * scale, color=c, ls=ls, lw=lw, label=r.method)
             axs[1, j].plot(r.t, r.sigma, color=c, ls=ls, lw=lw, label=r.method)
         axs[0, j].set_title(label, fontsize=8)
@@ -93,9 +83,9 @@ def plot_reconstruction_grid(
         axs[1, j].set_xlabel("t [s]", fontsize=8)
         for ax in axs[:, j]:
             ax.tick_params(labelsize=7)
-    axs[1, 0].set_ylabel("σ")
-    axs[0, 0].legend(fontsize=6)
-    axs[1, 0].legend(fontsize=6)
+    axs[1, 0].set_ylabel("σ [-]")
+    legend_outside(axs[0, -1])
+    legend_outside(axs[1, -1])
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
@@ -106,14 +96,14 @@ def plot_activation_comparison(
 ) -> Figure:
     """Plateau σ* over the MTC length per activation model (``plateaus["zajac"]``,
     ``plateaus["hatze"]``; ``variants`` names each model's variant), against the true σ = 1."""
-    fig = Figure(figsize=(7, 3.6), constrained_layout=True)
+    fig = Figure(figsize=(8.5, 3.6), constrained_layout=True)
     ax = fig.subplots()
     for key, marker in (("zajac", "o"), ("hatze", "s")):
         ax.plot(lengths, plateaus[key], marker=marker, label=f"{key} ({variants[key]})")
     ax.axhline(1.0, color="0.6", ls="--", label="true σ")
-    ax.set_xlabel("l_MTC / l_ref")
-    ax.set_ylabel("plateau σ* (0.3-0.7 s)")
+    ax.set_xlabel("l_MTC / l_ref [-]")
+    ax.set_ylabel("plateau σ* (0.3-0.7 s) [-]")
     ax.set_ylim(0, 1.1)
-    ax.legend(fontsize=8)
+    legend_outside(ax, fontsize=8)
     ax.set_title("Reconstructed stimulation by activation model (artefact recordings)", fontsize=9)
     return fig
