@@ -59,15 +59,17 @@ LINESTYLES: tuple = ("-", "--", "-.", (0, (1, 1.5)))
 """Line styles, combined with :data:`COLORS` to give 40 distinct series styles."""
 
 _TIERS: tuple[tuple[str, ...], ...] = (
-    # solid, colours 0-9: the parameters that lead the Ch 5 tables and the Ch 3 analyses, so that
-    # the lines a reader looks at first differ in colour
-    ("l_see0", "delta_u_nll", "l_ce_opt", "f_max", "q0", "m", "nu", "rho_c", "l_rho", "s_e"),
-    # dashed: the Ch 3 quantities in colours that Hatze's (4-8) and Zajac's q0 (4) do not use
-    # (q_init, sigma, l_ce_rel, tau, beta), then MTC parameters in the colours left
-    ("q_init", "sigma", "l_ce_rel", "tau", "d_se", "delta_u_l", "delta_w_asc", "a_rel0", "b_rel0", "beta"),
-    # dash-dotted, then dotted
-    ("delta_f_see0", "f_pee", "l_pee0_rel", "nu_pee", "delta_w_des", "nu_asc", "nu_des", "r_se", "f_e", "l_ce_init"),
-)
+    # solid, colours 0-9: the ten largest row maxima of Table 5.6 (hillmj sensitivity tables on
+    # the Ch 5 muscle), largest first, so that the lines a reader looks at first differ in colour
+    ("l_see0", "f_max", "l_ce_opt", "l_pee0_rel", "delta_u_l", "b_rel0", "d_se", "a_rel0", "delta_w_asc",
+     "delta_u_nll"),
+    # dashed: the next ten; Hatze's m, nu, rho_c, q0, l_rho in colours 3-7, apart from the top three
+    ("r_se", "nu_pee", "f_e", "m", "nu", "rho_c", "q0", "l_rho", "nu_asc", "delta_f_see0"),
+    # dash-dotted: the Ch 3 quantities in colours their panel's activation parameters do not have
+    # (q_init, sigma, l_ce_rel: 0-2; tau, beta: 8, 9), then the rest; dotted is left for names
+    # outside this list (see parameter_styles)
+    ("q_init", "sigma", "l_ce_rel", "delta_w_des", "f_pee", "s_e", "nu_des", "l_ce_init", "tau", "beta"),
+)  # fmt: skip
 
 PARAMETER_ORDER: tuple[str, ...] = tuple(
     dict.fromkeys(
@@ -83,8 +85,8 @@ PARAMETER_ORDER: tuple[str, ...] = tuple(
 
 _SLOT: dict[str, int] = {name: 10 * tier + k for tier, names in enumerate(_TIERS) for k, name in enumerate(names)}
 """Each parameter's style: colour ``COLORS[slot % 10]``, line style ``LINESTYLES[slot // 10]``. The
-first ten (solid, ten colours) are the parameters that lead the thesis' Ch 5 tables and Ch 3
-figures; every Ch 3 panel (Λ_Z, Λ_H) has eight or fewer names in distinct colours."""
+first ten (solid, ten colours) are the largest entries of Table 5.6; every Ch 3 panel (Λ_Z, Λ_H)
+has its names in distinct colours."""
 
 DATA_COLOR = "0.55"
 """Recorded data, reference curves and true stimulations: grey, drawn thick and underneath."""
@@ -125,10 +127,12 @@ def parameter_style(name: str) -> dict:
 
 def parameter_styles(names: Sequence[str]) -> dict[str, dict]:
     """The styles of ``names``: the fixed :func:`parameter_style` of every known name, and for
-    other names (a test function's x1, x2, ...) the unused styles in order, so that no two
-    names of one figure share colour and line style."""
+    other names (a test function's x1, x2, ...) first the ten dotted styles no parameter has,
+    then those of the parameters not in ``names``: up to 40 names, no two share colour and
+    line style."""
     known = {n: _SLOT[n] for n in names if n in _SLOT}
-    free = (k for k in range(len(_SLOT), 10**6) if k not in known.values())
+    n_styles = len(COLORS) * len(LINESTYLES)
+    free = iter([k for k in range(len(_SLOT), n_styles)] + [k for k in range(len(_SLOT)) if k not in known.values()])
     return {n: _style(known[n]) if n in known else _style(next(free)) for n in names}
 
 
