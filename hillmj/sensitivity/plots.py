@@ -93,7 +93,7 @@ def plot_activation_panels(panels: Mapping[str, Sequence[ActivationSensitivity]]
     for r in range(len(CH3_ROWS)):
         axs[r, 0].set_ylabel("S̃_λ(t) of q [-]")
     legend_outside(axs[0, -1], title="parameter λ")
-    fig.suptitle(title + " (Eqs 3.22/3.23; clipped to ±5)", fontsize=10)
+    fig.suptitle(title + " (clipped to ±5)", fontsize=10)
     return fig
 
 
@@ -181,7 +181,7 @@ def plot_heatmap(tables: Mapping[str, SensitivityTable], title: str = "max_t |S�
                       fontsize=7)  # fmt: skip
     axs[0].set_ylabel("parameter λ (group: name)")
     bar = fig.colorbar(image, ax=list(axs), shrink=0.6)
-    bar.set_label(f"{title} [-] (white: 0 or not computed)", fontsize=8)
+    bar.set_label(f"{title} [-] (white: 0; darkest: ≤ {norm.vmin:.1e})", fontsize=8)
     fig.suptitle(f"Tables 5.2-5.5 as a heat map: {title} per experiment", fontsize=10)
     return fig
 

@@ -159,7 +159,12 @@ def write_tables(
                                  for r in rows]),
             "reason": [T.TABLE_5_2_DEVIATIONS.get((r[0], r[1]), "") for r in rows],
         })  # fmt: skip
-        out.write_figure("table_5_2_vs_thesis.png", plot_comparison(comp, "Table 5.2: hillmj vs thesis"))
+        out.write_figure(
+            "table_5_2_vs_thesis.png",
+            plot_comparison(
+                comp, "Table 5.2 (isometric, every parameter and length): hillmj vs the thesis (reference)"
+            ),
+        )
     if engine == "mujoco":
         names += _rig_tables(out, muscle, modes, tables, parameters=parameters, rel_step=rel_step,
                              timestep=rig_timestep, dt=dt, workers=workers, scheduler=scheduler, store=store)  # fmt: skip
@@ -215,9 +220,12 @@ def write_activation(out: OutputDir) -> list[str]:
     cf = A.simplified_zajac(t, 1.0, tau, 0.05)
     out.write_figure("fig3_1.png", plot_closed_forms(t, cf, tau))
     out.write_csv("closed_forms.csv", {"time_s": t, **{f"S_rel_{k}" if k != "q" else "q": v for k, v in cf.items()}})
-    for model, sets, fname in (("zajac", A.CH3_ZAJAC, "fig3_2_zajac.png"), ("hatze", A.CH3_HATZE, "fig3_3_hatze.png")):
+    for model, sets, fname, head in (
+        ("zajac", A.CH3_ZAJAC, "fig3_2_zajac.png", "Fig 3.2: Zajac activation (Λ_Z, Eq 3.22)"),
+        ("hatze", A.CH3_HATZE, "fig3_3_hatze.png", "Fig 3.3: Hatze activation (Λ_H, Eq 3.23)"),
+    ):
         panels = {v: [A.chapter3_sensitivities(model, v, r) for r in range(4)] for v in sets}
-        out.write_figure(fname, plot_activation_panels(panels, f"{model} activation: relative sensitivities"))
+        out.write_figure(fname, plot_activation_panels(panels, f"{head}: relative sensitivities S̃_λ(t) of q"))
     rows = []
     for model in ("zajac", "hatze"):
         for (i, j), (lo, arg_lo, hi, arg_hi) in A.second_order_extremes(model).items():
@@ -403,8 +411,8 @@ def write_twin(
               if k != "recovery"}  # fmt: skip
     source = "synthetic" if synthetic else "bundled"
     out.write_figure("twin_fits.png", plot_recordings(recs, fitted, title=(
-        f"Twin experiment (Table 4.1): Models 1-5b fitted to {len(recs)} {source} isometric Model 5b recordings"
-        f"{' with artefacts' if artefacts else ''}, F_MTC over time")))  # fmt: skip
+        f"Twin experiment (Table 4.1): {', '.join(fitted)} fitted to {len(recs)} {source} isometric Model 5b "
+        f"recordings{' with artefacts' if artefacts else ''}, F_MTC over time")))  # fmt: skip
     return names
 
 
