@@ -61,31 +61,40 @@ def plot_reconstruction_grid(
     title: str | None = None,
 ) -> Figure:
     """Outputs and σ* of several recordings side by side (Figs 7.3/7.4, 7.5/7.6, 8.7/8.8): one
-    column per recording (labelled by its key), recorded vs replayed output above, σ of every
-    method against the truth (grey) below."""
+    column per recording (labelled by its key; more than five wrap into further rows),
+    recorded vs replayed output above, σ of every method against the truth (grey) below."""
     labels = list(results)
-    fig = Figure(figsize=(2.3 * len(labels) + 2.4, 5.4), constrained_layout=True)
-    axs = fig.subplots(2, len(labels), sharex=False, squeeze=False)
+    cols = min(len(labels), 5)
+    blocks = -(-len(labels) // cols)
+    fig = Figure(figsize=(2.5 * cols + 2.4, 5.0 * blocks + 0.4), constrained_layout=True)
+    axs = fig.subplots(2 * blocks, cols, sharex=False, squeeze=False)
     for j, label in enumerate(labels):
+        b, c0 = divmod(j, cols)
+        top, low = axs[2 * b, c0], axs[2 * b + 1, c0]
         res = list(results[label])
         r0 = res[0]
         scale, unit = (1.0, "F_MTC [N]") if r0.output_name == "force_N" else (1e3, "l_MTC [mm]")
-        axs[0, j].plot(r0.t, r0.target * scale, color=DATA_COLOR, lw=2.0, label="recorded")
+        top.plot(r0.t, r0.target * scale, color=DATA_COLOR, lw=2.0, label="recorded")
         if recordings is not None and recordings[label].sigma is not None:
-            axs[1, j].plot(r0.t, recordings[label].sigma, color=DATA_COLOR, lw=2.0, label="true σ")
+            low.plot(r0.t, recordings[label].sigma, color=DATA_COLOR, lw=2.0, label="σ̄ (true)")
         for r in res:
             c, ls, lw = method_style(r.method)
-            axs[0, j].plot(r.t, r.output * scale, color=c, ls=ls, lw=lw, label=r.method)
-            axs[1, j].plot(r.t, r.sigma, color=c, ls=ls, lw=lw, label=r.method)
-        axs[0, j].set_title(label, fontsize=8)
-        axs[0, j].set_ylabel(unit, fontsize=8)
-        axs[1, j].set_ylim(-0.05, 1.1)
-        axs[1, j].set_xlabel("t [s]", fontsize=8)
-        for ax in axs[:, j]:
+            top.plot(r.t, r.output * scale, color=c, ls=ls, lw=lw, label=r.method)
+            low.plot(r.t, r.sigma, color=c, ls=ls, lw=lw, label=r.method)
+        top.set_title(label, fontsize=8)
+        top.set_ylabel(unit, fontsize=8)
+        low.set_ylim(-0.05, 1.1)
+        low.set_xlabel("t [s]", fontsize=8)
+        if c0 == 0:
+            low.set_ylabel("σ [-]")
+        for ax in (top, low):
             ax.tick_params(labelsize=7)
-    axs[1, 0].set_ylabel("σ [-]")
-    legend_outside(axs[0, -1])
-    legend_outside(axs[1, -1])
+    for j in range(len(labels), blocks * cols):  # the empty places of the last row
+        b, c0 = divmod(j, cols)
+        axs[2 * b, c0].set_visible(False)
+        axs[2 * b + 1, c0].set_visible(False)
+    legend_outside(axs[0, cols - 1])
+    legend_outside(axs[1, cols - 1])
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
@@ -100,7 +109,7 @@ def plot_activation_comparison(
     ax = fig.subplots()
     for key, marker in (("zajac", "o"), ("hatze", "s")):
         ax.plot(lengths, plateaus[key], marker=marker, label=f"{key} ({variants[key]})")
-    ax.axhline(1.0, color="0.6", ls="--", label="true σ")
+    ax.axhline(1.0, color="0.6", ls="--", label="σ̄ (true)")
     ax.set_xlabel("l_MTC / l_ref [-]")
     ax.set_ylabel("plateau σ* (0.3-0.7 s) [-]")
     ax.set_ylim(0, 1.1)
