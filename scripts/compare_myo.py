@@ -93,32 +93,30 @@ def main(argv=None) -> int:
     out.write_text("myo_elbow_native.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from hillmj.plotstyle import legend_outside
 
-    fig, axes = plt.subplots(4, 2, figsize=(10, 9), sharex=True, gridspec_kw={"height_ratios": [1.3, 1, 1, 1]})
-    top = fig.add_subplot(4, 1, 1)
-    axes[0, 0].remove()
-    axes[0, 1].remove()
+    fig = Figure(figsize=(11, 9), constrained_layout=True)
+    grid = fig.add_gridspec(4, 2, height_ratios=[1.3, 1, 1, 1])
+    top = fig.add_subplot(grid[0, :])
     top.plot(t, np.degrees(a_hill), color="C0", label="Hill muscles (hillmj convert)")
     top.plot(t, np.degrees(a_native), color="C1", ls="--", label="MuJoCo muscles")
     top.set_ylabel("elbow angle [deg]")
-    top.legend(loc="upper right", fontsize=8)
+    legend_outside(top, fontsize=8)
     top.set_title("MyoSuite myoelbow_1dof6muscles under the same random stimulation (solid: Hill, dashed: MuJoCo)")
+    axes = []
     for j, name in enumerate(names):
-        ax = axes[1 + j % 3, j // 3]
+        ax = fig.add_subplot(grid[1 + j % 3, j // 3], sharex=top)
         ax.plot(t, f_hill[:, j], color="C0", lw=1)
         ax.plot(t, f_native[:, j], color="C1", ls="--", lw=1)
         ax.set_ylabel(f"{name} force [N]")
         ax.grid(alpha=0.3)
-    for ax in axes[3]:
+        axes.append(ax)
+    for ax in axes[2::3]:
         ax.set_xlabel("time [s]")
     top.grid(alpha=0.3)
-    fig.tight_layout()
     out.write_figure("myo_elbow_native.png", fig)
-    plt.close(fig)
     return 0
 
 
