@@ -245,6 +245,10 @@ def test_reconstruction_figures():
                                        title=mode))  # fmt: skip
     grid = {f"{r:g} l_ref": [_reconstruction(m) for m in ("ocp", "asm")] for r in (0.94, 1.0, 1.06)}
     _passes(RP.plot_reconstruction_grid(grid, {k: rec for k in grid}, title="three lengths"))
+    # the ten thesis lengths wrap into two rows of five
+    grid = {f"{0.85 + 0.03 * k:.2f} l_ref": [_reconstruction("ocp")] for k in range(7)}
+    fig = _passes(RP.plot_reconstruction_grid(grid, {k: rec for k in grid}, title="seven lengths"))
+    assert sum(ax.get_visible() for ax in fig.axes) == 14 and len(fig.axes) == 20
     _passes(RP.plot_activation_comparison({"zajac": [0.6, 0.8, 0.9], "hatze": [0.95, 1.0, 1.0]}, [0.85, 1.0, 1.1],
                                           {"zajac": "ch7_zajac", "hatze": "model5b"}))  # fmt: skip
 
@@ -273,3 +277,26 @@ def test_checks_catch_what_the_issue_named():
     ax.legend(loc="center")
     problems = " ".join(figure_problems(fig))
     assert "no y label" in problems and "covers" in problems and "share colour" in problems
+
+
+def test_figures_md_lists_every_figure_with_a_small_thumbnail():
+    """docs/figures.md (scripts/make_figure_gallery.py) names every PNG the package and the
+    scripts write under a literal name, and every thumbnail it shows is there and small."""
+    import re
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    doc = (repo / "docs" / "figures.md").read_text(encoding="utf-8")
+    sources = [p for p in list((repo / "hillmj").rglob("*.py")) + list((repo / "scripts").glob("*.py"))
+               if p.name != "make_figure_gallery.py"]  # fmt: skip
+    written = {Path(m).name for p in sources for m in re.findall(r'"([a-z0-9_./]+\.png)"', p.read_text())}
+    assert written, "no figure names found in the sources"
+    listed = set(re.findall(r"`([^`]+\.png)`", doc))
+    assert {n for n in written} <= {Path(n).name for n in listed}
+    images = re.findall(r"\]\((img/[^)]+\.png)\)", doc)
+    assert len(images) >= len(written)
+    for rel in images:
+        path = repo / "docs" / rel
+        assert path.is_file(), rel
+        if rel.startswith("img/figures/"):
+            assert path.stat().st_size < 150_000, rel
