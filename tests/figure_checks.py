@@ -3,7 +3,8 @@
 - every axes with data has a y label, and an x label on it or on the axes below it in its column
   (a y label on it or on an axes to its left in its row); every label names a unit, ``[...]``,
   unless its ticks are names (a bar chart's parameters);
-- every data line is identified: it has a legend entry (or looks like one), or its axis label
+- every data line is identified: it has a legend entry (or looks like one; a line named but in
+  no legend is a problem), or its axis label
   says which line it is (``solid``/``dashed``/``dotted``), or it is the only kind of line in
   an axes without a legend (its axis label names it); guides (``gid == "guide"``) are exempt;
 - no legend covers a data point of any axes;
@@ -91,6 +92,9 @@ def figure_problems(fig) -> list[str]:
                     unlabelled.setdefault(_key(ln), ln)
                 continue
             if _key(ln) in legend_keys:
+                continue
+            if not ln.get_label().startswith("_"):  # named, but the name is in no legend
+                problems.append(f"{name}: line {ln.get_label()!r} is in no legend")
                 continue
             words = (ax.get_ylabel() + " " + ax.get_xlabel()).lower()
             if any(w in words and ln.get_linestyle() == ls for w, ls in _STYLE_WORDS.items()):

@@ -245,6 +245,10 @@ def test_reconstruction_figures():
                                        title=mode))  # fmt: skip
     grid = {f"{r:g} l_ref": [_reconstruction(m) for m in ("ocp", "asm")] for r in (0.94, 1.0, 1.06)}
     _passes(RP.plot_reconstruction_grid(grid, {k: rec for k in grid}, title="three lengths"))
+    # a method missing from the last column is still in the legend
+    grid["1.06 l_ref"] = [_reconstruction("ocp")]
+    fig = _passes(RP.plot_reconstruction_grid(grid, {k: rec for k in grid}, title="direct not everywhere"))
+    assert {"ocp", "asm"} <= _labels(fig)
     # the ten thesis lengths wrap into two rows of five
     grid = {f"{0.85 + 0.03 * k:.2f} l_ref": [_reconstruction("ocp")] for k in range(7)}
     fig = _passes(RP.plot_reconstruction_grid(grid, {k: rec for k in grid}, title="seven lengths"))

@@ -93,8 +93,14 @@ def plot_reconstruction_grid(
         b, c0 = divmod(j, cols)
         axs[2 * b, c0].set_visible(False)
         axs[2 * b + 1, c0].set_visible(False)
-    legend_outside(axs[0, cols - 1])
-    legend_outside(axs[1, cols - 1])
+    # one legend per row kind with every method of any column (a column may lack one)
+    for row in (0, 1):
+        entries = {}
+        for b in range(blocks):
+            for ax in axs[2 * b + row]:
+                for h, lab in zip(*ax.get_legend_handles_labels()):
+                    entries.setdefault(lab, h)
+        legend_outside(axs[row, cols - 1], list(entries.values()), list(entries))
     if title:
         fig.suptitle(title, fontsize=10)
     return fig

@@ -136,7 +136,7 @@ def plot_local_sensitivity(
     ax0 = fig.add_subplot(grid[0, 0])
     ax1 = fig.add_subplot(grid[1, 0], sharex=ax0)
     ax2 = fig.add_subplot(grid[:, 1])
-    ax0.plot(result.t, result.values[output], "k", label=output)
+    ax0.plot(result.t, result.values[output], "k")  # the y label names it
     ax0.set_ylabel(quantity_label(output))
     ax0.tick_params(labelbottom=False)
     s = result.normalised(output, floor=floor)
