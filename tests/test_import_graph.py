@@ -25,9 +25,9 @@ SOURCES = {"hillmj": REPO / "hillmj", "hillmj.envs": REPO / "envs", "hillmj.mode
 # its own layer and the layers below, never from one above. The first matching prefix wins.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("core", ("_deprecated", "validation", "io", "params", "kernels", "forces", "dynamics", "integrate", "stimulation",
-              "protocols", "equilibrium", "simulate", "presets", "recordings", "targets", "plotstyle")),
+              "protocols", "equilibrium", "simulate", "presets", "recordings", "targets")),
     ("engines", ("mujoco", "envs", "models")),
-    ("analyses", ("stability", "sensitivity", "control", "examples", "rl", "plots", "plotting")),
+    ("analyses", ("stability", "sensitivity", "control", "examples", "rl", "plots", "plotting", "plotstyle")),
     ("reconstruction", ("reconstruction", "reconstruct")),
     ("report", ("report",)),
     ("cli", ("cli", "__main__")),
