@@ -27,7 +27,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("core", ("_deprecated", "validation", "io", "progress", "params", "kernels", "forces", "dynamics", "integrate", "stimulation",
               "protocols", "equilibrium", "simulate", "presets", "recordings", "targets")),
     ("engines", ("mujoco", "envs", "models")),
-    ("analyses", ("stability", "sensitivity", "control", "examples", "rl", "plots", "plotting")),
+    ("analyses", ("stability", "sensitivity", "control", "examples", "rl", "plots", "plotting", "plotstyle")),
     ("reconstruction", ("reconstruction", "reconstruct")),
     ("report", ("report",)),
     ("cli", ("cli", "__main__")),

@@ -89,8 +89,18 @@ def write_local(
     out.write_csv(names[0], res.as_columns(output, floor=floor))
     out.write_csv(names[1], res.as_columns(output, normalised=False))
     out.write_csv(names[2], {"parameter": list(res.parameter_names), "linf": res.linf(output, floor=floor)})
-    out.write_figure(names[3], plot_local_sensitivity(res, output, floor=floor))
+    out.write_figure(names[3], plot_local_sensitivity(res, output, floor=floor, title=_experiment(muscle, protocol)))
     return names
+
+
+def _experiment(muscle: Muscle, protocol) -> str:
+    """A figure title's experiment: mode, its set-up and the muscle."""
+    setup = f"l_MTC = {protocol.l_mtc_rel:g} l_ref"
+    if protocol.mode == "isotonic":
+        setup += f", load {protocol.load:g} N"
+    elif protocol.mode in ("quick_release", "concentric"):
+        setup += f", mass {protocol.mass * 1e3:g} g"
+    return f"{protocol.mode} ({setup}), {muscle.name}/{muscle.variant}"
 
 
 def write_tables(
@@ -149,7 +159,12 @@ def write_tables(
                                  for r in rows]),
             "reason": [T.TABLE_5_2_DEVIATIONS.get((r[0], r[1]), "") for r in rows],
         })  # fmt: skip
-        out.write_figure("table_5_2_vs_thesis.png", plot_comparison(comp, "Table 5.2: hillmj vs thesis"))
+        out.write_figure(
+            "table_5_2_vs_thesis.png",
+            plot_comparison(
+                comp, "Table 5.2 (isometric, every parameter and length): hillmj vs the thesis (reference)"
+            ),
+        )
     if engine == "mujoco":
         names += _rig_tables(out, muscle, modes, tables, parameters=parameters, rel_step=rel_step,
                              timestep=rig_timestep, dt=dt, workers=workers, scheduler=scheduler, store=store)  # fmt: skip
@@ -205,9 +220,12 @@ def write_activation(out: OutputDir) -> list[str]:
     cf = A.simplified_zajac(t, 1.0, tau, 0.05)
     out.write_figure("fig3_1.png", plot_closed_forms(t, cf, tau))
     out.write_csv("closed_forms.csv", {"time_s": t, **{f"S_rel_{k}" if k != "q" else "q": v for k, v in cf.items()}})
-    for model, sets, fname in (("zajac", A.CH3_ZAJAC, "fig3_2_zajac.png"), ("hatze", A.CH3_HATZE, "fig3_3_hatze.png")):
+    for model, sets, fname, head in (
+        ("zajac", A.CH3_ZAJAC, "fig3_2_zajac.png", "Fig 3.2: Zajac activation (Λ_Z, Eq 3.22)"),
+        ("hatze", A.CH3_HATZE, "fig3_3_hatze.png", "Fig 3.3: Hatze activation (Λ_H, Eq 3.23)"),
+    ):
         panels = {v: [A.chapter3_sensitivities(model, v, r) for r in range(4)] for v in sets}
-        out.write_figure(fname, plot_activation_panels(panels, f"{model} activation: relative sensitivities"))
+        out.write_figure(fname, plot_activation_panels(panels, f"{head}: relative sensitivities S̃_λ(t) of q"))
     rows = []
     for model in ("zajac", "hatze"):
         for (i, j), (lo, arg_lo, hi, arg_hi) in A.second_order_extremes(model).items():
@@ -261,12 +279,12 @@ def write_global(
         problem = G.muscle_problem(muscle, parameters, fraction=fraction)
         t = np.arange(protocol.t_span[0], protocol.t_span[1] + 1e-9, max(dt, 0.01))
         response = G.MuscleResponse(muscle, problem.names, protocol, tuple(t))
-        title = f"{protocol.mode}: VBS/TSI of F_MTC, ±{fraction:g} box"
+        title = f"VBS/TSI of F_MTC, {_experiment(muscle, protocol)}, parameters uniform in ±{fraction:g} of nominal"
     else:
         problem = G.table_3_1_problem(model)
         t = np.linspace(0.0, 0.3, 61)
         response = G.ActivationResponse(model, tuple(t))
-        title = f"{model} activation: VBS/TSI of q, Table 3.1 box"
+        title = f"VBS/TSI of q, {model} activation alone (Figs 3.4/3.5), parameters uniform in Table 3.1's box"
     res, design, _ = G.sobol_analysis(
         response, problem, n, seed=seed, scheme=scheme, n_bootstrap=bootstrap,
         workers=workers, scheduler=scheduler, store=store, progress=True,
@@ -298,7 +316,7 @@ def write_switching_times(
     for (path, rec), fig_name in zip(recordings, names[1:]):
         st = switching_times(rec.t, rec.force, f_max=f_max, smooth=smooth)
         rows.append((path.name, st))
-        out.write_figure(fig_name, plot_switching_times(rec.t, rec.force, st))
+        out.write_figure(fig_name, plot_switching_times(rec.t, rec.force, st, title=path.name))
     out.write_csv("switching_times.csv", {
         "recording": [r[0] for r in rows],
         "t_start_s": np.array([r[1].t_on for r in rows]), "t_end_s": np.array([r[1].t_off for r in rows]),
@@ -347,7 +365,9 @@ def write_fit(
         "start": [simulate(muscle, r.protocol, t_eval=r.t).F_MTC for r in recs],
         "fit": [simulate(fit.muscle, r.protocol, t_eval=r.t).F_MTC for r in recs],
     }
-    out.write_figure("fit.png", plot_recordings(recs, models))
+    out.write_figure("fit.png", plot_recordings(recs, models, title=(
+        f"Least-squares fit of {', '.join(parameters)} (Eq 4.8) to {len(recs)} isometric recordings, "
+        f"{muscle.name}/{muscle.variant}: start and fitted model")))  # fmt: skip
     return names
 
 
@@ -389,7 +409,10 @@ def write_twin(
         write_recording(out, f"recordings/recording_{rec.label}", rec.recording)
     fitted = {k: [simulate(f.muscle, r.protocol, t_eval=r.t).F_MTC for r in recs] for k, f in tw.fits.items()
               if k != "recovery"}  # fmt: skip
-    out.write_figure("twin_fits.png", plot_recordings(recs, fitted))
+    source = "synthetic" if synthetic else "bundled"
+    out.write_figure("twin_fits.png", plot_recordings(recs, fitted, title=(
+        f"Twin experiment (Table 4.1): {', '.join(fitted)} fitted to {len(recs)} {source} isometric Model 5b "
+        f"recordings{' with artefacts' if artefacts else ''}, F_MTC over time")))  # fmt: skip
     return names
 
 
@@ -426,9 +449,9 @@ def write_se_design(
     traces = {}
     b = res.best_l2
     for lab, stim, rel, s0 in (
-        (f"best: a={b.amplitude:g}, f={b.frequency:g} Hz, d={b.mean:g}", rectangle_wave(b.amplitude, b.frequency, b.mean), b.l_mtc_rel, b.mean),
-        ("thesis σ_R*: a=0.2, f=2 Hz, d=0.5", rectangle_wave(0.2, 2.0, 0.5), 1.03, 0.5),
-        (f"pulse σ̄ at {b.l_mtc_rel:g}", Stimulation.pulse(0.1, 1.1), b.l_mtc_rel, 0.0),
+        (f"best: a={b.amplitude:g}, f={b.frequency:g} Hz, d={b.mean:g}, at {b.l_mtc_rel:g} l_ref", rectangle_wave(b.amplitude, b.frequency, b.mean), b.l_mtc_rel, b.mean),
+        ("thesis σ_R*: a=0.2, f=2 Hz, d=0.5, at 1.03 l_ref", rectangle_wave(0.2, 2.0, 0.5), 1.03, 0.5),
+        (f"pulse σ̄ at {b.l_mtc_rel:g} l_ref", Stimulation.pulse(0.1, 1.1), b.l_mtc_rel, 0.0),
     ):  # fmt: skip
         protocol = Isometric(l_mtc_rel=rel, stimulation=stim)
         eq = find_equilibrium(muscle, protocol.initial_length(muscle), s0)
