@@ -259,7 +259,14 @@ def test_cli_directory_mode_makes_one_table_with_a_sum_per_mode(tmp_path, cli):
     ]
     table = (out / "report.md").read_text()
     # forces and lengths are never added up: one Σ row, over the two isometric recordings
-    assert f"| Σ isometric (2) | | {sum(iso):.3g} |" in table and "Σ concentric" not in table
+    assert f"| Σ isometric (2 of 2) | | {sum(iso):.3g} |" in table and "Σ concentric" not in table
+    # a failed method (no J) takes its recording out of the sum, with a note (#16 item 5)
+    from hillmj.reconstruction.report import markdown
+
+    summary["recordings"]["iso_clean_0.94"]["methods"]["ocp"]["objective"]["total"] = None
+    table = markdown(summary, True)
+    assert f"| Σ isometric (1 of 2) | | {iso[1]:.3g} |" in table
+    assert "Σ leaves out the recordings where a method failed: iso_clean_0.94." in table
 
 
 def test_cli_force_replaces_an_earlier_run_entirely(tmp_path, cli):

@@ -159,18 +159,29 @@ def markdown(summary: dict, multi: bool) -> str:
         sig = [s["methods"].get(m, {}).get("sigma_rmse") for m in methods]
         lines.append(f"| {stem} | {_fmt(s['alpha'])} | " + " | ".join(_fmt(j) for j in js + truth) + " | "
                      + " | ".join(_fmt(x, ".3f") for x in sig) + " |")  # fmt: skip
+    left_out = []
     if multi:
-        # J of forces and of lengths have different scales: one sum per mode
+        # J of forces and of lengths have different scales: one sum per mode; a recording where a
+        # method failed (no J) is left out of every sum of its mode, so the sums compare alike
         for mode in dict.fromkeys(s["mode"] for s in recs.values()):
-            group = [s for s in recs.values() if s["mode"] == mode]
-            if len(group) < 2:
+            stems = [k for k, s in recs.items() if s["mode"] == mode]
+            if len(stems) < 2:
                 continue
-            cols = [[s["methods"].get(m, {}).get("objective", {}).get("total") for s in group] for m in methods]
-            if with_truth:
-                cols.append([(s.get("truth_objective") or {}).get("total") for s in group])
-            sums = [None if any(v is None for v in c) else float(sum(c)) for c in cols]
-            lines.append(f"| Σ {mode} ({len(group)}) | | " + " | ".join(_fmt(v) for v in sums) + " |"
+
+            def totals(stem: str) -> list:
+                s = recs[stem]
+                js = [s["methods"].get(m, {}).get("objective", {}).get("total") for m in methods]
+                return js + ([(s.get("truth_objective") or {}).get("total")] if with_truth else [])
+
+            kept = [k for k in stems if all(v is not None for v in totals(k))]
+            left_out += [k for k in stems if k not in kept]
+            sums = (
+                [float(sum(col)) for col in zip(*(totals(k) for k in kept))] if kept else [None] * len(totals(stems[0]))
+            )
+            lines.append(f"| Σ {mode} ({len(kept)} of {len(stems)}) | | " + " | ".join(_fmt(v) for v in sums) + " |"
                          + " |" * len(methods))  # fmt: skip
+    if left_out:
+        lines += ["", "Σ leaves out the recordings where a method failed: " + ", ".join(left_out) + "."]
     lines += [
         "",
         "## Per method",
