@@ -42,7 +42,10 @@ def test_table_5_2_agrees_with_the_thesis_or_says_why(table_5_2):
     assert not unexplained, sorted(unexplained)
     # ... or is listed with a reason, and every listed cell really deviates (the list is not stale)
     assert set(TABLE_5_2_DEVIATIONS) <= disagree
-    assert len(region - disagree) >= 90
+    assert len(region - disagree) == 91  # README and docs/sensitivity.md: 91 of the 118
+    # the whole table, as README and docs state it beside the region: 125 of the 240 cells
+    agree = list(comparison.cells(agree=True))
+    assert (len(agree), len(agree) + len(disagree)) == (125, 240)
     # the reason names where in time hillmj's maximum lies
     for (name, column), reason in TABLE_5_2_DEVIATIONS.items():
         assert reason in DEVIATION_REASONS
