@@ -56,6 +56,7 @@ def test_ocp_examples_writes_the_chapter_6_and_8_tables(tmp_path, cli):
     assert code == 0, cap.err
     text = (out / "examples.md").read_text()
     assert "0.112291" in text and "0.0663856" in text and "0.159872" in text  # MODEL.md §4M
+    assert "| 0.1 | 0.0663856 |" in text and "| 16.6 | 20.4 |" in text and "20.4 and 4.4 are not" in text
     assert {"example_6_2_2.png", "example_6_2_3.png", "dengue.png"} <= {p.name for p in out.iterdir()}
 
 

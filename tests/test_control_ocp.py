@@ -100,6 +100,15 @@ def test_example_6_2_2_exact_optimum_matches_corrected_values(omega, J):
     assert ex.x[0] == pytest.approx(1.0)
 
 
+def test_only_the_first_printed_example_6_2_2_value_is_a_grid_sum():
+    """README, docs/control.md: the optimum's J/0.004 is 28.1 / 16.6 / 1.97; printed 28.6 / 20.4 / 4.4."""
+    sums = {om: toy.example_6_2_2_exact(om).thesis_grid_sum for om in toy.EXAMPLE_6_2_2_PRINTED}
+    assert (sums[10.0], sums[0.1], sums[1e-3]) == (pytest.approx(28.1, abs=0.05), pytest.approx(16.6, abs=0.05),
+                                                   pytest.approx(1.97, abs=0.005))  # fmt: skip
+    rel = {om: abs(sums[om] / printed - 1) for om, printed in toy.EXAMPLE_6_2_2_PRINTED.items()}
+    assert rel[10.0] < 0.02 and rel[0.1] > 0.15 and rel[1e-3] > 0.5
+
+
 def test_example_6_2_2_exact_solution_satisfies_the_corrected_costate_equation():
     ex = toy.example_6_2_2_exact(0.1, t=np.linspace(0, 2, 20001))
     t, lam, x = ex.t, ex.costate, ex.x

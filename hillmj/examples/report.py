@@ -19,7 +19,7 @@ CHAPTER_EXAMPLE_FILES = ("example_6_2_2.png", "example_6_2_3.png", "dengue.png",
 def write_chapter_examples(out: OutputDir) -> tuple[list[str], str]:
     """``hillmj ocp --examples``: the Ch 6 toy problems (Examples 6.2.2, 6.2.3) and the Ch 8
     dengue trade-off solved, plotted and tabulated (``examples.md``, ``examples.json``), J as
-    integrals (the thesis' printed values are grid sums, MODEL.md §4M).
+    integrals (the thesis printed Ex 6.2.3's as grid sums, MODEL.md §4M; of Ex 6.2.2's only ω = 10's).
 
     Returns:
         (the names written, the Markdown tables).
@@ -36,14 +36,15 @@ def write_chapter_examples(out: OutputDir) -> tuple[list[str], str]:
                      title="Example 6.2.3 (x'' = -x + σ, x(0) = x(2) = 0): solve_bvp; σ* -> -δ(t - 1)"))  # fmt: skip
     den = [dengue.solve_dengue(om) for om in dengue.DENGUE_OMEGAS]
     out.write_figure("dengue.png", plot_dengue(den))
-    lines = ["# Thesis Ch 6 and Ch 8 examples (J as integrals; thesis values corrected per MODEL.md §4M)", ""]
-    lines += ["## Example 6.2.2", "", "| ω | exact J | adjoint J (RK4, 2000 steps) | iterations | thesis (grid sums) |",
-              "|---|---|---|---|---|"]  # fmt: skip
-    printed = {10.0: 28.6, 0.1: 20.4, 1e-3: 4.4}
+    lines = ["# Thesis Ch 6 and Ch 8 examples (J as integrals, thesis values beside them; MODEL.md §4M)", ""]
+    lines += ["## Example 6.2.2", "",
+              "| ω | exact J | adjoint J (RK4, 2000 steps) | iterations | exact J / 0.004 (grid-sum convention) "
+              "| thesis printed |", "|---|---|---|---|---|---|"]  # fmt: skip
     for e, a in zip(ex622, adj622):
-        lines.append(
-            f"| {e.omega:g} | {e.objective:.6g} | {a.objective:.6g} | {a.solution.iterations} | {printed[e.omega]} |"
-        )
+        lines.append(f"| {e.omega:g} | {e.objective:.6g} | {a.objective:.6g} | {a.solution.iterations} "
+                     f"| {e.thesis_grid_sum:.3g} | {toy.EXAMPLE_6_2_2_PRINTED[e.omega]} |")  # fmt: skip
+    lines += ["", "Only ω = 10's printed J is the grid sum of the optimum; 20.4 and 4.4 are not (see the column "
+              "before them), so they are the thesis' numbers, unexplained."]  # fmt: skip
     lines += ["", "## Example 6.2.3", "", "| ω | shooting | centred differences | solve_bvp | ×250 (thesis convention) |",
               "|---|---|---|---|---|"]  # fmt: skip
     for i, om in enumerate(toy.EXAMPLE_6_2_3_OMEGAS):

@@ -47,6 +47,9 @@ EXAMPLE_6_2_2_OMEGAS = (10.0, 0.1, 1e-3)
 EXAMPLE_6_2_3_OMEGAS = (1.0, 0.1, 1e-3, 1e-6)
 """ω values of Figs 6.4-6.7."""
 THESIS_GRID_STEP = 0.004
+EXAMPLE_6_2_2_PRINTED = {10.0: 28.6, 0.1: 20.4, 1e-3: 4.4}
+"""The J the thesis printed for Example 6.2.2 per ω: 28.6 is the optimum's grid sum J/0.004
+(28.1), 20.4 and 4.4 are not (16.6, 1.97)."""
 """The grid step [s] behind the thesis' printed J values (501 points on [0, 2])."""
 
 
