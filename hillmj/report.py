@@ -78,11 +78,11 @@ STABILITY_TABLES = (
 )
 
 
-def write_stability(out: OutputDir, hatze: Muscle, zajac: Muscle) -> list[str]:
+def write_stability(out: OutputDir, hatze: Muscle, zajac: Muscle, setup: str | None = None) -> list[str]:
     """The Chapter 2 figures (Figs 2.1, 2.3, 2.5-2.8) and tables (activation equilibria, the
     equilibrium map, the coupled model's eigenvalues, the fold equilibria; ``stability.md``) of
-    a muscle with Hatze and with Zajac activation (``hillmj stability``). Returns the names
-    written."""
+    a muscle with Hatze and with Zajac activation (``hillmj stability``); ``setup`` names the
+    set-up in ``stability.md``. Returns the names written."""
     out.check(STABILITY_FIGURES + STABILITY_TABLES)
     out.write_figure(
         STABILITY_FIGURES[0], plot_slope_fields([S.zajac_slope_field()], "Fig 2.1: Zajac activation dynamics")
@@ -158,6 +158,7 @@ def write_stability(out: OutputDir, hatze: Muscle, zajac: Muscle) -> list[str]:
         "slope_per_s": np.array([e.slope for _, e in fold_rows]),
     })  # fmt: skip
     md = ["# Stability (thesis Chapter 2)", "", f"Muscle: {hatze.name}, l_mtc_ref = {hatze.l_mtc_ref} m, l_see0 = {hatze.see.l_see0} m", "",
+          *([f"Set-up: {setup}", ""] if setup else []),
           "## Activation equilibria", "", "| model | q* | slope [1/s] | kind |", "|---|---|---|---|"]  # fmt: skip
     for model, q, sl, kind in zip(rows["model"], rows["q"], rows["slope_per_s"], kinds):
         md.append(f"| {model} | {q:.6f} | {sl:.4g} | {kind} |")

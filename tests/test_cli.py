@@ -80,6 +80,27 @@ def test_stability_writes_figures_and_tables(tmp_path):
     assert np.all(cols["stable"] == 1)
 
 
+def _fig_2_8_row(text: str, model: str, rel: str) -> list[str]:
+    block = text.split(f"**{model}**", 1)[1]
+    row = next(line for line in block.splitlines() if line.startswith(f"| {rel} |"))
+    return [c.strip() for c in row.strip("|").split("|")][1:]
+
+
+def test_stability_setups_say_which_ran_and_ch2_gives_the_thesis_equilibria(tmp_path, capsys):
+    """MODEL.md §4G: at 0.9 l_ref the thesis has l_CE* = 0.95 (σ 0) and 0.67 (σ 1) l_CE,opt; the
+    reference set gives 0.646 / 0.426, l_SEE,0 = 0.040 m gives 0.947 / 0.675 (Hatze)."""
+    for setup, sigma0, sigma1 in (("reference", "0.646", "0.426"), ("ch2", "0.947", "0.675")):
+        out = tmp_path / setup
+        assert main(["stability", "--setup", setup, "--out", str(out)]) == 0
+        assert f"set-up: {setup} (" in capsys.readouterr().out
+        text = (out / "stability.md").read_text()
+        assert f"Set-up: {setup} (" in text
+        names = [n for n in text.split("\n") if n.startswith("**")]
+        row = _fig_2_8_row(text, names[0].strip("*"), "0.9")
+        assert (row[0], row[-1]) == (sigma0, sigma1), (setup, row)
+    assert main(["stability", "--setup", "ch2", "--l-see0", "0.04", "--out", str(tmp_path / "x")]) == 2
+
+
 def test_module_entry_point_runs():
     res = subprocess.run([sys.executable, "-m", "hillmj", "--version"], capture_output=True, text=True, check=False)
     assert res.returncode == 0 and "hillmj" in res.stdout
