@@ -29,12 +29,20 @@ def test_curvature_method_on_model_data(rel, t_off):
     assert st.threshold == pytest.approx(0.3)
 
 
-def test_curvature_method_detects_late_where_hatze_activity_saturates():
-    """From 1.00 l_ref on Model 5b's force keeps its plateau for 10-30 ms after switch-off (q ≈ 1
-    decays slowly), so the curvature method, which sees the force, places t*_end late."""
+def test_the_late_switch_off_at_long_lengths_was_the_threshold_not_the_physics():
+    """#14: from 1.00 l_ref on, a zero band of 1 % of the largest |d²F/dt²| put t*_end 10-32 ms
+    late; the noise-relative band (with its 1e-3 floor) finds it within two samples at every
+    length, and any floor in [1e-4, 1e-3] gives the same times to one sample (1e-6 does not: the plateau's
+    own drift then counts as the switch)."""
     for rel, t_off in ((1.00, 1.1), (1.03, 1.108), (1.10, 1.1)):
-        st = E.switching_times(T500, _pulse_force(rel, t_off), f_max=30.0)
-        assert 0.01 < st.t_off - t_off < 0.032
+        f = _pulse_force(rel, t_off)
+        assert 0.01 < E.switching_times(T500, f, f_max=30.0, curvature_tol=0.01).t_off - t_off < 0.032
+        st = E.switching_times(T500, f, f_max=30.0)
+        assert -0.0041 <= st.t_off - t_off <= 0 and -0.0041 <= st.t_on - 0.1 <= 0
+        floors = [E.switching_times(T500, f, f_max=30.0, curvature_tol=tol).t_off for tol in (1e-4, 3e-4, 1e-3)]
+        assert max(floors) - min(floors) <= 0.0021 and all(-0.0041 <= x - t_off <= 0 for x in floors)
+    f = _pulse_force(1.00, 1.1)
+    assert E.switching_times(T500, f, f_max=30.0, curvature_tol=1e-6).t_off < 0.2
 
 
 def test_curvature_method_on_noisy_data():
