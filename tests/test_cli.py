@@ -152,3 +152,13 @@ def _with_func(parser, command, func):
     for action in parser._subparsers._group_actions:
         action.choices[command].set_defaults(func=func)
     return parser
+
+
+def test_warnings_are_one_line_naming_the_command(tmp_path, cli, monkeypatch):
+    out = tmp_path / "here"
+    out.mkdir()
+    monkeypatch.chdir(out)  # the working directory inside --out: results replaced file by file
+    code, cap = cli(["simulate", "--out", "."])
+    assert code == 0, cap.err
+    assert cap.err.startswith("hillmj simulate: warning: ") and "file by file" in cap.err
+    assert cap.err.count("\n") == 1 and "UserWarning" not in cap.err
