@@ -13,6 +13,7 @@ import hillmj
 from hillmj import Concentric, Isometric, Isotonic, QuickRelease, Stimulation
 from hillmj.dynamics import CLAMPED, INERTIAL, ISOTONIC, PRESCRIBED
 from hillmj.equilibrium import find_equilibrium
+from hillmj.forces import invalid_state_reason
 
 CASES = [
     ("isometric", Isometric(l_mtc_rel=0.88), dict(stim=IM.PiecewiseStim([0.1, 1.1], [0, 1, 0]), t_end=1.6)),
@@ -145,6 +146,12 @@ def test_property_no_nan_q_bounded_see_nonnegative(scale, activation, levels, l_
         r = hillmj.simulate(m, Isometric(l_mtc_rel=l_rel, stimulation=stim), dt=2e-3)
     except hillmj.NoEquilibriumError:
         assert l_rel * m.l_mtc_ref <= m.see.l_see0 * 1.05  # only when the tendon is (nearly) slack
+        return
+    except ValueError as exc:
+        # a soft tendon stretched past the model's range at rest is refused (#16), and only then
+        assert "outside the model's valid region" in str(exc)
+        eq = find_equilibrium(m, l_rel * m.l_mtc_ref, 0.0)
+        assert invalid_state_reason(m, float(eq.state[1]), float(eq.state[2])) is not None
         return
     cols = r.columns()
     for name, col in cols.items():
