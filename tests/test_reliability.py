@@ -313,3 +313,21 @@ def test_reconstruct_reports_progress_per_method(cli, tmp_path, monkeypatch):
     # the default α = auto searches α with the adjoint method first
     assert seen[:4] == [("total", 2), "iso_clean_1.00: α search", "iso_clean_1.00: ocp", "iso_clean_1.00: asm"]
     assert seen[-1] == ("n", 2)
+
+
+def test_table_7_1_run_advances_its_bar_per_length_and_keeps_the_result_lines(cli, tmp_path, monkeypatch):
+    import hillmj.cli.ocp_cmd as cmd
+    from hillmj.protocols import ISOMETRIC_LENGTHS
+
+    def fake_lengths(muscle, *, progress, **kwargs):
+        for rel in ISOMETRIC_LENGTHS:
+            progress(f"{rel:g} l_ref: ocp J = 1")
+        return "study"
+
+    monkeypatch.setattr(cmd, "thesis_lengths", fake_lengths)
+    monkeypatch.setattr(cmd, "write_table_7_1", lambda out, study: [])
+    code, cap = cli(["ocp", "--synthetic", "--thesis-lengths", "--out", tmp_path / "t"])
+    assert code == 0, cap.err
+    assert [line for line in cap.out.splitlines() if "l_ref: ocp J" in line] == [
+        f"{rel:g} l_ref: ocp J = 1" for rel in ISOMETRIC_LENGTHS
+    ]

@@ -13,6 +13,8 @@ import sys
 
 from ..examples.report import write_chapter_examples
 from ..io import OutputDir
+from ..progress import progress_bar
+from ..protocols import ISOMETRIC_LENGTHS
 from ..reconstruction.comparison import adjoint_and_direct, thesis_lengths
 from ..reconstruction.report import TABLE_7_1_FILES, write_method_comparison, write_table_7_1
 from . import UsageError
@@ -75,10 +77,16 @@ def _run(args: argparse.Namespace, out: OutputDir) -> int:
     if args.thesis_lengths:
         muscle = muscle_from_args(args)
         out.check(TABLE_7_1_FILES)
-        study = _direct_only_isometric(thesis_lengths, muscle, alpha=args.alpha, ocp_options=ocp_options,
-                                       direct_options=direct_options, synthetic=synthetic_options(args),
-                                       engine=args.engine, engine_options=engine_options(args),
-                                       through_rig=args.through_rig, warn=_warn, progress=print)  # fmt: skip
+        with progress_bar(total=len(ISOMETRIC_LENGTHS), desc="Table 7.1", unit="length") as bar:
+
+            def done(line: str) -> None:
+                bar.write(line)  # the per-length result stays in the output, bar or not
+                bar.update(1)
+
+            study = _direct_only_isometric(thesis_lengths, muscle, alpha=args.alpha, ocp_options=ocp_options,
+                                           direct_options=direct_options, synthetic=synthetic_options(args),
+                                           engine=args.engine, engine_options=engine_options(args),
+                                           through_rig=args.through_rig, warn=_warn, progress=done)  # fmt: skip
         names = write_table_7_1(out, study)
         print(f"wrote {', '.join(str(out.root / n) for n in names)}")
         return 0
