@@ -103,6 +103,7 @@ METHOD_STYLES: dict[str, tuple[str, str, float]] = {
     "direct": ("tab:blue", "--", 1.2),
     "asm": ("tab:red", "-.", 1.2),
     "rl": ("tab:green", ":", 1.4),
+    "ocp_tv": ("tab:orange", "-", 1.2),
 }
 """Colour, line style and width of each reconstruction method, in every reconstruction figure."""
 

@@ -25,9 +25,11 @@ def test_ocp_reads_a_recording_and_writes_results(tmp_path, cli, recording_csv):
     code, cap = cli(["ocp", str(recording_csv), "--activation", "zajac", "--l-mtc-rel", "1", "--out", str(out)])
     assert code == 0, cap.err
     cols = read_csv_columns(out / "ocp.csv")
-    assert list(cols) == ["time_s", "sigma", "force_N", "force_N_recorded"]
+    assert list(cols) == ["time_s", "sigma", "force_N", "force_N_recorded", "sigma_lo", "sigma_hi", "sigma_identified"]
     assert np.all((cols["sigma"] >= 0) & (cols["sigma"] <= 1))
+    assert np.all(cols["sigma_lo"] <= cols["sigma_hi"])
     summary = json.loads((out / "summary.json").read_text())
+    assert summary["methods"]["ocp"]["band"]["level"] == 0.9
     assert summary["methods"]["ocp"]["status"] == "converged"
     assert summary["methods"]["ocp"]["sigma_rmse"] < 0.1  # the CSV's sigma column is the truth
     assert summary["logs"]["ocp"][0]["iteration"] == 0

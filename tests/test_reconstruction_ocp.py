@@ -166,9 +166,11 @@ def test_result_columns_and_summary_are_serialisable(zajac):
     rec = synthesize(zajac, proto)
     res = reconstruct_ocp(zajac, proto, rec, max_iterations=3)
     cols = res.columns()
-    assert list(cols) == ["time_s", "sigma", "force_N", "force_N_recorded"]
+    assert list(cols) == ["time_s", "sigma", "force_N", "force_N_recorded", "sigma_lo", "sigma_hi", "sigma_identified"]
     assert all(len(v) == 801 for v in cols.values())
+    assert np.all(cols["sigma_lo"] <= cols["sigma_hi"]) and np.all((cols["sigma_lo"] >= 0) & (cols["sigma_hi"] <= 1))
     summary = json.loads(json.dumps(res.summary()))
+    assert summary["band"]["level"] == 0.9 and summary["band"]["window_s"] == 0.02
     assert summary["method"] == "ocp" and summary["iterations"] == 3 and summary["status"] == "max_iterations"
     assert set(summary["objective"]) == {"tracking", "regularisation", "total", "alpha", "output_scale"}
     with pytest.raises(AttributeError):

@@ -11,7 +11,7 @@ from ..io import OutputDir
 from ..progress import progress_bar
 from ..reconstruction.engines import ENGINES
 from ..reconstruction.job import DEFAULT_ALPHA, prepare_jobs, recording_files, run_job, video_job
-from ..reconstruction.registry import METHOD_NAMES, method_available
+from ..reconstruction.registry import DEFAULT_METHODS, method_available
 from ..reconstruction.report import output_names, write_job
 from ..reconstruction.video import preflight_video
 from .common import add_muscle_options, engine_options, muscle_overrides, number_or
@@ -31,14 +31,21 @@ def register(sub) -> None:
     )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("recording", nargs="?", help="recording CSV, or a directory of recordings")
-    src.add_argument("--bundled", metavar="SET", help="a bundled set: default, clean, artefact, pattern, concentric")
+    src.add_argument(
+        "--bundled", metavar="SET", help="a bundled set: default, clean, artefact, pattern, concentric, mismatch"
+    )
     g = p.add_argument_group("experiment (default: the sidecar)")
     g.add_argument("--mode", choices=("isometric", "concentric"), default=None)
     g.add_argument("--l-mtc", type=float, default=None, help="MTC length [m] (isometric) or initial length")
     g.add_argument("--mass-kg", type=float, default=None, help="lifted mass [kg] (concentric)")
     add_muscle_options(p, from_recording=True)
     m = p.add_argument_group("reconstruction")
-    m.add_argument("--method", default="all", help="ocp, asm, direct, rl, a comma list, or all (default)")
+    m.add_argument(
+        "--method",
+        default="all",
+        help="ocp, asm, direct, rl, ocp_tv (the adjoint method with a total-variation penalty), "
+        "a comma list, or all (default: the first four)",
+    )
     m.add_argument("--engine", choices=ENGINES, default="reference",
                    help="forward model the σ are replayed and scored on (default %(default)s)")  # fmt: skip
     m.add_argument("--timestep", type=float, default=None,
@@ -58,7 +65,7 @@ def register(sub) -> None:
 
 
 def _methods(spec: str) -> list[str]:
-    names = list(METHOD_NAMES) if spec == "all" else [s.strip() for s in spec.split(",") if s.strip()]
+    names = list(DEFAULT_METHODS) if spec == "all" else [s.strip() for s in spec.split(",") if s.strip()]
     if not names:
         raise ValueError(f"--method {spec!r} is invalid: expected ocp, asm, direct, rl, a comma list or all")
     return list(dict.fromkeys(names))

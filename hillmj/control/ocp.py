@@ -468,7 +468,14 @@ class RK4System:
 
 @dataclass(frozen=True, eq=False)
 class TrackingProblem:
-    """min ½Σ w_i Σ_j W_j (y_ij - ȳ_ij)² + α/2 Σ w_i Σ_k σ_ik², lower <= σ <= upper.
+    """min ½Σ w_i Σ_j W_j (y_ij - ȳ_ij)² + α/2 Σ w_i Σ_k σ_ik² + β Σ_i Σ_k TV_ε(σ_i+1,k - σ_ik),
+    lower <= σ <= upper, with TV_ε(d) = √(d² + ε²) - ε (a smoothed |d|).
+
+    The β term (off by default) is a discrete total variation, ≈ β∫|dσ/dt| dt: it penalises
+    changes of σ rather than σ itself, so unlike α∫σ² it does not pull a plateau that the data
+    barely constrain (a saturated force) toward zero, and it keeps the steps of a pulse steep.
+    Its Gauss-Newton Hessian is the lagged-diffusivity one (Vogel & Oman 1996),
+    β Dᵀ diag(1/√(d² + ε²)) D, which majorises the term's curvature.
 
     Attributes:
         system: the discretised model (:class:`RK4System` or anything with ``t``,
@@ -477,6 +484,9 @@ class TrackingProblem:
         alpha: α > 0, regularisation weight (the thesis' α, ω).
         lower, upper: control bounds, broadcast to (N+1, m) (±inf for none).
         output_weights: W_j (p,), default 1.
+        total_variation: β >= 0, weight of the total-variation term [units of J per unit of σ].
+        tv_epsilon: ε > 0 of TV_ε [units of σ]: steps much smaller than ε are penalised
+            quadratically (noise), larger ones by their size.
     """
 
     system: object
@@ -485,6 +495,8 @@ class TrackingProblem:
     lower: object = -np.inf
     upper: object = np.inf
     output_weights: object = None
+    total_variation: float = 0.0
+    tv_epsilon: float = 0.1
 
     def __post_init__(self) -> None:
         if not (isinstance(self.alpha, (int, float, np.floating)) and math.isfinite(self.alpha) and self.alpha > 0):
@@ -513,6 +525,13 @@ class TrackingProblem:
         if W.shape != (sys_.n_outputs,) or np.any(W < 0) or not np.all(np.isfinite(W)):
             raise ValueError(f"output_weights must be {sys_.n_outputs} finite non-negative numbers")
         object.__setattr__(self, "output_weights", W)
+        for name, value, positive in (("total_variation", self.total_variation, False),
+                                      ("tv_epsilon", self.tv_epsilon, True)):  # fmt: skip
+            if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value)
+                    and (value > 0 if positive else value >= 0)):  # fmt: skip
+                raise InvalidRegularisationError(
+                    f"{name} = {value!r} is invalid: expected a finite number {'> 0' if positive else '>= 0'}"
+                )
 
     @property
     def weights(self) -> np.ndarray:
@@ -533,13 +552,57 @@ class TrackingProblem:
         raise AttributeError(name)
 
     def objective_terms(self, U: np.ndarray, Y: np.ndarray) -> tuple[float, float]:
-        """(tracking term, regularisation term) of J for controls U and outputs Y."""
+        """(tracking term, regularisation term) of J for controls U and outputs Y; the
+        regularisation term includes the total variation."""
         w = self.weights
         U = np.asarray(U, dtype=float).reshape(self.lower.shape)
         r = Y - self.target
         track = 0.5 * float(np.sum(w[:, None] * self.output_weights[None, :] * r * r))
         reg = 0.5 * self.alpha * float(np.sum(w[:, None] * U * U))
+        if self.total_variation:
+            d = np.diff(U, axis=0)
+            eps = self.tv_epsilon
+            reg += self.total_variation * float(np.sum(np.sqrt(d * d + eps * eps) - eps))
         return track, reg
+
+    def _tv_curvature(self, U: np.ndarray) -> np.ndarray:
+        """β/√(d² + ε²) per difference of U (N, m): the lagged-diffusivity weights."""
+        d = np.diff(U, axis=0)
+        return self.total_variation / np.sqrt(d * d + self.tv_epsilon**2)
+
+    def regularisation_gradient(self, U: np.ndarray) -> np.ndarray:
+        """d(regularisation term)/dU (N+1, m)."""
+        U = np.asarray(U, dtype=float).reshape(self.lower.shape)
+        g = self.alpha * self.weights[:, None] * U
+        if self.total_variation:
+            flux = self._tv_curvature(U) * np.diff(U, axis=0)  # β d/√(d² + ε²)
+            g[:-1] -= flux
+            g[1:] += flux
+        return g
+
+    def _tv_product(self, U: np.ndarray, V: np.ndarray) -> np.ndarray:
+        """β Dᵀ diag(1/√(d² + ε²)) D V, d = DU: the TV term's Gauss-Newton Hessian times V."""
+        out = np.zeros_like(V)
+        flux = self._tv_curvature(np.asarray(U, dtype=float).reshape(self.lower.shape)) * np.diff(V, axis=0)
+        out[:-1] -= flux
+        out[1:] += flux
+        return out
+
+    def regularisation_hessian(self, U: np.ndarray) -> np.ndarray:
+        """The regularisation term's Gauss-Newton Hessian at U as a matrix ((N+1)m, (N+1)m), in
+        the order of U.ravel() (for the posterior of :mod:`hillmj.reconstruction.uncertainty`)."""
+        shape = self.lower.shape
+        H = np.diag(np.broadcast_to(self.alpha * self.weights[:, None], shape).ravel().copy())
+        if self.total_variation:
+            c = self._tv_curvature(np.asarray(U, dtype=float).reshape(shape))  # (N, m): Dᵀ diag(c) D
+            m = shape[1]
+            idx = np.arange(shape[0] - 1)[:, None] * m + np.arange(m)[None, :]
+            a, b = idx.ravel(), (idx + m).ravel()
+            np.add.at(H, (a, a), c.ravel())
+            np.add.at(H, (b, b), c.ravel())
+            np.add.at(H, (a, b), -c.ravel())
+            np.add.at(H, (b, a), -c.ravel())
+        return H
 
     def evaluate(self, U: np.ndarray, gradient: bool = True) -> Evaluation:
         """J, its terms and (with ``gradient``) dJ/dU and the adjoint at controls U (N+1, m)."""
@@ -554,16 +617,19 @@ class TrackingProblem:
         track, reg = self.objective_terms(U, Y)
         R = w[:, None] * self.output_weights[None, :] * (Y - self.target)
         G, P = self.system.adjoint(bufs, R)
-        G = G + self.alpha * w[:, None] * U
+        G = G + self.regularisation_gradient(U)
         return Evaluation(U, track + reg, track, reg, X, Y, G, P, bufs)
 
     def gauss_newton_product(self, evaluation: Evaluation, V: np.ndarray) -> np.ndarray:
-        """(J_yᵀ diag(w W) J_y + α diag(w)) V: the Gauss-Newton Hessian of J times V (N+1, m),
-        from the Jacobians stored at ``evaluation`` (one tangent and one adjoint sweep)."""
+        """(J_yᵀ diag(w W) J_y + α diag(w) + the TV term's) V: the Gauss-Newton Hessian of J
+        times V (N+1, m), from the Jacobians stored at ``evaluation`` (one tangent and one
+        adjoint sweep)."""
         X, Y, PHI, GA, GB, OC, OD = evaluation.buffers
         V = np.ascontiguousarray(V, dtype=float)
         out = np.empty_like(V)
         gauss_newton_apply(PHI, GA, GB, OC, OD, self._output_sensitivity_weights, self.alpha * self.weights, V, out)
+        if self.total_variation:
+            out += self._tv_product(evaluation.U, V)
         return out
 
 

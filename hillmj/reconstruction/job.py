@@ -8,6 +8,7 @@ Methods (:data:`hillmj.reconstruction.registry.RECONSTRUCTORS`):
 ``asm``    aggressive space mapping with a coarse surrogate (thesis Ch 9)
 ``direct`` direct collocation with CasADi + IPOPT (the thesis' PROPT comparator; isometric)
 ``rl``     the shipped PPO policy tracking the recording (the Gymnasium baseline)
+``ocp_tv`` the adjoint method with a total-variation penalty instead of α∫σ² (on request)
 =========  ==================================================================================
 
 Whatever a method optimises internally, its σ(t) is replayed on one forward model (the
@@ -39,7 +40,7 @@ from .errors import reach_warnings
 from .experiment import ReconstructionSetup, muscle_for, setup_for
 from .methods.ocp import AlphaChoice, discrepancy_alpha
 from .problem import ObjectiveTerms, Prepared, ReconstructionResult, evaluate_truth, prepare
-from .registry import METHOD_NAMES, RECONSTRUCTORS, method_available
+from .registry import DEFAULT_METHODS, RECONSTRUCTORS, method_available
 
 __all__ = [
     "check_inputs",
@@ -118,7 +119,7 @@ from the coarse-model σ̂ (:func:`hillmj.reconstruction.coarse.coarse_sigma` sa
 def reconstruct(
     recording: Recording,
     setup: ReconstructionSetup,
-    methods: list[str] | tuple[str, ...] = METHOD_NAMES,
+    methods: list[str] | tuple[str, ...] = DEFAULT_METHODS,
     *,
     alpha: float | str = DEFAULT_ALPHA,
     engine: ForwardModel | None = None,

@@ -30,6 +30,17 @@ def plot_reconstruction(
         axs[0].plot(r0.t, truth, color=DATA_COLOR, lw=3.0, label="σ̄ (true)")
     scale, unit = (1.0, "N") if not concentric else (1e3, "mm")
     axs[1].plot(r0.t, r0.target * scale, color=DATA_COLOR, lw=2.5, label="recorded")
+    banded = [r for r in results if r.band is not None]
+    for r in banded[:1]:  # one band (the first method's): several would hide each other
+        b = r.band
+        c = method_style(r.method)[0]
+        axs[0].fill_between(r.t, b.lower, b.upper, color=c, alpha=0.18, lw=0,
+                            label=f"{r.method}: {100 * b.level:.0f} % band ({1e3 * b.window_s:.0f} ms mean)")  # fmt: skip
+        undetermined = ~b.identified
+        if np.any(undetermined):
+            # a strip under the axis where the recording does not determine σ to ± the tolerance
+            axs[0].fill_between(r.t, -0.05, -0.01, where=undetermined, color="0.35", lw=0, step="mid",
+                                label=f"σ not determined to ±{b.tolerance:g}")  # fmt: skip
     for r in results:
         c, ls, lw = method_style(r.method)
         lab = f"{r.method}: J = {r.objective.total:.4g}"
@@ -77,6 +88,10 @@ def plot_reconstruction_grid(
         top.plot(r0.t, r0.target * scale, color=DATA_COLOR, lw=2.0, label="recorded")
         if recordings is not None and recordings[label].sigma is not None:
             low.plot(r0.t, recordings[label].sigma, color=DATA_COLOR, lw=2.0, label="σ̄ (true)")
+        band_of = next((r for r in res if r.band is not None), None)
+        if band_of is not None:
+            low.fill_between(r0.t, band_of.band.lower, band_of.band.upper, color=method_style(band_of.method)[0],
+                             alpha=0.18, lw=0, label=f"{band_of.method}: {100 * band_of.band.level:.0f} % band")  # fmt: skip
         for r in res:
             c, ls, lw = method_style(r.method)
             top.plot(r.t, r.output * scale, color=c, ls=ls, lw=lw, label=r.method)

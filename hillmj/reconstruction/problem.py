@@ -42,6 +42,7 @@ from ..stimulation import Stimulation
 from .engines import ForwardModel, ReferenceForwardModel
 from .errors import InvalidRegularisationError, RecordingTooShortError, TargetOutOfReachError, TargetOutOfReachWarning
 from .muscle_ocp import ISOMETRIC, MuscleSystem, default_output_scale, experiment_mode
+from .uncertainty import SigmaBand
 
 __all__ = [
     "ObjectiveTerms",
@@ -179,6 +180,8 @@ class ReconstructionResult:
         noise_std: estimated noise of the target (MAD of second differences).
         details: method-specific read-only extras (co-state, coarse σ̂*, grid, ...).
         raw: the method's own result object.
+        band: the 90 % band of σ (:class:`~hillmj.reconstruction.uncertainty.SigmaBand`) where
+            the method computes one (ocp, ocp_tv, direct), else None.
     """
 
     method: str
@@ -203,19 +206,31 @@ class ReconstructionResult:
     noise_std: float
     details: Mapping = field(default_factory=lambda: MappingProxyType({}))
     raw: object = None
+    band: SigmaBand | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.details, MappingProxyType):
+            object.__setattr__(self, "details", MappingProxyType(dict(self.details)))
 
     @property
     def converged(self) -> bool:
         return self.status == OptimizerStatus.CONVERGED.value
 
     def columns(self) -> dict[str, np.ndarray]:
-        """CSV columns: ``time_s, sigma, <output>, <output>_recorded``."""
-        return {
+        """CSV columns: ``time_s, sigma, <output>, <output>_recorded``, and with a band
+        ``sigma_lo, sigma_hi`` (the band of σ's running mean) and ``sigma_identified`` (1 where
+        the band is within ± its tolerance)."""
+        cols = {
             "time_s": self.t,
             "sigma": self.sigma,
             self.output_name: self.output,
             f"{self.output_name}_recorded": self.target,
         }
+        if self.band is not None:
+            cols["sigma_lo"] = self.band.lower
+            cols["sigma_hi"] = self.band.upper
+            cols["sigma_identified"] = self.band.identified.astype(float)
+        return cols
 
     def summary(self) -> dict:
         """A JSON-ready summary (objective terms, errors, work, status)."""
@@ -236,6 +251,7 @@ class ReconstructionResult:
             "message": self.message,
             "target_within_reach": None if self.achievable is None else self.achievable.reachable,
             "target_fraction_out_of_reach": None if self.achievable is None else self.achievable.fraction_outside,
+            "band": None if self.band is None else self.band.summary(),
         }
 
 
@@ -383,6 +399,7 @@ def finish(
     internal_objective: float,
     details: Mapping | None = None,
     raw: object = None,
+    band: SigmaBand | None = None,
 ) -> ReconstructionResult:
     """Replay σ on the engine and assemble the uniform result."""
     sigma = np.clip(np.asarray(sigma, dtype=float).ravel(), 0.0, 1.0)
@@ -411,4 +428,5 @@ def finish(
         noise_std=prep.noise_std,
         details=MappingProxyType(dict(details or {})),
         raw=raw,
+        band=band,
     )

@@ -9,12 +9,18 @@ from .errors import MissingDependencyError
 from .methods import asm, direct, ocp, rl
 from .problem import ReconstructionResult
 
-__all__ = ["METHOD_NAMES", "RECONSTRUCTORS", "method_available"]
+__all__ = ["METHOD_NAMES", "DEFAULT_METHODS", "RECONSTRUCTORS", "method_available"]
 
-METHOD_NAMES = ("ocp", "asm", "direct", "rl")
+METHOD_NAMES = ("ocp", "asm", "direct", "rl", "ocp_tv")
+"""Every method; ``all`` of ``hillmj reconstruct`` is :data:`DEFAULT_METHODS`."""
+
+DEFAULT_METHODS = ("ocp", "asm", "direct", "rl")
+"""The methods the main job compares by default (the issue's four; ``ocp_tv``, the adjoint
+method with a total-variation penalty, on request)."""
 
 _ENTRY_POINTS = {"ocp": (ocp, "reconstruct_ocp"), "asm": (asm, "reconstruct_asm"),
-                 "direct": (direct, "reconstruct_direct"), "rl": (rl, "reconstruct_rl")}  # fmt: skip
+                 "direct": (direct, "reconstruct_direct"), "rl": (rl, "reconstruct_rl"),
+                 "ocp_tv": (ocp, "reconstruct_ocp_tv")}  # fmt: skip
 
 
 class _Registry(Mapping):

@@ -20,7 +20,14 @@ from .comparison import LengthStudy
 from .job import RecordingJob
 from .plots import plot_activation_comparison, plot_reconstruction, plot_reconstruction_grid
 from .problem import ReconstructionResult
-from .scoring import QUALITY_OUTPUT_OVER_NOISE, QUALITY_SIGMA_RMSE, job_summary, observations, quality_verdict
+from .scoring import (
+    QUALITY_OUTPUT_OVER_NOISE,
+    QUALITY_SIGMA_RMSE,
+    RESIDUAL_WINDOW_S,
+    job_summary,
+    observations,
+    quality_verdict,
+)
 from .video import best_result, render_best
 
 __all__ = [
@@ -201,7 +208,7 @@ def markdown(summary: dict, multi: bool) -> str:
                 f"| {_fmt(r['sigma_rmse'], '.3f')} | {r['iterations']} | {r['n_model_evaluations']} "
                 f"| {r['wall_time_s']:.2f} s | {r['status']} |"
             )
-    lines += _quality_rows(recs) + _features(recs)
+    lines += _quality_rows(recs) + _identifiability(recs) + _features(recs)
     notes = [f"- {stem}: {w}" for stem, s in recs.items() for w in s["warnings"]]
     notes += [f"- {stem}: α = {s['alpha']:.3g} is the end of the searched range: the discrepancy principle was not "
               "met inside it" for stem, s in recs.items() if (s.get("alpha_choice") or {}).get("at_bound")]  # fmt: skip
@@ -228,6 +235,49 @@ def _quality_rows(recs: dict) -> list[str]:
             f"σ RMSE ≤ {QUALITY_SIGMA_RMSE:.2f} against the truth and output RMSE ≤ {QUALITY_OUTPUT_OVER_NOISE:g}× the "
             "noise level.", "",
             "| recording | mode | σ RMSE | output RMSE / noise | | why not |", "|---|---|---|---|---|---|"] + rows  # fmt: skip
+
+
+def _identifiability(recs: dict) -> list[str]:
+    """The band of each method that has one: how much of σ the recording determines, where it
+    does not (with the σ interval that fits there), and whether the residual looks like noise."""
+    rows, segs = [], []
+    for stem, s in recs.items():
+        for m, r in s["methods"].items():
+            b = r.get("band")
+            res = r.get("residuals") or {}
+            if not b:
+                continue
+            rows.append(
+                f"| {stem} | {m} | {_fmt(b['median_half_width'], '.3f')} | {100 * b['fraction_identified']:.0f} % "
+                f"| {_fmt(b.get('truth_coverage') and 100 * b['truth_coverage'], '.0f')} % "
+                f"| {_fmt(res.get('lag1_autocorrelation'), '.2f')} | {_fmt(res.get('smoothed_rms_over_expected'), '.2f')} "
+                f"| {'structured' if res.get('structured') else 'noise-like'} |"
+            )
+            for g in b["unidentified_segments"]:
+                segs.append(f"- {stem}, {m}: {g['t_start']:.3f}-{g['t_end']:.3f} s: σ* ≈ {g['sigma_mean']:.2f}, "
+                            f"any σ in [{g['sigma_low']:.2f}, {g['sigma_high']:.2f}] fits the data")  # fmt: skip
+    if not rows:
+        return []
+    b0 = next(r["band"] for s in recs.values() for r in s["methods"].values() if r.get("band"))
+    lines = [
+        "",
+        "## How well the recording determines σ",
+        "",
+        f"{100 * b0['level']:.0f} % band of σ's {1e3 * b0['window_s']:.0f} ms running mean (Laplace approximation of J "
+        "at σ*, with the recording's estimated noise; single samples of σ are not determined by a force, activation "
+        f"filters them). *Determined*: share of the record where the band is within ±{b0['tolerance']:g}. *Covers σ̄*: "
+        "share of the samples whose true σ (running mean) lies in the band. Residual: lag-1 autocorrelation ρ₁ (white "
+        f"noise: 0 ± 2/√N) and RMS of its {RESIDUAL_WINDOW_S * 1e3:.0f} ms running mean over the noise's (1 for "
+        "noise); *structured* when both exceed noise (ρ₁ > 2/√N and ratio > 2): the model does not represent the data.",
+        "",
+        "| recording | method | median band ± | determined | covers σ̄ | residual ρ₁ | smoothed residual / noise | residual |",
+        "|---|---|---|---|---|---|---|---|",
+        *rows,
+    ]
+    if segs:
+        lines += ["", f"Where the recording does not determine σ to ±{b0['tolerance']:g} (at least "
+                  f"{1e3 * b0['window_s']:.0f} ms long):", "", *segs]  # fmt: skip
+    return lines
 
 
 def _features(recs: dict) -> list[str]:

@@ -206,6 +206,10 @@ def job_summary(jobs: Sequence[RecordingJob], *, engine: str, alpha: float | str
             if setup.mode == "isometric":
                 f = stimulation_features(r.t, r.sigma, rec.sigma)
                 s["features"] = None if f is None else dataclasses.asdict(f)
+            if r.band is not None and rec.sigma is not None:
+                s["band"]["truth_coverage"] = float(np.mean(r.band.contains(rec.sigma)))
+            if np.all(np.isfinite(r.output)):
+                s["residuals"] = residual_diagnostics(r.t, r.output - r.target, r.noise_std)
             entry["methods"][r.method] = s
         recs[j.stem] = entry
     return {
@@ -214,6 +218,37 @@ def job_summary(jobs: Sequence[RecordingJob], *, engine: str, alpha: float | str
         "methods": list(dict.fromkeys(r.method for j in jobs for r in j.run.results)),
         "objective": "J = ½∫((y - ȳ)/y_scale)² dt + α/2 ∫σ² dt (Eq 7.18), y_scale 1 N (force) or 0.1 mm (length)",
         "recordings": recs,
+    }
+
+
+RESIDUAL_WINDOW_S = 0.05
+"""Window [s] of the residual's running mean in :func:`residual_diagnostics`."""
+
+
+def residual_diagnostics(t: np.ndarray, residual: np.ndarray, noise_std: float) -> dict:
+    """Whether a fit's residual looks like the noise: for white noise of the recording's level
+    the RMSE is 1 × the noise, the lag-1 autocorrelation ρ₁ is 0 ± 2/√N, and the running mean
+    over :data:`RESIDUAL_WINDOW_S` has RMS noise/√n (n samples per window), i.e. a ratio of 1.
+    A model that cannot represent the muscle leaves residuals structured in time: ρ₁ near 1 and
+    a smoothed ratio of several."""
+    res = np.asarray(residual, dtype=float)
+    n = res.shape[0]
+    centred = res - res.mean()
+    denom = float(np.sum(centred * centred))
+    rho1 = float(np.sum(centred[1:] * centred[:-1]) / denom) if denom > 0 else 0.0
+    h = float((t[-1] - t[0]) / (n - 1))
+    k = max(1, int(round(RESIDUAL_WINDOW_S / h)))
+    smooth = np.convolve(res, np.ones(k) / k, mode="valid")
+    expected = noise_std / math.sqrt(k) if noise_std > 0 else float("nan")
+    return {
+        "rmse_over_noise_estimate": float(np.sqrt(np.mean(res * res)) / noise_std) if noise_std > 0 else None,
+        "lag1_autocorrelation": rho1,
+        "white_noise_lag1_bound": 2.0 / math.sqrt(n),
+        "smoothed_rms_over_expected": float(np.sqrt(np.mean(smooth * smooth)) / expected) if noise_std > 0 else None,
+        "window_s": k * h,
+        "structured": bool(
+            abs(rho1) > 2.0 / math.sqrt(n) and noise_std > 0 and np.sqrt(np.mean(smooth * smooth)) > 2.0 * expected
+        ),  # fmt: skip
     }
 
 

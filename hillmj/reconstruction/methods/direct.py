@@ -47,6 +47,7 @@ from ..coarse import checked_sigma0, initial_sigma
 from ..errors import MissingDependencyError
 from ..muscle_ocp import ISOMETRIC, MuscleSystem
 from ..problem import ReconstructionResult, finish, prepare
+from .ocp import band_for
 
 __all__ = ["reconstruct_direct", "smoothed_model", "SMOOTHING_K", "DirectSolution"]
 
@@ -289,6 +290,7 @@ def reconstruct_direct(
     hessian: str = "limited-memory",
     output_scale: float | None = None,
     engine=None,
+    uncertainty: bool = True,
 ) -> ReconstructionResult:
     """σ*(t) by direct trapezoidal collocation and IPOPT (isometric recordings).
 
@@ -301,6 +303,8 @@ def reconstruct_direct(
         k: smoothing steepness of Θ_k (thesis: 3000).
         tol, max_iterations: IPOPT's tolerance and iteration budget.
         hessian: ``"limited-memory"`` (default) or ``"exact"`` (see :func:`solve_direct`).
+        uncertainty: compute the band of σ* for the same objective (through the RK4 model of
+            the adjoint method: :func:`~hillmj.reconstruction.methods.ocp.band_for`).
 
     Raises:
         MissingDependencyError: CasADi is not installed (extra ``hillmj[direct]``).
@@ -327,7 +331,7 @@ def reconstruct_direct(
                        max_iterations=max_iterations, output_scale=prep.output_scale, hessian=hessian)  # fmt: skip
     sigma = sol.sigma if n_nodes is None else np.interp(t, grid, sol.sigma)
     status = "converged" if sol.success else ("max_iterations" if "Maximum_Iterations" in sol.status else "failed")
-    return finish(
+    result = finish(
         prep,
         recording,
         method="direct",
@@ -352,3 +356,5 @@ def reconstruct_direct(
         },
         raw=sol,
     )
+    # the band of the same objective, through the RK4 discretisation the adjoint method uses
+    return band_for(result, muscle, protocol) if uncertainty else result

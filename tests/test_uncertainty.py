@@ -1,0 +1,158 @@
+"""The σ band (issue #14): its formula checked where the answer is exact, its derivatives by
+finite differences, and what it says on the bundled recordings checked against an independent
+computation of the steady-state force."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import hillmj
+from hillmj.control import ocp
+from hillmj.examples import toy
+from hillmj.reconstruction import MuscleSystem, reconstruct_ocp, setup_for
+from hillmj.reconstruction.methods.ocp import TV_ALPHA, reconstruct_ocp_tv
+from hillmj.reconstruction.scoring import residual_diagnostics, saturation_sigma
+from hillmj.reconstruction.uncertainty import sensitivity_matrix, sigma_band, window_matrix
+from hillmj.recordings import bundled_recordings, read_recording
+
+
+def _bundled(stem):
+    return read_recording(next(p for p in bundled_recordings() if p.stem == stem))
+
+
+def test_band_is_calibrated_exactly_for_a_linear_gaussian_problem():
+    # x' = -x + σ, y = x (Example 6.2.2's system): the Laplace approximation is the posterior,
+    # so for σ drawn from the prior exp(-R/c) and noise of sd s (scaled by √(h/w_i) at the
+    # trapezoid's half-weight ends) the band holds the truth's window mean in 90 % of the cases
+    system, _ = toy.example_6_2_2_system(100)
+    t = system.t
+    n = t.shape[0]
+    alpha, s = 0.05, 0.02
+    h = float(t[1] - t[0])
+    w = ocp.trapezoid_weights(t)
+    prior_sd = np.sqrt(h * s**2 / (alpha * w))  # c/(α w_i) with c = h W s², W = 1
+    rng = np.random.default_rng(3)
+    hits, total, widths = 0, 0, []
+    for _ in range(150):
+        truth = rng.normal(0.0, prior_sd)
+        clean = system.simulate(truth[:, None])[1][:, 0]
+        y = clean + rng.normal(0.0, s * np.sqrt(h / w))
+        problem = ocp.TrackingProblem(system, y, alpha=alpha)
+        sol = ocp.solve_tracking(problem, np.zeros((n, 1)), gtol=1e-12, ftol=1e-15, max_iterations=50)
+        band = sigma_band(problem, sol.controls[:, 0], s, window_s=0.1)
+        inside = band.contains(truth)
+        hits += int(inside.sum())
+        total += inside.size
+        widths.append(np.median(band.half_width))
+    coverage = hits / total
+    assert 0.87 <= coverage <= 0.93, coverage
+    # and the window matters: a 0.1 s mean is determined much better than one sample
+    single = sigma_band(problem, sol.controls[:, 0], s, window_s=0.0)
+    assert np.median(single.half_width) > 1.5 * np.median(widths)
+
+
+def test_sensitivity_matrix_matches_finite_differences_of_the_muscle_model():
+    m = hillmj.load_muscle("piglet_soleus", activation="model5b")
+    t = np.linspace(0.0, 0.4, 101)
+    system = MuscleSystem(m, hillmj.Isometric(l_mtc_rel=1.0), t)
+    U = 0.3 + 0.4 * np.sin(np.linspace(0, 5, t.shape[0])) ** 2
+    S = sensitivity_matrix(system, system.linearise(U[:, None]))
+    for j in (5, 40, 90):
+        e = np.zeros_like(U)
+        e[j] = 1e-6
+        fd = (system.simulate((U + e)[:, None])[1][:, 0] - system.simulate((U - e)[:, None])[1][:, 0]) / 2e-6
+        assert np.allclose(S[:, j], fd, rtol=1e-5, atol=1e-7 * np.abs(fd).max())
+    assert np.allclose(np.triu(S, 1), 0.0)  # causal: σ_j acts on the force from t_j on
+
+
+def test_window_matrix_is_a_centred_running_mean():
+    t = np.linspace(0.0, 1.0, 11)
+    L = window_matrix(t, 0.2)
+    assert np.allclose(L.sum(axis=1), 1.0)
+    assert np.allclose(L[5, 4:7], 1 / 3) and L[5, 3] == 0 and L[5, 7] == 0
+    assert np.allclose(L[0, :2], 0.5)
+    assert np.array_equal(window_matrix(t, 0.0), np.eye(11))
+
+
+@pytest.mark.parametrize("bad", [dict(level=1.0), dict(window_s=-0.01), dict(tolerance=0.0)])
+def test_band_rejects_bad_options_by_name(bad):
+    system, target = toy.example_6_2_2_system(20)
+    problem = ocp.TrackingProblem(system, target, alpha=0.1)
+    with pytest.raises(ValueError, match=next(iter(bad))):
+        sigma_band(problem, np.zeros(21), 0.01, **bad)
+    with pytest.raises(ValueError, match="noise_std"):
+        sigma_band(problem, np.zeros(21), 0.0)
+
+
+def test_band_marks_the_saturated_plateau_at_1_08_lref_and_not_at_0_94():
+    # at 1.08 l_ref Hatze's steady force saturates from σ ≈ 0.6: the band must say that the
+    # plateau is not determined, with an interval reaching down to where saturation begins;
+    # at 0.94 l_ref the same pulse is determined to ±0.1 on its plateau
+    rec = _bundled("iso_clean_1.08")
+    setup = setup_for(rec)
+    r = reconstruct_ocp(setup.muscle, setup.protocol, rec, alpha=2.7e-3, sigma0="coarse")
+    segs = [g for g in r.band.unidentified_segments() if g.t_end - g.t_start > 0.5]
+    assert len(segs) == 1
+    g = segs[0]
+    assert g.t_start < 0.2 and g.t_end > 1.0
+    s_sat = saturation_sigma(setup.muscle, setup.protocol.initial_length(setup.muscle))
+    assert g.sigma_high == pytest.approx(1.0) and g.sigma_low < s_sat  # independent: the equilibrium force
+    assert r.band.contains(rec.sigma)[(rec.t > 0.2) & (rec.t < 1.0)].all()
+    cols = r.columns()
+    assert np.array_equal(cols["sigma_lo"], r.band.lower) and "sigma_identified" in cols
+    long = [d for d in r.summary()["band"]["unidentified_segments"] if d["t_end"] - d["t_start"] > 0.5]
+    assert [d["t_start"] for d in long] == [pytest.approx(g.t_start)]
+
+    rec = _bundled("iso_clean_0.94")
+    setup = setup_for(rec)
+    r = reconstruct_ocp(setup.muscle, setup.protocol, rec, alpha=1.8e-2, sigma0="coarse")
+    plateau = (rec.t > 0.3) & (rec.t < 0.9)
+    assert np.mean(r.band.identified[plateau]) > 0.9
+    assert np.median(r.band.half_width[plateau]) < 0.1
+
+
+def test_total_variation_gradient_and_hessian_match_finite_differences():
+    rec = _bundled("iso_clean_1.08")
+    setup = setup_for(rec)
+    system = MuscleSystem(setup.muscle, setup.protocol, rec.t)
+    problem = ocp.TrackingProblem(system, rec.force, alpha=0.01, lower=0, upper=1, total_variation=3e-3)
+    rng = np.random.default_rng(0)
+    U = np.clip(0.8 * rec.sigma + 0.1 + 0.05 * rng.standard_normal(rec.t.shape[0]), 0, 1)[:, None]
+    G = problem.evaluate(U).G
+    V = rng.standard_normal(U.shape)
+    eps = 1e-6
+    fd = (problem.evaluate(U + eps * V, False).objective - problem.evaluate(U - eps * V, False).objective) / (2 * eps)
+    assert float(np.sum(G * V)) == pytest.approx(fd, rel=1e-5)
+    # the lagged-diffusivity matrix equals its matrix-free product
+    H = problem.regularisation_hessian(U)
+    tv = problem._tv_product(U, V) + 0.01 * problem.weights[:, None] * V
+    assert np.allclose(H @ V[:, 0], tv[:, 0], rtol=1e-12, atol=1e-15)
+    with pytest.raises(ocp.InvalidRegularisationError, match="total_variation"):
+        dataclasses.replace(problem, total_variation=-1.0)
+
+
+def test_total_variation_keeps_a_saturated_plateau_near_its_true_level():
+    # the bar of #14 item 3 on one recording (β as the discrepancy principle chose it on this
+    # recording): α∫σ² brings σ = 1 back at ≈ 0.87 on the plateau, the total variation at ≈ 1
+    rec = _bundled("iso_clean_1.08")
+    setup = setup_for(rec)
+    l2 = reconstruct_ocp(setup.muscle, setup.protocol, rec, alpha=2.7e-3, sigma0="coarse", uncertainty=False)
+    tv = reconstruct_ocp_tv(setup.muscle, setup.protocol, rec, alpha=2.7e-3, total_variation=6.5e-4,
+                            uncertainty=False)  # fmt: skip
+    plateau = (rec.t > 0.3) & (rec.t < 0.9)
+    assert np.mean(l2.sigma[plateau]) < 0.92 < 0.97 < np.mean(tv.sigma[plateau])
+    assert tv.sigma_rmse < l2.sigma_rmse - 0.01
+    assert tv.output_rmse / tv.noise_std < 1.1
+    assert tv.method == "ocp_tv" and tv.details["total_variation"] == 6.5e-4
+    assert TV_ALPHA < 1e-3
+
+
+def test_residual_diagnostics_tell_noise_from_structure():
+    rng = np.random.default_rng(1)
+    t = np.linspace(0, 1.6, 801)
+    white = residual_diagnostics(t, rng.normal(0, 0.05, t.shape[0]), 0.05)
+    assert not white["structured"] and abs(white["lag1_autocorrelation"]) < white["white_noise_lag1_bound"]
+    assert white["smoothed_rms_over_expected"] == pytest.approx(1.0, abs=0.3)
+    drift = residual_diagnostics(t, rng.normal(0, 0.05, t.shape[0]) + 0.05 * np.sin(6 * t), 0.05)
+    assert drift["structured"] and drift["smoothed_rms_over_expected"] > 3
