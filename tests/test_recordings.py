@@ -59,11 +59,17 @@ def test_sidecar_metadata_and_overrides(tmp_path):
 
 def test_bundled_recordings_are_valid_and_self_consistent():
     files = bundled_recordings()
-    assert len(files) == 24
+    assert len(files) == 29
     for f in files:
         rec = read_recording(f)
         assert rec.sample_rate == pytest.approx(500.0)
         assert rec.meta["preset"] == "piglet_soleus" and rec.meta["activation"] == "model5b"
+        # the model that made it: Model 5b, except the mismatch set's (made by Model 5a and
+        # reconstructed with Model 5b, as its sidecar says)
+        generator = "model5a" if rec.meta["family"] == "mismatch" else "model5b"
+        assert rec.truth["muscle"]["variant"] == generator
+        if generator != "model5b":
+            assert rec.meta["generated_by"] == generator
         stim = stimulation_from_truth(rec.truth)
         np.testing.assert_allclose(rec.sigma, stim(rec.t))
         clean = np.asarray(rec.truth["clean_output"])
