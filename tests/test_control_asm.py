@@ -52,3 +52,26 @@ def test_linear_iterates_residual_reported_in_log():
     sol, _ = linear_system_example(10, 0)
     assert sol.log[0].iteration == 0 and sol.log[-1].residual_norm <= 1e-2
     assert len(sol.log) == sol.iterations + 1 == sol.n_fine_evaluations
+
+
+def test_fine_tol_stops_on_the_fine_misfit_not_the_coarse_residual():
+    rng = np.random.default_rng(3)
+    n = 6
+    A = rng.uniform(-50, 50, (n, n))
+    y = rng.uniform(-5, 5, n)
+    d = np.diag(A).copy()
+    fine, extract = (lambda v: A @ v), (lambda v: v / d)
+    full = aggressive_space_mapping(fine, extract, y, tol=1e-12, max_iterations=60)
+    costs = [e.fine_cost for e in full.log]
+    bar = 0.05 * costs[0]
+    first = next(k for k, c in enumerate(costs) if c <= bar)
+    sol = aggressive_space_mapping(fine, extract, y, tol=1e-12, max_iterations=60, fine_tol=bar)
+    # the same iterates, stopped at the first one whose fine misfit is below the bar
+    assert sol.converged and sol.iterations == first < full.iterations
+    assert sol.fine_cost <= bar < costs[first - 1]
+    assert "F(x_k) - y" in sol.message
+    # a coarse residual below ε no longer counts as convergence while the fine misfit is above the bar
+    loose = aggressive_space_mapping(fine, extract, y, tol=1e3, max_iterations=3, fine_tol=1e-9)
+    assert not loose.converged and loose.iterations == 3 and "> 1e-09" in loose.message
+    with pytest.raises(ValueError, match="fine_tol = -1"):
+        aggressive_space_mapping(fine, extract, y, fine_tol=-1.0)

@@ -70,7 +70,8 @@ class ASMSolution:
         x_hat_star: the coarse optimum x̂*.
         residual_norm, fine_cost: at x.
         iterations: Broyden steps taken; n_fine_evaluations: fine model calls.
-        status, message: why it stopped; converged: residual below the tolerance.
+        status, message: why it stopped; converged: the stopping test (``tol`` on the coarse
+            residual, or ``fine_tol`` on the fine misfit) was met.
         log: every iterate.
         wall_time_s: seconds.
         fine_output: F(x).
@@ -112,6 +113,7 @@ def aggressive_space_mapping(
     norm: Callable[[np.ndarray], float] = _euclidean,
     keep: str = "last",
     variant: str = "corrected",
+    fine_tol: float | None = None,
 ) -> ASMSolution:
     """Algorithm 3 (ASM) with the good Broyden update and the Sherman-Morrison inverse.
 
@@ -129,6 +131,12 @@ def aggressive_space_mapping(
             cost norm(F(x_k) - y) (Broyden iterates are not monotone).
         variant: ``"corrected"`` (full step -B⁻¹f, MODEL.md §4N) or ``"thesis"`` (Algorithm
             3 as printed: x_{k+1} = x_k + h/‖h‖ with h = B⁻¹(P(x_k) - x̂*)).
+        fine_tol: if given, the stopping test is on the fine model's misfit instead: stop
+            (converged) when norm(F(x_k) - y) <= fine_tol, e.g. a multiple of the noise. Why:
+            P(x_k) = x̂* is a statement in the coarse model's parameters; where the coarse
+            inverse amplifies noise (the lift's differentiated length) it is met with the fine
+            output far from the recording (issue 15: 12 × the noise on the bundled lift), and
+            where it is not met the fine output may already fit. ``tol`` then plays no part.
 
     Returns:
         An :class:`ASMSolution` with the iteration log.
@@ -139,6 +147,8 @@ def aggressive_space_mapping(
         raise ValueError(f"keep = {keep!r} is invalid: expected 'last' or 'best'")
     if not (math.isfinite(tol) and tol > 0):
         raise ValueError(f"tol = {tol!r} is invalid: expected ε > 0")
+    if fine_tol is not None and not (math.isfinite(fine_tol) and fine_tol > 0):
+        raise ValueError(f"fine_tol = {fine_tol!r} is invalid: expected a fine misfit > 0")
     wall0 = time.perf_counter()
     target = np.asarray(target, dtype=float)
     x_hat_star = np.asarray(extract(target), dtype=float).ravel()
@@ -159,10 +169,18 @@ def aggressive_space_mapping(
     log = [ASMIteration(0, norm(f), norm(y - target), 0.0, time.perf_counter() - wall0)]
     best = (log[0].fine_cost, x, y, f, 0)
     status, message = OptimizerStatus.MAX_ITERATIONS, f"iteration budget {max_iterations} reached"
+    if fine_tol is not None:
+        message += f" with ‖F(x_k) - y‖ > {fine_tol:g}"
+
+    def done(entry: ASMIteration) -> str | None:
+        if fine_tol is not None:
+            return f"‖F(x_k) - y‖ <= {fine_tol:g}" if entry.fine_cost <= fine_tol else None
+        return f"‖P(x_k) - x̂*‖ <= ε = {tol:g}" if entry.residual_norm <= tol else None
+
     k = 0
     for k in range(1, max_iterations + 1):
-        if log[-1].residual_norm <= tol:
-            status, message = OptimizerStatus.CONVERGED, f"‖P(x_k) - x̂*‖ <= ε = {tol:g}"
+        if (why := done(log[-1])) is not None:
+            status, message = OptimizerStatus.CONVERGED, why
             k -= 1
             break
         if variant == "corrected":
@@ -203,8 +221,8 @@ def aggressive_space_mapping(
             status, message = OptimizerStatus.FAILED, "the iterate became non-finite"
             break
     else:
-        if log[-1].residual_norm <= tol:
-            status, message = OptimizerStatus.CONVERGED, f"‖P(x_k) - x̂*‖ <= ε = {tol:g}"
+        if (why := done(log[-1])) is not None:
+            status, message = OptimizerStatus.CONVERGED, why
     if keep == "best":
         _, x, y, f, it = best
     else:
