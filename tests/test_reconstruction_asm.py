@@ -75,3 +75,81 @@ def test_asm_accepts_a_pluggable_fine_model():
 
     res = reconstruct_asm(m, proto, rec, fine=fine, max_iterations=4)
     assert len(calls) == res.n_model_evaluations == 5
+
+
+def test_fine_tol_noise_does_not_call_the_noisy_lift_converged():
+    from hillmj.reconstruction import setup_for
+    from hillmj.recordings import bundled_recordings, read_recording
+
+    rec = read_recording(next(p for p in bundled_recordings("concentric") if p.stem == "conc_100g"))
+    setup = setup_for(rec)
+    thesis = reconstruct_asm(setup.muscle, setup.protocol, rec)
+    # the thesis' stop in σ̂ space is met while the length is still far from the recording
+    assert thesis.converged and thesis.output_rmse > 5 * thesis.noise_std
+    res = reconstruct_asm(setup.muscle, setup.protocol, rec, fine_tol="noise")
+    assert res.details["fine_tolerance"] == pytest.approx(1.5 * res.noise_std)
+    assert res.converged == (res.raw.fine_cost <= 1.5 * res.noise_std)
+    assert not res.converged and res.iterations == 30
+    with pytest.raises(ValueError, match="fine_tol = 'loud'"):
+        reconstruct_asm(setup.muscle, setup.protocol, rec, fine_tol="loud")
+
+
+def test_grid_coarse_model_decimates_interpolates_and_inverts_itself():
+    from hillmj.reconstruction import GridCoarseModel
+
+    m = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    proto = hillmj.Isometric(l_mtc_rel=1.0)
+    t = np.arange(201) * 0.002
+    c = GridCoarseModel.for_muscle(m, proto, t, factor=3, alpha=1e-6)
+    assert c.nodes[-1] == 200 and np.all(np.diff(c.nodes) <= 3) and c.nodes[1] == 3
+    # D y: node k averages the samples nearer to it than to its neighbours (3 inside, 2 at the ends)
+    y = np.arange(201.0)
+    d = c.decimate(y)
+    assert d[0] == pytest.approx(0.5) and d[1] == pytest.approx(3.0) and d.shape == c.nodes.shape
+    assert c.noise_factor == pytest.approx(np.sqrt(201 / c.nodes.size))
+    x = np.clip(np.sin(8 * c.t_coarse) + 0.4, 0.0, 1.0)
+    np.testing.assert_allclose(c.to_fine(x)[c.nodes], x)
+    # its own noise-free output is fitted: the extraction recovers a σ that reproduces it to 1e-3 N
+    target = c(x)
+    sol = c.solve(target, np.full(x.shape, 0.5), gtol=1e-8, ftol=1e-12, max_iterations=200)
+    assert c.misfit(sol.controls[:, 0], target) < 1e-3
+    with pytest.raises(ValueError, match="factor = 0"):
+        GridCoarseModel.for_muscle(m, proto, t, factor=0)
+
+
+def test_asm_with_the_model_as_coarse_model_fits_a_hatze_recording_to_the_noise():
+    m = hillmj.load_muscle("piglet_soleus")  # Hatze: saturating, length dependent
+    proto = hillmj.Isometric(l_mtc_rel=1.0)
+    rec = synthesize(m, proto, 2, force_noise=0.05)
+    thesis = reconstruct_asm(m, proto, rec, alpha=0.02, fine_tol="noise")
+    res = reconstruct_asm(m, proto, rec, alpha=0.02, coarse="model", fine_tol="noise")
+    assert res.converged and res.raw.fine_cost <= 1.5 * res.noise_std
+    assert res.output_rmse < 1.55 * res.noise_std
+    assert res.details["grid_factor"] == 2 and res.details["coarse_alpha"] == 0.02
+    assert res.sigma_rmse < 0.09
+    # the thesis' linear scaling cannot follow Hatze's saturation: 10 × the misfit or worse
+    assert thesis.output_rmse > 10 * res.output_rmse and not thesis.converged
+    with pytest.raises(ValueError, match="coarse = 'fancy'"):
+        reconstruct_asm(m, proto, rec, coarse="fancy")
+    with pytest.raises(ValueError, match="coarse_alpha = 'auto'"):
+        reconstruct_asm(m, proto, rec, coarse="model", coarse_alpha="auto")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("stem", ["iso_clean_1.00", "iso_clean_1.10", "conc_100g"])
+def test_default_asm_meets_the_bar_of_issue_15_on_bundled_recordings(stem):
+    from hillmj.reconstruction import reconstruct, setup_for
+    from hillmj.recordings import bundled_recordings, read_recording
+
+    rec = read_recording(next(p for p in bundled_recordings() if p.stem == stem))
+    run = reconstruct(rec, setup_for(rec), ["ocp", "asm"])
+    ocp, asm = run.results
+    assert asm.converged and asm.output_rmse <= 1.5 * asm.noise_std
+    assert abs(asm.sigma_rmse - ocp.sigma_rmse) <= 0.05
+    assert asm.wall_time_s <= ocp.wall_time_s  # ocp's includes the α search
+    # with its own α (the discrepancy principle on the coarse model) instead of the adjoint method's:
+    # σ as good, the fit not always to the bar (1.70 × the noise on iso_clean_1.00)
+    own = reconstruct_asm(setup_for(rec).muscle, setup_for(rec).protocol, rec, coarse="model", fine_tol="noise",
+                          max_iterations=8, coarse_alpha="discrepancy")  # fmt: skip
+    assert own.output_rmse <= 2.0 * own.noise_std and abs(own.sigma_rmse - ocp.sigma_rmse) <= 0.05
+    assert len(own.details["coarse_alpha_trials"]) == 7  # the bracket's ends and 5 halvings

@@ -27,7 +27,7 @@ Modules, in the order data flows through them:
 * :mod:`.report`, :mod:`.plots`, :mod:`.video` — what is written, drawn and filmed.
 """
 
-from .coarse import ConcentricCoarseModel, IsometricCoarseModel, coarse_sigma
+from .coarse import ConcentricCoarseModel, GridCoarseModel, IsometricCoarseModel, coarse_sigma
 from .engines import ENGINES, ForwardModel, ReferenceForwardModel, forward_model
 from .errors import (
     EngineError,
@@ -69,6 +69,7 @@ __all__ = [
     "forward_model",
     "MuscleSystem",
     "IsometricCoarseModel",
+    "GridCoarseModel",
     "ConcentricCoarseModel",
     "coarse_sigma",
     "AlphaChoice",

@@ -5,6 +5,10 @@ recording grid as the control, and the coarse-model start σ̂ the optimisers us
   and the active isometric MTC force at the length (F_act is the σ = 1 equilibrium force:
   "F_max(ℓ_MTC,0)" of Notation 9.2.1 is that force, not the parameter F_max, MODEL.md §5),
   delayed by the EMD δ = 20 ms; P(σ)(t) = (F(σ)(t + δ) - F_pas)/(F_act - F_pas).
+* both (a hillmj coarse model, issue 15, :class:`GridCoarseModel`): the reference model itself,
+  RK4 on every r-th sample of the recording, with the α∫σ² term of Eq 7.18 in its parameter
+  extraction, which is a bounded Gauss-Newton solve. It has what the linear scalings lack:
+  Hatze's saturation and length dependence, the tendon's and the lift's dynamics.
 * concentric lift of a mass m from l_MTC,0 (thesis: 100 g, 0.97 l_ref): the linear Hill
   coarse model C(σ̂)(t) = l_MTC,0 + t b_rel,0 l_CE,opt (1 - (σ̂ + a_rel,0)/(mg/F_max + a_rel,0)),
   inverted pointwise with the corrected σ̂ = mg/F_max + (F_max a_rel,0 + mg)(l_MTC,0 - l)/(t F_max
@@ -15,18 +19,22 @@ recording grid as the control, and the coarse-model start σ̂ the optimisers us
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..control.ocp import TrackingProblem, solve_tracking, trapezoid_weights
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
 from ..protocols import Isometric
+from .muscle_ocp import MuscleSystem
 from .problem import Prepared
 
 __all__ = [
     "IsometricCoarseModel",
     "ConcentricCoarseModel",
+    "GridCoarseModel",
     "coarse_sigma",
     "initial_sigma",
     "EMD_DELAY",
@@ -205,3 +213,89 @@ def checked_sigma0(s0: np.ndarray) -> np.ndarray:
         where = "" if s0.size == 1 or np.all(s0 == s0.flat[0]) else f" (sample {k})"
         raise ValueError(f"sigma0 = {float(s0.flat[k])!r}{where} is invalid: expected a stimulation in [0, 1]")
     return s0
+
+
+@dataclass(frozen=True, eq=False)
+class GridCoarseModel:
+    """The reference model as its own coarse model: RK4 on every ``factor``-th sample of the
+    recording grid (a hillmj coarse model, issue 15).
+
+    Why: the thesis' coarse models (:class:`IsometricCoarseModel`, :class:`ConcentricCoarseModel`)
+    are linear in σ̂, while Hatze's activation saturates (σ = 0.3 gives 79 % of the σ = 1 force
+    at l_ref) and depends on the CE length; with them B_0 = I is far from the Jacobian of
+    P(F(σ)) and Broyden stalls or diverges (J = 2.0, force RMSE 30 × the noise on
+    iso_clean_1.00). The same equations on a grid ``factor`` times coarser have the fine model's
+    saturation, length dependence and dynamics, so P(F(σ)) ≈ σ and B_0 = I is close; they differ
+    from the fine model (adaptive integration, σ linear on the recording grid) only by the
+    discretisation, which ASM corrects. Factor 3 (6 ms at 500 Hz) is about as coarse as explicit
+    RK4 stays stable through the relaxation (at 8 ms the CE overshoots Hatze's pole ℓ_ρ).
+
+    The control x̂ lives on the coarse grid ``t_coarse``; the fine model gets it interpolated
+    linearly (:meth:`to_fine`). The extraction is the regularised tracking problem
+    ½∫((C(x̂) - D y)/y_scale)² + α/2∫x̂² with x̂ ∈ [0, 1] (Eq 7.18 on the coarse grid), solved by
+    projected Gauss-Newton, so the coarse optimum is not noise differentiated: D averages the
+    recording over each coarse node's samples (a boxcar, which lowers the noise by √factor).
+
+    Attributes:
+        t: the recording grid [s]; nodes: indices of the coarse nodes in it (every
+        ``factor``-th, and the last); system: the :class:`MuscleSystem` on ``t[nodes]``;
+        alpha: α of the extraction; output_scale: y_scale.
+    """
+
+    t: np.ndarray
+    nodes: np.ndarray
+    system: MuscleSystem
+    alpha: float
+    output_scale: float
+
+    @classmethod
+    def for_muscle(cls, muscle: Muscle, protocol, t: np.ndarray, *, factor: int = 3, alpha: float = 0.1,
+                   output_scale: float = 1.0) -> GridCoarseModel:  # fmt: skip
+        t = np.asarray(t, dtype=float)
+        if not (isinstance(factor, (int, np.integer)) and factor >= 1):
+            raise ValueError(f"coarse grid factor = {factor!r} is invalid: expected an integer >= 1")
+        nodes = np.arange(0, t.shape[0], int(factor))
+        if nodes[-1] != t.shape[0] - 1:
+            nodes = np.append(nodes, t.shape[0] - 1)
+        return cls(t, nodes, MuscleSystem(muscle, protocol, t[nodes]), float(alpha), float(output_scale))
+
+    @property
+    def t_coarse(self) -> np.ndarray:
+        return self.t[self.nodes]
+
+    @property
+    def noise_factor(self) -> float:
+        """√(samples averaged per node): the noise of D y is the recording's divided by this."""
+        return math.sqrt(self.t.shape[0] / self.nodes.shape[0])
+
+    def to_fine(self, x: np.ndarray) -> np.ndarray:
+        """x̂ on the coarse grid -> σ on the recording grid (linear, as every σ is replayed)."""
+        return np.interp(self.t, self.t_coarse, np.asarray(x, dtype=float))
+
+    def decimate(self, y: np.ndarray) -> np.ndarray:
+        """D y: the mean of the recording samples nearest each coarse node."""
+        y = np.asarray(y, dtype=float)
+        edges = np.concatenate([[0], (self.nodes[1:] + self.nodes[:-1] + 1) // 2, [y.shape[0]]])
+        return np.add.reduceat(y, edges[:-1]) / np.diff(edges)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """The coarse output on the coarse grid."""
+        return self.system.simulate(np.asarray(x, dtype=float)[:, None])[1][:, 0]
+
+    def solve(self, target_coarse: np.ndarray, start: np.ndarray, alpha: float | None = None, *,
+              gtol: float = 1e-3, ftol: float = 1e-5, max_iterations: int = 50):  # fmt: skip
+        """The regularised coarse optimum for a target on the coarse grid, from ``start``: the
+        :class:`~hillmj.control.ocp.TrackingSolution` of projected Gauss-Newton. The tolerances
+        are 10× the adjoint method's: J has settled to 4 digits by then, the last digits cost
+        half the iterations, and ASM corrects what the coarse model gets wrong anyway."""
+        problem = TrackingProblem(self.system, np.asarray(target_coarse, dtype=float),
+                                  alpha=self.alpha if alpha is None else float(alpha), lower=0.0, upper=1.0,
+                                  output_weights=[1.0 / self.output_scale**2])  # fmt: skip
+        return solve_tracking(problem, np.clip(np.asarray(start, dtype=float), 0.0, 1.0)[:, None],
+                              max_iterations=max_iterations, gtol=gtol, ftol=ftol)  # fmt: skip
+
+    def misfit(self, x: np.ndarray, target_coarse: np.ndarray) -> float:
+        """RMS of C(x̂) - D y over the coarse grid (trapezoidal)."""
+        w = trapezoid_weights(self.t_coarse)
+        r = self(x) - target_coarse
+        return float(np.sqrt(np.sum(w * r * r) / (self.t_coarse[-1] - self.t_coarse[0])))

@@ -5,20 +5,38 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import time
 
 import numpy as np
 
 from ...control.asm import aggressive_space_mapping
-from ...control.ocp import trapezoid_weights
+from ...control.ocp import InvalidStateError, trapezoid_weights
 from ...params import Muscle
 from ...recordings import Recording
-from ..coarse import EMD_DELAY, ConcentricCoarseModel, IsometricCoarseModel
+from ..coarse import (
+    COARSE_FLOOR,
+    EMD_DELAY,
+    ConcentricCoarseModel,
+    GridCoarseModel,
+    IsometricCoarseModel,
+    coarse_sigma,
+)
 from ..engines import ForwardModel
 from ..muscle_ocp import ISOMETRIC
 from ..problem import ReconstructionResult, finish, prepare
 
-__all__ = ["reconstruct_asm"]
+__all__ = ["reconstruct_asm", "FINE_TOL_NOISE", "COARSE_MODELS"]
+
+COARSE_MODELS = ("linear", "static", "model")
+"""``coarse=``: the thesis' linear scalings (``"linear"``; isometric ``"static"`` uses the static
+force-σ curve instead), or the reference model on a coarser grid (``"model"``,
+:class:`~hillmj.reconstruction.coarse.GridCoarseModel`; isometric and concentric)."""
+
+FINE_TOL_NOISE = 1.5
+"""``fine_tol="noise"``: stop when the fine output's RMS misfit is this multiple of the
+recording's estimated noise (the quality bar of issue 15)."""
 
 
 def reconstruct_asm(
@@ -33,6 +51,9 @@ def reconstruct_asm(
     concentric_delay: float = EMD_DELAY,
     coarse: str = "linear",
     keep: str = "best",
+    fine_tol: float | str | None = None,
+    grid_factor: int | None = None,
+    coarse_alpha: float | str | None = None,
     fine: ForwardModel | None = None,
     output_scale: float | None = None,
     engine: ForwardModel | None = None,
@@ -50,17 +71,41 @@ def reconstruct_asm(
         delay: the EMD δ of the isometric coarse model [s].
         concentric_delay: δ of the concentric coarse model [s]; 0 is the thesis' model (see
             :class:`ConcentricCoarseModel`).
-        coarse: isometric coarse model, ``"linear"`` (thesis) or ``"static"`` (the model's
-            static σ -> force curve, see :class:`IsometricCoarseModel`).
+        coarse: ``"linear"`` (thesis: the linear scaling for forces, the linear Hill model for
+            a lift), ``"static"`` (isometric: the model's static σ -> force curve, see
+            :class:`IsometricCoarseModel`) or ``"model"`` (the reference model on every
+            ``grid_factor``-th sample, :class:`GridCoarseModel`, whose extraction minimises
+            the objective J of Eq 7.18 with α = ``coarse_alpha``). ``hillmj reconstruct``
+            uses ``"model"``.
+        grid_factor: ``coarse="model"``: the coarse grid. Default: every 2nd sample for forces
+            (4 ms at 500 Hz; on every 3rd RK4 fails in some relaxations, on every 4th in all),
+            every sample for a lift, whose tendon-mass oscillation (period ≈ 11 ms) explicit RK4
+            does not follow at 4 ms (the coarse optimum then misses the recorded length by 11 ×
+            the noise).
+        coarse_alpha: ``coarse="model"``: α of the extraction; default ``alpha``, so that ASM
+            approximates the minimiser of the J every method is scored with (in ``hillmj
+            reconstruct`` the α the discrepancy principle chose, as the direct method gets it);
+            ``"discrepancy"``: its own, by the discrepancy principle on the coarse model.
         keep: ``"best"`` (default: the iterate with the least fine misfit) or ``"last"``.
+        fine_tol: stop on the fine model's output misfit instead of the coarse residual: an
+            RMS in output units (N or m), or ``"noise"``: :data:`FINE_TOL_NOISE` × the
+            recording's estimated noise. Default None: the thesis' test on P(σ_k) - σ̂* (the
+            Ch 9 reproduction). ``hillmj reconstruct`` uses ``"noise"``, so that ASM reports
+            "converged" only where its σ* reproduces the recording to the noise.
         fine: the fine model σ -> output (default: the reference model; the MuJoCo rig plugs
             in here).
         output_scale, engine: as :func:`~hillmj.reconstruction.methods.ocp.reconstruct_ocp`; the engine also
             serves as the fine model if ``fine`` is not given.
     """
+    if coarse not in COARSE_MODELS:
+        raise ValueError(f"coarse = {coarse!r} is invalid: expected one of {', '.join(COARSE_MODELS)}")
     prep = prepare(muscle, protocol, recording, alpha=alpha, output_scale=output_scale, engine=engine)
     t = prep.t
     fine_model = fine if fine is not None else prep.engine
+    fine_eps = _fine_tolerance(fine_tol, prep.noise_std)
+    if coarse == "model":
+        return _asm_on_grid(prep, recording, fine_model, tol=tol, max_iterations=max_iterations, keep=keep,
+                            fine_eps=fine_eps, factor=grid_factor, coarse_alpha=coarse_alpha)  # fmt: skip
     if prep.mode == ISOMETRIC:
         model = IsometricCoarseModel.for_muscle(muscle, protocol.initial_length(muscle), t, delay, coarse)
         noise_sigma = prep.noise_std / abs(model.f_act - model.f_pas)
@@ -85,7 +130,7 @@ def reconstruct_asm(
     wall0 = time.perf_counter()
     sol = aggressive_space_mapping(
         fine_model, model.extract, prep.target, tol=eps, max_iterations=max_iterations, lower=0.0, upper=1.0,
-        norm=rms, keep=keep,
+        norm=rms, keep=keep, fine_tol=fine_eps,
     )  # fmt: skip
     wall = time.perf_counter() - wall0
     return finish(
@@ -105,8 +150,155 @@ def reconstruct_asm(
             "sigma_coarse_optimum": sol.x_hat_star,
             "coarse_output": model(sol.x_hat_star),
             "tolerance": eps,
+            "fine_tolerance": fine_eps,
             "returned_iterate": sol.iterate,
             "fine_l2_misfit": float(np.sqrt(np.sum(w * (sol.fine_output - prep.target) ** 2))),
+        },
+        raw=sol,
+    )
+
+
+def _fine_tolerance(fine_tol: float | str | None, noise_std: float) -> float | None:
+    if not isinstance(fine_tol, str):
+        return None if fine_tol is None else float(fine_tol)
+    if fine_tol != "noise":
+        raise ValueError(f"fine_tol = {fine_tol!r} is invalid: expected a misfit > 0, 'noise' or None")
+    if not noise_std > 0:
+        raise ValueError(
+            f"fine_tol = 'noise' needs a noise estimate, but the recording's is {noise_std!r}: give fine_tol as a number"
+        )
+    return FINE_TOL_NOISE * noise_std
+
+
+def _coarse_alpha(model: GridCoarseModel, target_c: np.ndarray, start: np.ndarray, noise_std: float,
+                  bisections: int = 5):  # fmt: skip
+    """α of the coarse extraction by the discrepancy principle on the coarse model (as
+    :func:`~hillmj.reconstruction.methods.ocp.discrepancy_alpha` does on the fine one): the
+    largest α in 1e-4..1 whose coarse fit reaches the noise of D y (the recording's noise /
+    √samples per node), or just above the best coarse fit where the discretisation keeps it
+    from the noise. Returns (α, x̂ at α, its TrackingSolution, [(α, coarse misfit)] of every solve)."""
+    trials = []
+
+    def solve(a, x0):
+        sol = model.solve(target_c, x0, a)
+        x = sol.controls[:, 0]
+        trials.append((a, model.misfit(x, target_c)))
+        return x, sol
+
+    lo_a, hi_a = 1e-4, 1.0
+    low, low_sol = solve(lo_a, start)
+    target = max(noise_std / model.noise_factor, 1.02 * trials[-1][1])
+    high, high_sol = solve(hi_a, np.maximum(low, COARSE_FLOOR))
+    if trials[-1][1] <= target:
+        return hi_a, high, high_sol, trials
+    best, best_sol, best_a = low, low_sol, lo_a
+    a, b = math.log(lo_a), math.log(hi_a)
+    for _ in range(bisections):
+        mid = math.exp(0.5 * (a + b))
+        x, sol = solve(mid, np.maximum(best, COARSE_FLOOR))
+        if trials[-1][1] <= target:
+            best, best_sol, best_a, a = x, sol, mid, math.log(mid)
+        else:
+            b = math.log(mid)
+    return best_a, best, best_sol, trials
+
+
+def _asm_on_grid(prep, recording, fine_model, *, tol, max_iterations, keep, fine_eps, factor, coarse_alpha):
+    """ASM with the reference model on a coarser grid as coarse model (:class:`GridCoarseModel`).
+
+    The controls x live on the coarse grid, the fine model is driven by their linear
+    interpolation; P(y) is the regularised coarse optimum for D y, warm-started from the control
+    whose output y is (P(F(x)) ≈ x, so the start is near). Where explicit RK4 fails on the
+    coarse grid (a CE overshooting Hatze's pole in a fast relaxation), the next finer grid is
+    used, down to the recording's own.
+    """
+    t = prep.t
+    muscle, protocol = prep.muscle, prep.protocol
+    wall0 = time.perf_counter()
+    start_fine = coarse_sigma(muscle, protocol, t, prep.target)
+    if factor is None:
+        factor = 2 if prep.mode == ISOMETRIC else 1
+    for f in range(int(factor), 0, -1):
+        model = GridCoarseModel.for_muscle(muscle, protocol, t, factor=f, output_scale=prep.output_scale)
+        try:
+            return _asm_grid_run(prep, recording, fine_model, model, start_fine, tol, max_iterations, keep,
+                                 fine_eps, coarse_alpha, wall0, factor)  # fmt: skip
+        except InvalidStateError:
+            if f == 1:
+                raise
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _asm_grid_run(prep, recording, fine_model, model, start_fine, tol, max_iterations, keep, fine_eps, coarse_alpha,
+                  wall0, asked_factor):  # fmt: skip
+    t, tc = prep.t, model.t_coarse
+    target_c = model.decimate(prep.target)
+    start_c = np.interp(tc, t, start_fine)
+    if isinstance(coarse_alpha, str):
+        if coarse_alpha != "discrepancy":
+            raise ValueError(f"coarse_alpha = {coarse_alpha!r} is invalid: expected α > 0, 'discrepancy' or None")
+        alpha_c, x_star, _, trials = _coarse_alpha(model, target_c, start_c, prep.noise_std)
+        how = "by the discrepancy principle on the coarse model"
+    else:
+        alpha_c = prep.alpha if coarse_alpha is None else float(coarse_alpha)
+        if not (math.isfinite(alpha_c) and alpha_c > 0):
+            raise ValueError(f"coarse_alpha = {coarse_alpha!r} is invalid: expected α > 0, 'discrepancy' or None")
+        x_star = model.solve(target_c, start_c, alpha_c).controls[:, 0]
+        trials = [(alpha_c, model.misfit(x_star, target_c))]
+        how = "as scored" if coarse_alpha is None else "given"
+    model = dataclasses.replace(model, alpha=alpha_c)
+    n_coarse = [len(trials)]
+    last_x = [x_star]
+
+    def fine(x):
+        last_x[0] = np.asarray(x, dtype=float)
+        return fine_model(model.to_fine(x))
+
+    def extract(y):
+        if y is prep.target:  # x̂* = P(y): the discrepancy search solved it
+            return x_star
+        n_coarse[0] += 1
+        return model.solve(model.decimate(y), last_x[0]).controls[:, 0]
+
+    w_f, w_c = trapezoid_weights(t), trapezoid_weights(tc)
+
+    def rms(v):
+        w, g = (w_f, t) if v.shape[0] == t.shape[0] else (w_c, tc)
+        return float(np.sqrt(np.sum(w * v * v) / (g[-1] - g[0])))
+
+    sol = aggressive_space_mapping(
+        fine, extract, prep.target, tol=1e-2 if tol is None else float(tol), max_iterations=max_iterations,
+        lower=0.0, upper=1.0, norm=rms, keep=keep, fine_tol=fine_eps,
+    )  # fmt: skip
+    wall = time.perf_counter() - wall0
+    factor = model.nodes[1] - model.nodes[0]
+    grid = f"every {factor}{'' if factor == asked_factor else f' (RK4 failed on every {asked_factor})'} sample"
+    return finish(
+        prep,
+        recording,
+        method="asm",
+        sigma=model.to_fine(sol.x),
+        iterations=sol.iterations,
+        n_model_evaluations=sol.n_fine_evaluations,
+        wall_time_s=wall,
+        status=sol.status.value,
+        message=sol.message + (f"; returned iterate {sol.iterate}" if keep == "best" else "")
+        + f"; coarse α = {alpha_c:.3g} ({how}), {n_coarse[0]} coarse solves",
+        log=sol.log,
+        internal_objective=sol.fine_cost,
+        details={
+            "coarse_model": f"the reference model, RK4 on {grid} ({(tc[1] - tc[0]) * 1e3:.3g} ms), "
+            f"extraction with α∫σ², α = {alpha_c:.3g}",
+            "sigma_coarse_optimum": model.to_fine(x_star),
+            "coarse_output": np.interp(t, tc, model(x_star)),
+            "coarse_alpha": alpha_c,
+            "coarse_alpha_trials": tuple(trials),
+            "coarse_solves": n_coarse[0],
+            "grid_factor": int(factor),
+            "tolerance": 1e-2 if tol is None else float(tol),
+            "fine_tolerance": fine_eps,
+            "returned_iterate": sol.iterate,
+            "fine_l2_misfit": float(np.sqrt(np.sum(w_f * (sol.fine_output - prep.target) ** 2))),
         },
         raw=sol,
     )
