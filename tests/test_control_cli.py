@@ -50,6 +50,15 @@ def test_asm_synthetic_concentric_and_linear_example(tmp_path, cli):
     assert code == 0 and "| 10 | 3 |" in (lin / "linear_system.md").read_text()
 
 
+def test_asm_coarse_model_stops_on_the_fine_misfit_by_default(tmp_path, cli):
+    out = tmp_path / "m"
+    code, cap = cli(["asm", "--synthetic", "--coarse", "model", "--out", str(out)])
+    assert code == 0, cap.err
+    asm = json.loads((out / "summary.json").read_text())["methods"]["asm"]
+    assert asm["status"] == "converged" and asm["iterations"] <= 3
+    assert asm["output_rmse"] <= 1.55 * asm["noise_std_estimate"] and "‖F(x_k) - y‖" in asm["message"]
+
+
 def test_ocp_examples_writes_the_chapter_6_and_8_tables(tmp_path, cli):
     out = tmp_path / "ex"
     code, cap = cli(["ocp", "--examples", "--out", str(out)])

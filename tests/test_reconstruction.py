@@ -451,3 +451,25 @@ def test_the_true_stimulation_is_replayed_exactly_for_j_of_the_truth(stem):
     scale = run.truth_objective.output_scale
     expected = 0.5 * (rec.t[-1] - rec.t[0]) * (noise / scale) ** 2
     assert run.truth_objective.tracking == pytest.approx(expected, rel=0.25)
+
+
+def test_reconstruct_asm_coarse_option_selects_the_variant(tmp_path, cli, monkeypatch):
+    import hillmj.reconstruction.methods.asm as asm
+
+    seen = []
+    real = asm.reconstruct_asm
+
+    def spy(*a, **k):
+        seen.append({key: k.get(key) for key in ("coarse", "fine_tol", "max_iterations")})
+        return real(*a, **k)
+
+    monkeypatch.setattr(asm, "reconstruct_asm", spy)
+    for variant in ("model", "linear"):
+        args = ["reconstruct", BUNDLED["iso_clean_0.94"], "--method", "asm", "--alpha", "0.01", "--no-progress",
+                "--out", tmp_path / variant] + ([] if variant == "model" else ["--asm-coarse", variant])  # fmt: skip
+        assert cli(args)[0] == 0
+    # the default is the model on a coarser grid with 8 steps; the thesis' variant keeps its 30
+    assert seen == [{"coarse": "model", "fine_tol": "noise", "max_iterations": 8},
+                    {"coarse": "linear", "fine_tol": "noise", "max_iterations": 30}]  # fmt: skip
+    summary = json.loads((tmp_path / "model" / "summary.json").read_text())["recordings"]["iso_clean_0.94"]
+    assert "coarse solves" in summary["methods"]["asm"]["message"]

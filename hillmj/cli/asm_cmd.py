@@ -15,8 +15,9 @@ from ..examples.report import write_linear_system_study
 from ..io import OutputDir
 from ..reconstruction.errors import reach_warnings
 from ..reconstruction.methods import reconstruct_asm, reconstruct_ocp
+from ..reconstruction.methods.asm import COARSE_MODELS
 from ..reconstruction.report import write_method_comparison
-from .common import add_recording_options, engine_from_args, recording_from_args
+from .common import add_recording_options, engine_from_args, number_or, recording_from_args
 
 
 def register(sub) -> None:
@@ -35,9 +36,14 @@ def register(sub) -> None:
     a.add_argument("--tol", type=float, default=None,
                    help="ε on the RMS of P(σ) - σ̂* (default: 1.5× the noise in σ̂ units)")  # fmt: skip
     a.add_argument("--delay-ms", type=float, default=20.0, help="EMD delay δ of the isometric coarse model (20 ms)")
-    a.add_argument("--coarse", default="linear", choices=("linear", "static"),
-                   help="isometric coarse model: the thesis' linear scaling, or the static equilibrium curve")  # fmt: skip
-    a.add_argument("--alpha", type=float, default=0.1, help="α of the reported objective (Eq 7.18)")
+    a.add_argument("--coarse", default="linear", choices=COARSE_MODELS,
+                   help="coarse model: the thesis' linear scalings, the static equilibrium curve (isometric), or "
+                        "the reference model on a coarser grid (model)")  # fmt: skip
+    a.add_argument("--fine-tol", type=number_or("noise"), default=None,
+                   help="stop when the fine output's RMS misfit is below this (N or m), or noise: 1.5× the estimated "
+                        "noise (default: noise with --coarse model, else the thesis' test on the coarse residual)")  # fmt: skip
+    a.add_argument("--alpha", type=float, default=0.1,
+                   help="α of the reported objective (Eq 7.18), and of the extraction with --coarse model")  # fmt: skip
     a.add_argument("--compare-ocp", action="store_true", help="also run the adjoint method (Fig 9.2's σ_OC*)")
     x = p.add_argument_group("Example 9.1.9")
     x.add_argument("--linear-example", action="store_true", help="random linear systems A x = y, n = 10 and 100")
@@ -62,8 +68,9 @@ def _run(args: argparse.Namespace, out: OutputDir) -> int:
     out.check([f"{m}.csv" for m in methods] + ["summary.json", "reconstruction.png", "report.md"])
     muscle, protocol, recording = recording_from_args(args)
     engine = engine_from_args(args, muscle, protocol, recording.t)
+    fine_tol = args.fine_tol if args.fine_tol is not None else ("noise" if args.coarse == "model" else None)
     runs = [(reconstruct_asm, {"tol": args.tol, "max_iterations": args.max_iterations, "delay": args.delay_ms * 1e-3,
-                               "coarse": args.coarse})]  # fmt: skip
+                               "coarse": args.coarse, "fine_tol": fine_tol})]  # fmt: skip
     if args.compare_ocp:
         runs.append((reconstruct_ocp, {}))
     results = []

@@ -10,7 +10,7 @@ import sys
 from ..io import OutputDir
 from ..progress import progress_bar
 from ..reconstruction.engines import ENGINES
-from ..reconstruction.job import DEFAULT_ALPHA, prepare_jobs, recording_files, run_job, video_job
+from ..reconstruction.job import ASM_DEFAULTS, DEFAULT_ALPHA, prepare_jobs, recording_files, run_job, video_job
 from ..reconstruction.registry import METHOD_NAMES, method_available
 from ..reconstruction.report import output_names, write_job
 from ..reconstruction.video import preflight_video
@@ -47,6 +47,9 @@ def register(sub) -> None:
     m.add_argument("--alpha", type=number_or("auto"), default=DEFAULT_ALPHA,
                    help="regularisation weight α of J (Eq 7.18), or auto: per recording by the discrepancy "
                         "principle (default %(default)s)")  # fmt: skip
+    m.add_argument("--asm-coarse", choices=tuple(ASM_DEFAULTS), default="model",
+                   help="ASM's coarse model: the reference model on a coarser grid (default), or the thesis' "
+                        "linear scalings (linear) or the static force curve (static), for the Ch 9 comparison")  # fmt: skip
     o = p.add_argument_group("output")
     o.add_argument("--out", required=True, help="output directory")
     o.add_argument("--force", action="store_true", help="overwrite existing result files")
@@ -92,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
                     bar.set_description(f"{stem}: {method}")
 
                 jobs[i] = j = run_job(j, methods, alpha=args.alpha, engine=args.engine, engine_options=engine_opts,
-                                      on_method=started)  # fmt: skip
+                                      on_method=started, options={"asm": ASM_DEFAULTS[args.asm_coarse]})  # fmt: skip
                 bar.n = (i + 1) * len(methods)
                 bar.refresh()
                 if not args.no_progress:

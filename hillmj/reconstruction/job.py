@@ -51,6 +51,7 @@ __all__ = [
     "run_job",
     "video_job",
     "METHOD_DEFAULTS",
+    "ASM_DEFAULTS",
     "DEFAULT_ALPHA",
 ]
 
@@ -110,9 +111,24 @@ class ReconstructionRun:
     truth_output: np.ndarray | None = None
 
 
-METHOD_DEFAULTS: dict[str, dict[str, Any]] = {"ocp": {"sigma0": "coarse"}, "direct": {"sigma0": "coarse"}}
+ASM_DEFAULTS: dict[str, dict[str, Any]] = {
+    "model": {"coarse": "model", "fine_tol": "noise", "max_iterations": 8},
+    "linear": {"coarse": "linear", "fine_tol": "noise", "max_iterations": 30},
+    "static": {"coarse": "static", "fine_tol": "noise", "max_iterations": 30},
+}
+"""The main job's ASM by coarse model (``hillmj reconstruct --asm-coarse``). ``"model"`` (the
+default): the reference model on a coarser grid (:class:`~hillmj.reconstruction.coarse.GridCoarseModel`),
+8 Broyden steps at most (each one a coarse Gauss-Newton solve). ``"linear"``: the thesis' coarse
+models (Ch 9.2), which on Hatze's saturating activation stall at up to 64 × the noise (issue 15).
+Every variant stops on the fine output's misfit, 1.5 × the noise, not on the coarse residual,
+which the thesis' lift model meets at 12 × the noise."""
+
+METHOD_DEFAULTS: dict[str, dict[str, Any]] = {"ocp": {"sigma0": "coarse"}, "direct": {"sigma0": "coarse"},
+                                              "asm": ASM_DEFAULTS["model"]}  # fmt: skip
 """Options of the main job that differ from the methods' thesis defaults: the optimisers start
-from the coarse-model σ̂ (:func:`hillmj.reconstruction.coarse.coarse_sigma` says why)."""
+from the coarse-model σ̂ (:func:`hillmj.reconstruction.coarse.coarse_sigma` says why); ASM uses
+the reference model on a coarser grid as its coarse model and stops on its fine output's misfit
+(:data:`ASM_DEFAULTS`)."""
 
 
 def reconstruct(
@@ -279,14 +295,16 @@ def run_job(
     engine: str = "reference",
     engine_options: dict[str, Any] | None = None,
     on_method: Callable[[int, str], None] | None = None,
+    options: dict[str, dict[str, Any]] | None = None,
 ) -> RecordingJob:
     """``job`` with its :class:`ReconstructionRun`: every method on the recording, replayed and
     scored on the forward model ``engine`` (:func:`hillmj.reconstruction.engines.forward_model`);
-    the warnings are those of :attr:`RecordingJob.warnings` (reported by the caller)."""
+    the warnings are those of :attr:`RecordingJob.warnings` (reported by the caller); ``options``
+    as :func:`reconstruct`'s."""
     setup = job.setup
     model = forward_model(engine, setup.muscle, setup.protocol, job.recording.t, **(engine_options or {}))
     run, _ = reach_warnings(reconstruct, job.recording, setup, list(methods), alpha=alpha, engine=model,
-                            on_method=on_method)  # fmt: skip
+                            on_method=on_method, options=options)  # fmt: skip
     return dataclasses.replace(job, run=run)
 
 
