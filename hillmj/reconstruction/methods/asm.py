@@ -282,7 +282,8 @@ def _asm_grid_run(prep, recording, fine_model, model, start_fine, tol, max_itera
         n_model_evaluations=sol.n_fine_evaluations,
         wall_time_s=wall,
         status=sol.status.value,
-        message=sol.message + (f"; returned iterate {sol.iterate}" if keep == "best" else "")
+        message=sol.message
+        + (f"; returned iterate {sol.iterate}" if keep == "best" else "")
         + f"; coarse α = {alpha_c:.3g} ({how}), {n_coarse[0]} coarse solves",
         log=sol.log,
         internal_objective=sol.fine_cost,
