@@ -20,6 +20,7 @@ from hillmj import stability as S
 from hillmj.examples import plots as EP
 from hillmj.params import HATZE_PARAMETER_NAMES, MTC_PARAMETER_NAMES
 from hillmj.reconstruction import plots as RP
+from hillmj.reconstruction.uncertainty import SigmaBand
 from hillmj.sensitivity import activation as A
 from hillmj.sensitivity import plots as P
 from hillmj.sensitivity.estimation import SwitchingTimes
@@ -233,8 +234,13 @@ def _reconstruction(method, mode="isometric"):
     t = np.linspace(0, 1.6, 81)
     sigma = ((t > 0.1) & (t < 1.1)).astype(float)
     out = 10 * sigma if mode == "isometric" else 0.06 + 0.002 * sigma
+    band = None
+    if method in ("ocp", "direct"):  # the methods with a band; wide (undetermined) on the plateau
+        half = np.where((t > 0.3) & (t < 0.9), 0.3, 0.05)
+        band = SigmaBand(t, 0.95 * sigma, half / 1.645, np.clip(0.95 * sigma - half, 0, 1),
+                         np.clip(0.95 * sigma + half, 0, 1), 0.9, 0.02, 0.05, 0.1)  # fmt: skip
     return SimpleNamespace(t=t, sigma=sigma * 0.95, output=out, target=out * 1.01, method=method, engine="reference",
-                           mode=mode, details={}, objective=SimpleNamespace(total=0.1),
+                           mode=mode, details={}, objective=SimpleNamespace(total=0.1), band=band,
                            output_name="force_N" if mode == "isometric" else "length_m")  # fmt: skip
 
 

@@ -153,15 +153,22 @@ _WRITER = textwrap.dedent(
     io = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(io)
     root, tag = sys.argv[1], sys.argv[2]
-    print("ready", flush=True)
+
+    def mark(step):
+        # announce the step and wait until the test has read it: on a loaded machine the test
+        # could otherwise fall behind the writer and kill it only after it had committed
+        print(step, flush=True)
+        sys.stdin.readline()
+
+    mark("ready")
     with io.OutputDir(root, force=True) as out:
         for k in range(12):
-            print(f"write {k}", flush=True)
+            mark(f"write {k}")
             out.write_text(f"f{k:02d}.txt", tag * (200 + 50 * k))
             time.sleep(0.002)
         out.discard("only_old.txt")
-        print("commit", flush=True)
-    print("done", flush=True)
+        mark("commit")
+    mark("done")
     """
 )
 
@@ -169,8 +176,9 @@ _WRITER = textwrap.dedent(
 @pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGINT])
 def test_random_interruptions_leave_the_old_or_the_new_result(tmp_path, how):
     """25 runs per signal, each killed at a random moment of its write phase, its commit or after:
-    the writer announces each step, the test waits for a random one and kills it a random
-    0-3 ms later, so the phases are sampled whatever the machine's load."""
+    the writer announces each step and waits for the test to read it, the test lets it go on
+    with a random one and kills it a random 0-3 ms later, so the phases are sampled whatever the
+    machine's load."""
     script = tmp_path / "writer.py"
     script.write_text(_WRITER)
     root = tmp_path / "out"
@@ -192,11 +200,16 @@ def test_random_interruptions_leave_the_old_or_the_new_result(tmp_path, how):
                 (root / f"f{k:02d}.txt").write_text("o" * (200 + 50 * k))
             (root / "only_old.txt").write_text("old")
         proc = subprocess.Popen(
-            [sys.executable, str(script), str(root), "n", hillmj.io.__file__], stdout=subprocess.PIPE, text=True
+            [sys.executable, str(script), str(root), "n", hillmj.io.__file__],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
         )
         marks = ["ready"] + [f"write {k}" for k in range(12)] + ["commit", "done"]
         wait_for = marks[rng.integers(len(marks))]
         for line in proc.stdout:
+            proc.stdin.write("go\n")  # the writer goes on with the announced step
+            proc.stdin.flush()
             if line.strip() == wait_for:
                 break
         time.sleep(rng.uniform(0.0, 0.003))

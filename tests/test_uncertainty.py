@@ -156,3 +156,23 @@ def test_residual_diagnostics_tell_noise_from_structure():
     assert white["smoothed_rms_over_expected"] == pytest.approx(1.0, abs=0.3)
     drift = residual_diagnostics(t, rng.normal(0, 0.05, t.shape[0]) + 0.05 * np.sin(6 * t), 0.05)
     assert drift["structured"] and drift["smoothed_rms_over_expected"] > 3
+
+
+def test_mismatch_set_is_revealed_by_structured_residuals_except_on_a_submaximal_plateau():
+    # made by Model 5a (Zajac), reconstructed with Model 5b as the sidecar says (α as the
+    # discrepancy principle chose it in docs/control.md's run)
+    rec = _bundled("iso_mismatch_1.00")
+    setup = setup_for(rec)
+    assert setup.muscle.variant == "model5b" and rec.truth["muscle"]["variant"] == "model5a"
+    r = reconstruct_ocp(setup.muscle, setup.protocol, rec, alpha=0.205, sigma0="coarse")
+    diag = residual_diagnostics(r.t, r.output - r.target, r.noise_std)
+    assert diag["structured"] and diag["lag1_autocorrelation"] > 0.9 and r.output_rmse > 5 * r.noise_std
+    assert np.mean(r.band.contains(rec.sigma)) < 0.8  # the band assumes the model is right
+    rec = _bundled("iso_mismatch_plateau_0.94")
+    setup = setup_for(rec)
+    r = reconstruct_ocp(setup.muscle, setup.protocol, rec, alpha=1.0, sigma0="coarse")
+    diag = residual_diagnostics(r.t, r.output - r.target, r.noise_std)
+    on = (rec.t > 0.2) & (rec.t < 0.8)
+    assert not diag["structured"] and r.output_rmse < 1.1 * r.noise_std
+    assert np.median(rec.sigma[on]) == pytest.approx(0.44, abs=0.01)
+    assert np.mean(r.sigma[on]) == pytest.approx(0.29, abs=0.03)  # the same force from a lower σ
