@@ -1,0 +1,165 @@
+"""Calibration of the σ band (issue #14): how often the true σ lies in the 90 % band of the main
+job's adjoint reconstruction, over seeded synthetic recordings.
+
+Each recording: the piglet soleus with Hatze's Model 5b (the bundled recordings' muscle) at a
+length drawn from 0.85-1.10 l_ref, 1.0 s at 500 Hz with 0.05 N noise, and a stimulation drawn
+from three shapes that the bundled sets contain: a pulse of random height 0.3-1 and duration,
+a ramp, and a doublet of two pulses. α is chosen by the discrepancy principle, as in
+``hillmj reconstruct``; the band is that of the 20 ms running mean
+(:mod:`hillmj.reconstruction.uncertainty`), and "covered" means that the true σ's running
+mean lies in it. Coverage is reported over all samples, over the samples where the true σ is
+strictly inside (0, 1) (the clipped band contains a bound whenever it reaches it), and per
+shape and length range; the goal of the issue is 85-95 %.
+
+Usage: ``python benchmarks/run.py bench_uncertainty`` (about 10 s per recording on the 2-core
+machine), or ``python benchmarks/bench_uncertainty.py [N_RECORDINGS] [--tv] [--widths]`` (``--tv``:
+also the band of ``ocp_tv``; ``--widths``: only the table of band widths by window).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+import hillmj
+from hillmj.reconstruction import discrepancy_alpha
+from hillmj.reconstruction.methods.ocp import reconstruct_ocp_tv
+from hillmj.reconstruction.uncertainty import window_matrix
+from hillmj.stimulation import Stimulation
+from hillmj.targets import synthesize
+
+N_RECORDINGS = 100
+DURATION = 1.0
+SHAPES = ("pulse", "ramp", "doublet")
+
+
+def stimulation(shape: str, rng: np.random.Generator) -> Stimulation:
+    """A random stimulation of the given shape within [0.1, 0.75] s (the rest relaxes)."""
+    if shape == "pulse":
+        on = rng.uniform(0.08, 0.2)
+        return Stimulation.pulse(on, on + rng.uniform(0.25, 0.5), amplitude=rng.uniform(0.3, 1.0))
+    if shape == "ramp":
+        on, top = rng.uniform(0.08, 0.15), rng.uniform(0.4, 1.0)
+        return Stimulation.piecewise_linear([0.0, on, on + rng.uniform(0.3, 0.45), 0.75, 0.7501, DURATION],
+                                            [0.0, 0.0, top, top, 0.0, 0.0])  # fmt: skip
+    a, b = rng.uniform(0.4, 1.0, 2)
+    on = rng.uniform(0.08, 0.15)
+    return Stimulation.piecewise_constant([on, on + 0.15, on + 0.25, on + 0.45], [0.0, a, 0.0, b, 0.0])
+
+
+def case(k: int):
+    rng = np.random.default_rng(1000 + k)
+    shape = SHAPES[k % len(SHAPES)]
+    rel = float(rng.uniform(0.85, 1.10))
+    muscle = hillmj.load_muscle("piglet_soleus", activation="model5b")
+    proto = hillmj.Isometric(l_mtc_rel=rel, stimulation=stimulation(shape, rng), t_span=(0.0, DURATION))
+    return shape, rel, muscle, proto, synthesize(muscle, proto, rng, force_noise=0.05)
+
+
+def measure(n: int, with_tv: bool = False) -> list[dict]:
+    rows = []
+    for k in range(n):
+        shape, rel, muscle, proto, rec = case(k)
+        t0 = time.perf_counter()
+        res = discrepancy_alpha(muscle, proto, rec).result
+        row = {"k": k, "shape": shape, "l_rel": rel, "wall_s": time.perf_counter() - t0}
+        methods = [("ocp", res)]
+        if with_tv:
+            methods.append(("ocp_tv", reconstruct_ocp_tv(muscle, proto, rec, alpha=res.objective.alpha)))
+        for name, r in methods:
+            inside = r.band.contains(rec.sigma)
+            truth_mean = window_matrix(rec.t, r.band.window_s) @ rec.sigma
+            interior = (truth_mean > 1e-9) & (truth_mean < 1 - 1e-9)
+            row[name] = {
+                "covered": int(np.sum(inside)),
+                "n": int(inside.size),
+                "covered_interior": int(np.sum(inside & interior)),
+                "n_interior": int(np.sum(interior)),
+                "median_half_width": float(np.median(r.band.half_width)),
+                "sigma_rmse": float(r.sigma_rmse),
+            }
+        rows.append(row)
+    return rows
+
+
+def _share(rows, name, key_c, key_n, pick=lambda r: True) -> tuple[float, float, float, int]:
+    """Pooled coverage, and the 10th/90th percentile of the per-recording coverage."""
+    sel = [r[name] for r in rows if pick(r) and r[name][key_n] > 0]
+    pooled = sum(s[key_c] for s in sel) / max(1, sum(s[key_n] for s in sel))
+    per = [s[key_c] / s[key_n] for s in sel]
+    return (
+        pooled,
+        float(np.percentile(per, 10)) if per else float("nan"),
+        float(np.percentile(per, 90)) if per else float("nan"),
+        len(sel),
+    )
+
+
+def report(rows: list[dict], names=("ocp",)) -> list[str]:
+    out = [
+        f"### σ band calibration: {len(rows)} seeded synthetic recordings (Model 5b, 0.85-1.10 l_ref, 0.05 N, "
+        "α by the discrepancy principle; nominal 90 %, 20 ms running mean)",
+        "",
+        "| method | samples | subset | recordings | pooled coverage | per-recording 10th-90th percentile |",
+        "|---|---|---|---|---|---|",
+    ]
+    subsets = [("all", lambda r: True)] + [(s, lambda r, s=s: r["shape"] == s) for s in SHAPES] + [
+        ("0.85-0.97 l_ref", lambda r: r["l_rel"] < 0.97), ("0.97-1.03 l_ref", lambda r: 0.97 <= r["l_rel"] < 1.03),
+        ("1.03-1.10 l_ref", lambda r: r["l_rel"] >= 1.03)]  # fmt: skip
+    for name in names:
+        for kind, kc, kn in (("all", "covered", "n"), ("true σ in (0, 1)", "covered_interior", "n_interior")):
+            for label, pick in subsets:
+                pooled, p10, p90, m = _share(rows, name, kc, kn, pick)
+                if m == 0:
+                    continue
+                out.append(f"| {name} | {kind} | {label} | {m} | {pooled:.1%} | {p10:.0%}-{p90:.0%} |")
+    hw = np.median([r["ocp"]["median_half_width"] for r in rows])
+    out += ["", f"Median band half-width (ocp): {hw:.3f}; wall time per recording (α search and band): "
+            f"median {np.median([r['wall_s'] for r in rows]):.1f} s."]  # fmt: skip
+    return out
+
+
+def window_widths(stems=("iso_clean_0.94", "iso_clean_1.08"), windows=(0.0, 0.004, 0.01, 0.02, 0.04)) -> list[str]:
+    """Median band half-width over the stimulated samples for running means of several
+    windows, on bundled recordings (α by the discrepancy principle): what a force determines."""
+    from hillmj.control.ocp import TrackingProblem
+    from hillmj.recordings import bundled_recordings, read_recording
+    from hillmj.reconstruction import MuscleSystem, setup_for
+    from hillmj.reconstruction.uncertainty import sigma_band
+
+    out = [
+        "### What a force determines: band half-width by the window of σ's running mean (bundled recordings)",
+        "",
+        "| recording | α | " + " | ".join(f"{1e3 * w:g} ms" for w in windows) + " |",
+        "|---|---|" + "---|" * len(windows),
+    ]
+    for stem in stems:
+        rec = read_recording(next(p for p in bundled_recordings() if p.stem == stem))
+        setup = setup_for(rec)
+        r = discrepancy_alpha(setup.muscle, setup.protocol, rec, uncertainty=False).result
+        problem = TrackingProblem(MuscleSystem(setup.muscle, setup.protocol, rec.t), rec.force,
+                                  alpha=r.objective.alpha, lower=0.0, upper=1.0)  # fmt: skip
+        on = rec.sigma > 0
+        cells = []
+        for w in windows:
+            band = sigma_band(problem, r.sigma, r.noise_std, window_s=w)
+            cells.append(f"±{np.median(band.half_width[on]):.3f} (sd {np.median(band.sd[on]):.2f})")
+        out.append(f"| {stem} | {r.objective.alpha:.3g} | " + " | ".join(cells) + " |")
+    return out
+
+
+def run() -> list[str]:
+    return window_widths() + [""] + report(measure(N_RECORDINGS))
+
+
+if __name__ == "__main__":
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    tv = "--tv" in sys.argv
+    n = int(args[0]) if args else N_RECORDINGS
+    if "--widths" in sys.argv:
+        print("\n".join(window_widths()))
+        sys.exit(0)
+    rows = measure(n, tv)
+    print("\n".join(report(rows, ("ocp", "ocp_tv") if tv else ("ocp",))))
