@@ -108,6 +108,56 @@ def test_c_model_equals_the_kernels_on_random_states(activation):
         )
 
 
+def _ulp_error(x, exact):
+    """|x - exact| in units in the last place of the double nearest to exact (mpmath numbers)."""
+    import mpmath
+
+    nearest = float(exact)
+    return float(abs(mpmath.mpf(x) - exact)) / (np.nextafter(nearest, np.inf) - nearest)
+
+
+def test_c_cube_root_is_accurate():
+    """hm_cbrt (x^(4/3) = x cbrt(x) in the compact Hatze rate): <= 2 ulp from the exact cube root,
+    <= 5 ulp from libm's cbrt (itself a few ulp off at worst), and its polynomial is the one its comment
+    derives: the degree-6 interpolant of m^(-1/3) at the Chebyshev nodes of [1, 2] in powers of m - 1.5."""
+    import mpmath
+
+    mpmath.mp.dps = 40
+    rng = np.random.default_rng(3)
+    x = np.concatenate(
+        [
+            2.0 ** rng.uniform(-1022, 1023, 20000),  # every binade
+            rng.uniform(0.0, 1.0, 20000),  # w = 1 - q0 - u^nu of the rate lives in (0, 1]
+            [2.0**-1022, np.finfo(float).max, 1.0, 2.0, 4.0, 8.0, 27.0, 0.125, 1 - 2**-53, 1 + 2**-52],
+        ]
+    )
+    x = x[x > 0]
+    c = P.cbrt(x)
+    assert np.all(c > 0)
+    exact = [mpmath.cbrt(mpmath.mpf(v)) for v in x[::10]]
+    worst = max(_ulp_error(v, e) for v, e in zip(c[::10], exact, strict=True))
+    assert worst <= 2.0, worst
+    libm = np.cbrt(x)
+    assert np.max(np.abs(c - libm) / (np.nextafter(libm, np.inf) - libm)) <= 5.0
+    assert P.cbrt(np.array([8.0, 27.0, 0.125, 1.0])).tolist() == [2.0, 3.0, 0.5, 1.0]
+    # what the plugin passes to libm: zero, subnormals, negative, inf, NaN
+    odd = np.array([0.0, 5e-324, 1e-310, -8.0, np.inf, -np.inf, np.nan])
+    np.testing.assert_array_equal(P.cbrt(odd), np.cbrt(odd))
+    # the rate's power against pow, on the rate's range of w
+    w = np.concatenate([2.0 ** rng.uniform(-60, 0, 20000), rng.uniform(0.0, 1.0, 20000)])
+    w = w[w > 0]
+    np.testing.assert_allclose(w * P.cbrt(w), w ** (1.0 + 1.0 / 3.0), rtol=4e-15, atol=0)
+    # the polynomial's coefficients, re-derived
+    source = (Path(P.__file__).parent / "hill_model.h").read_text()
+    body = source[source.index("double hm_cbrt(") :]
+    body = body[body.index("double p =") : body.index(";", body.index("double p ="))]
+    shipped = [float(v) for v in re.findall(r"-?\d\.\d{6,}", body)]
+    nodes = [mpmath.mpf(3) / 2 + mpmath.cos((2 * k + 1) * mpmath.pi / 14) / 2 for k in range(7)]
+    vander = mpmath.matrix([[(n - mpmath.mpf(3) / 2) ** j for j in range(7)] for n in nodes])
+    derived = mpmath.lu_solve(vander, mpmath.matrix([n ** (-mpmath.mpf(1) / 3) for n in nodes]))
+    np.testing.assert_allclose(shipped, [float(v) for v in derived], rtol=1e-15)
+
+
 @pytest.mark.parametrize(
     "preset,activation", [("piglet_soleus", "start"), ("piglet_soleus", "ch7_zajac"), ("mus01", "haeufle")]
 )

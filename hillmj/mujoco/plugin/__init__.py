@@ -54,6 +54,7 @@ __all__ = [
     "STATUS_TEXT",
     "instance_config",
     "force_law",
+    "cbrt",
     "activation_rate",
     "activity",
     "equilibrium",
@@ -123,6 +124,7 @@ _SIGNATURES = {
         None,
         [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p],
     ),
+    "hillmj_cbrt": (None, [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]),
     "hillmj_activation_rate": (
         ctypes.c_double,
         [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_void_p],
@@ -241,6 +243,14 @@ def force_law(l_ce: float, l_mtc: float, v_mtc: float, q: float, p: np.ndarray) 
     p = np.ascontiguousarray(p, dtype=float)
     out = np.empty(8)
     load().hillmj_force_law(float(l_ce), float(l_mtc), float(v_mtc), float(q), p.ctypes.data, out.ctypes.data)
+    return out
+
+
+def cbrt(x: np.ndarray) -> np.ndarray:
+    """The plugin's own cube root (``hm_cbrt``, used for w^(4/3) in the compact Hatze rate), elementwise."""
+    x = np.ascontiguousarray(x, dtype=float)
+    out = np.empty_like(x)
+    load().hillmj_cbrt(x.ctypes.data, out.ctypes.data, x.size)
     return out
 
 

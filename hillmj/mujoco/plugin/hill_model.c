@@ -40,7 +40,7 @@ void hm_act_derive(int kind, const double* a, hm_act_derived* ad) {
   ad->kind = kind;
   ad->one_q0 = 1.0 - q0;
   if (kind == HM_ZAJAC) {
-    ad->pow_nu = HM_POW_GENERAL;
+    ad->pow_nu = ad->pow_w = HM_POW_GENERAL;
     ad->m_q0 = ad->w_exp = ad->u_max = 0.0;
     ad->zajac_den = a[HM_TAU] * (1.0 - q0);
     return;
@@ -49,6 +49,7 @@ void hm_act_derive(int kind, const double* a, hm_act_derived* ad) {
   ad->pow_nu = hm_power_kind(nu);
   ad->m_q0 = a[HM_M] / (1.0 - q0);
   ad->w_exp = 1.0 + 1.0 / nu;
+  ad->pow_w = hm_power_kind(ad->w_exp);
   ad->u_max = pow(1.0 - q0, 1.0 / nu);
   ad->zajac_den = 0.0;
 }

@@ -17,6 +17,12 @@
 #define HILLMJ_HILL_MODEL_H_
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* the evaluation's helpers are inlined into one function even where that function grows large:
+ * the plugin compiles them with constant power kinds (hill_muscle.c, cb_act_dot) */
+#define HM_INLINE static inline __attribute__((always_inline))
 
 /* MTC parameter indices (hillmj.params.MTC_PARAMETER_NAMES order) */
 enum {
@@ -50,9 +56,51 @@ typedef struct {
   int branch;     /* HM_CONCENTRIC, HM_ECCENTRIC or HM_NO_REAL_ROOT (v_CE := 0) */
 } hm_forces;
 
+/* The cube root of x, for x^(4/3) = x cbrt(x) in the compact Hatze rate (w^(1 + 1/nu) with the
+ * presets' nu = 3), where libm's pow costs about 125 instructions and its cbrt is no faster.
+ *
+ * Written for this plugin (not taken from a libm): x = 2^e m with m in [1, 2) read off the bits and
+ * e = 3k + j, j in {0, 1, 2}, so cbrt(x) = 2^k cbrt(M) with M = 2^j m (exact). A polynomial gives
+ * r ~ M^(-1/3): the degree-6 interpolant of m^(-1/3) at the 7 Chebyshev nodes of [1, 2], in
+ * powers of m - 1.5 (relative error <= 1.1e-6; tests/test_mujoco_plugin.py re-derives the
+ * coefficients), times 2^(-j/3). Then c = M r^2 ~ cbrt(M) and, with h = 1 - c r (= 1 - M r^3 up to
+ * rounding), cbrt(M) = c (1 - h)^(-2/3) = c (1 + 2h/3 + 5h^2/9 + ...): |h| < 3.4e-6, so the
+ * truncated series errs by < (40/81) |h|^3 < 2e-17, and the rounding of c and of c r enters
+ * the result damped by 1/3 and 2/3. No division, no table but 2^(-1/3) and 2^(-2/3).
+ * Tested against libm's cbrt and cbrtl (tests/test_mujoco_plugin.py states the bounds).
+ * x <= 0, subnormal, infinite or NaN x go to libm (the plugin never asks for those). */
+HM_INLINE double hm_cbrt(double x) {
+  if (!(x >= 0x1p-1022 && x <= 0x1.fffffffffffffp+1023)) return cbrt(x);
+  uint64_t bits;
+  memcpy(&bits, &x, sizeof bits);
+  int e = (int)(bits >> 52) - 1023;  /* x > 0: no sign bit */
+  uint64_t mbits = (bits & 0x000fffffffffffffULL) | 0x3ff0000000000000ULL;
+  double m;
+  memcpy(&m, &mbits, sizeof m);
+  int k = (e + 3069) / 3 - 1023;  /* floor(e / 3): e + 3069 > 0 */
+  int j = e - 3 * k;
+  static const double two_minus_j_third[3] = {1.0, 0.79370052598409979, 0.6299605249474366};
+  double t = m - 1.5;
+  double t2 = t * t;
+  double p = (0.87358046473629891 + -0.19413940970302526 * t) +
+             t2 * ((0.086285938220020938 + -0.044408136375042637 * t) +
+                   t2 * ((0.024652299555233344 + -0.016902168224330029 * t) + t2 * 0.010066718649569128));
+  double r = p * two_minus_j_third[j];
+  double big_m = m * (double)(1 << j);
+  double c = (big_m * r) * r;
+  double h = 1.0 - c * r;
+  c = c + c * (h * (2.0 / 3.0 + (5.0 / 9.0) * h));
+  uint64_t sbits = (uint64_t)(k + 1023) << 52;  /* 2^k, |k| <= 341 */
+  double scale;
+  memcpy(&scale, &sbits, sizeof scale);
+  return c * scale;
+}
+
 /* how power(x, e) computes x^e: the multiplications kernels.power uses for the presets' exponents,
- * decided once per parameter set instead of per call (hm_power_kind) */
-enum { HM_POW_3 = 0, HM_POW_4, HM_POW_2_5, HM_POW_2, HM_POW_1_5, HM_POW_GENERAL };
+ * decided once per parameter set instead of per call (hm_power_kind); and x cbrt(x) for 4/3, the
+ * exponent 1 + 1/nu of the compact Hatze rate at nu = 3, where kernels.py calls pow (the results
+ * differ by a few ulp, see hm_cbrt) */
+enum { HM_POW_3 = 0, HM_POW_4, HM_POW_2_5, HM_POW_2, HM_POW_1_5, HM_POW_4_3, HM_POW_GENERAL };
 
 static inline int hm_power_kind(double e) {
   if (e == 3.0) return HM_POW_3;
@@ -60,11 +108,12 @@ static inline int hm_power_kind(double e) {
   if (fabs(e - 2.5) <= 1e-14) return HM_POW_2_5;
   if (e == 2.0) return HM_POW_2;
   if (fabs(e - 1.5) <= 1e-14) return HM_POW_1_5;
+  if (fabs(e - 4.0 / 3.0) <= 1e-14) return HM_POW_4_3;
   return HM_POW_GENERAL;
 }
 
 /* x^e for x >= 0 (kernels.power) with kind = hm_power_kind(e) */
-static inline double hm_power(double x, double e, int kind) {
+HM_INLINE double hm_power(double x, double e, int kind) {
   switch (kind) {
     case HM_POW_3: return x * x * x;
     case HM_POW_4: {
@@ -74,6 +123,7 @@ static inline double hm_power(double x, double e, int kind) {
     case HM_POW_2_5: return x * x * sqrt(x);
     case HM_POW_2: return x * x;
     case HM_POW_1_5: return x * sqrt(x);
+    case HM_POW_4_3: return x * hm_cbrt(x);
     default: return pow(x, e);
   }
 }
@@ -103,7 +153,7 @@ void hm_force_law(double l_ce, double l_mtc, double v_mtc, double q, const doubl
 /* root of c2 v^2 + c1 v + c0 = 0 with the sign of the square root given by plus; the form
  * 2 c0/(-c1 -/+ sqrt) where it avoids cancellation (kernels._quadratic_root). Returns 0 for a
  * negative discriminant (then *v = 0). */
-static inline int hm_quadratic_root(double c2, double c1, double c0, int plus, double* v) {
+HM_INLINE int hm_quadratic_root(double c2, double c1, double c0, int plus, double* v) {
   double disc = c1 * c1 - 4.0 * c2 * c0;
   if (disc < 0.0) {
     *v = 0.0;
@@ -125,7 +175,7 @@ static inline int hm_quadratic_root(double c2, double c1, double c0, int plus, d
 /* The force law with the parameter-only subexpressions precomputed by hm_derive and l_rel =
  * l_CE / l_CE,opt computed by the caller (the plugin shares it with the activation). Inline, so the
  * plugin's evaluation compiles into one function; hm_force_law is this with dv derived per call. */
-static inline void hm_force_law_inline(double l_rel, double l_ce, double l_mtc, double v_mtc, double q,
+HM_INLINE void hm_force_law_inline(double l_rel, double l_ce, double l_mtc, double v_mtc, double q,
                                        const double* p, const hm_derived* dv, hm_forces* out) {
   double l_opt = p[HM_L_OPT];
   double f_max = p[HM_F_MAX];
@@ -210,6 +260,7 @@ double hm_rho(double l_rel, const double* a);
 typedef struct {
   int kind;
   int pow_nu;         /* hm_power_kind(nu) */
+  int pow_w;          /* hm_power_kind(w_exp) */
   double one_q0;      /* 1 - q0 */
   double m_q0;        /* m / (1 - q0) [1/s] */
   double w_exp;       /* 1 + 1/nu */
@@ -219,18 +270,18 @@ typedef struct {
 
 void hm_act_derive(int kind, const double* a, hm_act_derived* ad);
 
-static inline double hm_rho_inline(double l_rel, const double* a) {
+HM_INLINE double hm_rho_inline(double l_rel, const double* a) {
   return a[HM_RHO_C] * l_rel * (a[HM_L_RHO] - 1.0) / (a[HM_L_RHO] - l_rel);
 }
 
 /* u^nu of the compact Hatze form (0 for u <= 0): q - q0 before the bound, shared by the activity
  * and the rate */
-static inline double hm_compact_power(double state, const double* a, const hm_act_derived* ad) {
+HM_INLINE double hm_compact_power(double state, const double* a, const hm_act_derived* ad) {
   return state > 0.0 ? hm_power(state, a[HM_NU], ad->pow_nu) : 0.0;
 }
 
 /* activity q at l_rel = l_CE / l_CE,opt; un = hm_compact_power(state) for the compact form */
-static inline double hm_activity_inline(double state, double l_rel, double un, const double* a,
+HM_INLINE double hm_activity_inline(double state, double l_rel, double un, const double* a,
                                         const hm_act_derived* ad) {
   if (ad->kind == HM_ZAJAC) return state;
   /* u^nu <= 1 - q0: q = 1 is the bound an integrator may overshoot (see hm_activation_rate) */
@@ -240,7 +291,7 @@ static inline double hm_activity_inline(double state, double l_rel, double un, c
 }
 
 /* the activation rate at l_rel; un = hm_compact_power(state) for the compact form */
-static inline double hm_activation_rate_inline(double state, double sigma, double l_rel, double un, const double* a,
+HM_INLINE double hm_activation_rate_inline(double state, double sigma, double l_rel, double un, const double* a,
                                                const hm_act_derived* ad) {
   if (ad->kind == HM_ZAJAC) {
     double q0 = a[HM_Q0], beta = a[HM_BETA];
@@ -255,7 +306,7 @@ static inline double hm_activation_rate_inline(double state, double sigma, doubl
    * 1 ms under sigma 0 -> 1 does), the ODE has no meaning and, in u, would push u further out;
    * relax u back to the bound at rate m instead, continuous with the zero rate at the bound */
   if (!(w > 0.0)) return -a[HM_M] * (u - ad->u_max);
-  return ad->m_q0 * (sigma * hm_rho_inline(l_rel, a) * pow(w, ad->w_exp) - w * u);
+  return ad->m_q0 * (sigma * hm_rho_inline(l_rel, a) * hm_power(w, ad->w_exp, ad->pow_w) - w * u);
 }
 
 /* activity q from the integrated activation variable (q, u = (q-q0)^(1/nu) or gamma) */

@@ -355,8 +355,12 @@ static int check_instance(const mjModel* m, int instance, hm_config* c, char* er
 /* ------------------------------------------------------------------------------------------ */
 /* per-mjData instance data */
 
+/* which compiled evaluation an instance uses (cb_act_dot) */
+enum { V_GENERAL = 0, V_PRESET_HATZE, V_PRESET_ZAJAC };
+
 typedef struct {
   hm_config c;
+  int variant;           /* V_*: the presets' exponents compiled in, or the general evaluation */
   int n;                 /* actuators of this instance */
   int* id;               /* their ids */
   double* f_mtc;         /* F_MTC of the last act_dot evaluation, per actuator */
@@ -368,6 +372,15 @@ static hm_instance* instance_new(const mjModel* m, int instance, const hm_config
   hm_instance* h = (hm_instance*)calloc(1, sizeof(hm_instance));
   if (!h) return NULL;
   h->c = *c;
+  const hm_derived* dv = &c->dv;
+  const hm_act_derived* ad = &c->ad;
+  int preset = dv->pow_des == HM_POW_3 && dv->pow_asc == HM_POW_4 && dv->pow_pee == HM_POW_2_5 &&
+               dv->pow_see == HM_POW_2_5;
+  h->variant = V_GENERAL;
+  if (preset && ad->kind == HM_HATZE_COMPACT && ad->pow_nu == HM_POW_3 && ad->pow_w == HM_POW_4_3)
+    h->variant = V_PRESET_HATZE;
+  else if (preset && ad->kind == HM_ZAJAC)
+    h->variant = V_PRESET_ZAJAC;
   h->n = n;
   h->id = (int*)calloc(n, sizeof(int));
   h->f_mtc = (double*)calloc(n, sizeof(double));
@@ -394,7 +407,7 @@ static void instance_free(hm_instance* h) {
 /* evaluation */
 
 /* sigma of actuator i: its (delayed) ctrl, clipped to ctrlrange if limited and to [0, 1] */
-static double stimulation(const mjModel* m, const mjData* d, int i, mjtNum* status) {
+HM_INLINE double stimulation(const mjModel* m, const mjData* d, int i, mjtNum* status) {
   int u = m->actuator_ctrladr[i];
   mjtNum s = d->ctrl[u];
   if (m->actuator_delay[i] > 0) {
@@ -415,12 +428,12 @@ static double stimulation(const mjModel* m, const mjData* d, int i, mjtNum* stat
 }
 
 /* l_rel = l_CE / l_CE,opt */
-static inline int state_code(double state, double l_ce, double l_rel, double l_mtc, double v_mtc, double q,
-                             const hm_config* c) {
+HM_INLINE int state_code(double state, double l_ce, double l_rel, double l_mtc, double v_mtc, double q,
+                             const hm_config* c, const hm_act_derived* ad) {
   if (!(isfinite(state) && isfinite(l_ce) && isfinite(l_mtc) && isfinite(v_mtc))) return ST_NONFINITE_STATE;
   if (l_ce <= 0.0) return ST_CE_LENGTH;
-  if (c->kind != HM_ZAJAC && l_rel >= c->a[HM_L_RHO]) return ST_HATZE_POLE;
-  if (!(q >= 0.0 && q <= 1.0 + Q_TOLERANCE) || (c->kind != HM_ZAJAC && state < -Q_TOLERANCE))
+  if (ad->kind != HM_ZAJAC && l_rel >= c->a[HM_L_RHO]) return ST_HATZE_POLE;
+  if (!(q >= 0.0 && q <= 1.0 + Q_TOLERANCE) || (ad->kind != HM_ZAJAC && state < -Q_TOLERANCE))
     return ST_ACTIVATION_RANGE;
   return ST_OK;
 }
@@ -438,8 +451,11 @@ static void record(mjtNum* status, int code, const mjData* d, double state, doub
 }
 
 /* F_MTC of actuator i; with rates, also writes act_dot (and does the rest start). An invalid state
- * is recorded and frozen: zero rates and force. */
-static inline double evaluate(const mjModel* m, mjData* d, const hm_config* c, int i, mjtNum* status, int rates) {
+ * is recorded and frozen: zero rates and force. dv and ad are c->dv and c->ad or copies of them
+ * whose power kinds are constants (see cb_act_dot). */
+HM_INLINE double evaluate(const mjModel* m, mjData* d, const hm_config* c,
+                                                             const hm_derived* dv, const hm_act_derived* ad, int i,
+                                                             mjtNum* status, int rates) {
   int adr = m->actuator_actadr[i];
   int out = m->actuator_outadr[i];
   double l_mtc = d->actuator_length[out];
@@ -465,14 +481,14 @@ static inline double evaluate(const mjModel* m, mjData* d, const hm_config* c, i
   double l_rel = l_ce / l_opt;
   double un = 0.0, q = NAN;
   if (isfinite(state) && isfinite(l_ce)) {
-    if (c->kind == HM_HATZE_COMPACT) un = hm_compact_power(state, c->a, &c->ad);
-    q = hm_activity_inline(state, l_rel, un, c->a, &c->ad);
+    if (ad->kind == HM_HATZE_COMPACT) un = hm_compact_power(state, c->a, ad);
+    q = hm_activity_inline(state, l_rel, un, c->a, ad);
   }
-  int code = state_code(state, l_ce, l_rel, l_mtc, v_mtc, q, c);
+  int code = state_code(state, l_ce, l_rel, l_mtc, v_mtc, q, c, ad);
   double f_mtc = 0.0, rate = 0.0, v_ce = 0.0;
   if (code == ST_OK) {
     hm_forces f;
-    hm_force_law_inline(l_rel, l_ce, l_mtc, v_mtc, q, c->p, &c->dv, &f);
+    hm_force_law_inline(l_rel, l_ce, l_mtc, v_mtc, q, c->p, dv, &f);
     f_mtc = f.f_mtc;
     v_ce = f.v_ce;
     /* A CE as long as the whole path has a tendon of zero length: it cannot lengthen faster than
@@ -505,7 +521,7 @@ static inline double evaluate(const mjModel* m, mjData* d, const hm_config* c, i
         if (v_ce > v_cap) v_ce = v_cap;
       }
     }
-    rate = hm_activation_rate_inline(state, sigma, l_rel, un, c->a, &c->ad);
+    rate = hm_activation_rate_inline(state, sigma, l_rel, un, c->a, ad);
     /* x * 0 is 0 for a finite x and NaN otherwise: one test for all three */
     if (isnan(f_mtc * 0.0 + v_ce * 0.0 + rate * 0.0)) {
       code = ST_NONFINITE_OUTPUT;
@@ -572,13 +588,45 @@ static void cb_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, 
   if (h) memset(h->fresh, 0, h->n);
 }
 
+HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h,
+                                                              mjtNum* status, const hm_derived* dv,
+                                                              const hm_act_derived* ad) {
+  for (int k = 0; k < h->n; k++) {
+    h->f_mtc[k] = evaluate(m, d, &h->c, dv, ad, h->id[k], status + HM_NSTATUS * k, 1);
+    h->fresh[k] = 1;
+  }
+}
+
 static void cb_act_dot(const mjModel* m, mjData* d, int instance) {
   hm_instance* h = (hm_instance*)d->plugin_data[instance];
   mjtNum* status = d->plugin_state + m->plugin_stateadr[instance];
-  for (int k = 0; k < h->n; k++) {
-    h->f_mtc[k] = evaluate(m, d, &h->c, h->id[k], status + HM_NSTATUS * k, 1);
-    h->fresh[k] = 1;
+  /* The presets' exponents (nu_des 3, nu_asc 4, nu_PEE = nu_SEE = 2.5; Hatze nu = 3 or Zajac)
+   * get an evaluation compiled with them as constants: hm_power's switch on the kind folds away
+   * (about 30 instructions and a switch per power and evaluation). Other parameter sets take
+   * the general one; both compute the same numbers. */
+  const hm_derived* dv = &h->c.dv;
+  const hm_act_derived* ad = &h->c.ad;
+  if (h->variant == V_PRESET_HATZE) {
+    hm_derived dc = *dv;
+    hm_act_derived ac = *ad;
+    dc.pow_des = HM_POW_3, dc.pow_asc = HM_POW_4, dc.pow_pee = dc.pow_see = HM_POW_2_5;
+    ac.kind = HM_HATZE_COMPACT, ac.pow_nu = HM_POW_3, ac.pow_w = HM_POW_4_3;
+    act_dot_all(m, d, h, status, &dc, &ac);
+  } else if (h->variant == V_PRESET_ZAJAC) {
+    hm_derived dc = *dv;
+    hm_act_derived ac = *ad;
+    dc.pow_des = HM_POW_3, dc.pow_asc = HM_POW_4, dc.pow_pee = dc.pow_see = HM_POW_2_5;
+    ac.kind = HM_ZAJAC;
+    act_dot_all(m, d, h, status, &dc, &ac);
+  } else {
+    act_dot_all(m, d, h, status, dv, ad);
   }
+}
+
+/* evaluate without rates, for cb_compute's rare fallback: out of line, so that cb_compute stays small */
+static __attribute__((noinline)) double force_only(const mjModel* m, mjData* d, const hm_config* c, int i,
+                                                   mjtNum* status) {
+  return evaluate(m, d, c, &c->dv, &c->ad, i, status, 0);
 }
 
 static void cb_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
@@ -588,7 +636,7 @@ static void cb_compute(const mjModel* m, mjData* d, int instance, int capability
   for (int k = 0; k < h->n; k++) {
     int i = h->id[k];
     /* MuJoCo calls act_dot first; evaluate here only if it did not (e.g. a caller's own pipeline) */
-    double f = h->fresh[k] ? h->f_mtc[k] : evaluate(m, d, &h->c, i, status + HM_NSTATUS * k, 0);
+    double f = h->fresh[k] ? h->f_mtc[k] : force_only(m, d, &h->c, i, status + HM_NSTATUS * k);
     h->fresh[k] = 0;
     d->actuator_force[m->actuator_outadr[i]] = actuator_disabled(m, i) ? 0.0 : -f;
   }
@@ -662,6 +710,11 @@ HM_EXPORT void hillmj_force_law(double l_ce, double l_mtc, double v_mtc, double 
   hm_force_law(l_ce, l_mtc, v_mtc, q, p, &f);
   out[0] = f.f_mtc; out[1] = f.v_ce; out[2] = f.f_see; out[3] = f.f_pee;
   out[4] = f.f_isom; out[5] = f.f_ce; out[6] = f.f_sde; out[7] = f.branch;
+}
+
+/* out[k] = cbrt(x[k]) as the plugin computes it (hm_cbrt), for the tests */
+HM_EXPORT void hillmj_cbrt(const double* x, double* out, int n) {
+  for (int k = 0; k < n; k++) out[k] = hm_cbrt(x[k]);
 }
 
 HM_EXPORT double hillmj_activation_rate(double state, double sigma, double l_ce, double l_opt, int kind,
