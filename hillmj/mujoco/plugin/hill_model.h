@@ -7,7 +7,12 @@
  * (numba). It exists so that the MuJoCo engine plugin hillmj.muscle (hill_muscle.c) runs without
  * Python. It mirrors kernels.py operation by operation (the same branch decisions, root formulas
  * and power shortcuts), so the two agree to rounding; tests/test_mujoco_plugin.py holds them to
- * 1e-12 relative on the Haeufle MATLAB reference grids and on random states.
+ * 1e-12 relative on the Haeufle MATLAB reference grids and on random states. Keep it that way in
+ * the force law: near the pole of the force-velocity hyperbola (v_CE -> b_rel l_CE,opt) one ulp
+ * of difference anywhere upstream of v_CE grows to about 1e-8 in F_CE on some of those random states, so a
+ * reordered expression or a reciprocal instead of a quotient breaks the equality. The one
+ * departure is the compact Hatze rate's w^(1 + 1/nu) at nu = 3, w cbrt(w) with the plugin's own
+ * hm_cbrt instead of pow (a few ulp, outside the force law).
  *
  * Parameter arrays use the packed layout of hillmj.kernels.pack: p[HM_N_MTC + 1] are the 19 MTC
  * parameters in hillmj.params.MTC_PARAMETER_NAMES order plus the eccentric-branch flag; a[HM_N_ACT]
