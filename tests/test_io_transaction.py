@@ -147,7 +147,7 @@ def test_abandoned_stages_of_dead_processes_are_removed(tmp_path):
 
 _WRITER = textwrap.dedent(
     """
-    import importlib.util, sys, time
+    import importlib.util, select, sys, time
     # hillmj.io alone (numpy and the standard library): the package's import would dominate the trial
     spec = importlib.util.spec_from_file_location("hillmj_io", sys.argv[3])
     io = importlib.util.module_from_spec(spec)
@@ -156,9 +156,11 @@ _WRITER = textwrap.dedent(
 
     def mark(step):
         # announce the step and wait until the test has read it: on a loaded machine the test
-        # could otherwise fall behind the writer and kill it only after it had committed
+        # could otherwise fall behind the writer and kill it only after it had committed (never
+        # longer than 2 s, so that a lost signal cannot leave the writer waiting for ever)
         print(step, flush=True)
-        sys.stdin.readline()
+        if select.select([sys.stdin], [], [], 2.0)[0]:
+            sys.stdin.readline()
 
     mark("ready")
     with io.OutputDir(root, force=True) as out:
