@@ -147,7 +147,11 @@ def test_abandoned_stages_of_dead_processes_are_removed(tmp_path):
 
 _WRITER = textwrap.dedent(
     """
-    import importlib.util, select, sys, time
+    import importlib.util, select, signal, sys, time
+    # Ctrl-C raises KeyboardInterrupt here whatever the test process passed on: in the full suite
+    # something earlier in the same worker leaves SIGINT ignored, children inherit that, and the
+    # SIGINT trials then saw 25 of 25 runs finish ("new") instead of being interrupted
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     # hillmj.io alone (numpy and the standard library): the package's import would dominate the trial
     spec = importlib.util.spec_from_file_location("hillmj_io", sys.argv[3])
     io = importlib.util.module_from_spec(spec)
