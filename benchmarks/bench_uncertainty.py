@@ -24,9 +24,11 @@ import time
 import numpy as np
 
 import hillmj
-from hillmj.reconstruction import discrepancy_alpha
+from hillmj.control.ocp import TrackingProblem
+from hillmj.reconstruction import MuscleSystem, discrepancy_alpha, setup_for
 from hillmj.reconstruction.methods.ocp import reconstruct_ocp_tv
-from hillmj.reconstruction.uncertainty import window_matrix
+from hillmj.reconstruction.uncertainty import sigma_band, window_matrix
+from hillmj.recordings import bundled_recordings, read_recording
 from hillmj.stimulation import Stimulation
 from hillmj.targets import synthesize
 
@@ -124,11 +126,6 @@ def report(rows: list[dict], names=("ocp",)) -> list[str]:
 def window_widths(stems=("iso_clean_0.94", "iso_clean_1.08"), windows=(0.0, 0.004, 0.01, 0.02, 0.04)) -> list[str]:
     """Median band half-width over the stimulated samples for running means of several
     windows, on bundled recordings (α by the discrepancy principle): what a force determines."""
-    from hillmj.control.ocp import TrackingProblem
-    from hillmj.recordings import bundled_recordings, read_recording
-    from hillmj.reconstruction import MuscleSystem, setup_for
-    from hillmj.reconstruction.uncertainty import sigma_band
-
     out = [
         "### What a force determines: band half-width by the window of σ's running mean (bundled recordings)",
         "",
