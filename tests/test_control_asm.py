@@ -7,13 +7,17 @@ from hillmj.control import aggressive_space_mapping
 from hillmj.examples.linear_system import linear_system_example
 
 
+def _random_linear(seed: int, n: int = 6):
+    """Example 9.1.9's set-up: A ~ U[-50, 50]^(n×n), y ~ U[-5, 5]^n, coarse model diag(A)."""
+    rng = np.random.default_rng(seed)
+    A = rng.uniform(-50, 50, (n, n))
+    return A, rng.uniform(-5, 5, n), np.diag(A).copy()
+
+
 def test_sherman_morrison_inverse_equals_the_inverse_of_the_broyden_matrix():
     # run Broyden with an explicit B next to ASM's inverse and compare after each step
-    rng = np.random.default_rng(0)
     n = 6
-    A = rng.uniform(-50, 50, (n, n))
-    y = rng.uniform(-5, 5, n)
-    d = np.diag(A).copy()
+    A, y, d = _random_linear(0, n)
     xs = y / d
     x, B, f = xs.copy(), np.eye(n), A @ xs / d - xs
     xs_iter = []
@@ -55,11 +59,7 @@ def test_linear_iterates_residual_reported_in_log():
 
 
 def test_fine_tol_stops_on_the_fine_misfit_not_the_coarse_residual():
-    rng = np.random.default_rng(3)
-    n = 6
-    A = rng.uniform(-50, 50, (n, n))
-    y = rng.uniform(-5, 5, n)
-    d = np.diag(A).copy()
+    A, y, d = _random_linear(3)
     fine, extract = (lambda v: A @ v), (lambda v: v / d)
     full = aggressive_space_mapping(fine, extract, y, tol=1e-12, max_iterations=60)
     costs = [e.fine_cost for e in full.log]
