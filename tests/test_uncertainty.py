@@ -11,9 +11,9 @@ import hillmj
 from hillmj.control import ocp
 from hillmj.examples import toy
 from hillmj.reconstruction import MuscleSystem, reconstruct_ocp, setup_for
-from hillmj.reconstruction.methods.ocp import TV_ALPHA, reconstruct_ocp_tv
+from hillmj.reconstruction.methods.ocp import reconstruct_ocp_tv
 from hillmj.reconstruction.scoring import residual_diagnostics, saturation_sigma
-from hillmj.reconstruction.uncertainty import sensitivity_matrix, sigma_band, window_matrix
+from hillmj.reconstruction.uncertainty import band_coverage, sensitivity_matrix, sigma_band, window_matrix
 from hillmj.recordings import bundled_recordings, read_recording
 
 
@@ -132,20 +132,25 @@ def test_total_variation_gradient_and_hessian_match_finite_differences():
         dataclasses.replace(problem, total_variation=-1.0)
 
 
-def test_total_variation_keeps_a_saturated_plateau_near_its_true_level():
-    # the bar of #14 item 3 on one recording (β as the discrepancy principle chose it on this
-    # recording): α∫σ² brings σ = 1 back at ≈ 0.87 on the plateau, the total variation at ≈ 1
-    rec = _bundled("iso_clean_1.08")
+@pytest.mark.parametrize(
+    ("stem", "alpha", "beta"),
+    [("iso_clean_1.06", 5.62e-3, 1.334e-3), ("iso_clean_1.08", 2.74e-3, 7.5e-4), ("iso_clean_1.10", 2.05e-3, 5.62e-4)],
+)
+def test_total_variation_keeps_a_saturated_plateau_near_its_true_level(stem, alpha, beta):
+    # the bar of #14 item 3 where the force saturates (α and β as the discrepancy principle chose
+    # them in docs/control.md's run): α∫σ² brings σ = 1 back low on the plateau (σ RMSE
+    # 0.102-0.130), the total variation near 1 at the same force fit, and its band still holds
+    # the truth on about 90 % of the samples
+    rec = _bundled(stem)
     setup = setup_for(rec)
-    l2 = reconstruct_ocp(setup.muscle, setup.protocol, rec, alpha=2.7e-3, sigma0="coarse", uncertainty=False)
-    tv = reconstruct_ocp_tv(setup.muscle, setup.protocol, rec, alpha=2.7e-3, total_variation=6.5e-4,
-                            uncertainty=False)  # fmt: skip
+    l2 = reconstruct_ocp(setup.muscle, setup.protocol, rec, alpha=alpha, sigma0="coarse", uncertainty=False)
+    tv = reconstruct_ocp_tv(setup.muscle, setup.protocol, rec, alpha=alpha, total_variation=beta)
     plateau = (rec.t > 0.3) & (rec.t < 0.9)
-    assert np.mean(l2.sigma[plateau]) < 0.92 < 0.97 < np.mean(tv.sigma[plateau])
-    assert tv.sigma_rmse < l2.sigma_rmse - 0.01
+    assert np.mean(l2.sigma[plateau]) < 0.93 < 0.96 < np.mean(tv.sigma[plateau])
+    assert tv.sigma_rmse < 0.1 < l2.sigma_rmse and tv.sigma_rmse < l2.sigma_rmse - 0.02
     assert tv.output_rmse / tv.noise_std < 1.1
-    assert tv.method == "ocp_tv" and tv.details["total_variation"] == 6.5e-4
-    assert TV_ALPHA < 1e-3
+    assert 0.88 <= band_coverage(tv.band, rec.sigma) <= 0.96
+    assert tv.method == "ocp_tv" and tv.details["total_variation"] == beta
 
 
 def test_residual_diagnostics_tell_noise_from_structure():
@@ -167,7 +172,7 @@ def test_mismatch_set_is_revealed_by_structured_residuals_except_on_a_submaximal
     r = reconstruct_ocp(setup.muscle, setup.protocol, rec, alpha=0.205, sigma0="coarse")
     diag = residual_diagnostics(r.t, r.output - r.target, r.noise_std)
     assert diag["structured"] and diag["lag1_autocorrelation"] > 0.9 and r.output_rmse > 5 * r.noise_std
-    assert np.mean(r.band.contains(rec.sigma)) < 0.8  # the band assumes the model is right
+    assert band_coverage(r.band, rec.sigma) < 0.8  # the band assumes the model is right
     rec = _bundled("iso_mismatch_plateau_0.94")
     setup = setup_for(rec)
     r = reconstruct_ocp(setup.muscle, setup.protocol, rec, alpha=1.0, sigma0="coarse")
@@ -176,3 +181,14 @@ def test_mismatch_set_is_revealed_by_structured_residuals_except_on_a_submaximal
     assert not diag["structured"] and r.output_rmse < 1.1 * r.noise_std
     assert np.median(rec.sigma[on]) == pytest.approx(0.44, abs=0.01)
     assert np.mean(r.sigma[on]) == pytest.approx(0.29, abs=0.03)  # the same force from a lower σ
+
+
+def test_ocp_tv_names_a_bad_weight_or_range():
+    rec = _bundled("iso_clean_1.08")
+    setup = setup_for(rec)
+    with pytest.raises(ValueError, match=r"bounds = \(0.01, 0.001\)"):
+        reconstruct_ocp_tv(setup.muscle, setup.protocol, rec, bounds=(1e-2, 1e-3))
+    with pytest.raises(ValueError, match="total_variation = 'yes'"):
+        reconstruct_ocp_tv(setup.muscle, setup.protocol, rec, total_variation="yes")
+    with pytest.raises(ocp.InvalidRegularisationError, match="total_variation = -1"):
+        reconstruct_ocp_tv(setup.muscle, setup.protocol, rec, total_variation=-1.0)

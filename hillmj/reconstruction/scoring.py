@@ -13,6 +13,7 @@ import numpy as np
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
 from .job import RecordingJob
+from .uncertainty import band_coverage
 
 __all__ = [
     "StimulationFeatures",
@@ -207,7 +208,7 @@ def job_summary(jobs: Sequence[RecordingJob], *, engine: str, alpha: float | str
                 f = stimulation_features(r.t, r.sigma, rec.sigma)
                 s["features"] = None if f is None else dataclasses.asdict(f)
             if r.band is not None and rec.sigma is not None:
-                s["band"]["truth_coverage"] = float(np.mean(r.band.contains(rec.sigma)))
+                s["band"]["truth_coverage"] = band_coverage(r.band, rec.sigma)
             if np.all(np.isfinite(r.output)):
                 s["residuals"] = residual_diagnostics(r.t, r.output - r.target, r.noise_std)
             entry["methods"][r.method] = s

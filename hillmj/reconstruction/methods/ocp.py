@@ -276,7 +276,7 @@ def _discrepancy(solve: Callable[[float, object], ReconstructionResult], start, 
     noise estimate, trials, at a bound)."""
     lo_a, hi_a = map(float, bounds)
     if not (0 < lo_a < hi_a and math.isfinite(hi_a)):
-        raise ValueError(f"bounds = {bounds!r} are invalid: expected 0 < α_min < α_max")
+        raise ValueError(f"bounds = {bounds!r} are invalid: expected 0 < smallest < largest regularisation weight")
     if not (math.isfinite(tau) and tau >= 1.0):
         raise ValueError(f"tau = {tau!r} is invalid: expected τ >= 1")
     trials: list[tuple[float, float]] = []
