@@ -5,6 +5,7 @@ import re
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import mujoco
@@ -106,6 +107,47 @@ def test_c_model_equals_the_kernels_on_random_states(activation):
         assert P.activation_rate(state, sigma, l_ce, l_opt, kind, a) == pytest.approx(
             float(K.activation_rate(state, sigma, l_ce, l_opt, kind, a)), rel=1e-12, abs=1e-12
         )
+
+
+def _pair_states(rng, muscle, n):
+    """n random states over both limbs of F_isom, PEE on and off, slack, toe and linear SEE, both
+    velocity branches and the pole of the force-velocity hyperbola, shuffled so that a pair mixes them."""
+    lo, see0 = muscle.ce.l_ce_opt, muscle.see.l_see0
+    l_ce = rng.uniform(0.3, 1.7, n) * lo
+    l_mtc = l_ce + rng.uniform(0.9, 1.25, n) * see0
+    v_mtc = rng.normal(0.0, 0.3, n)
+    q = rng.uniform(muscle.activation.q0, 1.0, n)
+    return np.column_stack([l_ce, l_mtc, v_mtc, q])
+
+
+@pytest.mark.parametrize("preset,fname", [("piglet_soleus", "piglet_grid_a.csv"), ("mus01", "mus01_grid_a.csv")])
+def test_the_force_law_of_two_states_at_once_is_bit_identical_to_one_at_a_time(preset, fname):
+    """The bank loop evaluates the muscles of an instance in pairs (hm_force_law_x2): every output and the
+    branch must be the very numbers of the scalar force law, on the MATLAB grid (odd length: the last
+    state alone) and on random states, with the presets' exponents and with general ones (pow)."""
+    muscle = hillmj.load_muscle(preset)
+    grid = load_grid(fname)
+    rng = np.random.default_rng(5)
+    grid_states = np.column_stack([grid["l_CE"], grid["l_MTC"], grid["v_MTC"], grid["q"]])[:-1]
+    general = replace(muscle, ce=replace(muscle.ce, nu_des=2.7, nu_asc=3.3), pee=replace(muscle.pee, nu_pee=2.2))
+    for m, states in (
+        (muscle, grid_states),
+        (muscle, _pair_states(rng, muscle, 4001)),
+        (general, _pair_states(rng, general, 2001)),
+    ):
+        p, _, _ = K.pack(m)
+        pairs = P.force_law_pairs(states, p)
+        alone = np.array([P.force_law(*row, p) for row in states])
+        np.testing.assert_array_equal(pairs, alone)
+        branches = set(np.unique(alone[:, 7]).astype(int))
+        assert branches >= {K.BRANCH_CONCENTRIC, K.BRANCH_ECCENTRIC}, branches
+        # pairs of mixed branches, and of a slack and a taut tendon, occur
+        b = alone[: len(states) // 2 * 2, 7].reshape(-1, 2)
+        assert np.any(b[:, 0] != b[:, 1])
+        slack = (states[:, 1] - states[:, 0] <= m.see.l_see0)[: len(b) * 2].reshape(-1, 2)
+        assert np.any(slack[:, 0] != slack[:, 1])
+    with pytest.raises(ValueError, match=r"shape \(3,\) are invalid"):
+        P.force_law_pairs(np.zeros(3), p)
 
 
 def _ulp_error(x, exact):
@@ -614,6 +656,60 @@ def test_rollout_with_one_and_two_threads_is_bit_identical():
     two, _ = rollout.rollout(model, [mujoco.MjData(model) for _ in range(2)], init, control)
     np.testing.assert_array_equal(one, two)
     assert np.all(np.isfinite(one)) and np.ptp(one[:, -1, :], axis=0).max() > 0  # the batches differ
+
+
+def _bank_xml(n, shared, config=""):
+    """n muscles, each pulling a 0.1 kg mass on its own vertical slide, in one shared instance or one each."""
+    units = "".join(
+        f'<site name="o{k}" pos="{0.05 * k} 0 0"/><body pos="{0.05 * k} 0 -0.0615"><joint type="slide" axis="0 0 1"/>'
+        f'<geom size="0.005" mass="0.1"/><site name="e{k}"/></body>'
+        for k in range(n)
+    )
+    tendons = "".join(f'<spatial name="t{k}"><site site="o{k}"/><site site="e{k}"/></spatial>' for k in range(n))
+    acts = "".join(
+        f'<plugin name="m{k}" plugin="hillmj.muscle" instance="{"all" if shared else f"i{k}"}" tendon="t{k}" '
+        'actdim="2" dyntype="user" ctrllimited="true" ctrlrange="0 1"/>'
+        for k in range(n)
+    )
+    names = ["all"] if shared else [f"i{k}" for k in range(n)]
+    instances = "".join(f'<instance name="{name}">{config}</instance>' for name in names)
+    return (
+        f'<mujoco><option timestep="1e-4" integrator="RK4"/><extension><plugin plugin="hillmj.muscle">{instances}'
+        f"</plugin></extension><worldbody>{units}</worldbody><tendon>{tendons}</tendon><actuator>{acts}</actuator></mujoco>"
+    )
+
+
+@pytest.mark.parametrize(
+    "config",
+    ["", config_xml({"activation": "zajac"}), config_xml({"nu_des": 2.7, "nu_pee": 2.2})],
+    ids=["preset-hatze", "preset-zajac", "general-exponents"],
+)
+def test_a_shared_instance_steps_its_muscles_in_pairs_bit_identically_to_one_instance_each(config):
+    """Five muscles (two pairs and one alone) under their own random stimulation: the same trajectory, to
+    the last bit, as five instances of one muscle each, which evaluate one muscle at a time; the muscles
+    lengthen eccentrically and shorten, and an invalid state in one muscle of a pair is contained."""
+    n, rng = 5, np.random.default_rng(8)
+    blocks = rng.uniform(0.0, 1.0, (30, n)) * (rng.random((30, n)) < 0.5)  # 20 ms each, half of them off
+    control = np.repeat(blocks, 200, axis=0)
+    runs = []
+    for shared in (True, False):
+        model = mujoco.MjModel.from_xml_string(_bank_xml(n, shared, config))
+        data = mujoco.MjData(model)
+        hill = HillMuscles(model)
+        traj = []
+        for k, ctrl in enumerate(control):
+            data.ctrl[:] = ctrl
+            if k == 4500:
+                data.act[hill.act_adr[3] + 1] = -1.0  # muscle 3 (a pair's second) invalid from here
+            mujoco.mj_step(model, data)
+            traj.append(np.concatenate([data.qpos, data.qvel, data.act, data.actuator_force]))
+        status = [hill.status(data, f"m{k}") for k in range(n)]
+        runs.append((np.array(traj), status))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    status, alone = runs[0][1], runs[1][1]
+    assert [s.code for s in status] == [s.code for s in alone] == [0, 0, 0, 2, 0]
+    assert sum(s.eccentric for s in status[:2]) > 0 and sum(s.eccentric for s in status[2:]) > 0
+    assert np.ptp(runs[0][0][-1, 2 * n + 1 : 4 * n : 2]) > 0  # the muscles' l_CE differ
 
 
 def test_two_datas_stepped_alternately_stay_independent():

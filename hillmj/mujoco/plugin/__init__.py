@@ -54,6 +54,7 @@ __all__ = [
     "STATUS_TEXT",
     "instance_config",
     "force_law",
+    "force_law_pairs",
     "cbrt",
     "activation_rate",
     "activity",
@@ -124,6 +125,7 @@ _SIGNATURES = {
         None,
         [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p],
     ),
+    "hillmj_force_law_pairs": (None, [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]),
     "hillmj_cbrt": (None, [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]),
     "hillmj_activation_rate": (
         ctypes.c_double,
@@ -243,6 +245,18 @@ def force_law(l_ce: float, l_mtc: float, v_mtc: float, q: float, p: np.ndarray) 
     p = np.ascontiguousarray(p, dtype=float)
     out = np.empty(8)
     load().hillmj_force_law(float(l_ce), float(l_mtc), float(v_mtc), float(q), p.ctypes.data, out.ctypes.data)
+    return out
+
+
+def force_law_pairs(states: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The C force law of the rows ``(l_CE, l_MTC, v_MTC, q)`` of ``states``, two at a time as the
+    plugin evaluates the muscles of one instance: an ``(n, 8)`` array of :func:`force_law`'s columns."""
+    states = np.ascontiguousarray(states, dtype=float)
+    if states.ndim != 2 or states.shape[1] != 4:
+        raise ValueError(f"states of shape {states.shape} are invalid: expected (n, 4) rows (l_CE, l_MTC, v_MTC, q)")
+    p = np.ascontiguousarray(p, dtype=float)
+    out = np.empty((states.shape[0], 8))
+    load().hillmj_force_law_pairs(states.ctypes.data, states.shape[0], p.ctypes.data, out.ctypes.data)
     return out
 
 

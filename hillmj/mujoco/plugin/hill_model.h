@@ -257,6 +257,149 @@ HM_INLINE void hm_force_law_inline(double l_rel, double l_ce, double l_mtc, doub
   out->branch = branch;
 }
 
+/* ------------------------------------------------------------------------------------------ */
+/* The force law for two states at once (two actuators of one instance), for the plugin's bank of
+ * muscles. The evaluation is a chain of dependent divisions, square roots and an exp; one state
+ * at a time, the CPU waits on it. With both states in the two lanes of a vector every operation
+ * is the scalar one per lane (IEEE add, mul, div and sqrt round alike in vector and scalar
+ * form), branches become selections between both sides computed as in hm_force_law_inline, and
+ * exp, pow and hm_cbrt stay scalar calls per lane: the results are bit-identical to two calls of
+ * hm_force_law_inline (tests/test_mujoco_plugin.py checks it on the MATLAB grids and on random
+ * states of both branches), at about the cost of one. */
+typedef double hm_v2 __attribute__((vector_size(16)));
+typedef long long hm_m2 __attribute__((vector_size(16)));  /* lane masks: all ones or zero */
+
+HM_INLINE hm_v2 hm_v2_select(hm_m2 mask, hm_v2 yes, hm_v2 no) {
+  return (hm_v2)(((hm_m2)yes & mask) | ((hm_m2)no & ~mask));
+}
+
+HM_INLINE hm_v2 hm_v2_sqrt(hm_v2 x) {
+#if defined(__SSE2__)
+  return (hm_v2)__builtin_ia32_sqrtpd(x);
+#else
+  return (hm_v2){sqrt(x[0]), sqrt(x[1])};
+#endif
+}
+
+HM_INLINE hm_v2 hm_v2_fabs(hm_v2 x) {
+  return (hm_v2)((hm_m2)x & (hm_m2){0x7fffffffffffffffLL, 0x7fffffffffffffffLL});
+}
+
+/* hm_power per lane for x >= 0 (the same products; libm and hm_cbrt per lane) */
+HM_INLINE hm_v2 hm_power_v2(hm_v2 x, double e, int kind) {
+  switch (kind) {
+    case HM_POW_3: return x * x * x;
+    case HM_POW_4: {
+      hm_v2 y = x * x;
+      return y * y;
+    }
+    case HM_POW_2_5: return x * x * hm_v2_sqrt(x);
+    case HM_POW_2: return x * x;
+    case HM_POW_1_5: return x * hm_v2_sqrt(x);
+    case HM_POW_4_3: return x * (hm_v2){hm_cbrt(x[0]), hm_cbrt(x[1])};
+    default: return (hm_v2){pow(x[0], e), pow(x[1], e)};
+  }
+}
+
+/* hm_quadratic_root per lane: the same formula per lane, chosen by the sign of c1; v = 0 where
+ * the discriminant is negative (*real is then 0) */
+HM_INLINE hm_v2 hm_quadratic_root_v2(hm_v2 c2, hm_v2 c1, hm_v2 c0, int plus, hm_m2* real) {
+  hm_v2 disc = c1 * c1 - 4.0 * c2 * c0;
+  hm_v2 zero = {0.0, 0.0};
+  *real = ~(disc < 0.0);  /* as hm_quadratic_root: a NaN discriminant gives a NaN root */
+  hm_v2 s = hm_v2_sqrt(hm_v2_select(*real, disc, zero));
+  hm_m2 stable = plus ? c1 > 0.0 : c1 < 0.0;  /* where 2 c0 / (-c1 -/+ s) avoids cancellation */
+  hm_v2 num = hm_v2_select(stable, 2.0 * c0, plus ? -c1 + s : -c1 - s);
+  hm_v2 den = hm_v2_select(stable, plus ? -c1 - s : -c1 + s, 2.0 * c2);
+  return hm_v2_select(*real, num / den, zero);
+}
+
+/* hm_force_law_inline for the states of lanes 0 and 1 (arguments as there, one per lane) */
+HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc, hm_v2 q, const double* p,
+                               const hm_derived* dv, hm_forces out[2]) {
+  double l_opt = p[HM_L_OPT];
+  double f_max = p[HM_F_MAX];
+  hm_v2 zero = {0.0, 0.0};
+
+  /* F_isom, Eq 7.4: the descending or ascending limb's width and exponent per lane */
+  hm_v2 x = l_rel - 1.0;
+  hm_m2 desc = l_ce >= l_opt;
+  hm_v2 y = hm_v2_fabs(x / hm_v2_select(desc, (hm_v2){p[HM_DW_DES], p[HM_DW_DES]},
+                                         (hm_v2){p[HM_DW_ASC], p[HM_DW_ASC]}));
+  hm_v2 z = hm_v2_select(desc, hm_power_v2(y, p[HM_NU_DES], dv->pow_des), hm_power_v2(y, p[HM_NU_ASC], dv->pow_asc));
+  hm_v2 f_isom = {exp(-z[0]), exp(-z[1])};
+
+  /* PEE, Eq 7.10 (r >= 0 where it is used; clamped so the other lane computes no NaN) */
+  hm_m2 pee_on = l_ce >= dv->l_pee0;
+  hm_v2 r = hm_v2_select(pee_on, (l_ce - dv->l_pee0) / dv->pee_span, zero);
+  hm_v2 f_pee = hm_v2_select(pee_on, dv->f_pee_max * hm_power_v2(r, p[HM_NU_PEE], dv->pow_pee), zero);
+
+  /* SEE, Eq 7.11: slack, nonlinear toe or linear, per lane */
+  hm_v2 l_see = l_mtc - l_ce;
+  double l_see0 = p[HM_L_SEE0];
+  hm_m2 taut = ~(l_see <= l_see0);
+  hm_m2 toe = l_see < dv->l_nll;
+  hm_v2 t = hm_v2_select(taut, (l_see - l_see0) / dv->see_toe, zero);
+  hm_v2 f_toe = p[HM_DF_SEE0] * hm_power_v2(t, dv->nu_see, dv->pow_see);
+  hm_v2 f_lin = p[HM_DF_SEE0] * (1.0 + (l_see - dv->l_nll) / dv->see_lin);
+  hm_v2 f_see = hm_v2_select(taut, hm_v2_select(toe, f_toe, f_lin), zero);
+
+  /* Hill constants, Eq 7.8, 7.9 */
+  hm_v2 a_rel = dv->a_rel_4 * (1.0 + 3.0 * q);
+  a_rel = hm_v2_select(desc, a_rel * f_isom, a_rel);
+  hm_v2 b_rel = p[HM_B_REL0] * (3.0 + 4.0 * q) / 7.0;
+  hm_v2 qf = q * f_isom;
+
+  double d_se_max = dv->d_se_max;
+  double r_se = p[HM_R_SE];
+  double one_r_se = dv->one_r_se;
+  hm_v2 fpn = f_pee / f_max;
+
+  /* CE velocity, concentric (-sqrt) root */
+  hm_v2 a = a_rel, b = b_rel;
+  hm_v2 d0 = l_opt * b * d_se_max * (r_se + one_r_se * (qf + fpn));
+  hm_v2 c2 = d_se_max * (r_se - (a - fpn) * one_r_se);
+  hm_v2 c1 = -(c2 * v_mtc + d0 + f_see - f_pee + f_max * a);
+  hm_v2 c0 = d0 * v_mtc + l_opt * b * (f_see - f_pee - f_max * qf);
+  hm_m2 real;
+  hm_v2 v = hm_quadratic_root_v2(c2, c1, c0, 0, &real);
+  hm_m2 ecc = {0, 0};
+  if (dv->eccentric) {
+    ecc = v > 0.0;
+    if (ecc[0] | ecc[1]) {
+      /* eccentric constants and the +sqrt root, taken in the lanes where v > 0 */
+      hm_v2 qf_e = hm_v2_select(qf > HM_QF_ECC_MIN, qf, (hm_v2){HM_QF_ECC_MIN, HM_QF_ECC_MIN});
+      hm_v2 b_e = b_rel * (1.0 - p[HM_F_E]) / (p[HM_S_E] * (1.0 + a_rel / qf_e));
+      hm_v2 a_e = -p[HM_F_E] * qf;
+      hm_v2 d0_e = l_opt * b_e * d_se_max * (r_se + one_r_se * (qf + fpn));
+      hm_v2 c2_e = d_se_max * (r_se - (a_e - fpn) * one_r_se);
+      hm_v2 c1_e = -(c2_e * v_mtc + d0_e + f_see - f_pee + f_max * a_e);
+      hm_v2 c0_e = d0_e * v_mtc + l_opt * b_e * (f_see - f_pee - f_max * qf);
+      hm_m2 real_e;
+      hm_v2 v_e = hm_quadratic_root_v2(c2_e, c1_e, c0_e, 1, &real_e);
+      a = hm_v2_select(ecc, a_e, a);
+      b = hm_v2_select(ecc, b_e, b);
+      v = hm_v2_select(ecc, v_e, v);
+      real = (ecc & real_e) | (~ecc & real);
+    }
+  }
+
+  /* CE force (Eq 7.5), SDE (Eq 7.12), MTC (Eq 7.3) */
+  hm_v2 f_ce = f_max * ((qf + a) / (1.0 - v / (b * l_opt)) - a);
+  hm_v2 f_sde = d_se_max * (one_r_se * (f_ce + f_pee) / f_max + r_se) * (v_mtc - v);
+  hm_v2 f_mtc = f_see + f_sde;
+  for (int k = 0; k < 2; k++) {
+    out[k].f_mtc = f_mtc[k];
+    out[k].v_ce = v[k];
+    out[k].f_see = f_see[k];
+    out[k].f_pee = f_pee[k];
+    out[k].f_isom = f_isom[k];
+    out[k].f_ce = f_ce[k];
+    out[k].f_sde = f_sde[k];
+    out[k].branch = !real[k] ? HM_NO_REAL_ROOT : (ecc[k] ? HM_ECCENTRIC : HM_CONCENTRIC);
+  }
+}
+
 /* Hatze's length dependency rho(l_rel) (Eq 3.4) */
 double hm_rho(double l_rel, const double* a);
 

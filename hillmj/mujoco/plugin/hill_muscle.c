@@ -450,47 +450,69 @@ static void record(mjtNum* status, int code, const mjData* d, double state, doub
   status[S_SIGMA] = sigma;
 }
 
-/* F_MTC of actuator i; with rates, also writes act_dot (and does the rest start). An invalid state
- * is recorded and frozen: zero rates and force. dv and ad are c->dv and c->ad or copies of them
- * whose power kinds are constants (see cb_act_dot). */
-HM_INLINE double evaluate(const mjModel* m, mjData* d, const hm_config* c,
-                                                             const hm_derived* dv, const hm_act_derived* ad, int i,
-                                                             mjtNum* status, int rates) {
+/* One actuator's evaluation, in three steps so that the bank loop (act_dot_all) can run the force
+ * law of two actuators at once in between: prepare reads the state (and does the rest start),
+ * the force law runs where the state is valid, finish limits v_CE, adds the activation rate,
+ * counts and writes. */
+typedef struct {
+  int i, adr;
+  double l_mtc, v_mtc, sigma, state, l_ce, l_rel, un, q;
+  int code;  /* ST_OK: the force law is to be evaluated */
+  int done;  /* the rest start failed: rates and force are zero, nothing else to do */
+} hm_lane;
+
+/* dv and ad are c->dv and c->ad or copies of them whose power kinds are constants (cb_act_dot) */
+HM_INLINE void prepare(const mjModel* m, mjData* d, const hm_config* c, const hm_act_derived* ad, int i,
+                       mjtNum* status, int rates, hm_lane* ln) {
   int adr = m->actuator_actadr[i];
   int out = m->actuator_outadr[i];
-  double l_mtc = d->actuator_length[out];
-  double v_mtc = d->actuator_velocity[out];
-  double sigma = stimulation(m, d, i, rates ? status : NULL);
-  double l_opt = c->p[HM_L_OPT];
+  ln->i = i;
+  ln->adr = adr;
+  ln->done = 0;
+  ln->l_mtc = d->actuator_length[out];
+  ln->v_mtc = d->actuator_velocity[out];
+  ln->sigma = stimulation(m, d, i, rates ? status : NULL);
   if (rates && d->act[adr + 1] == 0.0) {
     double l_ce, state, q;
-    int rest = hm_rest_state(l_mtc, c->extra[X_INITIAL_SIGMA], c->p, c->kind, c->a, &l_ce, &state, &q);
+    int rest = hm_rest_state(ln->l_mtc, c->extra[X_INITIAL_SIGMA], c->p, c->kind, c->a, &l_ce, &state, &q);
     if (rest >= 0) {
       d->act[adr] = state;
       d->act[adr + 1] = l_ce;
       status[S_REST_STARTS] += 1.0;
       if (rest == HM_REST_SLACK) status[S_SLACK_STARTS] += 1.0;
     } else {
-      record(status, ST_NO_EQUILIBRIUM, d, d->act[adr], 0.0, l_mtc, v_mtc, sigma);
+      record(status, ST_NO_EQUILIBRIUM, d, d->act[adr], 0.0, ln->l_mtc, ln->v_mtc, ln->sigma);
       d->act_dot[adr] = d->act_dot[adr + 1] = 0.0;
-      return 0.0;
+      ln->done = 1;
+      ln->code = ST_NO_EQUILIBRIUM;
+      return;
     }
   }
   double state = d->act[adr], l_ce = d->act[adr + 1];
+  ln->state = state;
+  ln->l_ce = l_ce;
   /* l_CE / l_CE,opt for the force law, rho(l_rel) and the pole test; u^nu for q and the rate */
-  double l_rel = l_ce / l_opt;
-  double un = 0.0, q = NAN;
+  ln->l_rel = l_ce / c->p[HM_L_OPT];
+  ln->un = 0.0;
+  ln->q = NAN;
   if (isfinite(state) && isfinite(l_ce)) {
-    if (ad->kind == HM_HATZE_COMPACT) un = hm_compact_power(state, c->a, ad);
-    q = hm_activity_inline(state, l_rel, un, c->a, ad);
+    if (ad->kind == HM_HATZE_COMPACT) ln->un = hm_compact_power(state, c->a, ad);
+    ln->q = hm_activity_inline(state, ln->l_rel, ln->un, c->a, ad);
   }
-  int code = state_code(state, l_ce, l_rel, l_mtc, v_mtc, q, c, ad);
+  ln->code = state_code(state, l_ce, ln->l_rel, ln->l_mtc, ln->v_mtc, ln->q, c, ad);
+}
+
+/* F_MTC from the force law's result f (read only for a valid state); with rates, writes act_dot.
+ * An invalid state is recorded and frozen: zero rates and force. */
+HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const hm_act_derived* ad,
+                        const hm_lane* ln, const hm_forces* f, mjtNum* status, int rates) {
+  if (ln->done) return 0.0;
+  int code = ln->code;
+  double l_ce = ln->l_ce, l_mtc = ln->l_mtc, v_mtc = ln->v_mtc;
   double f_mtc = 0.0, rate = 0.0, v_ce = 0.0;
   if (code == ST_OK) {
-    hm_forces f;
-    hm_force_law_inline(l_rel, l_ce, l_mtc, v_mtc, q, c->p, dv, &f);
-    f_mtc = f.f_mtc;
-    v_ce = f.v_ce;
+    f_mtc = f->f_mtc;
+    v_ce = f->v_ce;
     /* A CE as long as the whole path has a tendon of zero length: it cannot lengthen faster than
      * the path, and a path that shortens carries it along. The slack SEE and the SDE then carry
      * no force (F_SDE ~ v_MTC - v_CE = 0), so the MTC pulls with nothing; the CE's own force
@@ -521,25 +543,58 @@ HM_INLINE double evaluate(const mjModel* m, mjData* d, const hm_config* c,
         if (v_ce > v_cap) v_ce = v_cap;
       }
     }
-    rate = hm_activation_rate_inline(state, sigma, l_rel, un, c->a, ad);
+    rate = hm_activation_rate_inline(ln->state, ln->sigma, ln->l_rel, ln->un, c->a, ad);
     /* x * 0 is 0 for a finite x and NaN otherwise: one test for all three */
     if (isnan(f_mtc * 0.0 + v_ce * 0.0 + rate * 0.0)) {
       code = ST_NONFINITE_OUTPUT;
       f_mtc = rate = v_ce = 0.0;
     } else if (rates) {
       status[S_EVALUATIONS] += 1.0;
-      if (f.branch == HM_NO_REAL_ROOT) status[S_NO_REAL_ROOT] += 1.0;
-      else if (f.branch == HM_ECCENTRIC) status[S_ECCENTRIC] += 1.0;
+      if (f->branch == HM_NO_REAL_ROOT) status[S_NO_REAL_ROOT] += 1.0;
+      else if (f->branch == HM_ECCENTRIC) status[S_ECCENTRIC] += 1.0;
       if (l_mtc - l_ce <= c->p[HM_L_SEE0]) status[S_SLACK] += 1.0;
       if (collapsed) status[S_COLLAPSED] += 1.0;
     }
   }
-  if (code != ST_OK) record(status, code, d, state, l_ce, l_mtc, v_mtc, sigma);
+  if (code != ST_OK) record(status, code, d, ln->state, l_ce, l_mtc, v_mtc, ln->sigma);
   if (rates) {
-    d->act_dot[adr] = rate;
-    d->act_dot[adr + 1] = v_ce;
+    d->act_dot[ln->adr] = rate;
+    d->act_dot[ln->adr + 1] = v_ce;
   }
   return f_mtc;
+}
+
+/* F_MTC of actuator i; with rates, also writes act_dot (and does the rest start) */
+HM_INLINE double evaluate(const mjModel* m, mjData* d, const hm_config* c, const hm_derived* dv,
+                          const hm_act_derived* ad, int i, mjtNum* status, int rates) {
+  hm_lane ln;
+  hm_forces f;
+  prepare(m, d, c, ad, i, status, rates, &ln);
+  if (ln.code == ST_OK) hm_force_law_inline(ln.l_rel, ln.l_ce, ln.l_mtc, ln.v_mtc, ln.q, c->p, dv, &f);
+  return finish(m, d, c, ad, &ln, &f, status, rates);
+}
+
+/* evaluate for two actuators i and j of one instance, with rates: the force law of both in one
+ * pass where both states are valid (hm_force_law_x2; the same numbers as evaluate) */
+HM_INLINE void evaluate_pair(const mjModel* m, mjData* d, const hm_config* c, const hm_derived* dv,
+                             const hm_act_derived* ad, int i, int j, mjtNum* status_i, mjtNum* status_j,
+                             double* f_i, double* f_j) {
+  hm_lane ln[2];
+  hm_forces f[2];
+  prepare(m, d, c, ad, i, status_i, 1, &ln[0]);
+  prepare(m, d, c, ad, j, status_j, 1, &ln[1]);
+  if (ln[0].code == ST_OK && ln[1].code == ST_OK) {
+    hm_force_law_x2((hm_v2){ln[0].l_rel, ln[1].l_rel}, (hm_v2){ln[0].l_ce, ln[1].l_ce},
+                    (hm_v2){ln[0].l_mtc, ln[1].l_mtc}, (hm_v2){ln[0].v_mtc, ln[1].v_mtc},
+                    (hm_v2){ln[0].q, ln[1].q}, c->p, dv, f);
+  } else {
+    for (int k = 0; k < 2; k++) {
+      if (ln[k].code == ST_OK)
+        hm_force_law_inline(ln[k].l_rel, ln[k].l_ce, ln[k].l_mtc, ln[k].v_mtc, ln[k].q, c->p, dv, &f[k]);
+    }
+  }
+  *f_i = finish(m, d, c, ad, &ln[0], &f[0], status_i, 1);
+  *f_j = finish(m, d, c, ad, &ln[1], &f[1], status_j, 1);
 }
 
 static int actuator_disabled(const mjModel* m, int i) {
@@ -591,7 +646,13 @@ static void cb_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, 
 HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h,
                                                               mjtNum* status, const hm_derived* dv,
                                                               const hm_act_derived* ad) {
-  for (int k = 0; k < h->n; k++) {
+  int k = 0;
+  for (; k + 1 < h->n; k += 2) {
+    evaluate_pair(m, d, &h->c, dv, ad, h->id[k], h->id[k + 1], status + HM_NSTATUS * k,
+                  status + HM_NSTATUS * (k + 1), &h->f_mtc[k], &h->f_mtc[k + 1]);
+    h->fresh[k] = h->fresh[k + 1] = 1;
+  }
+  if (k < h->n) {
     h->f_mtc[k] = evaluate(m, d, &h->c, dv, ad, h->id[k], status + HM_NSTATUS * k, 1);
     h->fresh[k] = 1;
   }
@@ -713,6 +774,30 @@ HM_EXPORT void hillmj_force_law(double l_ce, double l_mtc, double v_mtc, double 
 }
 
 /* out[k] = cbrt(x[k]) as the plugin computes it (hm_cbrt), for the tests */
+/* the force law of n states (rows l_CE, l_MTC, v_MTC, q) evaluated as the bank loop does, in
+ * pairs by hm_force_law_x2 (an odd last one alone), into rows of 8 as hillmj_force_law: for the
+ * tests that the pairs give the numbers of one state at a time */
+HM_EXPORT void hillmj_force_law_pairs(const double* states, int n, const double* p, double* out) {
+  hm_derived dv;
+  hm_derive(p, &dv);
+  for (int k = 0; k < n; k += 2) {
+    const double* s = states + 4 * k;
+    hm_forces f[2];
+    int pair = k + 1 < n;
+    if (pair) {
+      hm_force_law_x2((hm_v2){s[0] / p[HM_L_OPT], s[4] / p[HM_L_OPT]}, (hm_v2){s[0], s[4]}, (hm_v2){s[1], s[5]},
+                      (hm_v2){s[2], s[6]}, (hm_v2){s[3], s[7]}, p, &dv, f);
+    } else {
+      hm_force_law_inline(s[0] / p[HM_L_OPT], s[0], s[1], s[2], s[3], p, &dv, &f[0]);
+    }
+    for (int j = 0; j <= pair; j++) {
+      double* o = out + 8 * (k + j);
+      o[0] = f[j].f_mtc; o[1] = f[j].v_ce; o[2] = f[j].f_see; o[3] = f[j].f_pee;
+      o[4] = f[j].f_isom; o[5] = f[j].f_ce; o[6] = f[j].f_sde; o[7] = f[j].branch;
+    }
+  }
+}
+
 HM_EXPORT void hillmj_cbrt(const double* x, double* out, int n) {
   for (int k = 0; k < n; k++) out[k] = hm_cbrt(x[k]);
 }
