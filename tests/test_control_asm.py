@@ -75,3 +75,21 @@ def test_fine_tol_stops_on_the_fine_misfit_not_the_coarse_residual():
     assert not loose.converged and loose.iterations == 3 and "> 1e-09" in loose.message
     with pytest.raises(ValueError, match="fine_tol = -1"):
         aggressive_space_mapping(fine, extract, y, fine_tol=-1.0)
+
+
+def test_stall_stops_where_broyden_walks_away_from_the_best_fit():
+    """A coarse model with the wrong sign (P(x) = -x, x̂* = 0, F(x) = x, y = 0) from x0 = 1: the first
+    step doubles the misfit (x1 = 2); Broyden learns B = -1 from it and the second lands on x2 = 0."""
+    fine, extract = (lambda v: v), (lambda v: -v)
+    y, x0 = np.zeros(1), np.ones(1)
+    full = aggressive_space_mapping(fine, extract, y, x0=x0, tol=1e-12, max_iterations=10)
+    assert full.converged and full.iterations == 2 and full.x[0] == 0.0
+    assert [e.fine_cost for e in full.log] == [1.0, 2.0, 0.0]
+    stalled = aggressive_space_mapping(fine, extract, y, x0=x0, tol=1e-12, max_iterations=10, stall=1, keep="best")
+    assert not stalled.converged and stalled.iterations == 1 and stalled.x[0] == 1.0  # the best: x0
+    assert "stalled" in stalled.message and "iterate 0" in stalled.message
+    patient = aggressive_space_mapping(fine, extract, y, x0=x0, tol=1e-12, max_iterations=10, stall=2)
+    assert patient.converged and patient.iterations == 2
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match=f"stall = {bad!r} is invalid"):
+            aggressive_space_mapping(fine, extract, y, stall=bad)

@@ -6,6 +6,7 @@ import pytest
 
 import hillmj
 from hillmj.reconstruction import ConcentricCoarseModel, IsometricCoarseModel, ReferenceForwardModel, reconstruct_asm
+from hillmj.reconstruction.methods.asm import FINE_TOL_NOISE
 from hillmj.targets import synthesize
 
 
@@ -87,8 +88,8 @@ def test_fine_tol_noise_does_not_call_the_noisy_lift_converged():
     # the thesis' stop in σ̂ space is met while the length is still far from the recording
     assert thesis.converged and thesis.output_rmse > 5 * thesis.noise_std
     res = reconstruct_asm(setup.muscle, setup.protocol, rec, fine_tol="noise")
-    assert res.details["fine_tolerance"] == pytest.approx(1.5 * res.noise_std)
-    assert res.converged == (res.raw.fine_cost <= 1.5 * res.noise_std)
+    assert res.details["fine_tolerance"] == pytest.approx(FINE_TOL_NOISE * res.noise_std)
+    assert res.converged == (res.raw.fine_cost <= FINE_TOL_NOISE * res.noise_std)
     assert not res.converged and res.iterations == 30
     with pytest.raises(ValueError, match="fine_tol = 'loud'"):
         reconstruct_asm(setup.muscle, setup.protocol, rec, fine_tol="loud")
@@ -123,10 +124,12 @@ def test_asm_with_the_model_as_coarse_model_fits_a_hatze_recording_to_the_noise(
     rec = synthesize(m, proto, 2, force_noise=0.05)
     thesis = reconstruct_asm(m, proto, rec, alpha=0.02, fine_tol="noise")
     res = reconstruct_asm(m, proto, rec, alpha=0.02, coarse="model", fine_tol="noise")
-    assert res.converged and res.raw.fine_cost <= 1.5 * res.noise_std
+    assert res.converged and res.raw.fine_cost <= FINE_TOL_NOISE * res.noise_std
     assert res.output_rmse < 1.55 * res.noise_std
-    assert res.details["grid_factor"] == 2 and res.details["coarse_alpha"] == 0.02
-    assert res.sigma_rmse < 0.09
+    # the 4 ms grid comes to 1.49 × the estimated noise, above FINE_TOL_NOISE: fitted on the recording's grid
+    assert [lv["grid_factor"] for lv in res.details["levels"]] == [2, 1] and res.details["coarse_alpha"] == 0.02
+    assert res.details["levels"][0]["fine_misfit"] < 1.5 * res.noise_std
+    assert res.sigma_rmse < 0.1
     # the thesis' linear scaling cannot follow Hatze's saturation: 10 × the misfit or worse
     assert thesis.output_rmse > 10 * res.output_rmse and not thesis.converged
     with pytest.raises(ValueError, match="coarse = 'fancy'"):
@@ -135,8 +138,27 @@ def test_asm_with_the_model_as_coarse_model_fits_a_hatze_recording_to_the_noise(
         reconstruct_asm(m, proto, rec, coarse="model", coarse_alpha="auto")
 
 
+def test_asm_goes_on_on_finer_grids_until_the_fine_fit_and_returns_the_best_level():
+    m = hillmj.load_muscle("piglet_soleus")
+    proto = hillmj.Isometric(l_mtc_rel=1.0)
+    rec = synthesize(m, proto, 2, force_noise=0.05)
+    # a bar below the noise: no level reaches it, both are tried, the better fit is returned
+    res = reconstruct_asm(m, proto, rec, alpha=0.02, coarse="model", fine_tol=0.5 * 0.05, max_iterations=1)
+    levels = res.details["levels"]
+    assert [lv["grid_factor"] for lv in levels] == [2, 1] and not res.converged
+    best = min(levels, key=lambda lv: lv["fine_misfit"])
+    assert res.details["grid_factor"] == best["grid_factor"] and res.raw.fine_cost == best["fine_misfit"]
+    assert res.iterations == sum(lv["iterations"] for lv in levels)
+    assert res.n_model_evaluations == sum(lv["fine_evaluations"] for lv in levels)
+    assert all(lv["status"] in ("max_iterations", "stalled") for lv in levels)
+    assert "every 2: " in res.message and "every 1: " in res.message
+    # where the coarse grid fits (1.49 × the noise: a bar of 1.6 ×), the finer one is never tried
+    ok = reconstruct_asm(m, proto, rec, alpha=0.02, coarse="model", fine_tol=1.6 * 0.05, max_iterations=2)
+    assert ok.converged and [lv["grid_factor"] for lv in ok.details["levels"]] == [2]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("stem", ["iso_clean_1.00", "iso_clean_1.10", "conc_100g"])
+@pytest.mark.parametrize("stem", ["iso_clean_1.00", "iso_clean_1.10", "conc_100g", "iso_doublet_1.03"])
 def test_default_asm_meets_the_bar_of_issue_15_on_bundled_recordings(stem):
     from hillmj.reconstruction import reconstruct, setup_for
     from hillmj.recordings import bundled_recordings, read_recording
@@ -147,6 +169,10 @@ def test_default_asm_meets_the_bar_of_issue_15_on_bundled_recordings(stem):
     assert asm.converged and asm.output_rmse <= 1.5 * asm.noise_std
     assert abs(asm.sigma_rmse - ocp.sigma_rmse) <= 0.05
     assert asm.wall_time_s <= ocp.wall_time_s  # ocp's includes the α search
+    if stem == "iso_doublet_1.03":
+        # the 4 ms grid cannot represent the doublet: fitted on the recording's own grid
+        assert [lv["grid_factor"] for lv in asm.details["levels"]] == [2, 1]
+        return
     # with its own α (the discrepancy principle on the coarse model) instead of the adjoint method's:
     # σ as good, the fit not always to the bar (1.70 × the noise on iso_clean_1.00)
     own = reconstruct_asm(setup_for(rec).muscle, setup_for(rec).protocol, rec, coarse="model", fine_tol="noise",

@@ -114,6 +114,7 @@ def aggressive_space_mapping(
     keep: str = "last",
     variant: str = "corrected",
     fine_tol: float | None = None,
+    stall: int | None = None,
 ) -> ASMSolution:
     """Algorithm 3 (ASM) with the good Broyden update and the Sherman-Morrison inverse.
 
@@ -137,6 +138,10 @@ def aggressive_space_mapping(
             inverse amplifies noise (the lift's differentiated length) it is met with the fine
             output far from the recording (issue 15: 12 × the noise on the bundled lift), and
             where it is not met the fine output may already fit. ``tol`` then plays no part.
+        stall: if given, stop after this many steps in a row without a fine misfit below the
+            best so far: Broyden has left the coarse optimum's basin (issue 15's doublet: from
+            2.3 to 99 × the noise in 20 steps) and further steps only cost fine evaluations.
+            Default None: the full budget (the Ch 9 reproduction).
 
     Returns:
         An :class:`ASMSolution` with the iteration log.
@@ -149,6 +154,8 @@ def aggressive_space_mapping(
         raise ValueError(f"tol = {tol!r} is invalid: expected ε > 0")
     if fine_tol is not None and not (math.isfinite(fine_tol) and fine_tol > 0):
         raise ValueError(f"fine_tol = {fine_tol!r} is invalid: expected a fine misfit > 0")
+    if stall is not None and (isinstance(stall, bool) or not isinstance(stall, int) or stall < 1):
+        raise ValueError(f"stall = {stall!r} is invalid: expected a number of steps >= 1 or None")
     wall0 = time.perf_counter()
     target = np.asarray(target, dtype=float)
     x_hat_star = np.asarray(extract(target), dtype=float).ravel()
@@ -219,6 +226,9 @@ def aggressive_space_mapping(
             best = (log[-1].fine_cost, x, y, f, k)
         if not np.all(np.isfinite(x)):
             status, message = OptimizerStatus.FAILED, "the iterate became non-finite"
+            break
+        if stall is not None and k - best[4] >= stall and done(log[-1]) is None:
+            message = f"stalled: no fine misfit below iterate {best[4]}'s in {stall} steps"
             break
     else:
         if (why := done(log[-1])) is not None:

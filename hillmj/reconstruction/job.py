@@ -121,7 +121,7 @@ ASM_DEFAULTS: dict[str, dict[str, Any]] = {
 default): the reference model on a coarser grid (:class:`~hillmj.reconstruction.coarse.GridCoarseModel`),
 8 Broyden steps at most (each one a coarse Gauss-Newton solve). ``"linear"``: the thesis' coarse
 models (Ch 9.2), which on Hatze's saturating activation stall at up to 64 × the noise (issue 15).
-Every variant stops on the fine output's misfit, 1.5 × the noise, not on the coarse residual,
+Every variant stops on the fine output's misfit, 1.4 × the estimated noise (FINE_TOL_NOISE), not on the coarse residual,
 which the thesis' lift model meets at 12 × the noise."""
 
 METHOD_DEFAULTS: dict[str, dict[str, Any]] = {"ocp": {"sigma0": "coarse"}, "direct": {"sigma0": "coarse"},

@@ -27,16 +27,18 @@ from ..engines import ForwardModel
 from ..muscle_ocp import ISOMETRIC
 from ..problem import ReconstructionResult, finish, prepare
 
-__all__ = ["reconstruct_asm", "FINE_TOL_NOISE", "COARSE_MODELS"]
+__all__ = ["reconstruct_asm", "FINE_TOL_NOISE", "COARSE_MODELS", "STALL_STEPS"]
 
 COARSE_MODELS = ("linear", "static", "model")
 """``coarse=``: the thesis' linear scalings (``"linear"``; isometric ``"static"`` uses the static
 force-σ curve instead), or the reference model on a coarser grid (``"model"``,
 :class:`~hillmj.reconstruction.coarse.GridCoarseModel`; isometric and concentric)."""
 
-FINE_TOL_NOISE = 1.5
+FINE_TOL_NOISE = 1.4
 """``fine_tol="noise"``: stop when the fine output's RMS misfit is this multiple of the
-recording's estimated noise (the quality bar of issue 15)."""
+recording's estimated noise: the quality bar of issue 15 (1.5 × the noise) with a margin for
+the estimate's own error (it is 0.0513 N for the true 0.05 N on iso_clean_0.94, where stopping
+at 1.5 × the estimate left the fit at 1.53 × the true noise)."""
 
 
 def reconstruct_asm(
@@ -203,6 +205,11 @@ def _coarse_alpha(model: GridCoarseModel, target_c: np.ndarray, start: np.ndarra
     return best_a, best, best_sol, trials
 
 
+STALL_STEPS = 2
+"""``coarse="model"`` with ``fine_tol``: a level stops after this many Broyden steps without a
+better fine fit, and ASM goes on on the next finer grid (see :func:`_asm_on_grid`)."""
+
+
 def _asm_on_grid(prep, recording, fine_model, *, tol, max_iterations, keep, fine_eps, factor, coarse_alpha):
     """ASM with the reference model on a coarser grid as coarse model (:class:`GridCoarseModel`).
 
@@ -211,6 +218,15 @@ def _asm_on_grid(prep, recording, fine_model, *, tol, max_iterations, keep, fine
     whose output y is (P(F(x)) ≈ x, so the start is near). Where explicit RK4 fails on the
     coarse grid (a CE overshooting Hatze's pole in a fast relaxation), the next finer grid is
     used, down to the recording's own.
+
+    With ``fine_tol`` the grids are levels: where a level's ASM ends without the fine fit
+    (its budget spent, or :data:`STALL_STEPS` steps without progress: Broyden left the coarse
+    optimum's basin), ASM starts again on the next finer grid, its extraction warm-started from
+    the best σ so far, down to the recording's own grid. That finest coarse model is the
+    reference model on the fine grid, so against the reference model as fine model its coarse
+    optimum is the adjoint method's at the same α: the last level is there for the recording
+    the coarse grid cannot represent (issue 15: the doublet at 1.03 l_ref), and the result says
+    which level it came from. The best fit over all levels is returned.
     """
     t = prep.t
     muscle, protocol = prep.muscle, prep.protocol
@@ -218,19 +234,31 @@ def _asm_on_grid(prep, recording, fine_model, *, tol, max_iterations, keep, fine
     start_fine = coarse_sigma(muscle, protocol, t, prep.target)
     if factor is None:
         factor = 2 if prep.mode == ISOMETRIC else 1
+    levels, best = [], None
     for f in range(int(factor), 0, -1):
         model = GridCoarseModel.for_muscle(muscle, protocol, t, factor=f, output_scale=prep.output_scale)
         try:
-            return _asm_grid_run(prep, recording, fine_model, model, start_fine, tol, max_iterations, keep,
-                                 fine_eps, coarse_alpha, wall0, factor)  # fmt: skip
+            run = _asm_grid_run(prep, fine_model, model, start_fine, tol, max_iterations, keep, fine_eps, coarse_alpha)
         except InvalidStateError:
             if f == 1:
                 raise
-    raise AssertionError("unreachable")  # pragma: no cover
+            levels.append({"grid_factor": f, "status": "RK4 failed"})
+            continue
+        sol = run["sol"]
+        status = "stalled" if sol.message.startswith("stalled") else sol.status.value
+        levels.append({"grid_factor": f, "status": status, "iterations": sol.iterations,
+                       "coarse_solves": run["coarse_solves"], "fine_evaluations": sol.n_fine_evaluations,
+                       "fine_misfit": sol.fine_cost})  # fmt: skip
+        if best is None or sol.fine_cost < best["sol"].fine_cost:
+            best = run
+        if fine_eps is None or sol.converged:
+            break
+        start_fine = best["model"].to_fine(best["sol"].x)
+    return _asm_grid_result(prep, recording, best, levels, keep, tol, fine_eps, time.perf_counter() - wall0)
 
 
-def _asm_grid_run(prep, recording, fine_model, model, start_fine, tol, max_iterations, keep, fine_eps, coarse_alpha,
-                  wall0, asked_factor):  # fmt: skip
+def _asm_grid_run(prep, fine_model, model, start_fine, tol, max_iterations, keep, fine_eps, coarse_alpha):
+    """One level of :func:`_asm_on_grid`: the coarse optimum x̂* and ASM from it."""
     t, tc = prep.t, model.t_coarse
     target_c = model.decimate(prep.target)
     start_c = np.interp(tc, t, start_fine)
@@ -269,33 +297,46 @@ def _asm_grid_run(prep, recording, fine_model, model, start_fine, tol, max_itera
     sol = aggressive_space_mapping(
         fine, extract, prep.target, tol=1e-2 if tol is None else float(tol), max_iterations=max_iterations,
         lower=0.0, upper=1.0, norm=rms, keep=keep, fine_tol=fine_eps,
+        stall=None if fine_eps is None else STALL_STEPS,
     )  # fmt: skip
-    wall = time.perf_counter() - wall0
+    return {"sol": sol, "model": model, "x_star": x_star, "alpha": alpha_c, "how": how, "trials": trials,
+            "coarse_solves": n_coarse[0]}  # fmt: skip
+
+
+def _asm_grid_result(prep, recording, run, levels, keep, tol, fine_eps, wall):
+    sol, model, alpha_c = run["sol"], run["model"], run["alpha"]
+    t, tc = prep.t, model.t_coarse
+    w_f = trapezoid_weights(t)
     factor = model.nodes[1] - model.nodes[0]
-    grid = f"every {factor}{'' if factor == asked_factor else f' (RK4 failed on every {asked_factor})'} sample"
+    done = [lv for lv in levels if "iterations" in lv]
+    coarse_solves = sum(lv["coarse_solves"] for lv in done)
+    grid = f"every {factor} sample"
+    if len(levels) > 1:
+        grid += " (" + ", ".join(_level_text(lv, prep.noise_std) for lv in levels) + ")"
     return finish(
         prep,
         recording,
         method="asm",
         sigma=model.to_fine(sol.x),
-        iterations=sol.iterations,
-        n_model_evaluations=sol.n_fine_evaluations,
+        iterations=sum(lv["iterations"] for lv in done),
+        n_model_evaluations=sum(lv["fine_evaluations"] for lv in done),
         wall_time_s=wall,
         status=sol.status.value,
         message=sol.message
         + (f"; returned iterate {sol.iterate}" if keep == "best" else "")
-        + f"; coarse α = {alpha_c:.3g} ({how}), {n_coarse[0]} coarse solves",
+        + f"; coarse α = {alpha_c:.3g} ({run['how']}), {coarse_solves} coarse solves; coarse grid {grid}",
         log=sol.log,
         internal_objective=sol.fine_cost,
         details={
             "coarse_model": f"the reference model, RK4 on {grid} ({(tc[1] - tc[0]) * 1e3:.3g} ms), "
             f"extraction with α∫σ², α = {alpha_c:.3g}",
-            "sigma_coarse_optimum": model.to_fine(x_star),
-            "coarse_output": np.interp(t, tc, model(x_star)),
+            "sigma_coarse_optimum": model.to_fine(run["x_star"]),
+            "coarse_output": np.interp(t, tc, model(run["x_star"])),
             "coarse_alpha": alpha_c,
-            "coarse_alpha_trials": tuple(trials),
-            "coarse_solves": n_coarse[0],
+            "coarse_alpha_trials": tuple(run["trials"]),
+            "coarse_solves": coarse_solves,
             "grid_factor": int(factor),
+            "levels": tuple(levels),
             "tolerance": 1e-2 if tol is None else float(tol),
             "fine_tolerance": fine_eps,
             "returned_iterate": sol.iterate,
@@ -303,3 +344,12 @@ def _asm_grid_run(prep, recording, fine_model, model, start_fine, tol, max_itera
         },
         raw=sol,
     )
+
+
+def _level_text(level: dict, noise_std: float) -> str:
+    text = f"every {level['grid_factor']}: {level['status']}"
+    if "iterations" in level:
+        text += f" after {level['iterations']} steps"
+        if noise_std > 0:
+            text += f" at {level['fine_misfit'] / noise_std:.2f} × the noise"
+    return text
