@@ -5,7 +5,10 @@ model is built twice: with the Hill muscles (``hillmj.muscle`` plugin actuators)
 every Hill actuator replaced by a native MuJoCo muscle on the same tendon
 (:func:`hillmj.mujoco.native.native_counterpart`). Both run the same number of steps in one
 ``mj_step(model, data, nstep)`` call at constant stimulation σ = 0.5, so the Python loop is
-not in the measurement; the figure is the best of ``REPEATS`` runs. The ratio Hill/native
+not in the measurement; the figure is the best of ``REPEATS`` runs of about
+``TARGET_SECONDS`` each, the two models' runs alternating. On a shared virtual machine a run
+is slowed by whatever else runs on the host, never sped up, so the best of many short runs
+(rather than of a few long ones) comes nearest to the undisturbed speed. The ratio Hill/native
 is the acceptance figure (50-muscle bank ≥ 0.85, aim ≥ 1.0 on the single-muscle rigs).
 
 A bank of 50 independent muscle units (each a muscle pulling a 0.1 kg mass on its own slide
@@ -29,8 +32,8 @@ import hillmj
 from hillmj.mujoco import HillMuscles, make_rig
 from hillmj.mujoco.native import native_counterpart
 
-REPEATS = 5
-TARGET_SECONDS = 0.4  # length of one timed run
+REPEATS = 15
+TARGET_SECONDS = 0.15  # length of one timed run
 
 
 def _calibrate(model, data) -> int:
