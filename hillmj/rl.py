@@ -45,6 +45,8 @@ __all__ = [
     "load_policy",
     "bundled_policy",
     "policy_stimulation",
+    "OBSERVATION_KWARGS",
+    "fine_tune",
 ]
 
 PPO_HYPERPARAMETERS: dict[str, Any] = {
@@ -356,6 +358,56 @@ def evaluate(
     return Evaluation(tuple(scores))
 
 
+OBSERVATION_KWARGS = ("lookahead", "control_dt", "w_tracking", "w_effort", "w_smoothness")
+"""Environment arguments of a policy's training that a recording's episode keeps: the
+observation (look-ahead, control interval) and the reward a fine-tuning optimises. The rest
+(generated-target options, duration, protocol) the recording replaces."""
+
+
+def recording_env_kwargs(model, env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``env_kwargs`` with the policy's :data:`OBSERVATION_KWARGS` (where it recorded them)
+    underneath, so that a policy trained with another look-ahead sees the observation it knows."""
+    env = policy_environment(model)
+    trained = {} if env is None else {k: v for k, v in env[1].items() if k in OBSERVATION_KWARGS}
+    return {**trained, **(env_kwargs or {})}
+
+
+def fine_tune(
+    model,
+    recording: Recording,
+    timesteps: int,
+    env_id: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    seed: int = 0,
+):
+    """Continue training ``model`` (in place) on episodes that track ``recording``; returns the
+    model and the wall time [s].
+
+    The budget is ``timesteps`` environment steps (rounded up to whole PPO rollouts of
+    ``n_steps`` × n_envs); the environment is deterministic, so every episode is the same
+    recording and only the policy's exploration differs. Off unless asked: a reconstruction
+    with fine-tuning is a (slow, stochastic-gradient) optimisation of σ on the recording, no
+    longer a pure feedback controller.
+    """
+    _require_sb3()
+    import torch
+
+    if timesteps < 1:
+        raise ValueError(f"timesteps = {timesteps!r} is invalid: expected a positive number of steps")
+    torch.set_num_threads(1)
+    env_id = env_id or ENV_IDS["isometric" if recording.mode == "isometric" else "concentric"]
+    kwargs = {**recording_env_kwargs(model, env_kwargs), "target": recording}
+    venv = make_vec_env(env_id, n_envs=model.n_envs, seed=seed, env_kwargs=kwargs)
+    try:
+        model.set_env(venv)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=int(timesteps), reset_num_timesteps=True)
+        wall = time.perf_counter() - t0
+    finally:
+        venv.close()
+    return model, wall
+
+
 def policy_stimulation(
     model, recording: Recording, env_id: str | None = None, env_kwargs: dict[str, Any] | None = None
 ):
@@ -367,7 +419,7 @@ def policy_stimulation(
     import gymnasium as gym
 
     env_id = env_id or ENV_IDS["isometric" if recording.mode == "isometric" else "concentric"]
-    kwargs = dict(env_kwargs or {})
+    kwargs = recording_env_kwargs(model, env_kwargs)
     kwargs["target"] = recording
     env = gym.make(env_id, **kwargs).unwrapped
     _, sig, meas, _, _ = _run_episode(model, env, 0)

@@ -101,3 +101,30 @@ def test_in_process_and_worker_environments_give_the_same_episodes():
     assert np.array_equal(runs[0], runs[1])
     with pytest.raises(ValueError, match="vec_env = 'x' is invalid"):
         TrainConfig(vec_env="x")
+
+
+@pytest.mark.smoke
+def test_a_longer_lookahead_policy_reconstructs_and_fine_tunes():
+    from hillmj.reconstruction.job import prepare_jobs
+    from hillmj.reconstruction.methods.rl import reconstruct_rl
+
+    cfg = TrainConfig(total_timesteps=128, n_envs=1, seed=2, hyperparameters=SMALL,
+                      env_kwargs={"activation": "model5b", "backend": "reference", "lookahead": 0.2})  # fmt: skip
+    model, _ = train(cfg)
+    assert model.observation_space.shape == (5 + 20,)
+    path = next(p for p in bundled_recordings() if p.stem == "iso_clean_1.00")
+    rec = read_recording(path)
+    # the recording's episode keeps the policy's look-ahead, else the observation would not fit
+    t, sigma, _ = policy_stimulation(model, rec)
+    assert sigma.shape == (160,)
+    job = prepare_jobs([path])[0]
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        model.save(f"{d}/p.zip")
+        plain = reconstruct_rl(job.setup.muscle, job.setup.protocol, rec, policy=f"{d}/p.zip")
+        tuned = reconstruct_rl(job.setup.muscle, job.setup.protocol, rec, policy=f"{d}/p.zip", fine_tune_steps=64)
+    assert "fine-tuned" not in plain.message and "fine-tuned 64 steps" in tuned.message
+    assert tuned.n_model_evaluations == plain.n_model_evaluations + 64
+    with pytest.raises(ValueError, match="fine_tune_steps = -1 is invalid"):
+        reconstruct_rl(job.setup.muscle, job.setup.protocol, rec, fine_tune_steps=-1)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ...params import Muscle
 from ...recordings import Recording
-from ...rl import BUNDLED_POLICIES, ENV_IDS, bundled_policy, load_policy, policy_stimulation
+from ...rl import BUNDLED_POLICIES, ENV_IDS, bundled_policy, fine_tune, load_policy, policy_stimulation
 from ..engines import ForwardModel
 from ..muscle_ocp import ISOMETRIC
 from ..problem import ReconstructionResult, finish, prepare
@@ -35,6 +35,8 @@ def reconstruct_rl(
     policy: str | Path | None = None,
     output_scale: float | None = None,
     engine: ForwardModel | None = None,
+    fine_tune_steps: int = 0,
+    seed: int = 0,
 ) -> ReconstructionResult:
     """σ(t) applied by a trained PPO policy tracking the recording.
 
@@ -43,6 +45,9 @@ def reconstruct_rl(
         alpha: α of the reported objective (the policy does not use it).
         policy: a saved policy file (default: the bundled policy for the experiment).
         output_scale, engine: as for :func:`~hillmj.reconstruction.methods.ocp.reconstruct_ocp`.
+        fine_tune_steps: environment steps of PPO training on this recording before the
+            episode (:func:`hillmj.rl.fine_tune`; 0, the default: none, the policy as shipped).
+        seed: seed of the fine-tuning.
 
     Returns:
         A :class:`ReconstructionResult` with ``iterations = 0`` (one deterministic episode)
@@ -63,6 +68,12 @@ def reconstruct_rl(
         "backend": "reference",
         "protocol_options": options,
     }
+    if fine_tune_steps < 0:
+        raise ValueError(f"fine_tune_steps = {fine_tune_steps!r} is invalid: expected >= 0 environment steps")
+    tuned = ""
+    if fine_tune_steps:
+        model, _ = fine_tune(model, recording, fine_tune_steps, ENV_IDS[mode], env_kwargs, seed=seed)
+        tuned = f", fine-tuned {model.num_timesteps} steps on the recording"
     t_ctrl, sigma_ctrl, _ = policy_stimulation(model, recording, ENV_IDS[mode], env_kwargs)
     # σ[k] is held over [t_ctrl[k], t_ctrl[k+1]); the last value to the end of the recording
     index = np.clip(np.searchsorted(t_ctrl, prep.t + 1e-12, side="right") - 1, 0, len(sigma_ctrl) - 1)
@@ -75,10 +86,10 @@ def reconstruct_rl(
         method="rl",
         sigma=sigma,
         iterations=0,
-        n_model_evaluations=len(sigma_ctrl),
+        n_model_evaluations=len(sigma_ctrl) + (int(model.num_timesteps) if fine_tune_steps else 0),
         wall_time_s=wall,
         status="completed",
-        message=f"one deterministic episode of policy {policy or BUNDLED_POLICIES[mode]}, control interval {dt * 1e3:.0f} ms",
+        message=f"one deterministic episode of policy {policy or BUNDLED_POLICIES[mode]}, control interval {dt * 1e3:.0f} ms{tuned}",
         log=(),
         internal_objective=float("nan"),
         details={"control_times": t_ctrl, "control_sigma": sigma_ctrl},
