@@ -7,6 +7,7 @@ environments per rollout (in-process: faster than worker processes for these che
 held-out generated targets) into --out; copy the zips to hillmj/data/policies to ship them.
 
     python scripts/train_rl.py --out out/rl [--timesteps 1000000] [--force]
+    python scripts/train_rl.py --out out/rl --only ppo_isometric_la300   # an issue-15 candidate
 """
 
 from __future__ import annotations
@@ -38,17 +39,32 @@ POLICIES = {
     ),
 }
 
+# issue 15 candidates (not shipped, trained only with --only): a 300 ms look-ahead, targets with the
+# recordings' noise and an effort weight 100x smaller, so that the reward no longer prefers
+# σ ≈ 0.75 over the saturating σ = 1 of the bundled pulses
+_CANDIDATE = {"lookahead": 0.3, "w_effort": 1e-5}
+CANDIDATES = {
+    "ppo_isometric_la300": dataclasses.replace(
+        POLICIES["ppo_isometric"],
+        env_kwargs={**POLICIES["ppo_isometric"].env_kwargs, **_CANDIDATE, "target_noise": 0.05},
+    ),
+    "ppo_concentric_la300": dataclasses.replace(
+        POLICIES["ppo_concentric"],
+        env_kwargs={**POLICIES["ppo_concentric"].env_kwargs, **_CANDIDATE, "target_noise": 5e-6},
+    ),
+}
+
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/rl")
     ap.add_argument("--timesteps", type=int, default=1_000_000)
-    ap.add_argument("--only", choices=sorted(POLICIES), default=None)
+    ap.add_argument("--only", choices=sorted(POLICIES) + sorted(CANDIDATES), default=None)
     ap.add_argument("--force", action="store_true")
     args = ap.parse_args(argv)
     out = OutputDir(args.out, force=args.force)
-    for name, base in POLICIES.items():
-        if args.only and name != args.only:
+    for name, base in {**POLICIES, **CANDIDATES}.items():
+        if (args.only and name != args.only) or (not args.only and name in CANDIDATES):
             continue
         cfg = dataclasses.replace(base, total_timesteps=args.timesteps)
         with out:  # the policy and its record appear together

@@ -1,0 +1,47 @@
+"""The RL baseline on the default set (issue #15): output RMSE / noise and σ RMSE per recording.
+
+The default set is ``hillmj reconstruct --bundled default`` (iso_clean_0.94, iso_clean_1.00,
+iso_artefact_1.00, iso_plateau_0.94, conc_100g); the noise is the generator's (0.05 N, 5 µm).
+The bar of the issue: output RMSE ≤ 3 × noise on every recording and σ RMSE ≤ 0.12.
+
+Usage: ``python benchmarks/bench_rl_default.py [--iso POLICY.zip] [--conc POLICY.zip]
+[--fine-tune-steps N]`` (default: the shipped policies, no fine-tuning; a few seconds, or about
+0.7 s per thousand fine-tuning steps per recording on the 2-core machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from hillmj.reconstruction.job import prepare_jobs
+from hillmj.reconstruction.methods.rl import reconstruct_rl
+from hillmj.recordings import bundled_recordings
+
+DEFAULT = ("iso_clean_0.94", "iso_clean_1.00", "iso_artefact_1.00", "iso_plateau_0.94", "conc_100g")
+NOISE = {"isometric": 0.05, "concentric": 5e-6}  # the generator's noise [N, m]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--iso", default=None, help="isometric policy (default: the shipped one)")
+    ap.add_argument("--conc", default=None, help="concentric policy (default: the shipped one)")
+    ap.add_argument("--fine-tune-steps", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    files = {p.stem: p for p in bundled_recordings()}
+    print("| recording | output RMSE / noise | σ RMSE | fine-tuning steps | wall time |")
+    print("|---|---|---|---|---|")
+    for job in prepare_jobs([files[s] for s in DEFAULT]):
+        policy = args.conc if job.recording.mode == "concentric" else args.iso
+        t0 = time.perf_counter()
+        r = reconstruct_rl(job.setup.muscle, job.setup.protocol, job.recording, policy=policy,
+                           fine_tune_steps=args.fine_tune_steps, seed=args.seed)  # fmt: skip
+        print(f"| {job.stem} | {r.output_rmse / NOISE[r.mode]:.2f} | {r.sigma_rmse:.3f} | {args.fine_tune_steps} "
+              f"| {time.perf_counter() - t0:.1f} s |", flush=True)  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
