@@ -28,18 +28,20 @@ def main(argv=None) -> int:
     ap.add_argument("--iso", default=None, help="isometric policy (default: the shipped one)")
     ap.add_argument("--conc", default=None, help="concentric policy (default: the shipped one)")
     ap.add_argument("--fine-tune-steps", type=int, default=0)
+    ap.add_argument("--fine-tune-method", choices=("ars", "ppo"), default="ars")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     files = {p.stem: p for p in bundled_recordings()}
-    print("| recording | output RMSE / noise | σ RMSE | fine-tuning steps | wall time |")
-    print("|---|---|---|---|---|")
+    print("| recording | output RMSE / noise | σ RMSE | fine-tuning steps | ARS iterations | wall time |")
+    print("|---|---|---|---|---|---|")
     for job in prepare_jobs([files[s] for s in DEFAULT]):
         policy = args.conc if job.recording.mode == "concentric" else args.iso
         t0 = time.perf_counter()
         r = reconstruct_rl(job.setup.muscle, job.setup.protocol, job.recording, policy=policy,
-                           fine_tune_steps=args.fine_tune_steps, seed=args.seed)  # fmt: skip
-        print(f"| {job.stem} | {r.output_rmse / NOISE[r.mode]:.2f} | {r.sigma_rmse:.3f} | {args.fine_tune_steps} "
-              f"| {time.perf_counter() - t0:.1f} s |", flush=True)  # fmt: skip
+                           fine_tune_steps=args.fine_tune_steps, fine_tune_method=args.fine_tune_method,
+                           seed=args.seed)  # fmt: skip
+        print(f"| {job.stem} | {r.output_rmse / NOISE[r.mode]:.2f} | {r.sigma_rmse:.3f} | {r.n_model_evaluations - len(r.details['control_sigma'])} "
+              f"| {r.iterations} | {time.perf_counter() - t0:.1f} s |", flush=True)  # fmt: skip
     return 0
 
 

@@ -89,6 +89,7 @@ class HillTrackingEnv(gym.Env):
         control_dt: float = 0.01,
         frame_skip: int | None = None,
         lookahead: float = 0.05,
+        error_history: int = 0,
         duration: float | None = None,
         w_tracking: float = 1.0,
         w_effort: float = 1e-3,
@@ -109,6 +110,11 @@ class HillTrackingEnv(gym.Env):
             raise ValueError(f"pattern = {pattern!r} is invalid: expected None or one of {', '.join(PATTERNS)}")
         self.control_dt = positive(type(self).__name__, "control_dt", control_dt, "s")
         self.lookahead = nonnegative(type(self).__name__, "lookahead", lookahead, "s")
+        if isinstance(error_history, bool) or not isinstance(error_history, (int, np.integer)) or error_history < 0:
+            raise ValueError(
+                f"error_history = {error_history!r} is invalid: expected a whole number of past control intervals >= 0"
+            )
+        self.error_history = int(error_history)
         self.target_noise = nonnegative(type(self).__name__, "target_noise", target_noise, "output units (N or m)")
         self.observation_noise = nonnegative(
             type(self).__name__, "observation_noise", observation_noise, "output units (N or m)"
@@ -155,7 +161,7 @@ class HillTrackingEnv(gym.Env):
         self.n_lookahead = int(round(self.lookahead / self.control_dt))
         self.protocol: Protocol = self._make_protocol((t0, float(self.times[-1])))
         self.scale = {"force": self.muscle.ce.f_max, "length": 0.1 * self.muscle.l_mtc_ref}.get(self.output, 1.0)
-        n_obs = 1 + (1 + self.n_lookahead) + len(self.extra_names) + 1 + self.n_muscles
+        n_obs = 1 + (1 + self.n_lookahead) + len(self.extra_names) + 1 + self.n_muscles + self.error_history
         # every entry is normalised to O(1); the bound only guards against a broken simulation
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n_obs,), dtype=np.float32)
         self.action_space = spaces.Box(0.0, 1.0, shape=(self.n_muscles,), dtype=np.float32)
@@ -164,6 +170,7 @@ class HillTrackingEnv(gym.Env):
         self._target = np.zeros(self.n_steps + 1 + self.n_lookahead)
         self._target_sigma: np.ndarray | None = None
         self._prev = np.zeros(self.n_muscles)
+        self._errors = np.zeros(self.error_history)  # newest first, in % of the task scale
         self._k = 0
 
     # -- hooks for subclasses ----------------------------------------------------------------
@@ -234,6 +241,7 @@ class HillTrackingEnv(gym.Env):
         self.backend.reset()
         self._k = 0
         self._prev[:] = 0.0
+        self._errors[:] = 0.0
         m = self.backend.measure()
         info = {"target_description": desc, "target_sigma": self._target_sigma, "times": self.times.copy()}
         return self._observe(m), info
@@ -250,6 +258,9 @@ class HillTrackingEnv(gym.Env):
         r_effort = -self.w_effort * float(np.mean(a * a))
         r_smooth = -self.w_smoothness * float(np.mean((a - self._prev) ** 2))
         self._prev[:] = a
+        if self.error_history:
+            self._errors[1:] = self._errors[:-1]
+            self._errors[0] = -100.0 * err
         reward = r_track + r_effort + r_smooth
         terminated = self._k >= self.n_steps
         info = {
@@ -278,6 +289,9 @@ class HillTrackingEnv(gym.Env):
         j += len(extras)
         obs[j] = k / self.n_steps
         obs[j + 1 : j + 1 + self.n_muscles] = self._prev
+        j += 1 + self.n_muscles
+        # an error of 1 % of the scale is 1 here: the policy sees noise-level misfits without a large gain
+        obs[j : j + self.error_history] = np.clip(self._errors, -OBS_BOUND, OBS_BOUND)
         return obs.copy()
 
     def _normalise(self, y):

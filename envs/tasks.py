@@ -23,6 +23,7 @@ argument               default            meaning
 ``control_dt``         0.01               control interval [s] (σ is held over it)
 ``frame_skip``         None               MuJoCo steps per control interval (default control_dt/timestep)
 ``lookahead``          0.05               target window ahead of now [s] (covers the EMD, ~20-50 ms)
+``error_history``      0                  past tracking errors observed (see below)
 ``duration``           per task           episode length [s] (a recording sets it)
 ``w_tracking``         1.0                weight of the squared normalised tracking error
 ``w_effort``           1e-3               weight of mean σ²
@@ -36,6 +37,11 @@ Reward (per step): ``reward_tracking + reward_effort + reward_smoothness`` with
 ``reward_tracking = -w_tracking·((y - ȳ)/s)²`` (s = F_max for force tasks, 0.1·l_MTC,ref for length
 tasks), ``reward_effort = -w_effort·mean(σ²)`` and ``reward_smoothness = -w_smoothness·mean(Δσ²)``;
 every term is also in ``info``.
+
+Observation: each task's table below; with ``error_history = E > 0`` E entries follow it, the
+tracking errors 100·(ȳ - y)/s of the last E control intervals, newest first (0 before the
+episode's first steps): a misfit of 1 % of s is 1, so that feedback on noise-level errors needs
+no large weights in the policy.
 
 Start state: the passive (σ = 0) electro-mechanical equilibrium at the protocol's start length.
 Episode end: ``terminated`` after the last control interval of the trajectory (the elapsed

@@ -47,6 +47,9 @@ __all__ = [
     "policy_stimulation",
     "OBSERVATION_KWARGS",
     "fine_tune",
+    "ARSConfig",
+    "ARSResult",
+    "fine_tune_ars",
 ]
 
 PPO_HYPERPARAMETERS: dict[str, Any] = {
@@ -358,7 +361,7 @@ def evaluate(
     return Evaluation(tuple(scores))
 
 
-OBSERVATION_KWARGS = ("lookahead", "control_dt", "w_tracking", "w_effort", "w_smoothness")
+OBSERVATION_KWARGS = ("lookahead", "error_history", "control_dt", "w_tracking", "w_effort", "w_smoothness")
 """Environment arguments of a policy's training that a recording's episode keeps: the
 observation (look-ahead, control interval) and the reward a fine-tuning optimises. The rest
 (generated-target options, duration, protocol) the recording replaces."""
@@ -406,6 +409,137 @@ def fine_tune(
     finally:
         venv.close()
     return model, wall
+
+
+@dataclass(frozen=True)
+class ARSConfig:
+    """Settings of :func:`fine_tune_ars` (augmented random search, Mania et al. 2018, "V1-t").
+
+    Attributes:
+        directions: random directions per iteration (each costs two episodes).
+        top: the best directions (by max of their two returns) that form the step.
+        step_size: α, the step along the top directions' return differences, divided by the
+            standard deviation of their returns [parameter units].
+        exploration: ν, the size of a perturbation along a direction [parameter units].
+    """
+
+    directions: int = 8
+    top: int = 4
+    step_size: float = 0.02
+    exploration: float = 0.02
+
+    def __post_init__(self) -> None:
+        if self.directions < 1:
+            raise ValueError(f"directions = {self.directions!r} is invalid: expected at least one direction")
+        if not (1 <= self.top <= self.directions):
+            raise ValueError(f"top = {self.top!r} is invalid: expected 1 <= top <= directions = {self.directions}")
+        for name in ("step_size", "exploration"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} = {value!r} is invalid: expected a positive number")
+
+
+@dataclass(frozen=True)
+class ARSResult:
+    """Outcome of :func:`fine_tune_ars`.
+
+    Attributes:
+        iterations: ARS iterations run.
+        episodes: deterministic episodes of the recording run (perturbed and scored ones).
+        timesteps: environment steps of those episodes (the budget spent).
+        returns: the episode return of the policy after each iteration (index 0: before).
+        best_iteration: the iteration whose policy was kept (0: the policy as given).
+        wall_time_s: wall time [s].
+    """
+
+    iterations: int
+    episodes: int
+    timesteps: int
+    returns: tuple[float, ...]
+    best_iteration: int
+    wall_time_s: float
+
+
+def fine_tune_ars(
+    model,
+    recording: Recording,
+    timesteps: int,
+    env_id: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    config: ARSConfig = ARSConfig(),
+    seed: int = 0,
+):
+    """Fine-tune the policy's action layer (in place) on the recording by augmented random search.
+
+    The recording's episode is deterministic, so an episode's return is an exact score of a
+    deterministic policy; ARS perturbs the parameters of the policy's last linear layer (the
+    action mean; the 64 features of the trained network stay as they are) along random
+    directions, runs the deterministic episode at +ν and -ν along each, and steps along the
+    return differences of the best ``top`` directions. The reward is the policy's training
+    reward (:data:`OBSERVATION_KWARGS`). Unlike PPO fine-tuning, no exploration noise enters the
+    actions and nothing depends on a value function trained for another exploration level.
+
+    The budget is ``timesteps`` environment steps: as many whole iterations as fit (each one
+    ``2 directions + 1`` episodes, the last one scoring the step). The policy with the best
+    return seen is kept. Returns ``(model, ARSResult)``.
+    """
+    _require_sb3()
+    import gymnasium as gym
+    import torch
+
+    if timesteps < 1:
+        raise ValueError(f"timesteps = {timesteps!r} is invalid: expected a positive number of steps")
+    torch.set_num_threads(1)
+    env_id = env_id or ENV_IDS["isometric" if recording.mode == "isometric" else "concentric"]
+    kwargs = {**recording_env_kwargs(model, env_kwargs), "target": recording}
+    env = gym.make(env_id, **kwargs).unwrapped
+    policy = model.policy
+    params = list(policy.action_net.parameters())
+    theta = torch.nn.utils.parameters_to_vector(params).detach().clone()
+    per_iteration = (2 * config.directions + 1) * env.n_steps
+    n_iter = int(timesteps) // per_iteration
+    if n_iter < 1:
+        env.close()
+        raise ValueError(
+            f"timesteps = {timesteps!r} is invalid: one ARS iteration on this recording takes {per_iteration} steps "
+            f"(2 x {config.directions} directions + 1 episodes of {env.n_steps} steps)"
+        )
+
+    def episode_return(vector) -> float:
+        torch.nn.utils.vector_to_parameters(vector, params)
+        obs, _ = env.reset(seed=0)
+        total, done = 0.0, False
+        with torch.no_grad():
+            while not done:
+                action = policy._predict(torch.as_tensor(obs[None]), deterministic=True).numpy()[0]
+                obs, r, term, trunc, _ = env.step(np.clip(action, 0.0, 1.0))
+                total += r
+                done = term or trunc
+        return total
+
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    returns = [episode_return(theta)]
+    best, best_theta, best_iter = returns[0], theta.clone(), 0
+    try:
+        for it in range(1, n_iter + 1):
+            d = torch.as_tensor(rng.standard_normal((config.directions, theta.numel())), dtype=theta.dtype)
+            r_plus = np.array([episode_return(theta + config.exploration * di) for di in d])
+            r_minus = np.array([episode_return(theta - config.exploration * di) for di in d])
+            chosen = np.argsort(-np.maximum(r_plus, r_minus), kind="stable")[: config.top]
+            spread = float(np.std(np.concatenate([r_plus[chosen], r_minus[chosen]])))
+            if spread > 0.0:
+                weights = torch.as_tensor(r_plus[chosen] - r_minus[chosen], dtype=theta.dtype)
+                theta = theta + (config.step_size / (config.top * spread)) * (weights @ d[chosen])
+            returns.append(episode_return(theta))
+            if returns[-1] > best:
+                best, best_theta, best_iter = returns[-1], theta.clone(), it
+    finally:
+        env.close()
+    torch.nn.utils.vector_to_parameters(best_theta, params)
+    wall = time.perf_counter() - t0
+    episodes = 1 + n_iter * (2 * config.directions + 1)
+    return model, ARSResult(n_iter, episodes, episodes * env.n_steps, tuple(returns), best_iter, wall)
 
 
 def policy_stimulation(

@@ -134,6 +134,24 @@ def test_generated_target_knows_its_stimulation():
     assert "ramp" in info["target_description"]
 
 
+@pytest.mark.parametrize("env_id,noise", [("HillIsometric-v0", 0.05), ("HillConcentric-v0", 5e-6)])
+def test_error_history_observes_the_last_tracking_errors_newest_first(env_id, noise):
+    plain = gym.make(env_id, backend="reference", activation="model5b", target_noise=noise).unwrapped
+    env = gym.make(env_id, backend="reference", activation="model5b", target_noise=noise, error_history=3).unwrapped
+    assert env.observation_space.shape == (plain.observation_space.shape[0] + 3,)
+    obs, _ = env.reset(seed=4)
+    ref, _ = plain.reset(seed=4)
+    assert np.array_equal(obs[-3:], np.zeros(3)) and np.array_equal(obs[:-3], ref)
+    errors = []
+    for sigma in (0.0, 1.0, 1.0, 0.5):
+        obs, _, _, _, info = env.step(np.array([sigma], np.float32))
+        ref, *_ = plain.step(np.array([sigma], np.float32))
+        errors.insert(0, 100.0 * (info["target"] - info["measured"]) / env.scale)
+        np.testing.assert_allclose(obs[-3:], (errors + [0.0, 0.0])[:3], rtol=1e-5, atol=1e-6)
+        assert np.array_equal(obs[:-3], ref)  # the rest of the observation is unchanged
+    assert abs(obs[-1]) > 0.01  # the oldest of the three is a real error by now, not the start's zero
+
+
 def test_recording_target_and_metadata():
     files = {p.stem: p for p in bundled_recordings()}
     env = gym.make("HillIsometric-v0", target=str(files["iso_clean_0.94"])).unwrapped
@@ -152,6 +170,8 @@ def test_recording_target_and_metadata():
         (dict(backend="bullet"), "backend = 'bullet' is invalid"),
         (dict(pattern="sine"), "pattern = 'sine' is invalid"),
         (dict(w_effort=-1.0), "w_effort = -1.0 is invalid"),
+        (dict(error_history=-1), "error_history = -1 is invalid"),
+        (dict(error_history=2.5), "error_history = 2.5 is invalid"),
         (dict(target=3), "target = 3 is invalid"),
         (dict(activation="model9"), "unknown activation 'model9'"),
         (dict(protocol_options={"mass": 1.0}), "unexpected keyword|mass"),

@@ -123,8 +123,69 @@ def test_a_longer_lookahead_policy_reconstructs_and_fine_tunes():
     with tempfile.TemporaryDirectory() as d:
         model.save(f"{d}/p.zip")
         plain = reconstruct_rl(job.setup.muscle, job.setup.protocol, rec, policy=f"{d}/p.zip")
-        tuned = reconstruct_rl(job.setup.muscle, job.setup.protocol, rec, policy=f"{d}/p.zip", fine_tune_steps=64)
-    assert "fine-tuned" not in plain.message and "fine-tuned 64 steps" in tuned.message
+        tuned = reconstruct_rl(job.setup.muscle, job.setup.protocol, rec, policy=f"{d}/p.zip", fine_tune_steps=64,
+                               fine_tune_method="ppo")  # fmt: skip
+        with pytest.raises(
+            ValueError, match="timesteps = 64 is invalid: one ARS iteration on this recording takes 2720"
+        ):
+            reconstruct_rl(job.setup.muscle, job.setup.protocol, rec, policy=f"{d}/p.zip", fine_tune_steps=64)
+    assert "fine-tuned" not in plain.message and "fine-tuned by PPO 64 steps" in tuned.message
     assert tuned.n_model_evaluations == plain.n_model_evaluations + 64
     with pytest.raises(ValueError, match="fine_tune_steps = -1 is invalid"):
         reconstruct_rl(job.setup.muscle, job.setup.protocol, rec, fine_tune_steps=-1)
+    with pytest.raises(ValueError, match="fine_tune_method = 'sgd' is invalid: expected one of ars, ppo"):
+        reconstruct_rl(job.setup.muscle, job.setup.protocol, rec, fine_tune_steps=1, fine_tune_method="sgd")
+
+
+def test_ars_fine_tuning_raises_the_return_within_its_budget_and_is_seeded():
+    """ARS on the action layer: each iteration costs 2 directions + 1 deterministic episodes, the
+    best policy seen is kept (its return is the best of the recorded ones and the returned
+    model's own episode reproduces it), and the same seed gives the same policy."""
+    import gymnasium as gym
+
+    from hillmj.rl import ARSConfig, fine_tune_ars, recording_env_kwargs
+
+    cfg = TrainConfig(total_timesteps=128, n_envs=1, seed=4, hyperparameters=SMALL,
+                      env_kwargs={"activation": "model5b", "backend": "reference", "w_smoothness": 1e-5})  # fmt: skip
+    rec = read_recording(next(p for p in bundled_recordings() if p.stem == "iso_plateau_0.94"))
+    ars = ARSConfig(directions=2, top=1, step_size=0.05, exploration=0.05)
+    runs = []
+    for _ in range(2):
+        model, _ = train(cfg)
+        kwargs = {"activation": "model5b", "backend": "reference", "protocol_options": {"l_mtc_rel": 0.94}}
+        model, res = fine_tune_ars(model, rec, 4 * 5 * 160 + 100, env_kwargs=kwargs, config=ars, seed=7)
+        runs.append((model, res))
+    (model, res), (other, res2) = runs
+    assert res.iterations == 4 and res.episodes == 1 + 4 * 5 and res.timesteps == res.episodes * 160
+    assert len(res.returns) == 5 and res.returns == res2.returns
+    assert max(res.returns) > res.returns[0] and res.returns[res.best_iteration] == max(res.returns)
+    env = gym.make("HillIsometric-v0", **{**recording_env_kwargs(model, kwargs), "target": rec}).unwrapped
+    obs, _ = env.reset(seed=0)
+    total, done = 0.0, False
+    while not done:
+        obs, r, term, _, _ = env.step(np.clip(model.predict(obs, deterministic=True)[0], 0.0, 1.0))
+        total, done = total + r, term
+    assert total == pytest.approx(max(res.returns), rel=1e-6)
+    obs = np.full(model.observation_space.shape, 0.2, np.float32)
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], other.predict(obs, deterministic=True)[0])
+    for bad, match in ((dict(directions=0), "directions = 0 is invalid"), (dict(directions=2, top=3), "top = 3 is invalid"),
+                       (dict(step_size=0.0), "step_size = 0.0 is invalid"),
+                       (dict(exploration=float("nan")), "exploration = nan is invalid")):  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            ARSConfig(**bad)
+
+
+def test_held_sigma_on_the_recording_grid_keeps_switch_times_and_area():
+    """A switch on a sample becomes a ramp centred on it, one between samples a ramp between
+    them; the area under σ (and so the mean stimulation) is that of the held σ."""
+    from hillmj.reconstruction.methods.rl import held_on_grid
+
+    t = np.arange(0.0, 0.1001, 0.002)
+    on_sample = held_on_grid(np.arange(0.0, 0.1, 0.01), np.r_[np.zeros(3), np.ones(7)], t)
+    np.testing.assert_allclose(on_sample[13:17], [0.0, 0.0, 0.5, 1.0])  # t = 0.026 ... 0.032; switch at 0.030
+    between = held_on_grid(np.arange(0.0, 0.1, 0.005), np.r_[np.zeros(7), 0.6 * np.ones(13)], t)
+    np.testing.assert_allclose(between[16:19], [0.0, 0.0, 0.6])  # the switch at 0.035 lies between 0.034 and 0.036
+    levels = np.random.default_rng(0).uniform(0, 1, 10)
+    grid = held_on_grid(np.arange(0.0, 0.1, 0.01), levels, t)
+    area = np.sum(0.5 * (grid[1:] + grid[:-1]) * np.diff(t))  # what the engines' linear interpolation integrates
+    assert area == pytest.approx(0.01 * levels.sum(), abs=0.002 * 0.5 * abs(levels[0] - levels[-1]) + 1e-12)
