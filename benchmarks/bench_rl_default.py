@@ -5,8 +5,10 @@ iso_artefact_1.00, iso_plateau_0.94, conc_100g); the noise is the generator's (0
 The bar of the issue: output RMSE ≤ 3 × noise on every recording and σ RMSE ≤ 0.12.
 
 Usage: ``python benchmarks/bench_rl_default.py [--iso POLICY.zip] [--conc POLICY.zip]
-[--fine-tune-steps N]`` (default: the shipped policies, no fine-tuning; a few seconds, or about
-0.7 s per thousand fine-tuning steps per recording on the 2-core machine).
+[--fine-tune-steps N] [--fine-tune-method ars|ppo]`` (default: the shipped policies, no
+fine-tuning; a few seconds, or about 0.5-0.8 s per thousand ARS fine-tuning steps per recording
+on one core of the 2-core machine; the bar is met with ``--fine-tune-steps 82000``,
+docs/control.md).
 """
 
 from __future__ import annotations

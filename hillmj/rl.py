@@ -85,8 +85,11 @@ VEC_ENVS = ("subproc", "dummy")
 ENV_IDS = {"isometric": "HillIsometric-v0", "concentric": "HillConcentric-v0"}
 """The tracking environment of each experiment a policy can reconstruct."""
 
-BUNDLED_POLICIES = {"isometric": "ppo_isometric", "concentric": "ppo_concentric"}
-"""The shipped policy per experiment (``hillmj/data/policies``, trained by scripts/train_rl.py)."""
+BUNDLED_POLICIES = {"isometric": "ppo_isometric_la300", "concentric": "ppo_concentric_la150"}
+"""The shipped policy per experiment that ``reconstruct_rl`` uses (``hillmj/data/policies``, trained
+by scripts/train_rl.py): the issue-15 reconstruction policies. ``ppo_isometric`` and
+``ppo_concentric`` (50 ms look-ahead, the environments' default reward) stay shipped for the
+environments' documentation and evaluation."""
 
 
 @dataclass(frozen=True)

@@ -6,8 +6,11 @@ the piglet Model 5b muscle of the bundled recordings, on the reference backend, 
 environments per rollout (in-process: faster than worker processes for these cheap steps). Writes <name>.zip, <name>.json (config, wall time, evaluation on 20
 held-out generated targets) into --out; copy the zips to hillmj/data/policies to ship them.
 
-    python scripts/train_rl.py --out out/rl [--timesteps 1000000] [--force]
-    python scripts/train_rl.py --out out/rl --only ppo_isometric_la300   # an issue-15 candidate
+    python scripts/train_rl.py --out out/rl [--timesteps N] [--force]   # every policy, each its own steps
+    python scripts/train_rl.py --out out/rl --only ppo_isometric_la300   # one of them
+
+``ppo_isometric_la300`` and ``ppo_concentric_la150`` are the policies ``hillmj reconstruct
+--method rl`` uses (issue 15; docs/control.md).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from hillmj.rl import TrainConfig, evaluate, train
 POLICIES = {
     "ppo_isometric": TrainConfig(
         env_id="HillIsometric-v0",
+        total_timesteps=1_000_000,
         env_kwargs={
             "backend": "reference",
             "activation": "model5b",
@@ -30,6 +34,7 @@ POLICIES = {
     ),
     "ppo_concentric": TrainConfig(
         env_id="HillConcentric-v0",
+        total_timesteps=1_000_000,
         env_kwargs={
             "backend": "reference",
             "activation": "model5b",
@@ -39,18 +44,30 @@ POLICIES = {
     ),
 }
 
-# issue 15 candidates (not shipped, trained only with --only): a 300 ms look-ahead, targets with the
-# recordings' noise and an effort weight 100x smaller, so that the reward no longer prefers
-# σ ≈ 0.75 over the saturating σ = 1 of the bundled pulses
-_CANDIDATE = {"lookahead": 0.3, "w_effort": 1e-5}
-CANDIDATES = {
+# the reconstruction policies of issue 15 (BUNDLED_POLICIES, hillmj reconstruct --method rl): a 300 ms
+# look-ahead, targets with the recordings' noise, and effort and smoothness weights small enough
+# (1e-6, 1e-5) that the reward is the tracking error down to the noise: with the environments'
+# defaults (1e-3, 1e-2) a 0 -> 1 switch costs as much as a 3 N error for one step, so the policy
+# ramps its edges, and the effort term prefers σ ≈ 0.75 to the saturating σ = 1 of the pulses
+_RECON = {"lookahead": 0.3, "w_effort": 1e-6, "w_smoothness": 1e-5}
+RECONSTRUCTION = {
     "ppo_isometric_la300": dataclasses.replace(
         POLICIES["ppo_isometric"],
-        env_kwargs={**POLICIES["ppo_isometric"].env_kwargs, **_CANDIDATE, "target_noise": 0.05},
+        env_kwargs={**POLICIES["ppo_isometric"].env_kwargs, **_RECON, "target_noise": 0.05},
     ),
-    "ppo_concentric_la300": dataclasses.replace(
+    # the lift needs its switch to a fraction of a millisecond: 5 ms control, the last five
+    # tracking errors observed, a 150 ms look-ahead (the mass rises within 70 ms); 600k steps
+    "ppo_concentric_la150": dataclasses.replace(
         POLICIES["ppo_concentric"],
-        env_kwargs={**POLICIES["ppo_concentric"].env_kwargs, **_CANDIDATE, "target_noise": 5e-6},
+        total_timesteps=600_000,
+        env_kwargs={
+            **POLICIES["ppo_concentric"].env_kwargs,
+            **_RECON,
+            "lookahead": 0.15,
+            "control_dt": 0.005,
+            "error_history": 5,
+            "target_noise": 5e-6,
+        },
     ),
 }
 
@@ -58,15 +75,15 @@ CANDIDATES = {
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/rl")
-    ap.add_argument("--timesteps", type=int, default=1_000_000)
-    ap.add_argument("--only", choices=sorted(POLICIES) + sorted(CANDIDATES), default=None)
+    ap.add_argument("--timesteps", type=int, default=None, help="steps of each policy (default: its own, 1M)")
+    ap.add_argument("--only", choices=sorted(POLICIES) + sorted(RECONSTRUCTION), default=None)
     ap.add_argument("--force", action="store_true")
     args = ap.parse_args(argv)
     out = OutputDir(args.out, force=args.force)
-    for name, base in {**POLICIES, **CANDIDATES}.items():
-        if (args.only and name != args.only) or (not args.only and name in CANDIDATES):
+    for name, base in {**POLICIES, **RECONSTRUCTION}.items():
+        if args.only and name != args.only:
             continue
-        cfg = dataclasses.replace(base, total_timesteps=args.timesteps)
+        cfg = base if args.timesteps is None else dataclasses.replace(base, total_timesteps=args.timesteps)
         with out:  # the policy and its record appear together
             model, res = train(cfg, out, name=name, progress=True)
             ev = evaluate(model, cfg.env_id, cfg.env_kwargs, n_episodes=20)

@@ -57,6 +57,9 @@ def register(sub) -> None:
     m.add_argument("--asm-coarse", choices=tuple(ASM_DEFAULTS), default="model",
                    help="ASM's coarse model: the reference model on a coarser grid (default), or the thesis' "
                         "linear scalings (linear) or the static force curve (static), for the Ch 9 comparison")  # fmt: skip
+    m.add_argument("--rl-fine-tune-steps", type=int, default=0, metavar="N",
+                   help="fine-tune the RL policy on each recording first, by augmented random search within N "
+                        "environment steps (default 0: the shipped policy as it is; issue 15's bar: 82000)")  # fmt: skip
     o = p.add_argument_group("output")
     o.add_argument("--out", required=True, help="output directory")
     o.add_argument("--force", action="store_true", help="overwrite existing result files")
@@ -77,6 +80,8 @@ def _methods(spec: str) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     files = recording_files(args.recording, args.bundled)
     methods = _methods(args.method)
+    if args.rl_fine_tune_steps < 0:
+        raise ValueError(f"--rl-fine-tune-steps {args.rl_fine_tune_steps} is invalid: expected >= 0 environment steps")
     for name in methods:
         method_available(name)
     if (args.engine == "mujoco" or args.video) and importlib.util.find_spec("mujoco") is None:
@@ -102,7 +107,8 @@ def run(args: argparse.Namespace) -> int:
                     bar.set_description(f"{stem}: {method}")
 
                 jobs[i] = j = run_job(j, methods, alpha=args.alpha, engine=args.engine, engine_options=engine_opts,
-                                      on_method=started, options={"asm": ASM_DEFAULTS[args.asm_coarse]})  # fmt: skip
+                                      on_method=started, options={"asm": ASM_DEFAULTS[args.asm_coarse],
+                                               "rl": {"fine_tune_steps": args.rl_fine_tune_steps}})  # fmt: skip
                 bar.n = (i + 1) * len(methods)
                 bar.refresh()
                 if not args.no_progress:
