@@ -6,7 +6,7 @@ The bar of the issue: output RMSE ≤ 3 × noise on every recording and σ RMSE 
 
 Usage: ``python benchmarks/bench_rl_default.py [--iso POLICY.zip] [--conc POLICY.zip]
 [--fine-tune-steps N] [--fine-tune-method ars|ppo]`` (default: the shipped policies, no
-fine-tuning; a few seconds, or about 0.5-0.8 s per thousand ARS fine-tuning steps per recording
+fine-tuning; a few seconds, or about 0.3-0.5 s per thousand ARS fine-tuning steps per recording
 on one core of the 2-core machine; the bar is met with ``--fine-tune-steps 82000``,
 docs/control.md).
 """
