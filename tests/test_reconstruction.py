@@ -412,11 +412,11 @@ def test_rl_meets_the_issue_15_output_bar_on_the_default_set_when_fine_tuned(ste
     """The issue-15 bar on the default set with 82 000 fine-tuning steps: output RMSE <= 3 x the
     noise on every recording; σ RMSE <= 0.12 on all but iso_artefact_1.00 (0.188, where OCP's is
     0.187: the model cannot represent the artefacts; the true σ scores J 0.0467 there, OCP 0.0131)."""
-    from hillmj.reconstruction.methods.rl import reconstruct_rl
+    from hillmj.reconstruction.methods.rl import FINE_TUNE_BUDGET, reconstruct_rl
 
     rec = _bundled(stem)
     setup = setup_for(rec)
-    r = reconstruct_rl(setup.muscle, setup.protocol, rec, alpha=0.01, fine_tune_steps=82_000)
+    r = reconstruct_rl(setup.muscle, setup.protocol, rec, alpha=0.01, fine_tune_steps=FINE_TUNE_BUDGET)
     noise = 0.05 if rec.mode == "isometric" else 5e-6
     assert r.output_rmse <= 3.0 * noise
     assert r.sigma_rmse <= (0.2 if "artefact" in stem else 0.12)

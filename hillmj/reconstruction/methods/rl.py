@@ -39,10 +39,16 @@ __all__ = [
     "held_on_grid",
     "BUNDLED_POLICIES",
     "FINE_TUNE_METHODS",
+    "FINE_TUNE_BUDGET",
 ]  # BUNDLED_POLICIES: hillmj.rl's, re-exported
 
 FINE_TUNE_METHODS = ("ars", "ppo")
 """How :func:`reconstruct_rl` fine-tunes a policy on the recording when given a budget."""
+
+FINE_TUNE_BUDGET = 82_000
+"""The fine-tuning budget [environment steps] of issue 15's bar and of ``make demo``: 30 ARS
+iterations on an isometric recording (10 ms control), 48 on the lift (5 ms); 27-37 s per
+recording on one core."""
 
 
 def held_on_grid(t_ctrl: np.ndarray, sigma_ctrl: np.ndarray, t: np.ndarray) -> np.ndarray:
