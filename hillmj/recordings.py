@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -326,7 +328,11 @@ def checked_truth(truth: Any, where: str, n_samples: int) -> tuple[dict[str, Any
 
 
 def _is_number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and bool(np.isfinite(x))
+    """A finite JSON number that fits a double (JSON integers are unbounded: np.isfinite refuses
+    one beyond int64, a float() beyond 1.8e308 overflows)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    return abs(x) <= sys.float_info.max if isinstance(x, int) else math.isfinite(x)
 
 
 def recording_columns(rec: Recording, include_sigma: bool = True) -> dict[str, np.ndarray]:

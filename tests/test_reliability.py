@@ -151,6 +151,16 @@ def test_fuzzed_sidecars_are_read_or_refused_by_name(tmp_path, doc, truth):
         assert kept == rec.truth and again == []  # what survives the check passes it
 
 
+def test_json_integers_beyond_int64_and_double_are_judged_not_crashed_on():
+    """JSON integers are unbounded (hypothesis found -2**63 - 1 crashing np.isfinite)."""
+    kept, notes = checked_truth({"noise": {"force": -(2**63) - 1}}, "x.json", 3)
+    assert "noise" not in kept and any("-9223372036854775809" in n for n in notes)
+    kept, notes = checked_truth({"noise": {"force": 2**64}}, "x.json", 3)
+    assert kept["noise"] == {"force": 2**64} and notes == []
+    kept, notes = checked_truth({"noise": {"force": 10**400}}, "x.json", 3)
+    assert "noise" not in kept and notes
+
+
 # -- item 4: physical plausibility ----------------------------------------------------------------
 
 
