@@ -346,6 +346,7 @@ _SHORT = "time_s,force_N\n" + "".join(f"{i * 0.002:.3f},1.6\n" for i in range(50
         (_SHORT, {"mode": "isometric", "l_mtc_rel": 1.0}, [], "shorter than the model's settling time"),
         (_GOOD, {"mode": "isometric", "l_mtc": 0.07}, [], "100 % of the recorded F_MTC [N] lies outside"),
         (_GOOD, {"mode": "isometric", "l_mtc": "abc"}, [], "bad.json: l_mtc = 'abc' is invalid: expected a number"),
+        (_GOOD, {"mode": "isometric", "l_mtc": 10**400}, [], "(sidecar): l_mtc = 1000000"),  # JSON ints are unbounded
         (_GOOD, {"mode": "isometric", "l_mtc_rel": 1, "preset": "nope"}, [], "(sidecar): unknown muscle preset"),
         (_GOOD, {"mode": "isometric", "l_mtc_rel": 1, "activation": "zzz"}, [], "(sidecar): unknown activation"),
     ],

@@ -107,7 +107,7 @@ def _meta_number(recording: Recording, key: str, unit: str) -> float | None:
         return None
     try:
         number = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # JSON integers are unbounded
         number = float("nan")
     if not np.isfinite(number) or number <= 0:
         raise RecordingError(
