@@ -18,11 +18,37 @@ import sys
 import time
 
 from hillmj.reconstruction.job import prepare_jobs
-from hillmj.reconstruction.methods.rl import reconstruct_rl
+from hillmj.reconstruction.methods.rl import FINE_TUNE_BUDGET, reconstruct_rl
 from hillmj.recordings import bundled_recordings
 
 DEFAULT = ("iso_clean_0.94", "iso_clean_1.00", "iso_artefact_1.00", "iso_plateau_0.94", "conc_100g")
 NOISE = {"isometric": 0.05, "concentric": 5e-6}  # the generator's noise [N, m]
+
+
+HEADER = (
+    "| recording | output RMSE / noise | σ RMSE | fine-tuning steps | ARS iterations | wall time |",
+    "|---|---|---|---|---|---|",
+)
+
+
+def rows(iso=None, conc=None, fine_tune_steps=0, fine_tune_method="ars", seed=0):
+    """One Markdown row per default recording (policies: the shipped ones where None)."""
+    files = {p.stem: p for p in bundled_recordings()}
+    for job in prepare_jobs([files[s] for s in DEFAULT]):
+        policy = conc if job.recording.mode == "concentric" else iso
+        t0 = time.perf_counter()
+        r = reconstruct_rl(job.setup.muscle, job.setup.protocol, job.recording, policy=policy,
+                           fine_tune_steps=fine_tune_steps, fine_tune_method=fine_tune_method,
+                           seed=seed)  # fmt: skip
+        yield (f"| {job.stem} | {r.output_rmse / NOISE[r.mode]:.2f} | {r.sigma_rmse:.3f} | "
+               f"{r.n_model_evaluations - len(r.details['control_sigma'])} | {r.iterations} | "
+               f"{time.perf_counter() - t0:.1f} s |")  # fmt: skip
+
+
+def run() -> list[str]:
+    """For benchmarks/run.py: the shipped policies fine-tuned within issue 15's budget (about 2.5 min)."""
+    title = f"### RL on the default set, fine-tuned within FINE_TUNE_BUDGET = {FINE_TUNE_BUDGET} steps (bar: ≤ 3 × noise, σ RMSE ≤ 0.12)"
+    return [title, "", *HEADER, *rows(fine_tune_steps=FINE_TUNE_BUDGET)]
 
 
 def main(argv=None) -> int:
@@ -33,17 +59,9 @@ def main(argv=None) -> int:
     ap.add_argument("--fine-tune-method", choices=("ars", "ppo"), default="ars")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
-    files = {p.stem: p for p in bundled_recordings()}
-    print("| recording | output RMSE / noise | σ RMSE | fine-tuning steps | ARS iterations | wall time |")
-    print("|---|---|---|---|---|---|")
-    for job in prepare_jobs([files[s] for s in DEFAULT]):
-        policy = args.conc if job.recording.mode == "concentric" else args.iso
-        t0 = time.perf_counter()
-        r = reconstruct_rl(job.setup.muscle, job.setup.protocol, job.recording, policy=policy,
-                           fine_tune_steps=args.fine_tune_steps, fine_tune_method=args.fine_tune_method,
-                           seed=args.seed)  # fmt: skip
-        print(f"| {job.stem} | {r.output_rmse / NOISE[r.mode]:.2f} | {r.sigma_rmse:.3f} | {r.n_model_evaluations - len(r.details['control_sigma'])} "
-              f"| {r.iterations} | {time.perf_counter() - t0:.1f} s |", flush=True)  # fmt: skip
+    print("\n".join(HEADER))
+    for row in rows(args.iso, args.conc, args.fine_tune_steps, args.fine_tune_method, args.seed):
+        print(row, flush=True)
     return 0
 
 
