@@ -378,6 +378,19 @@ def recording_env_kwargs(model, env_kwargs: dict[str, Any] | None = None) -> dic
     return {**trained, **(env_kwargs or {})}
 
 
+def _recording_episode(model, recording: Recording, timesteps, env_id, env_kwargs):
+    """The environment id and arguments of a fine-tuning's episodes on ``recording`` (one torch
+    thread; the budget checked): what :func:`fine_tune` and :func:`fine_tune_ars` share."""
+    _require_sb3()
+    import torch
+
+    if timesteps < 1:
+        raise ValueError(f"timesteps = {timesteps!r} is invalid: expected a positive number of steps")
+    torch.set_num_threads(1)
+    env_id = env_id or ENV_IDS["isometric" if recording.mode == "isometric" else "concentric"]
+    return env_id, {**recording_env_kwargs(model, env_kwargs), "target": recording}
+
+
 def fine_tune(
     model,
     recording: Recording,
@@ -395,14 +408,7 @@ def fine_tune(
     with fine-tuning is a (slow, stochastic-gradient) optimisation of σ on the recording, no
     longer a pure feedback controller.
     """
-    _require_sb3()
-    import torch
-
-    if timesteps < 1:
-        raise ValueError(f"timesteps = {timesteps!r} is invalid: expected a positive number of steps")
-    torch.set_num_threads(1)
-    env_id = env_id or ENV_IDS["isometric" if recording.mode == "isometric" else "concentric"]
-    kwargs = {**recording_env_kwargs(model, env_kwargs), "target": recording}
+    env_id, kwargs = _recording_episode(model, recording, timesteps, env_id, env_kwargs)
     venv = make_vec_env(env_id, n_envs=model.n_envs, seed=seed, env_kwargs=kwargs)
     try:
         model.set_env(venv)
@@ -486,15 +492,10 @@ def fine_tune_ars(
     ``2 directions + 1`` episodes, the last one scoring the step). The policy with the best
     return seen is kept. Returns ``(model, ARSResult)``.
     """
-    _require_sb3()
     import gymnasium as gym
     import torch
 
-    if timesteps < 1:
-        raise ValueError(f"timesteps = {timesteps!r} is invalid: expected a positive number of steps")
-    torch.set_num_threads(1)
-    env_id = env_id or ENV_IDS["isometric" if recording.mode == "isometric" else "concentric"]
-    kwargs = {**recording_env_kwargs(model, env_kwargs), "target": recording}
+    env_id, kwargs = _recording_episode(model, recording, timesteps, env_id, env_kwargs)
     env = gym.make(env_id, **kwargs).unwrapped
     policy = model.policy
     params = list(policy.action_net.parameters())
