@@ -3,13 +3,18 @@
 For each rig (its shipped MJCF, ideal apparatus, its own timestep and integrator) the same
 model is built twice: with the Hill muscles (``hillmj.muscle`` plugin actuators) and with
 every Hill actuator replaced by a native MuJoCo muscle on the same tendon
-(:func:`hillmj.mujoco.native.native_counterpart`). Both run the same number of steps in one
-``mj_step(model, data, nstep)`` call at constant stimulation σ = 0.5, so the Python loop is
-not in the measurement; the figure is the best of ``REPEATS`` runs of about
-``TARGET_SECONDS`` each, the two models' runs alternating. On a shared virtual machine a run
-is slowed by whatever else runs on the host, never sped up, so the best of many short runs
-(rather than of a few long ones) comes nearest to the undisturbed speed. The ratio Hill/native
-is the acceptance figure (50-muscle bank ≥ 0.85, aim ≥ 1.0 on the single-muscle rigs).
+(:func:`hillmj.mujoco.native.native_counterpart`). Both run at constant stimulation σ = 0.5 in
+``mj_step(model, data, nstep)`` calls, so the Python loop is not in the measurement.
+
+How the ratio is measured: ``PAIRS`` pairs of short slices (about ``SLICE_SECONDS`` each, the
+two models in random order within a pair), and the ratio Hill/native of each pair; the figure is
+the median of those ratios, with their quartiles. On this shared virtual machine the speed of
+the host drifts by tens of percent within seconds (the native bank ran at 9,000 steps/s in one
+row and 12,800 in the next of one earlier run), so two long runs, or the best of several runs
+of each model taken separately, compare the two models at different machine speeds; adjacent
+short slices see nearly the same machine, and the median over many pairs discards the pairs a
+burst of load hit. The steps/s columns are the medians of the slices. The ratio Hill/native is
+the acceptance figure (50-muscle bank ≥ 0.85, aim ≥ 1.0 on the single-muscle rigs).
 
 A bank of 50 independent muscle units (each a muscle pulling a 0.1 kg mass on its own slide
 joint) shows how the cost grows with the number of muscles. Its identical muscles share one
@@ -32,15 +37,16 @@ import hillmj
 from hillmj.mujoco import HillMuscles, make_rig
 from hillmj.mujoco.native import native_counterpart
 
-REPEATS = 15
-TARGET_SECONDS = 0.15  # length of one timed run
+PAIRS = 200  # timed pairs of slices per row
+SLICE_SECONDS = 0.02  # length of one slice
 
 
 def _calibrate(model, data) -> int:
+    """Steps of about SLICE_SECONDS (after 200 steps that also warm the caches)."""
     t0 = time.perf_counter()
     mujoco.mj_step(model, data, nstep=200)
     per_step = (time.perf_counter() - t0) / 200
-    return max(1000, int(TARGET_SECONDS / per_step))
+    return max(50, int(SLICE_SECONDS / per_step))
 
 
 def _native_data(model) -> mujoco.MjData:
@@ -51,25 +57,39 @@ def _native_data(model) -> mujoco.MjData:
     return data
 
 
-def _rates(hill_model, hill: HillMuscles, native_model) -> tuple[float, float]:
-    """Steps/s of the Hill model and its native counterpart, measured alternately.
-
-    Alternating the timed runs (best of ``REPEATS`` each) makes both numbers see the same
-    machine load.
-    """
-    hill_data = mujoco.MjData(hill_model)
-    native_data = _native_data(native_model)
-    best = {"hill": np.inf, "native": np.inf}
-    hill_data.ctrl[hill.ctrl_adr] = 0.5
-    hill.set_equilibrium(hill_data, 0.5)
+def _paired(hill_model, hill_data, native_model, native_data) -> dict:
+    """Median steps/s of each model and the quartiles of the pairwise ratio Hill/native."""
     n = {"hill": _calibrate(hill_model, hill_data), "native": _calibrate(native_model, native_data)}
-    for _ in range(REPEATS):
-        for key, model, data in (("hill", hill_model, hill_data), ("native", native_model, native_data)):
+    runs = {"hill": (hill_model, hill_data), "native": (native_model, native_data)}
+    per_step = {"hill": [], "native": []}
+    order = np.random.default_rng(0).random(PAIRS) < 0.5
+    for hill_first in order:
+        for key in ("hill", "native") if hill_first else ("native", "hill"):
+            model, data = runs[key]
             t0 = time.perf_counter()
             mujoco.mj_step(model, data, nstep=n[key])
-            best[key] = min(best[key], (time.perf_counter() - t0) / n[key])
+            per_step[key].append((time.perf_counter() - t0) / n[key])
+    hill, native = np.array(per_step["hill"]), np.array(per_step["native"])
+    q25, q50, q75 = np.quantile(native / hill, [0.25, 0.5, 0.75])
+    return {"hill": 1.0 / np.median(hill), "native": 1.0 / np.median(native), "ratio": q50, "q25": q25, "q75": q75}
+
+
+def _rates(hill_model, hill: HillMuscles, native_model) -> dict:
+    """:func:`_paired` for a Hill model started at its equilibrium at σ = 0.5 and its native counterpart."""
+    hill_data = mujoco.MjData(hill_model)
+    native_data = _native_data(native_model)
+    hill_data.ctrl[hill.ctrl_adr] = 0.5
+    hill.set_equilibrium(hill_data, 0.5)
+    out = _paired(hill_model, hill_data, native_model, native_data)
     hill.check(hill_data)
-    return 1.0 / best["hill"], 1.0 / best["native"]
+    return out
+
+
+def _row(label: str, how: str, r: dict) -> str:
+    return (
+        f"| {label} | {how} | {r['hill']:,.0f} | {r['native']:,.0f} | {r['ratio']:.2f} "
+        f"({r['q25']:.2f}-{r['q75']:.2f}) |"
+    )
 
 
 def bank_xml(n: int, hill: bool, shared: bool = True) -> str:
@@ -107,8 +127,8 @@ def bank_xml(n: int, hill: bool, shared: bool = True) -> str:
 MYO_MODELS = ("elbow/myoelbow_1dof6muscles.xml", "osl/myolegs_osl.xml")
 
 
-def _myo_rates(path) -> tuple[float, float]:
-    """Steps/s of a MyoSuite model converted by hillmj convert and of the model itself, σ = 0.3."""
+def _myo_rates(path) -> dict:
+    """:func:`_paired` for a MyoSuite model converted by hillmj convert and the model itself, σ = 0.3."""
     from hillmj.mujoco import conversion
 
     native = mujoco.MjModel.from_xml_path(str(path))
@@ -117,21 +137,18 @@ def _myo_rates(path) -> tuple[float, float]:
     for key, model in (("hill", hill), ("native", native)):
         data = mujoco.MjData(model)  # the plugin's rest start puts the Hill muscles at rest
         data.ctrl[:] = 0.3
-        mujoco.mj_step(model, data, nstep=200)
-        datas[key] = (model, data, _calibrate(model, data))
-    best = {"hill": np.inf, "native": np.inf}
-    for _ in range(REPEATS):
-        for key, (model, data, n) in datas.items():
-            t0 = time.perf_counter()
-            mujoco.mj_step(model, data, nstep=n)
-            best[key] = min(best[key], (time.perf_counter() - t0) / n)
-    HillMuscles(hill).check(datas["hill"][1])
-    return 1.0 / best["hill"], 1.0 / best["native"]
+        datas[key] = data
+    out = _paired(hill, datas["hill"], native, datas["native"])
+    HillMuscles(hill).check(datas["hill"])
+    return out
 
 
 def run() -> list[str]:
     rows = [
-        "### MuJoCo: Hill muscle plugin vs native `<muscle>` (steps per second, one `mj_step(nstep)` call, σ = 0.5)",
+        "### MuJoCo: Hill muscle plugin vs native `<muscle>` (steps per second in `mj_step(nstep)` calls, σ = 0.5)",
+        "",
+        f"Ratio: median (quartiles) of the ratio Hill/native over {PAIRS} adjacent pairs of "
+        f"{SLICE_SECONDS:g} s slices; steps/s: the medians of the slices.",
         "",
         "| model | integrator, timestep | Hill [steps/s] | native [steps/s] | ratio Hill/native |",
         "|---|---|---|---|---|",
@@ -140,25 +157,19 @@ def run() -> list[str]:
     ratios = []
     for name in ("isometric", "lever", "pulley", "antagonist"):
         rig = make_rig(name, None if name == "antagonist" else muscle)
-        hill_rate, native_rate = _rates(rig.model, rig.hill, native_counterpart(rig))
-        ratios.append(hill_rate / native_rate)
+        r = _rates(rig.model, rig.hill, native_counterpart(rig))
+        ratios.append(r["ratio"])
         label = f"{name} rig ({len(rig.muscle_names)} muscle{'s' if len(rig.muscle_names) > 1 else ''})"
-        rows.append(
-            f"| {label} | {rig.integrator}, {rig.timestep:g} s | {hill_rate:,.0f} | {native_rate:,.0f} | "
-            f"{hill_rate / native_rate:.2f} |"
-        )
+        rows.append(_row(label, f"{rig.integrator}, {rig.timestep:g} s", r))
     per_muscle = {}
     for n, shared in ((1, True), (50, True), (50, False)):
         hm = mujoco.MjModel.from_xml_string(bank_xml(n, hill=True, shared=shared))
         nm = mujoco.MjModel.from_xml_string(bank_xml(n, hill=False))
-        hill_rate, native_rate = _rates(hm, HillMuscles(hm), nm)
+        r = _rates(hm, HillMuscles(hm), nm)
         if shared:
-            per_muscle[n] = (hill_rate, native_rate)
+            per_muscle[n] = r
         how = "one shared instance" if shared or n == 1 else "one instance per muscle"
-        rows.append(
-            f"| bank of {n} muscle unit{'s' if n > 1 else ''}, {how} | rk4, 0.0001 s | {hill_rate:,.0f} | "
-            f"{native_rate:,.0f} | {hill_rate / native_rate:.2f} |"
-        )
+        rows.append(_row(f"bank of {n} muscle unit{'s' if n > 1 else ''}, {how}", "rk4, 0.0001 s", r))
     try:
         import myo_sim
     except ImportError:
@@ -169,15 +180,17 @@ def run() -> list[str]:
         legacy = Path(myo_sim.__file__).parent / "models" / "legacy"
         for rel in MYO_MODELS:
             model = mujoco.MjModel.from_xml_path(str(legacy / rel))
-            hill_rate, native_rate = _myo_rates(legacy / rel)
             integrator = mujoco.mjtIntegrator(int(model.opt.integrator)).name.removeprefix("mjINT_").lower()
             rows.append(
-                f"| MyoSuite {rel} converted ({model.nu} actuators) | {integrator}, {model.opt.timestep:g} s | "
-                f"{hill_rate:,.0f} | {native_rate:,.0f} | {hill_rate / native_rate:.2f} |"
+                _row(
+                    f"MyoSuite {rel} converted ({model.nu} actuators)",
+                    f"{integrator}, {model.opt.timestep:g} s",
+                    _myo_rates(legacy / rel),
+                )
             )
-    (h1, n1), (h50, n50) = per_muscle[1], per_muscle[50]
-    extra_hill = (1 / h50 - 1 / h1) / 49 * 1e6
-    extra_native = (1 / n50 - 1 / n1) / 49 * 1e6
+    one, fifty = per_muscle[1], per_muscle[50]
+    extra_hill = (1 / fifty["hill"] - 1 / one["hill"]) / 49 * 1e6
+    extra_native = (1 / fifty["native"] - 1 / one["native"]) / 49 * 1e6
     rows.append("")
     rows.append(
         f"Cost of one more muscle unit per step (RK4: 4 evaluations of the model; shared instance): Hill {extra_hill:.2f} µs, "
