@@ -1,0 +1,190 @@
+"""Where the plugin's time goes: the 50-unit bank stepped with probe builds of ``hillmj.muscle``.
+
+Each probe is the shipped plugin source with a few exact text edits (some of them wrong
+physics, timing probes only) and extra compiler flags, built under its own plugin name so that
+all probes run in one process next to each other and to the native bank. Every round steps each
+bank for one slice of about ``SLICE_SECONDS`` in a random order; a probe's figure is the median
+(and quartiles) over the rounds of native time / probe time, the acceptance figure of #11 for
+the shipped build. Two copies of the shipped build show how far the harness resolves.
+
+Not part of ``make bench`` (it compiles C and takes a few minutes); run it with
+``python benchmarks/probe_plugin.py [ROUNDS]`` on an idle core (``taskset -c 1``). Needs gcc.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_mujoco import bank_xml  # noqa: E402
+
+SOURCES = Path(__file__).resolve().parents[1] / "hillmj" / "mujoco" / "plugin"
+SLICE_SECONDS = 0.02
+# the compiler flags of setup.py (kept equal by hand: the probes must build what ships)
+CFLAGS = ["-std=c11", "-O2", "-fvisibility=hidden", "-ffp-contract=off"]
+NAME_LINE = 'static const char PLUGIN_NAME[] = "hillmj.muscle";'
+
+# name: (what it shows, [(file, old text, new text)], extra compiler flags)
+PROBES = {
+    "shipped": ("as shipped", [], []),
+    "shipped_copy": ("as shipped, a second copy (the harness's resolution)", [], []),
+    "nothing": (
+        "the plugin does nothing (zero rates, a fixed force)",
+        [
+            (
+                "hill_muscle.c",
+                "  hm_instance* h = (hm_instance*)d->plugin_data[instance];\n"
+                "  mjtNum* status = d->plugin_state + m->plugin_stateadr[instance];\n"
+                "  /* The presets'",
+                "  hm_instance* h = (hm_instance*)d->plugin_data[instance];\n"
+                "  for (int k = 0; k < h->n; k++) {\n"
+                "    int adr = m->actuator_actadr[h->id[k]];\n"
+                "    d->act_dot[adr] = d->act_dot[adr + 1] = 0.0;\n"
+                "    h->f_mtc[k] = 1.0;\n"
+                "    h->fresh[k] = 1;\n"
+                "  }\n"
+                "  if (h->n) return;\n"
+                "  mjtNum* status = d->plugin_state + m->plugin_stateadr[instance];\n"
+                "  /* The presets'",
+            )
+        ],
+        [],
+    ),
+    "no_force_law": (
+        "force law skipped (a fixed force; bookkeeping and activation rates as shipped)",
+        [
+            (
+                "hill_muscle.c",
+                "  if (ln[0].code == ST_OK && ln[1].code == ST_OK) {\n    hm_force_law_x2(",
+                "  if (ln[0].code == ST_OK && ln[1].code == ST_OK) {\n"
+                "    for (int k = 0; k < 2; k++) {\n"
+                "      f[k].f_mtc = 0.98;\n"
+                "      f[k].v_ce = 0.0;\n"
+                "      f[k].branch = 0;\n"
+                "      f[k].f_see = f[k].f_pee = f[k].f_isom = f[k].f_ce = f[k].f_sde = 0.0;\n"
+                "    }\n"
+                "  } else if (0) {\n    hm_force_law_x2(",
+            )
+        ],
+        [],
+    ),
+    "no_cube_root": (
+        "the Hatze rate's w cbrt(w) replaced by w w (wrong rate)",
+        [("hill_model.h", "case HM_POW_4_3: return x * hm_cbrt(x);", "case HM_POW_4_3: return x * x;")],
+        [],
+    ),
+    "f_ce_one_division": (
+        "F_CE with one division fewer in the pairs: (qF_isom + A) B l_opt/(B l_opt - v) - A",
+        [
+            (
+                "hill_model.h",
+                "hm_v2 f_ce = f_max * ((qf + a) / (1.0 - v / (b * l_opt)) - a);",
+                "hm_v2 bl = b * l_opt;\n  hm_v2 f_ce = f_max * ((qf + a) * bl / (bl - v) - a);",
+            )
+        ],
+        [],
+    ),
+    "avx2_clone": (
+        "the evaluation also compiled for AVX2 (gcc target_clones, chosen at load time)",
+        [
+            (
+                "hill_muscle.c",
+                "static void cb_act_dot(const mjModel* m, mjData* d, int instance) {",
+                '__attribute__((target_clones("avx2", "default"))) static void cb_act_dot(const mjModel* m, '
+                "mjData* d, int instance) {",
+            )
+        ],
+        [],
+    ),
+    "o3_flags": ("-O3 -fno-math-errno -fno-trapping-math", [], ["-O3", "-fno-math-errno", "-fno-trapping-math"]),
+}
+
+
+def build(name: str, workdir: Path) -> Path:
+    """The probe's library, registering the plugin ``hm_<name>``."""
+    _, edits, flags = PROBES[name]
+    src = workdir / name
+    shutil.copytree(SOURCES, src, ignore=shutil.ignore_patterns("*.so", "__pycache__"))
+    edits = [("hill_muscle.c", NAME_LINE, NAME_LINE.replace("hillmj.muscle", f"hm_{name}"))] + edits
+    for fname, old, new in edits:
+        text = (src / fname).read_text()
+        if text.count(old) != 1:
+            raise RuntimeError(
+                f"probe {name!r}: the text to replace occurs {text.count(old)} times in {fname}, expected once "
+                f"(the plugin source changed; update PROBES): {old[:80]!r}"
+            )
+        (src / fname).write_text(text.replace(old, new))
+    root = Path(mujoco.__file__).parent
+    lib = workdir / f"lib_{name}.so"
+    cmd = ["gcc", *CFLAGS, *flags, "-fPIC", "-shared", f"-I{root / 'include'}", str(src / "hill_model.c")]
+    cmd += [str(src / "hill_muscle.c"), f"-L{root}", f"-l:libmujoco.so.{mujoco.__version__}", "-lm", "-o", str(lib)]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return lib
+
+
+def measure(names: list[str], rounds: int) -> tuple[dict[str, np.ndarray], dict[str, bool]]:
+    """Per probe, the ratio native time / probe time of every round, and whether all its muscles stayed valid."""
+    banks = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            mujoco.mj_loadPluginLibrary(str(build(name, Path(tmp))))
+            model = mujoco.MjModel.from_xml_string(bank_xml(50, hill=True).replace("hillmj.muscle", f"hm_{name}"))
+            banks[name] = (model, mujoco.MjData(model))
+    model = mujoco.MjModel.from_xml_string(bank_xml(50, hill=False))
+    banks["native"] = (model, mujoco.MjData(model))
+    for model, data in banks.values():
+        data.ctrl[:] = 0.5
+        mujoco.mj_step(model, data, nstep=3000)  # the plugin's rest start, then settled at sigma = 0.5
+    model, data = banks["native"]
+    t0 = time.perf_counter()
+    mujoco.mj_step(model, data, nstep=500)
+    nstep = max(50, int(SLICE_SECONDS / ((time.perf_counter() - t0) / 500)))
+    times = {key: [] for key in banks}
+    rng = np.random.default_rng(0)
+    for _ in range(rounds):
+        for key in rng.permutation(list(banks)):
+            model, data = banks[key]
+            t0 = time.perf_counter()
+            mujoco.mj_step(model, data, nstep=nstep)
+            times[key].append(time.perf_counter() - t0)
+    native = np.array(times["native"])
+    valid = {name: _all_valid(*banks[name]) for name in names}
+    return {name: native / np.array(times[name]) for name in names}, valid
+
+
+def _all_valid(model, data) -> bool:
+    """Whether no muscle of the bank met an invalid state (a frozen muscle would time nothing)."""
+    nstatus = len(data.plugin_state) // model.nu  # one instance serving all actuators
+    return bool(np.all(data.plugin_state[0::nstatus] == 0.0))
+
+
+def run(rounds: int = 400) -> list[str]:
+    ratios, valid = measure(list(PROBES), rounds)
+    base = 0.5 * (np.median(ratios["shipped"]) + np.median(ratios["shipped_copy"]))
+    rows = [
+        f"### Plugin probes: bank of 50 units, one shared instance ({rounds} rounds of {SLICE_SECONDS:g} s slices)",
+        "",
+        "| probe | median ratio Hill/native (quartiles) | minus the shipped build's (mean of both copies) | "
+        "muscles valid throughout |",
+        "|---|---|---|---|",
+    ]
+    for name, r in ratios.items():
+        q25, q50, q75 = np.quantile(r, [0.25, 0.5, 0.75])
+        rows.append(
+            f"| {PROBES[name][0]} | {q50:.3f} ({q25:.3f}-{q75:.3f}) | {q50 - base:+.3f} | "
+            f"{'yes' if valid[name] else 'NO: the timing means nothing'} |"
+        )
+    return rows
+
+
+if __name__ == "__main__":
+    print("\n".join(run(int(sys.argv[1]) if len(sys.argv) > 1 else 400)))
