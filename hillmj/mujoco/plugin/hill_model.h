@@ -177,6 +177,39 @@ HM_INLINE int hm_quadratic_root(double c2, double c1, double c0, int plus, doubl
  * underflows towards zero at very short l_CE (kernels.QF_ECC_MIN) */
 #define HM_QF_ECC_MIN 1e-12
 
+/* The parts of the force law whose arithmetic is the same for one state (T = double) and for
+ * two at once (T = hm_v2, below: GCC's vector types take the same operators, a double operand
+ * broadcast to both lanes). One text defines both versions, so the scalar law and the two-lane
+ * law perform the same operations in the same order and cannot drift apart. */
+#define HM_DEFINE_LAW_PARTS(SUFFIX, T)                                                                      \
+  /* the eccentric Hill constants (Eq 7.8, 7.9 with S_e, F_e) from the concentric a_rel, b_rel */          \
+  HM_INLINE void hm_eccentric_constants##SUFFIX(T a_rel, T b_rel, T qf, T qf_e, const double* p, T* a,     \
+                                                T* b) {                                                     \
+    *b = b_rel * (1.0 - p[HM_F_E]) / (p[HM_S_E] * (1.0 + a_rel / qf_e));                                   \
+    *a = -p[HM_F_E] * qf;                                                                                   \
+  }                                                                                                         \
+  /* c2 v^2 + c1 v + c0 = 0: the force balance of CE, PEE, SEE and SDE for v_CE (Eq 2.11/7.13) with     \
+   * the Hill constants (a, b); fpn = F_PEE / F_max */                                                      \
+  HM_INLINE void hm_balance##SUFFIX(T a, T b, T qf, T fpn, T f_see, T f_pee, T v_mtc, const double* p,     \
+                                    const hm_derived* dv, T* c2, T* c1, T* c0) {                            \
+    double l_opt = p[HM_L_OPT], f_max = p[HM_F_MAX], d_se_max = dv->d_se_max;                             \
+    double r_se = p[HM_R_SE], one_r_se = dv->one_r_se;                                                     \
+    T d0 = l_opt * b * d_se_max * (r_se + one_r_se * (qf + fpn));                                          \
+    *c2 = d_se_max * (r_se - (a - fpn) * one_r_se);                                                        \
+    *c1 = -(*c2 * v_mtc + d0 + f_see - f_pee + f_max * a);                                                 \
+    *c0 = d0 * v_mtc + l_opt * b * (f_see - f_pee - f_max * qf);                                           \
+  }                                                                                                         \
+  /* F_CE (Eq 7.5) and F_SDE (Eq 7.12) at v_CE = v with the branch's Hill constants (a, b) */             \
+  HM_INLINE void hm_ce_sde##SUFFIX(T a, T b, T qf, T f_pee, T v, T v_mtc, const double* p,                 \
+                                   const hm_derived* dv, T* f_ce, T* f_sde) {                               \
+    double l_opt = p[HM_L_OPT], f_max = p[HM_F_MAX], d_se_max = dv->d_se_max;                             \
+    double r_se = p[HM_R_SE], one_r_se = dv->one_r_se;                                                     \
+    *f_ce = f_max * ((qf + a) / (1.0 - v / (b * l_opt)) - a);                                              \
+    *f_sde = d_se_max * (one_r_se * (*f_ce + f_pee) / f_max + r_se) * (v_mtc - v);                         \
+  }
+
+HM_DEFINE_LAW_PARTS(, double)
+
 /* The force law with the parameter-only subexpressions precomputed by hm_derive and l_rel =
  * l_CE / l_CE,opt computed by the caller (the plugin shares it with the activation). Inline, so the
  * plugin's evaluation compiles into one function; hm_force_law is this with dv derived per call. */
@@ -216,37 +249,26 @@ HM_INLINE void hm_force_law_inline(double l_rel, double l_ce, double l_mtc, doub
   double b_rel = p[HM_B_REL0] * (3.0 + 4.0 * q) / 7.0;
   double qf = q * f_isom;
 
-  double d_se_max = dv->d_se_max;
-  double r_se = p[HM_R_SE];
-  double one_r_se = dv->one_r_se;
   double fpn = f_pee / f_max;
 
   /* CE velocity from the quadratic force balance (Eq 2.11/7.13), concentric (-sqrt) root */
-  double a = a_rel, b = b_rel;
-  double d0 = l_opt * b * d_se_max * (r_se + one_r_se * (qf + fpn));
-  double c2 = d_se_max * (r_se - (a - fpn) * one_r_se);
-  double c1 = -(c2 * v_mtc + d0 + f_see - f_pee + f_max * a);
-  double c0 = d0 * v_mtc + l_opt * b * (f_see - f_pee - f_max * qf);
-  double v;
+  double a = a_rel, b = b_rel, c2, c1, c0, v;
+  hm_balance(a, b, qf, fpn, f_see, f_pee, v_mtc, p, dv, &c2, &c1, &c0);
   int ok = hm_quadratic_root(c2, c1, c0, 0, &v);
   int branch = ok ? HM_CONCENTRIC : HM_NO_REAL_ROOT;
   if (v > 0.0 && dv->eccentric) {
     /* eccentric Hill constants and re-solve with the physical +sqrt root (never "the root
      * nearest 0") */
     double qf_e = qf > HM_QF_ECC_MIN ? qf : HM_QF_ECC_MIN;
-    b = b_rel * (1.0 - p[HM_F_E]) / (p[HM_S_E] * (1.0 + a_rel / qf_e));
-    a = -p[HM_F_E] * qf;
-    d0 = l_opt * b * d_se_max * (r_se + one_r_se * (qf + fpn));
-    c2 = d_se_max * (r_se - (a - fpn) * one_r_se);
-    c1 = -(c2 * v_mtc + d0 + f_see - f_pee + f_max * a);
-    c0 = d0 * v_mtc + l_opt * b * (f_see - f_pee - f_max * qf);
+    hm_eccentric_constants(a_rel, b_rel, qf, qf_e, p, &a, &b);
+    hm_balance(a, b, qf, fpn, f_see, f_pee, v_mtc, p, dv, &c2, &c1, &c0);
     ok = hm_quadratic_root(c2, c1, c0, 1, &v);
     branch = ok ? HM_ECCENTRIC : HM_NO_REAL_ROOT;
   }
 
   /* CE force with the branch's Hill constants (Eq 7.5), SDE (Eq 7.12), MTC (Eq 7.3) */
-  double f_ce = f_max * ((qf + a) / (1.0 - v / (b * l_opt)) - a);
-  double f_sde = d_se_max * (one_r_se * (f_ce + f_pee) / f_max + r_se) * (v_mtc - v);
+  double f_ce, f_sde;
+  hm_ce_sde(a, b, qf, f_pee, v, v_mtc, p, dv, &f_ce, &f_sde);
   out->f_mtc = f_see + f_sde;
   out->v_ce = v;
   out->f_see = f_see;
@@ -284,6 +306,8 @@ HM_INLINE hm_v2 hm_v2_sqrt(hm_v2 x) {
 HM_INLINE hm_v2 hm_v2_fabs(hm_v2 x) {
   return (hm_v2)((hm_m2)x & (hm_m2){0x7fffffffffffffffLL, 0x7fffffffffffffffLL});
 }
+
+HM_DEFINE_LAW_PARTS(_v2, hm_v2)
 
 /* hm_power per lane for x >= 0 (the same products; libm and hm_cbrt per lane) */
 HM_INLINE hm_v2 hm_power_v2(hm_v2 x, double e, int kind) {
@@ -350,17 +374,11 @@ HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc
   hm_v2 b_rel = p[HM_B_REL0] * (3.0 + 4.0 * q) / 7.0;
   hm_v2 qf = q * f_isom;
 
-  double d_se_max = dv->d_se_max;
-  double r_se = p[HM_R_SE];
-  double one_r_se = dv->one_r_se;
   hm_v2 fpn = f_pee / f_max;
 
   /* CE velocity, concentric (-sqrt) root */
-  hm_v2 a = a_rel, b = b_rel;
-  hm_v2 d0 = l_opt * b * d_se_max * (r_se + one_r_se * (qf + fpn));
-  hm_v2 c2 = d_se_max * (r_se - (a - fpn) * one_r_se);
-  hm_v2 c1 = -(c2 * v_mtc + d0 + f_see - f_pee + f_max * a);
-  hm_v2 c0 = d0 * v_mtc + l_opt * b * (f_see - f_pee - f_max * qf);
+  hm_v2 a = a_rel, b = b_rel, c2, c1, c0;
+  hm_balance_v2(a, b, qf, fpn, f_see, f_pee, v_mtc, p, dv, &c2, &c1, &c0);
   hm_m2 real;
   hm_v2 v = hm_quadratic_root_v2(c2, c1, c0, 0, &real);
   hm_m2 ecc = {0, 0};
@@ -369,12 +387,9 @@ HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc
     if (ecc[0] | ecc[1]) {
       /* eccentric constants and the +sqrt root, taken in the lanes where v > 0 */
       hm_v2 qf_e = hm_v2_select(qf > HM_QF_ECC_MIN, qf, (hm_v2){HM_QF_ECC_MIN, HM_QF_ECC_MIN});
-      hm_v2 b_e = b_rel * (1.0 - p[HM_F_E]) / (p[HM_S_E] * (1.0 + a_rel / qf_e));
-      hm_v2 a_e = -p[HM_F_E] * qf;
-      hm_v2 d0_e = l_opt * b_e * d_se_max * (r_se + one_r_se * (qf + fpn));
-      hm_v2 c2_e = d_se_max * (r_se - (a_e - fpn) * one_r_se);
-      hm_v2 c1_e = -(c2_e * v_mtc + d0_e + f_see - f_pee + f_max * a_e);
-      hm_v2 c0_e = d0_e * v_mtc + l_opt * b_e * (f_see - f_pee - f_max * qf);
+      hm_v2 a_e, b_e, c2_e, c1_e, c0_e;
+      hm_eccentric_constants_v2(a_rel, b_rel, qf, qf_e, p, &a_e, &b_e);
+      hm_balance_v2(a_e, b_e, qf, fpn, f_see, f_pee, v_mtc, p, dv, &c2_e, &c1_e, &c0_e);
       hm_m2 real_e;
       hm_v2 v_e = hm_quadratic_root_v2(c2_e, c1_e, c0_e, 1, &real_e);
       a = hm_v2_select(ecc, a_e, a);
@@ -385,8 +400,8 @@ HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc
   }
 
   /* CE force (Eq 7.5), SDE (Eq 7.12), MTC (Eq 7.3) */
-  hm_v2 f_ce = f_max * ((qf + a) / (1.0 - v / (b * l_opt)) - a);
-  hm_v2 f_sde = d_se_max * (one_r_se * (f_ce + f_pee) / f_max + r_se) * (v_mtc - v);
+  hm_v2 f_ce, f_sde;
+  hm_ce_sde_v2(a, b, qf, f_pee, v, v_mtc, p, dv, &f_ce, &f_sde);
   hm_v2 f_mtc = f_see + f_sde;
   for (int k = 0; k < 2; k++) {
     out[k].f_mtc = f_mtc[k];
