@@ -324,11 +324,22 @@ class Evaluation:
 
 
 def _run_episode(model, env, seed: int):
+    """One deterministic episode: (reset info, σ, measured output, target, return).
+
+    The action is what ``model.predict(obs, deterministic=True)`` returns, clipped to [0, 1],
+    computed by the policy's ``_predict`` directly: predict's per-call conversions and checks
+    cost a fifth of an episode's time, and ARS fine-tuning runs thousands of episodes.
+    """
+    import torch
+
+    policy = model.policy
+    policy.set_training_mode(False)
     obs, info = env.reset(seed=seed)
     sig, meas, targ, rew = [], [], [], 0.0
     done = False
     while not done:
-        action, _ = model.predict(obs, deterministic=True)
+        with torch.no_grad():
+            action = policy._predict(torch.as_tensor(obs[None]), deterministic=True).numpy()[0]
         action = np.clip(action, 0.0, 1.0)
         obs, r, term, trunc, step_info = env.step(action)
         sig.append(step_info["sigma"][0])
@@ -378,17 +389,22 @@ def recording_env_kwargs(model, env_kwargs: dict[str, Any] | None = None) -> dic
     return {**trained, **(env_kwargs or {})}
 
 
+def _recording_env(model, recording: Recording, env_id, env_kwargs):
+    """The environment id and arguments of the policy's episode on ``recording``."""
+    env_id = env_id or ENV_IDS["isometric" if recording.mode == "isometric" else "concentric"]
+    return env_id, {**recording_env_kwargs(model, env_kwargs), "target": recording}
+
+
 def _recording_episode(model, recording: Recording, timesteps, env_id, env_kwargs):
-    """The environment id and arguments of a fine-tuning's episodes on ``recording`` (one torch
-    thread; the budget checked): what :func:`fine_tune` and :func:`fine_tune_ars` share."""
+    """:func:`_recording_env` for a fine-tuning (one torch thread; the budget checked): what
+    :func:`fine_tune` and :func:`fine_tune_ars` share."""
     _require_sb3()
     import torch
 
     if timesteps < 1:
         raise ValueError(f"timesteps = {timesteps!r} is invalid: expected a positive number of steps")
     torch.set_num_threads(1)
-    env_id = env_id or ENV_IDS["isometric" if recording.mode == "isometric" else "concentric"]
-    return env_id, {**recording_env_kwargs(model, env_kwargs), "target": recording}
+    return _recording_env(model, recording, env_id, env_kwargs)
 
 
 def fine_tune(
@@ -511,15 +527,7 @@ def fine_tune_ars(
 
     def episode_return(vector) -> float:
         torch.nn.utils.vector_to_parameters(vector, params)
-        obs, _ = env.reset(seed=0)
-        total, done = 0.0, False
-        with torch.no_grad():
-            while not done:
-                action = policy._predict(torch.as_tensor(obs[None]), deterministic=True).numpy()[0]
-                obs, r, term, trunc, _ = env.step(np.clip(action, 0.0, 1.0))
-                total += r
-                done = term or trunc
-        return total
+        return _run_episode(model, env, 0)[4]
 
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -556,9 +564,7 @@ def policy_stimulation(
     """
     import gymnasium as gym
 
-    env_id = env_id or ENV_IDS["isometric" if recording.mode == "isometric" else "concentric"]
-    kwargs = recording_env_kwargs(model, env_kwargs)
-    kwargs["target"] = recording
+    env_id, kwargs = _recording_env(model, recording, env_id, env_kwargs)
     env = gym.make(env_id, **kwargs).unwrapped
     _, sig, meas, _, _ = _run_episode(model, env, 0)
     t = env.times
