@@ -765,15 +765,19 @@ HM_EXPORT int hillmj_instance_config(const mjModel* m, int instance, double* p, 
   return 0;
 }
 
-/* the force law: out = (F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch) */
+/* a force law result as the row (F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch) */
+static void forces_row(const hm_forces* f, double* o) {
+  o[0] = f->f_mtc; o[1] = f->v_ce; o[2] = f->f_see; o[3] = f->f_pee;
+  o[4] = f->f_isom; o[5] = f->f_ce; o[6] = f->f_sde; o[7] = f->branch;
+}
+
+/* the force law: out = its row (forces_row) */
 HM_EXPORT void hillmj_force_law(double l_ce, double l_mtc, double v_mtc, double q, const double* p, double* out) {
   hm_forces f;
   hm_force_law(l_ce, l_mtc, v_mtc, q, p, &f);
-  out[0] = f.f_mtc; out[1] = f.v_ce; out[2] = f.f_see; out[3] = f.f_pee;
-  out[4] = f.f_isom; out[5] = f.f_ce; out[6] = f.f_sde; out[7] = f.branch;
+  forces_row(&f, out);
 }
 
-/* out[k] = cbrt(x[k]) as the plugin computes it (hm_cbrt), for the tests */
 /* the force law of n states (rows l_CE, l_MTC, v_MTC, q) evaluated as the bank loop does, in
  * pairs by hm_force_law_x2 (an odd last one alone), into rows of 8 as hillmj_force_law: for the
  * tests that the pairs give the numbers of one state at a time */
@@ -790,14 +794,11 @@ HM_EXPORT void hillmj_force_law_pairs(const double* states, int n, const double*
     } else {
       hm_force_law_inline(s[0] / p[HM_L_OPT], s[0], s[1], s[2], s[3], p, &dv, &f[0]);
     }
-    for (int j = 0; j <= pair; j++) {
-      double* o = out + 8 * (k + j);
-      o[0] = f[j].f_mtc; o[1] = f[j].v_ce; o[2] = f[j].f_see; o[3] = f[j].f_pee;
-      o[4] = f[j].f_isom; o[5] = f[j].f_ce; o[6] = f[j].f_sde; o[7] = f[j].branch;
-    }
+    for (int j = 0; j <= pair; j++) forces_row(&f[j], out + 8 * (k + j));
   }
 }
 
+/* out[k] = cbrt(x[k]) as the plugin computes it (hm_cbrt), for the tests */
 HM_EXPORT void hillmj_cbrt(const double* x, double* out, int n) {
   for (int k = 0; k < n; k++) out[k] = hm_cbrt(x[k]);
 }
