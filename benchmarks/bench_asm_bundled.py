@@ -22,8 +22,9 @@ def run() -> list[str]:
         "### ASM (default) against OCP on the 14 clean, pattern and concentric recordings (issue 15's bar)",
         "",
         "| recording | σ RMSE ocp / asm | output RMSE / estimated noise ocp / asm | / true noise asm | "
-        "Broyden steps | grid of the result | wall time ocp / asm | bar |",
-        "|---|---|---|---|---|---|---|---|",
+        "estimated / true noise | Broyden steps | levels: grid (fine misfit / estimated noise) | "
+        "wall time ocp / asm | bar |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     met = total = 0
     for name in SETS:
@@ -37,12 +38,16 @@ def run() -> list[str]:
             met += ok
             total += 1
             levels = asm.details["levels"]
-            grid = " → ".join(f"{lv['grid_factor']}" for lv in levels)
+            grid = " → ".join(
+                f"{lv['grid_factor']}" + (f" ({lv['fine_misfit'] / asm.noise_std:.2f})" if "fine_misfit" in lv else "")
+                for lv in levels
+            )
             vs_true = f"{asm.output_rmse / true_noise:.2f}" if true_noise else "–"
+            noise = f"{asm.noise_std:.3g} / {true_noise:.3g}" if true_noise else f"{asm.noise_std:.3g} / –"
             rows.append(
                 f"| {path.stem} | {ocp.sigma_rmse:.3f} / {asm.sigma_rmse:.3f} | "
                 f"{ocp.output_rmse / ocp.noise_std:.2f} / {asm.output_rmse / asm.noise_std:.2f} | {vs_true} | "
-                f"{asm.iterations} | every {grid} | {ocp.wall_time_s:.1f} s / {asm.wall_time_s:.1f} s | "
+                f"{noise} | {asm.iterations} | every {grid} | {ocp.wall_time_s:.1f} s / {asm.wall_time_s:.1f} s | "
                 f"{'met' if ok else 'missed'} |"
             )
     rows += ["", f"Bar met on {met} of {total} recordings."]

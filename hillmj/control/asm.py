@@ -139,8 +139,8 @@ def aggressive_space_mapping(
             output far from the recording (issue 15: 12 × the noise on the bundled lift), and
             where it is not met the fine output may already fit. ``tol`` then plays no part.
         stall: if given, stop after this many steps in a row without a fine misfit below the
-            best so far: Broyden has left the coarse optimum's basin (issue 15's doublet: from
-            2.3 to 99 × the noise in 20 steps) and further steps only cost fine evaluations.
+            best so far: Broyden has left the coarse optimum's basin (issue 15's doublet at
+            1.03 l_ref) and further steps only cost fine evaluations.
             Default None: the full budget (the Ch 9 reproduction).
 
     Returns:

@@ -37,8 +37,8 @@ force-σ curve instead), or the reference model on a coarser grid (``"model"``,
 FINE_TOL_NOISE = 1.4
 """``fine_tol="noise"``: stop when the fine output's RMS misfit is this multiple of the
 recording's estimated noise: the quality bar of issue 15 (1.5 × the noise) with a margin for
-the estimate's own error (it is 0.0513 N for the true 0.05 N on iso_clean_0.94, where stopping
-at 1.5 × the estimate left the fit at 1.53 × the true noise)."""
+the estimate's own error (0.0513 N for the true 0.05 N on iso_clean_0.94, where a fit at 1.49 ×
+the estimate is 1.53 × the true noise: benchmarks/bench_asm_bundled.py lists both)."""
 
 
 def reconstruct_asm(

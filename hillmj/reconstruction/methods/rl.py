@@ -56,9 +56,8 @@ def held_on_grid(t_ctrl: np.ndarray, sigma_ctrl: np.ndarray, t: np.ndarray) -> n
 
     σ[k] is held on [t_ctrl[k], t_ctrl[k+1]), the last value to the end of the recording. The
     engines interpolate σ linearly between samples, so a held value copied onto the samples
-    would move every switch on a sample half a sample interval early (1 ms at 500 Hz: the 100 g
-    lift's own σ column replayed so is 11 × the noise in length RMSE); each sample is
-    instead the held σ averaged over the sample's cell (the midpoints to its neighbours), so a
+    would move every switch on a sample half a sample interval early (1 ms at 500 Hz); each
+    sample is instead the held σ averaged over the sample's cell (the midpoints to its neighbours), so a
     switch on a sample becomes a ramp centred on it and the area under σ is kept.
     """
     t_ctrl = np.asarray(t_ctrl, dtype=float)
