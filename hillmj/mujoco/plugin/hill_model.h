@@ -117,21 +117,25 @@ static inline int hm_power_kind(double e) {
   return HM_POW_GENERAL;
 }
 
-/* x^e for x >= 0 (kernels.power) with kind = hm_power_kind(e) */
-HM_INLINE double hm_power(double x, double e, int kind) {
-  switch (kind) {
-    case HM_POW_3: return x * x * x;
-    case HM_POW_4: {
-      double y = x * x;
-      return y * y;
-    }
-    case HM_POW_2_5: return x * x * sqrt(x);
-    case HM_POW_2: return x * x;
-    case HM_POW_1_5: return x * sqrt(x);
-    case HM_POW_4_3: return x * hm_cbrt(x);
-    default: return pow(x, e);
+/* x^e for x >= 0 (kernels.power) with kind = hm_power_kind(e), for T = double (hm_power) and for
+ * two lanes (hm_power_v2, below), with the square root, cube root and pow of T */
+#define HM_DEFINE_POWER(NAME, T, SQRT, CBRT, POW)  \
+  HM_INLINE T NAME(T x, double e, int kind) {     \
+    switch (kind) {                               \
+      case HM_POW_3: return x * x * x;            \
+      case HM_POW_4: {                            \
+        T y = x * x;                              \
+        return y * y;                             \
+      }                                           \
+      case HM_POW_2_5: return x * x * SQRT(x);    \
+      case HM_POW_2: return x * x;                \
+      case HM_POW_1_5: return x * SQRT(x);        \
+      case HM_POW_4_3: return x * CBRT(x);        \
+      default: return POW(x, e);                  \
+    }                                             \
   }
-}
+
+HM_DEFINE_POWER(hm_power, double, sqrt, hm_cbrt, pow)
 
 /* the parameter-only subexpressions of the force law, computed once per parameter set with the
  * same operations as hm_force_law would (so the results are bit-identical) */
@@ -310,20 +314,9 @@ HM_INLINE hm_v2 hm_v2_fabs(hm_v2 x) {
 HM_DEFINE_LAW_PARTS(_v2, hm_v2)
 
 /* hm_power per lane for x >= 0 (the same products; libm and hm_cbrt per lane) */
-HM_INLINE hm_v2 hm_power_v2(hm_v2 x, double e, int kind) {
-  switch (kind) {
-    case HM_POW_3: return x * x * x;
-    case HM_POW_4: {
-      hm_v2 y = x * x;
-      return y * y;
-    }
-    case HM_POW_2_5: return x * x * hm_v2_sqrt(x);
-    case HM_POW_2: return x * x;
-    case HM_POW_1_5: return x * hm_v2_sqrt(x);
-    case HM_POW_4_3: return x * (hm_v2){hm_cbrt(x[0]), hm_cbrt(x[1])};
-    default: return (hm_v2){pow(x[0], e), pow(x[1], e)};
-  }
-}
+HM_INLINE hm_v2 hm_cbrt_v2(hm_v2 x) { return (hm_v2){hm_cbrt(x[0]), hm_cbrt(x[1])}; }
+HM_INLINE hm_v2 hm_pow_v2(hm_v2 x, double e) { return (hm_v2){pow(x[0], e), pow(x[1], e)}; }
+HM_DEFINE_POWER(hm_power_v2, hm_v2, hm_v2_sqrt, hm_cbrt_v2, hm_pow_v2)
 
 /* hm_quadratic_root per lane: the same formula per lane, chosen by the sign of c1; v = 0 where
  * the discriminant is negative (*real is then 0) */
