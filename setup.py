@@ -20,7 +20,11 @@ from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
 PLUGIN = "hillmj.mujoco.plugin.libhillmj_muscle"
-SOURCES = ["hillmj/mujoco/plugin/hill_model.c", "hillmj/mujoco/plugin/hill_muscle.c"]
+PLUGIN_DIR = "hillmj/mujoco/plugin"
+# the sources and compiler flags, shared with the tests and benchmarks/probe_plugin.py (read, not
+# imported: nothing is installed yet)
+BUILD: dict = {}
+exec((Path(__file__).parent / PLUGIN_DIR / "_build.py").read_text(), BUILD)
 
 
 def _mujoco() -> tuple[Path, str]:
@@ -69,9 +73,9 @@ setup(
     ext_modules=[
         Extension(
             PLUGIN,
-            sources=SOURCES,
-            depends=["hillmj/mujoco/plugin/hill_model.h"],
-            extra_compile_args=["-std=c11", "-O2", "-fvisibility=hidden", "-ffp-contract=off", "-Wall", "-Wextra"],
+            sources=[f"{PLUGIN_DIR}/{name}" for name in BUILD["SOURCES"]],
+            depends=[f"{PLUGIN_DIR}/{name}" for name in BUILD["HEADERS"]],
+            extra_compile_args=list(BUILD["CFLAGS"]),
             libraries=["m"],
         )
     ],

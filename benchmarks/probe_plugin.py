@@ -1,7 +1,8 @@
 """Where the plugin's time goes: the 50-unit bank stepped with probe builds of ``hillmj.muscle``.
 
 Each probe is the shipped plugin source with a few exact text edits (some of them wrong
-physics, timing probes only) and extra compiler flags, built under its own plugin name so that
+physics, timing probes only) and extra compiler flags, built with setup.py's flags
+(``hillmj/mujoco/plugin/_build.py``) under its own plugin name (``-DHM_PLUGIN_NAME``) so that
 all probes run in one process next to each other and to the native bank. Every round steps each
 bank for one slice of about ``SLICE_SECONDS`` in a random order; a probe's figure is the median
 (and quartiles) over the rounds of native time / probe time, the acceptance figure of #11 for
@@ -27,11 +28,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_mujoco import bank_xml  # noqa: E402
 
+from hillmj.mujoco.plugin import _build  # noqa: E402
+
 SOURCES = Path(__file__).resolve().parents[1] / "hillmj" / "mujoco" / "plugin"
 SLICE_SECONDS = 0.02
-# the compiler flags of setup.py (kept equal by hand: the probes must build what ships)
-CFLAGS = ["-std=c11", "-O2", "-fvisibility=hidden", "-ffp-contract=off"]
-NAME_LINE = 'static const char PLUGIN_NAME[] = "hillmj.muscle";'
 
 # name: (what it shows, [(file, old text, new text)], extra compiler flags)
 PROBES = {
@@ -64,47 +64,29 @@ PROBES = {
         [
             (
                 "hill_muscle.c",
-                "  if (ln[0].code == ST_OK && ln[1].code == ST_OK) {\n    hm_force_law_x2(",
-                "  if (ln[0].code == ST_OK && ln[1].code == ST_OK) {\n"
-                "    for (int k = 0; k < 2; k++) {\n"
-                "      f[k].f_mtc = 0.98;\n"
-                "      f[k].v_ce = 0.0;\n"
-                "      f[k].branch = 0;\n"
-                "      f[k].f_see = f[k].f_pee = f[k].f_isom = f[k].f_ce = f[k].f_sde = 0.0;\n"
-                "    }\n"
-                "  } else if (0) {\n    hm_force_law_x2(",
+                "    hm_forces_v2 fv;\n    hm_force_law_x2(",
+                "    hm_forces_v2 fv = {.f_mtc = {0.98, 0.98}};\n    if (0) hm_force_law_x2(",
             )
         ],
         [],
     ),
     "no_cube_root": (
         "the Hatze rate's w cbrt(w) replaced by w w (wrong rate)",
-        [("hill_model.h", "case HM_POW_4_3: return x * hm_cbrt(x);", "case HM_POW_4_3: return x * x;")],
+        [("hill_model.h", "case HM_POW_4_3: return x * CBRT(x); ", "case HM_POW_4_3: return x * x;       ")],
         [],
     ),
     "f_ce_one_division": (
-        "F_CE with one division fewer in the pairs: (qF_isom + A) B l_opt/(B l_opt - v) - A",
+        "F_CE with one division fewer: (qF_isom + A) B l_opt/(B l_opt - v) - A",
         [
             (
                 "hill_model.h",
-                "hm_v2 f_ce = f_max * ((qf + a) / (1.0 - v / (b * l_opt)) - a);",
-                "hm_v2 bl = b * l_opt;\n  hm_v2 f_ce = f_max * ((qf + a) * bl / (bl - v) - a);",
+                "*f_ce = f_max * ((qf + a) / (1.0 - v / (b * l_opt)) - a);",
+                "*f_ce = f_max * ((qf + a) * (b * l_opt) / (b * l_opt - v) - a);",
             )
         ],
         [],
     ),
-    "avx2_clone": (
-        "the evaluation also compiled for AVX2 (gcc target_clones, chosen at load time)",
-        [
-            (
-                "hill_muscle.c",
-                "static void cb_act_dot(const mjModel* m, mjData* d, int instance) {",
-                '__attribute__((target_clones("avx2", "default"))) static void cb_act_dot(const mjModel* m, '
-                "mjData* d, int instance) {",
-            )
-        ],
-        [],
-    ),
+    "sse2_only": ("without the evaluation's AVX clone (SSE2 only, as before 2026-12-21)", [], ["-DHM_AVX_CLONES="]),
     "o3_flags": ("-O3 -fno-math-errno -fno-trapping-math", [], ["-O3", "-fno-math-errno", "-fno-trapping-math"]),
 }
 
@@ -114,7 +96,6 @@ def build(name: str, workdir: Path) -> Path:
     _, edits, flags = PROBES[name]
     src = workdir / name
     shutil.copytree(SOURCES, src, ignore=shutil.ignore_patterns("*.so", "__pycache__"))
-    edits = [("hill_muscle.c", NAME_LINE, NAME_LINE.replace("hillmj.muscle", f"hm_{name}"))] + edits
     for fname, old, new in edits:
         text = (src / fname).read_text()
         if text.count(old) != 1:
@@ -125,8 +106,9 @@ def build(name: str, workdir: Path) -> Path:
         (src / fname).write_text(text.replace(old, new))
     root = Path(mujoco.__file__).parent
     lib = workdir / f"lib_{name}.so"
-    cmd = ["gcc", *CFLAGS, *flags, "-fPIC", "-shared", f"-I{root / 'include'}", str(src / "hill_model.c")]
-    cmd += [str(src / "hill_muscle.c"), f"-L{root}", f"-l:libmujoco.so.{mujoco.__version__}", "-lm", "-o", str(lib)]
+    cmd = ["gcc", *_build.CFLAGS, *flags, f'-DHM_PLUGIN_NAME="hm_{name}"', "-fPIC", "-shared"]
+    cmd += [f"-I{root / 'include'}", *(str(src / source) for source in _build.SOURCES)]
+    cmd += [f"-L{root}", f"-l:libmujoco.so.{mujoco.__version__}", "-lm", "-o", str(lib)]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return lib
 

@@ -679,37 +679,84 @@ def _bank_xml(n, shared, config=""):
     )
 
 
-@pytest.mark.parametrize(
+def _bank_control(n):
+    """6000 steps of random stimulation per muscle: blocks of 20 ms, half of them off."""
+    rng = np.random.default_rng(8)
+    blocks = rng.uniform(0.0, 1.0, (30, n)) * (rng.random((30, n)) < 0.5)
+    return np.repeat(blocks, 200, axis=0)
+
+
+def _bank_trajectory(model, data, control, act_writes=None):
+    """(qpos, qvel, act, force) after every step under ``control``; act_writes {step: (index, value)}."""
+    traj = []
+    for k, ctrl in enumerate(control):
+        data.ctrl[:] = ctrl
+        if act_writes and k in act_writes:
+            data.act[act_writes[k][0]] = act_writes[k][1]
+        mujoco.mj_step(model, data)
+        traj.append(np.concatenate([data.qpos, data.qvel, data.act, data.actuator_force]))
+    return np.array(traj)
+
+
+BANK_CONFIGS = pytest.mark.parametrize(
     "config",
     ["", config_xml({"activation": "zajac"}), config_xml({"nu_des": 2.7, "nu_pee": 2.2})],
     ids=["preset-hatze", "preset-zajac", "general-exponents"],
 )
+
+
+@BANK_CONFIGS
 def test_a_shared_instance_steps_its_muscles_in_pairs_bit_identically_to_one_instance_each(config):
     """Five muscles (two pairs and one alone) under their own random stimulation: the same trajectory, to
     the last bit, as five instances of one muscle each, which evaluate one muscle at a time; the muscles
     lengthen eccentrically and shorten, and an invalid state in one muscle of a pair is contained."""
-    n, rng = 5, np.random.default_rng(8)
-    blocks = rng.uniform(0.0, 1.0, (30, n)) * (rng.random((30, n)) < 0.5)  # 20 ms each, half of them off
-    control = np.repeat(blocks, 200, axis=0)
+    n = 5
     runs = []
     for shared in (True, False):
         model = mujoco.MjModel.from_xml_string(_bank_xml(n, shared, config))
         data = mujoco.MjData(model)
         hill = HillMuscles(model)
-        traj = []
-        for k, ctrl in enumerate(control):
-            data.ctrl[:] = ctrl
-            if k == 4500:
-                data.act[hill.act_adr[3] + 1] = -1.0  # muscle 3 (a pair's second) invalid from here
-            mujoco.mj_step(model, data)
-            traj.append(np.concatenate([data.qpos, data.qvel, data.act, data.actuator_force]))
-        status = [hill.status(data, f"m{k}") for k in range(n)]
-        runs.append((np.array(traj), status))
+        # muscle 3 (a pair's second) invalid from step 4500
+        traj = _bank_trajectory(model, data, _bank_control(n), {4500: (hill.act_adr[3] + 1, -1.0)})
+        runs.append((traj, [hill.status(data, f"m{k}") for k in range(n)]))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     status, alone = runs[0][1], runs[1][1]
     assert [s.code for s in status] == [s.code for s in alone] == [0, 0, 0, 2, 0]
     assert sum(s.eccentric for s in status[:2]) > 0 and sum(s.eccentric for s in status[2:]) > 0
     assert np.ptp(runs[0][0][-1, 2 * n + 1 : 4 * n : 2]) > 0  # the muscles' l_CE differ
+
+
+@pytest.fixture(scope="module")
+def sse2_plugin(tmp_path_factory):
+    """The plugin compiled as setup.py compiles it but without the AVX clone of its evaluation,
+    registered as ``hm_sse2`` in this process (the shipped build runs its AVX clone on an AVX CPU)."""
+    if shutil.which("gcc") is None:
+        pytest.skip("no gcc")
+    from hillmj.mujoco.plugin import _build
+
+    source = Path(P.__file__).parent
+    lib = tmp_path_factory.mktemp("sse2") / "libhm_sse2.so"
+    root = Path(mujoco.__file__).parent
+    cmd = ["gcc", *_build.CFLAGS, "-DHM_AVX_CLONES=", '-DHM_PLUGIN_NAME="hm_sse2"', "-fPIC", "-shared"]
+    cmd += [f"-I{root / 'include'}", *(str(source / name) for name in _build.SOURCES)]
+    cmd += [f"-L{root}", f"-l:libmujoco.so.{mujoco.__version__}", "-lm", "-o", str(lib)]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    mujoco.mj_loadPluginLibrary(str(lib))
+    return "hm_sse2"
+
+
+@BANK_CONFIGS
+def test_the_build_without_the_avx_clone_steps_bit_identically(config, sse2_plugin):
+    """Where the CPU has AVX, the shipped library evaluates muscles in its AVX clone; compiled without
+    it (SSE2 only) the plugin must give the same trajectory to the last bit: both perform the same
+    IEEE operations in the same order."""
+    n = 5
+    runs = []
+    for name in ("hillmj.muscle", sse2_plugin):
+        model = mujoco.MjModel.from_xml_string(_bank_xml(n, True, config).replace('"hillmj.muscle"', f'"{name}"'))
+        runs.append(_bank_trajectory(model, mujoco.MjData(model), _bank_control(n)))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert np.ptp(runs[0][-1, 2 * n + 1 : 4 * n : 2]) > 0  # the muscles' l_CE differ
 
 
 def test_two_datas_stepped_alternately_stay_independent():

@@ -331,9 +331,29 @@ HM_INLINE hm_v2 hm_quadratic_root_v2(hm_v2 c2, hm_v2 c1, hm_v2 c0, int plus, hm_
   return hm_v2_select(*real, num / den, zero);
 }
 
-/* hm_force_law_inline for the states of lanes 0 and 1 (arguments as there, one per lane) */
+/* hm_forces of two states, one per lane; branch holds HM_CONCENTRIC, HM_ECCENTRIC or HM_NO_REAL_ROOT */
+typedef struct {
+  hm_v2 f_mtc, v_ce, f_see, f_pee, f_isom, f_ce, f_sde;
+  hm_m2 branch;
+} hm_forces_v2;
+
+/* lane k of a two-lane result */
+HM_INLINE void hm_forces_lane(const hm_forces_v2* f, int k, hm_forces* out) {
+  out->f_mtc = f->f_mtc[k];
+  out->v_ce = f->v_ce[k];
+  out->f_see = f->f_see[k];
+  out->f_pee = f->f_pee[k];
+  out->f_isom = f->f_isom[k];
+  out->f_ce = f->f_ce[k];
+  out->f_sde = f->f_sde[k];
+  out->branch = (int)f->branch[k];
+}
+
+/* hm_force_law_inline for the states of lanes 0 and 1 (arguments as there, one per lane); a caller
+ * that reads only some of the results (the plugin: F_MTC, v_CE, branch) lets the compiler drop
+ * the others */
 HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc, hm_v2 q, const double* p,
-                               const hm_derived* dv, hm_forces out[2]) {
+                               const hm_derived* dv, hm_forces_v2* out) {
   double l_opt = p[HM_L_OPT];
   double f_max = p[HM_F_MAX];
   hm_v2 zero = {0.0, 0.0};
@@ -395,17 +415,14 @@ HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc
   /* CE force (Eq 7.5), SDE (Eq 7.12), MTC (Eq 7.3) */
   hm_v2 f_ce, f_sde;
   hm_ce_sde_v2(a, b, qf, f_pee, v, v_mtc, p, dv, &f_ce, &f_sde);
-  hm_v2 f_mtc = f_see + f_sde;
-  for (int k = 0; k < 2; k++) {
-    out[k].f_mtc = f_mtc[k];
-    out[k].v_ce = v[k];
-    out[k].f_see = f_see[k];
-    out[k].f_pee = f_pee[k];
-    out[k].f_isom = f_isom[k];
-    out[k].f_ce = f_ce[k];
-    out[k].f_sde = f_sde[k];
-    out[k].branch = !real[k] ? HM_NO_REAL_ROOT : (ecc[k] ? HM_ECCENTRIC : HM_CONCENTRIC);
-  }
+  out->f_mtc = f_see + f_sde;
+  out->v_ce = v;
+  out->f_see = f_see;
+  out->f_pee = f_pee;
+  out->f_isom = f_isom;
+  out->f_ce = f_ce;
+  out->f_sde = f_sde;
+  out->branch = (~real & HM_NO_REAL_ROOT) | (real & ecc & HM_ECCENTRIC);  /* else HM_CONCENTRIC = 0 */
 }
 
 /* Hatze's length dependency rho(l_rel) (Eq 3.4) */

@@ -59,7 +59,12 @@
 
 #define HM_EXPORT __attribute__((visibility("default")))
 
-static const char PLUGIN_NAME[] = "hillmj.muscle";
+/* -DHM_PLUGIN_NAME='"..."' registers a build under another name, next to the shipped one in one
+ * process (tests/test_mujoco_plugin.py, benchmarks/probe_plugin.py) */
+#ifndef HM_PLUGIN_NAME
+#define HM_PLUGIN_NAME "hillmj.muscle"
+#endif
+static const char PLUGIN_NAME[] = HM_PLUGIN_NAME;
 static int plugin_slot = -1;  /* written once, when the library is loaded */
 
 /* ------------------------------------------------------------------------------------------ */
@@ -427,12 +432,17 @@ HM_INLINE double stimulation(const mjModel* m, const mjData* d, int i, mjtNum* s
   return s < 0.0 ? 0.0 : (s > 1.0 ? 1.0 : s);
 }
 
-/* l_rel = l_CE / l_CE,opt */
-HM_INLINE int state_code(double state, double l_ce, double l_rel, double l_mtc, double v_mtc, double q,
-                             const hm_config* c, const hm_act_derived* ad) {
-  if (!(isfinite(state) && isfinite(l_ce) && isfinite(l_mtc) && isfinite(v_mtc))) return ST_NONFINITE_STATE;
+/* x * 0 is 0 for a finite x and NaN otherwise: one test for several numbers */
+HM_INLINE int any_nonfinite2(double x, double y) { return isnan(x * 0.0 + y * 0.0); }
+
+/* l_rel = l_CE / l_CE,opt; states_finite: state and l_CE are finite */
+HM_INLINE int state_code(int states_finite, double state, double l_ce, double l_rel, double l_mtc, double v_mtc,
+                         double q, const hm_config* c, const hm_act_derived* ad) {
+  if (!states_finite || any_nonfinite2(l_mtc, v_mtc)) return ST_NONFINITE_STATE;
   if (l_ce <= 0.0) return ST_CE_LENGTH;
   if (ad->kind != HM_ZAJAC && l_rel >= c->a[HM_L_RHO]) return ST_HATZE_POLE;
+  /* the compact form's q = q0 + min(u^nu, 1 - q0) of a finite u lies in [q0, 1]: only u can be out of range */
+  if (ad->kind == HM_HATZE_COMPACT) return state < -Q_TOLERANCE ? ST_ACTIVATION_RANGE : ST_OK;
   if (!(q >= 0.0 && q <= 1.0 + Q_TOLERANCE) || (ad->kind != HM_ZAJAC && state < -Q_TOLERANCE))
     return ST_ACTIVATION_RANGE;
   return ST_OK;
@@ -495,24 +505,26 @@ HM_INLINE void prepare(const mjModel* m, mjData* d, const hm_config* c, const hm
   ln->l_rel = l_ce / c->p[HM_L_OPT];
   ln->un = 0.0;
   ln->q = NAN;
-  if (isfinite(state) && isfinite(l_ce)) {
+  int finite = !any_nonfinite2(state, l_ce);
+  if (finite) {
     if (ad->kind == HM_HATZE_COMPACT) ln->un = hm_compact_power(state, c->a, ad);
     ln->q = hm_activity_inline(state, ln->l_rel, ln->un, c->a, ad);
   }
-  ln->code = state_code(state, l_ce, ln->l_rel, ln->l_mtc, ln->v_mtc, ln->q, c, ad);
+  ln->code = state_code(finite, state, l_ce, ln->l_rel, ln->l_mtc, ln->v_mtc, ln->q, c, ad);
 }
 
-/* F_MTC from the force law's result f (read only for a valid state); with rates, writes act_dot.
- * An invalid state is recorded and frozen: zero rates and force. */
+/* F_MTC from the force law's F_MTC, v_CE and branch (read only for a valid state); with rates,
+ * writes act_dot. An invalid state is recorded and frozen: zero rates and force. */
 HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const hm_act_derived* ad,
-                        const hm_lane* ln, const hm_forces* f, mjtNum* status, int rates) {
+                        const hm_lane* ln, double law_f_mtc, double law_v_ce, int branch, mjtNum* status,
+                        int rates) {
   if (ln->done) return 0.0;
   int code = ln->code;
   double l_ce = ln->l_ce, l_mtc = ln->l_mtc, v_mtc = ln->v_mtc;
   double f_mtc = 0.0, rate = 0.0, v_ce = 0.0;
   if (code == ST_OK) {
-    f_mtc = f->f_mtc;
-    v_ce = f->v_ce;
+    f_mtc = law_f_mtc;
+    v_ce = law_v_ce;
     /* A CE as long as the whole path has a tendon of zero length: it cannot lengthen faster than
      * the path, and a path that shortens carries it along. The slack SEE and the SDE then carry
      * no force (F_SDE ~ v_MTC - v_CE = 0), so the MTC pulls with nothing; the CE's own force
@@ -544,14 +556,13 @@ HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const h
       }
     }
     rate = hm_activation_rate_inline(ln->state, ln->sigma, ln->l_rel, ln->un, c->a, ad);
-    /* x * 0 is 0 for a finite x and NaN otherwise: one test for all three */
-    if (isnan(f_mtc * 0.0 + v_ce * 0.0 + rate * 0.0)) {
+    if (isnan(f_mtc * 0.0 + v_ce * 0.0 + rate * 0.0)) {  /* one test for all three (any_nonfinite2) */
       code = ST_NONFINITE_OUTPUT;
       f_mtc = rate = v_ce = 0.0;
     } else if (rates) {
       status[S_EVALUATIONS] += 1.0;
-      if (f->branch == HM_NO_REAL_ROOT) status[S_NO_REAL_ROOT] += 1.0;
-      else if (f->branch == HM_ECCENTRIC) status[S_ECCENTRIC] += 1.0;
+      if (branch == HM_NO_REAL_ROOT) status[S_NO_REAL_ROOT] += 1.0;
+      else if (branch == HM_ECCENTRIC) status[S_ECCENTRIC] += 1.0;
       if (l_mtc - l_ce <= c->p[HM_L_SEE0]) status[S_SLACK] += 1.0;
       if (collapsed) status[S_COLLAPSED] += 1.0;
     }
@@ -568,10 +579,10 @@ HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const h
 HM_INLINE double evaluate(const mjModel* m, mjData* d, const hm_config* c, const hm_derived* dv,
                           const hm_act_derived* ad, int i, mjtNum* status, int rates) {
   hm_lane ln;
-  hm_forces f;
+  hm_forces f = {.f_mtc = 0.0};
   prepare(m, d, c, ad, i, status, rates, &ln);
   if (ln.code == ST_OK) hm_force_law_inline(ln.l_rel, ln.l_ce, ln.l_mtc, ln.v_mtc, ln.q, c->p, dv, &f);
-  return finish(m, d, c, ad, &ln, &f, status, rates);
+  return finish(m, d, c, ad, &ln, f.f_mtc, f.v_ce, f.branch, status, rates);
 }
 
 /* evaluate for two actuators i and j of one instance, with rates: the force law of both in one
@@ -580,21 +591,24 @@ HM_INLINE void evaluate_pair(const mjModel* m, mjData* d, const hm_config* c, co
                              const hm_act_derived* ad, int i, int j, mjtNum* status_i, mjtNum* status_j,
                              double* f_i, double* f_j) {
   hm_lane ln[2];
-  hm_forces f[2];
   prepare(m, d, c, ad, i, status_i, 1, &ln[0]);
   prepare(m, d, c, ad, j, status_j, 1, &ln[1]);
   if (ln[0].code == ST_OK && ln[1].code == ST_OK) {
+    hm_forces_v2 fv;
     hm_force_law_x2((hm_v2){ln[0].l_rel, ln[1].l_rel}, (hm_v2){ln[0].l_ce, ln[1].l_ce},
                     (hm_v2){ln[0].l_mtc, ln[1].l_mtc}, (hm_v2){ln[0].v_mtc, ln[1].v_mtc},
-                    (hm_v2){ln[0].q, ln[1].q}, c->p, dv, f);
-  } else {
-    for (int k = 0; k < 2; k++) {
-      if (ln[k].code == ST_OK)
-        hm_force_law_inline(ln[k].l_rel, ln[k].l_ce, ln[k].l_mtc, ln[k].v_mtc, ln[k].q, c->p, dv, &f[k]);
-    }
+                    (hm_v2){ln[0].q, ln[1].q}, c->p, dv, &fv);
+    *f_i = finish(m, d, c, ad, &ln[0], fv.f_mtc[0], fv.v_ce[0], (int)fv.branch[0], status_i, 1);
+    *f_j = finish(m, d, c, ad, &ln[1], fv.f_mtc[1], fv.v_ce[1], (int)fv.branch[1], status_j, 1);
+    return;
   }
-  *f_i = finish(m, d, c, ad, &ln[0], &f[0], status_i, 1);
-  *f_j = finish(m, d, c, ad, &ln[1], &f[1], status_j, 1);
+  hm_forces f[2] = {{.f_mtc = 0.0}, {.f_mtc = 0.0}};
+  for (int k = 0; k < 2; k++) {
+    if (ln[k].code == ST_OK)
+      hm_force_law_inline(ln[k].l_rel, ln[k].l_ce, ln[k].l_mtc, ln[k].v_mtc, ln[k].q, c->p, dv, &f[k]);
+  }
+  *f_i = finish(m, d, c, ad, &ln[0], f[0].f_mtc, f[0].v_ce, f[0].branch, status_i, 1);
+  *f_j = finish(m, d, c, ad, &ln[1], f[1].f_mtc, f[1].v_ce, f[1].branch, status_j, 1);
 }
 
 static int actuator_disabled(const mjModel* m, int i) {
@@ -658,7 +672,24 @@ HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h,
   }
 }
 
-static void cb_act_dot(const mjModel* m, mjData* d, int instance) {
+/* MuJoCo's own x86-64 builds require AVX. The evaluation is also compiled for it and chosen when
+ * the library is loaded (an ifunc), so that the plugin still runs on a CPU without AVX. The VEX
+ * encoding's three-operand forms and blends take about an eighth fewer instructions per muscle
+ * (callgrind, bank of 50), and the evaluation's time follows their number more than the latency of
+ * its divisions (docs/benchmarks.md). The same operations in the same order (-ffp-contract=off
+ * keeps FMA out): the same numbers, bit for bit (tests/test_mujoco_plugin.py). */
+#ifndef HM_AVX_CLONES  /* -DHM_AVX_CLONES= builds without the AVX clone (tests/test_mujoco_plugin.py) */
+#if defined(__x86_64__) && defined(__has_attribute)
+#if __has_attribute(target_clones)
+#define HM_AVX_CLONES __attribute__((target_clones("avx", "default")))
+#endif
+#endif
+#endif
+#ifndef HM_AVX_CLONES
+#define HM_AVX_CLONES
+#endif
+
+HM_AVX_CLONES static void cb_act_dot(const mjModel* m, mjData* d, int instance) {
   hm_instance* h = (hm_instance*)d->plugin_data[instance];
   mjtNum* status = d->plugin_state + m->plugin_stateadr[instance];
   /* The presets' exponents (nu_des 3, nu_asc 4, nu_PEE = nu_SEE = 2.5; Hatze nu = 3 or Zajac)
@@ -789,8 +820,10 @@ HM_EXPORT void hillmj_force_law_pairs(const double* states, int n, const double*
     hm_forces f[2];
     int pair = k + 1 < n;
     if (pair) {
+      hm_forces_v2 fv;
       hm_force_law_x2((hm_v2){s[0] / p[HM_L_OPT], s[4] / p[HM_L_OPT]}, (hm_v2){s[0], s[4]}, (hm_v2){s[1], s[5]},
-                      (hm_v2){s[2], s[6]}, (hm_v2){s[3], s[7]}, p, &dv, f);
+                      (hm_v2){s[2], s[6]}, (hm_v2){s[3], s[7]}, p, &dv, &fv);
+      for (int j = 0; j < 2; j++) hm_forces_lane(&fv, j, &f[j]);
     } else {
       hm_force_law_inline(s[0] / p[HM_L_OPT], s[0], s[1], s[2], s[3], p, &dv, &f[0]);
     }
