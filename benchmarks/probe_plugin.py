@@ -8,12 +8,19 @@ bank for one slice of about ``SLICE_SECONDS`` in a random order; a probe's figur
 (and quartiles) over the rounds of native time / probe time, the acceptance figure of #11 for
 the shipped build. Two copies of the shipped build show how far the harness resolves.
 
+With ``--instructions`` (needs valgrind) it also counts, with callgrind, the instructions the
+plugin's ``act_dot`` executes (libm's exp included) per muscle and model evaluation in the bank
+at sigma = 0.5, for every probe: the difference of two runs of different length, so the rest
+start and the set-up drop out. Unlike time, the count does not depend on the machine's load.
+
 Not part of ``make bench`` (it compiles C and takes a few minutes); run it with
-``python benchmarks/probe_plugin.py [ROUNDS]`` on an idle core (``taskset -c 1``). Needs gcc.
+``python benchmarks/probe_plugin.py [ROUNDS] [--instructions]`` on an idle core (``taskset -c 1``).
+Needs gcc.
 """
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -32,6 +39,8 @@ from hillmj.mujoco.plugin import _build  # noqa: E402
 
 SOURCES = Path(__file__).resolve().parents[1] / "hillmj" / "mujoco" / "plugin"
 SLICE_SECONDS = 0.02
+BANK = 50  # muscle units
+COUNT_STEPS = (300, 1300)  # the two callgrind runs (after a 3000-step settling run each)
 
 # name: (what it shows, [(file, old text, new text)], extra compiler flags)
 PROBES = {
@@ -113,15 +122,53 @@ def build(name: str, workdir: Path) -> Path:
     return lib
 
 
-def measure(names: list[str], rounds: int) -> tuple[dict[str, np.ndarray], dict[str, bool]]:
+# what a callgrind child runs: the bank on probe `name`, settled, then `steps` more steps
+_COUNT_CHILD = """
+import sys, mujoco
+sys.path.insert(0, {benchmarks!r})
+from bench_mujoco import bank_xml
+mujoco.mj_loadPluginLibrary({lib!r})
+model = mujoco.MjModel.from_xml_string(bank_xml({bank}, hill=True).replace("hillmj.muscle", "hm_{name}"))
+data = mujoco.MjData(model)
+data.ctrl[:] = 0.5
+mujoco.mj_step(model, data, nstep=3000)
+mujoco.mj_step(model, data, nstep={steps})
+"""
+
+
+def _act_dot_instructions(name: str, lib: Path, steps: int) -> int:
+    """Instructions executed in cb_act_dot (and what it calls) over the child's whole run."""
+    child = _COUNT_CHILD.format(
+        benchmarks=str(Path(__file__).resolve().parent), lib=str(lib), bank=BANK, name=name, steps=steps
+    )
+    out = subprocess.run(
+        ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", "--toggle-collect=cb_act_dot*"]
+        + [sys.executable, "-c", child],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return int(re.search(r"I\s+refs:\s+([\d,]+)", out.stderr).group(1).replace(",", ""))
+
+
+def count(libs: dict[str, Path]) -> dict[str, float]:
+    """Per probe, instructions per muscle and model evaluation (RK4: 4 evaluations per step)."""
+    short, long = COUNT_STEPS
+    evaluations = (long - short) * 4 * BANK
+    return {
+        name: (_act_dot_instructions(name, lib, long) - _act_dot_instructions(name, lib, short)) / evaluations
+        for name, lib in libs.items()
+    }
+
+
+def measure(libs: dict[str, Path], rounds: int) -> tuple[dict[str, np.ndarray], dict[str, bool]]:
     """Per probe, the ratio native time / probe time of every round, and whether all its muscles stayed valid."""
     banks = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for name in names:
-            mujoco.mj_loadPluginLibrary(str(build(name, Path(tmp))))
-            model = mujoco.MjModel.from_xml_string(bank_xml(50, hill=True).replace("hillmj.muscle", f"hm_{name}"))
-            banks[name] = (model, mujoco.MjData(model))
-    model = mujoco.MjModel.from_xml_string(bank_xml(50, hill=False))
+    for name, lib in libs.items():
+        mujoco.mj_loadPluginLibrary(str(lib))
+        model = mujoco.MjModel.from_xml_string(bank_xml(BANK, hill=True).replace("hillmj.muscle", f"hm_{name}"))
+        banks[name] = (model, mujoco.MjData(model))
+    model = mujoco.MjModel.from_xml_string(bank_xml(BANK, hill=False))
     banks["native"] = (model, mujoco.MjData(model))
     for model, data in banks.values():
         data.ctrl[:] = 0.5
@@ -139,8 +186,8 @@ def measure(names: list[str], rounds: int) -> tuple[dict[str, np.ndarray], dict[
             mujoco.mj_step(model, data, nstep=nstep)
             times[key].append(time.perf_counter() - t0)
     native = np.array(times["native"])
-    valid = {name: _all_valid(*banks[name]) for name in names}
-    return {name: native / np.array(times[name]) for name in names}, valid
+    valid = {name: _all_valid(*banks[name]) for name in libs}
+    return {name: native / np.array(times[name]) for name in libs}, valid
 
 
 def _all_valid(model, data) -> bool:
@@ -149,24 +196,30 @@ def _all_valid(model, data) -> bool:
     return bool(np.all(data.plugin_state[0::nstatus] == 0.0))
 
 
-def run(rounds: int = 400) -> list[str]:
-    ratios, valid = measure(list(PROBES), rounds)
+def run(rounds: int = 400, instructions: bool = False) -> list[str]:
+    with tempfile.TemporaryDirectory() as tmp:
+        libs = {name: build(name, Path(tmp)) for name in PROBES}
+        ratios, valid = measure(libs, rounds)
+        counts = count(libs) if instructions else None
     base = 0.5 * (np.median(ratios["shipped"]) + np.median(ratios["shipped_copy"]))
     rows = [
-        f"### Plugin probes: bank of 50 units, one shared instance ({rounds} rounds of {SLICE_SECONDS:g} s slices)",
+        f"### Plugin probes: bank of {BANK} units, one shared instance ({rounds} rounds of {SLICE_SECONDS:g} s slices)",
         "",
         "| probe | median ratio Hill/native (quartiles) | minus the shipped build's (mean of both copies) | "
-        "muscles valid throughout |",
-        "|---|---|---|---|",
+        + ("instructions per muscle and evaluation | " if counts else "")
+        + "muscles valid throughout |",
+        "|---|---|---|" + ("---|" if counts else "") + "---|",
     ]
     for name, r in ratios.items():
         q25, q50, q75 = np.quantile(r, [0.25, 0.5, 0.75])
         rows.append(
             f"| {PROBES[name][0]} | {q50:.3f} ({q25:.3f}-{q75:.3f}) | {q50 - base:+.3f} | "
-            f"{'yes' if valid[name] else 'NO: the timing means nothing'} |"
+            + (f"{counts[name]:.0f} | " if counts else "")
+            + f"{'yes' if valid[name] else 'NO: the timing means nothing'} |"
         )
     return rows
 
 
 if __name__ == "__main__":
-    print("\n".join(run(int(sys.argv[1]) if len(sys.argv) > 1 else 400)))
+    args = [a for a in sys.argv[1:] if a != "--instructions"]
+    print("\n".join(run(int(args[0]) if args else 400, instructions="--instructions" in sys.argv[1:])))

@@ -675,9 +675,9 @@ HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h,
 /* MuJoCo's own x86-64 builds require AVX. The evaluation is also compiled for it and chosen when
  * the library is loaded (an ifunc), so that the plugin still runs on a CPU without AVX. The VEX
  * encoding's three-operand forms and blends take about an eighth fewer instructions per muscle
- * (callgrind, bank of 50), and the evaluation's time follows their number more than the latency of
- * its divisions (docs/benchmarks.md). The same operations in the same order (-ffp-contract=off
- * keeps FMA out): the same numbers, bit for bit (tests/test_mujoco_plugin.py). */
+ * (benchmarks/probe_plugin.py --instructions), which shows in the bank's steps/s. The same
+ * operations in the same order (-ffp-contract=off keeps FMA out): the same numbers, bit for bit
+ * (tests/test_mujoco_plugin.py). */
 #ifndef HM_AVX_CLONES  /* -DHM_AVX_CLONES= builds without the AVX clone (tests/test_mujoco_plugin.py) */
 #if defined(__x86_64__) && defined(__has_attribute)
 #if __has_attribute(target_clones)
