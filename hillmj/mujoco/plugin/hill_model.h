@@ -214,6 +214,20 @@ HM_INLINE int hm_quadratic_root(double c2, double c1, double c0, int plus, doubl
 
 HM_DEFINE_LAW_PARTS(, double)
 
+/* the force law's results into *out (hm_forces, or hm_forces_v2 for two lanes), with the MTC's
+ * force F_MTC = F_SEE + F_SDE (Eq 7.3) */
+#define HM_STORE_RESULTS(out, v, f_see, f_pee, f_isom, f_ce, f_sde, branch_value) \
+  do {                                                                            \
+    (out)->f_mtc = (f_see) + (f_sde);                                             \
+    (out)->v_ce = (v);                                                            \
+    (out)->f_see = (f_see);                                                       \
+    (out)->f_pee = (f_pee);                                                       \
+    (out)->f_isom = (f_isom);                                                     \
+    (out)->f_ce = (f_ce);                                                         \
+    (out)->f_sde = (f_sde);                                                       \
+    (out)->branch = (branch_value);                                               \
+  } while (0)
+
 /* The force law with the parameter-only subexpressions precomputed by hm_derive and l_rel =
  * l_CE / l_CE,opt computed by the caller (the plugin shares it with the activation). Inline, so the
  * plugin's evaluation compiles into one function; hm_force_law is this with dv derived per call. */
@@ -273,14 +287,7 @@ HM_INLINE void hm_force_law_inline(double l_rel, double l_ce, double l_mtc, doub
   /* CE force with the branch's Hill constants (Eq 7.5), SDE (Eq 7.12), MTC (Eq 7.3) */
   double f_ce, f_sde;
   hm_ce_sde(a, b, qf, f_pee, v, v_mtc, p, dv, &f_ce, &f_sde);
-  out->f_mtc = f_see + f_sde;
-  out->v_ce = v;
-  out->f_see = f_see;
-  out->f_pee = f_pee;
-  out->f_isom = f_isom;
-  out->f_ce = f_ce;
-  out->f_sde = f_sde;
-  out->branch = branch;
+  HM_STORE_RESULTS(out, v, f_see, f_pee, f_isom, f_ce, f_sde, branch);
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -415,14 +422,8 @@ HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc
   /* CE force (Eq 7.5), SDE (Eq 7.12), MTC (Eq 7.3) */
   hm_v2 f_ce, f_sde;
   hm_ce_sde_v2(a, b, qf, f_pee, v, v_mtc, p, dv, &f_ce, &f_sde);
-  out->f_mtc = f_see + f_sde;
-  out->v_ce = v;
-  out->f_see = f_see;
-  out->f_pee = f_pee;
-  out->f_isom = f_isom;
-  out->f_ce = f_ce;
-  out->f_sde = f_sde;
-  out->branch = (~real & HM_NO_REAL_ROOT) | (real & ecc & HM_ECCENTRIC);  /* else HM_CONCENTRIC = 0 */
+  /* the branch per lane; HM_CONCENTRIC = 0 where neither mask is set */
+  HM_STORE_RESULTS(out, v, f_see, f_pee, f_isom, f_ce, f_sde, (~real & HM_NO_REAL_ROOT) | (real & ecc & HM_ECCENTRIC));
 }
 
 /* Hatze's length dependency rho(l_rel) (Eq 3.4) */
