@@ -9,7 +9,7 @@ PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.hillmj-installed
 # the MuJoCo engine plugin, built by the install (setup.py); rebuilt here when its C sources change
 PLUGIN  = hillmj/mujoco/plugin/libhillmj_muscle.so
-PLUGIN_SOURCES = setup.py $(wildcard hillmj/mujoco/plugin/*.c hillmj/mujoco/plugin/*.h)
+PLUGIN_SOURCES = setup.py hillmj/mujoco/plugin/_build.py $(wildcard hillmj/mujoco/plugin/*.c hillmj/mujoco/plugin/*.h)
 OUT    ?= out/demo
 export MUJOCO_GL ?= egl
 

@@ -74,7 +74,7 @@ setup(
         Extension(
             PLUGIN,
             sources=[f"{PLUGIN_DIR}/{name}" for name in BUILD["SOURCES"]],
-            depends=[f"{PLUGIN_DIR}/{name}" for name in BUILD["HEADERS"]],
+            depends=[f"{PLUGIN_DIR}/{name}" for name in (*BUILD["HEADERS"], "_build.py")],
             extra_compile_args=list(BUILD["CFLAGS"]),
             libraries=["m"],
         )

@@ -95,7 +95,7 @@ PROBES = {
         ],
         [],
     ),
-    "sse2_only": ("without the evaluation's AVX clone (SSE2 only, as before 2026-12-21)", [], ["-DHM_AVX_CLONES="]),
+    "sse2_only": ("without the evaluation's AVX clone (SSE2 only, as before 339acfa)", [], ["-DHM_AVX_CLONES="]),
     "o3_flags": ("-O3 -fno-math-errno -fno-trapping-math", [], ["-O3", "-fno-math-errno", "-fno-trapping-math"]),
 }
 
@@ -118,7 +118,9 @@ def build(name: str, workdir: Path) -> Path:
     cmd = ["gcc", *_build.CFLAGS, *flags, f'-DHM_PLUGIN_NAME="hm_{name}"', "-fPIC", "-shared"]
     cmd += [f"-I{root / 'include'}", *(str(src / source) for source in _build.SOURCES)]
     cmd += [f"-L{root}", f"-l:libmujoco.so.{mujoco.__version__}", "-lm", "-o", str(lib)]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    built = subprocess.run(cmd, capture_output=True, text=True)
+    if built.returncode:
+        raise RuntimeError(f"probe {name!r}: gcc failed:\n{built.stderr}")
     return lib
 
 

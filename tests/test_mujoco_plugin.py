@@ -728,10 +728,16 @@ def test_a_shared_instance_steps_its_muscles_in_pairs_bit_identically_to_one_ins
 
 @pytest.fixture(scope="module")
 def sse2_plugin(tmp_path_factory):
-    """The plugin compiled as setup.py compiles it but without the AVX clone of its evaluation,
-    registered as ``hm_sse2`` in this process (the shipped build runs its AVX clone on an AVX CPU)."""
+    """The plugin compiled with setup.py's compiler flags (``_build.CFLAGS``) but without the AVX
+    clone of its evaluation, registered as ``hm_sse2`` in this process. Skips where the shipped
+    library would not run its AVX clone (no clone built, or a CPU without AVX): there the two builds
+    would run the same code and the comparison would test nothing."""
     if shutil.which("gcc") is None:
         pytest.skip("no gcc")
+    if b"cb_act_dot.avx" not in Path(PLUGIN_LIBRARY).read_bytes():
+        pytest.skip("the shipped library has no AVX clone (not x86-64 with glibc and GCC/clang target_clones)")
+    if " avx " not in f" {Path('/proc/cpuinfo').read_text().replace(chr(10), ' ')} ":
+        pytest.skip("this CPU has no AVX: the shipped library runs its SSE2 code too")
     from hillmj.mujoco.plugin import _build
 
     source = Path(P.__file__).parent
@@ -740,7 +746,9 @@ def sse2_plugin(tmp_path_factory):
     cmd = ["gcc", *_build.CFLAGS, "-DHM_AVX_CLONES=", '-DHM_PLUGIN_NAME="hm_sse2"', "-fPIC", "-shared"]
     cmd += [f"-I{root / 'include'}", *(str(source / name) for name in _build.SOURCES)]
     cmd += [f"-L{root}", f"-l:libmujoco.so.{mujoco.__version__}", "-lm", "-o", str(lib)]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    built = subprocess.run(cmd, capture_output=True, text=True)
+    if built.returncode:
+        pytest.fail(f"compiling the SSE2 build failed:\n{built.stderr}")
     mujoco.mj_loadPluginLibrary(str(lib))
     return "hm_sse2"
 
@@ -749,14 +757,19 @@ def sse2_plugin(tmp_path_factory):
 def test_the_build_without_the_avx_clone_steps_bit_identically(config, sse2_plugin):
     """Where the CPU has AVX, the shipped library evaluates muscles in its AVX clone; compiled without
     it (SSE2 only) the plugin must give the same trajectory to the last bit: both perform the same
-    IEEE operations in the same order."""
+    IEEE operations in the same order. Muscle 3 (a pair's second) turns invalid half way, so the
+    pairs' mixed path runs too."""
     n = 5
-    runs = []
+    runs, writes = [], None
     for name in ("hillmj.muscle", sse2_plugin):
         model = mujoco.MjModel.from_xml_string(_bank_xml(n, True, config).replace('"hillmj.muscle"', f'"{name}"'))
-        runs.append(_bank_trajectory(model, mujoco.MjData(model), _bank_control(n)))
-    np.testing.assert_array_equal(runs[0], runs[1])
-    assert np.ptp(runs[0][-1, 2 * n + 1 : 4 * n : 2]) > 0  # the muscles' l_CE differ
+        writes = writes or {4500: (HillMuscles(model).act_adr[3] + 1, -1.0)}  # the same layout in both
+        data = mujoco.MjData(model)
+        runs.append((_bank_trajectory(model, data, _bank_control(n), writes), data.plugin_state.copy()))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert np.ptp(runs[0][0][-1, 2 * n + 1 : 4 * n : 2][[0, 1, 2, 4]]) > 0  # the valid muscles' l_CE differ
+    assert runs[0][1].reshape(n, -1)[3, 0] != 0 and not runs[0][1].reshape(n, -1)[[0, 1, 2, 4], 0].any()
 
 
 def test_two_datas_stepped_alternately_stay_independent():

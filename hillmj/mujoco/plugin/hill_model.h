@@ -458,7 +458,8 @@ HM_INLINE double hm_compact_power(double state, const double* a, const hm_act_de
 HM_INLINE double hm_activity_inline(double state, double l_rel, double un, const double* a,
                                         const hm_act_derived* ad) {
   if (ad->kind == HM_ZAJAC) return state;
-  /* u^nu <= 1 - q0: q = 1 is the bound an integrator may overshoot (see hm_activation_rate) */
+  /* u^nu <= 1 - q0: q = 1 is the bound an integrator may overshoot (see hm_activation_rate); the
+   * plugin's state check (hill_muscle.c, state_code) relies on this min keeping q in [q0, 1] */
   if (ad->kind == HM_HATZE_COMPACT) return a[HM_Q0] + (un < ad->one_q0 ? un : ad->one_q0);
   double rg = state > 0.0 ? pow(hm_rho_inline(l_rel, a) * state, a[HM_NU]) : 0.0;
   return (a[HM_Q0] + rg) / (1.0 + rg);

@@ -434,6 +434,7 @@ HM_INLINE double stimulation(const mjModel* m, const mjData* d, int i, mjtNum* s
 
 /* x * 0 is 0 for a finite x and NaN otherwise: one test for several numbers */
 HM_INLINE int any_nonfinite2(double x, double y) { return isnan(x * 0.0 + y * 0.0); }
+HM_INLINE int any_nonfinite3(double x, double y, double z) { return isnan(x * 0.0 + y * 0.0 + z * 0.0); }
 
 /* l_rel = l_CE / l_CE,opt; states_finite: state and l_CE are finite */
 HM_INLINE int state_code(int states_finite, double state, double l_ce, double l_rel, double l_mtc, double v_mtc,
@@ -441,7 +442,8 @@ HM_INLINE int state_code(int states_finite, double state, double l_ce, double l_
   if (!states_finite || any_nonfinite2(l_mtc, v_mtc)) return ST_NONFINITE_STATE;
   if (l_ce <= 0.0) return ST_CE_LENGTH;
   if (ad->kind != HM_ZAJAC && l_rel >= c->a[HM_L_RHO]) return ST_HATZE_POLE;
-  /* the compact form's q = q0 + min(u^nu, 1 - q0) of a finite u lies in [q0, 1]: only u can be out of range */
+  /* the compact form's q = q0 + min(u^nu, 1 - q0) of a finite u lies in [q0, 1] (q0 in (0, 1) by the
+   * config check; the min is hm_activity_inline's): only u can be out of range */
   if (ad->kind == HM_HATZE_COMPACT) return state < -Q_TOLERANCE ? ST_ACTIVATION_RANGE : ST_OK;
   if (!(q >= 0.0 && q <= 1.0 + Q_TOLERANCE) || (ad->kind != HM_ZAJAC && state < -Q_TOLERANCE))
     return ST_ACTIVATION_RANGE;
@@ -556,7 +558,7 @@ HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const h
       }
     }
     rate = hm_activation_rate_inline(ln->state, ln->sigma, ln->l_rel, ln->un, c->a, ad);
-    if (isnan(f_mtc * 0.0 + v_ce * 0.0 + rate * 0.0)) {  /* one test for all three (any_nonfinite2) */
+    if (any_nonfinite3(f_mtc, v_ce, rate)) {
       code = ST_NONFINITE_OUTPUT;
       f_mtc = rate = v_ce = 0.0;
     } else if (rates) {
@@ -679,7 +681,9 @@ HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h,
  * operations in the same order (-ffp-contract=off keeps FMA out): the same numbers, bit for bit
  * (tests/test_mujoco_plugin.py). */
 #ifndef HM_AVX_CLONES  /* -DHM_AVX_CLONES= builds without the AVX clone (tests/test_mujoco_plugin.py) */
-#if defined(__x86_64__) && defined(__has_attribute)
+/* glibc only: an ifunc needs the C library's support (musl has none; GCC refuses, clang builds a
+ * library that does not load) */
+#if defined(__x86_64__) && defined(__GLIBC__) && defined(__has_attribute)
 #if __has_attribute(target_clones)
 #define HM_AVX_CLONES __attribute__((target_clones("avx", "default")))
 #endif
