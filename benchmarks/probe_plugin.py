@@ -113,11 +113,8 @@ def build(name: str, workdir: Path) -> Path:
                 f"(the plugin source changed; update PROBES): {old[:80]!r}"
             )
         (src / fname).write_text(text.replace(old, new))
-    root = Path(mujoco.__file__).parent
     lib = workdir / f"lib_{name}.so"
-    cmd = ["gcc", *_build.CFLAGS, *flags, f'-DHM_PLUGIN_NAME="hm_{name}"', "-fPIC", "-shared"]
-    cmd += [f"-I{root / 'include'}", *(str(src / source) for source in _build.SOURCES)]
-    cmd += [f"-L{root}", f"-l:libmujoco.so.{mujoco.__version__}", "-lm", "-o", str(lib)]
+    cmd = _build.gcc_command(src, Path(mujoco.__file__).parent, mujoco.__version__, lib, f"hm_{name}", flags)
     built = subprocess.run(cmd, capture_output=True, text=True)
     if built.returncode:
         raise RuntimeError(f"probe {name!r}: gcc failed:\n{built.stderr}")

@@ -740,12 +740,10 @@ def sse2_plugin(tmp_path_factory):
         pytest.skip("this CPU has no AVX: the shipped library runs its SSE2 code too")
     from hillmj.mujoco.plugin import _build
 
-    source = Path(P.__file__).parent
     lib = tmp_path_factory.mktemp("sse2") / "libhm_sse2.so"
-    root = Path(mujoco.__file__).parent
-    cmd = ["gcc", *_build.CFLAGS, "-DHM_AVX_CLONES=", '-DHM_PLUGIN_NAME="hm_sse2"', "-fPIC", "-shared"]
-    cmd += [f"-I{root / 'include'}", *(str(source / name) for name in _build.SOURCES)]
-    cmd += [f"-L{root}", f"-l:libmujoco.so.{mujoco.__version__}", "-lm", "-o", str(lib)]
+    cmd = _build.gcc_command(
+        Path(P.__file__).parent, Path(mujoco.__file__).parent, mujoco.__version__, lib, "hm_sse2", ["-DHM_AVX_CLONES="]
+    )
     built = subprocess.run(cmd, capture_output=True, text=True)
     if built.returncode:
         pytest.fail(f"compiling the SSE2 build failed:\n{built.stderr}")
