@@ -24,7 +24,7 @@ import numpy as np
 from hillmj import kernels as K
 from hillmj.mujoco import apparatus_for, default_rig_for, make_rig, task_for
 from hillmj.mujoco.experiments import ConcentricTask, IsometricTask
-from hillmj.mujoco.video import activation_rgba, default_camera
+from hillmj.mujoco.video import activation_rgba, default_camera, offscreen_renderer
 from hillmj.stimulation import Stimulation
 
 from .backends import Backend
@@ -149,7 +149,7 @@ class MujocoBackend(Backend):
         m = self.rig.model
         if self._renderer is None:
             h, w = self._render_size
-            self._renderer = mujoco.Renderer(m, height=h, width=w)
+            self._renderer = offscreen_renderer(m, h, w)
             self._camera = default_camera(self.rig, w / h)
         for name, tid in zip(self.rig.muscle_names, self.rig.hill.tendon_ids):
             m.tendon_rgba[int(tid)] = activation_rgba(self.rig.activation(name))

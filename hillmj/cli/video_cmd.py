@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 
 from ..io import OutputDir
 from .common import (
@@ -23,9 +22,9 @@ def register(sub) -> None:
         "video",
         help="render a MuJoCo rig running a contraction experiment to MP4/GIF",
         description=(
-            "Run a thesis experiment on a MuJoCo rig and render it offscreen (set MUJOCO_GL=egl on a machine "
-            "without a display) with the stimulation and force traces beside the scene; the muscle tendon is "
-            "coloured by its activity. Writes <name>.mp4 and/or <name>.gif. The antagonist rig runs "
+            "Run a thesis experiment on a MuJoCo rig and render it offscreen (without a display with EGL, else "
+            "OSMesa; MUJOCO_GL=egl|osmesa|glfw chooses) with the stimulation and force traces beside the scene; "
+            "the muscle tendon is coloured by its activity. Writes <name>.mp4 and/or <name>.gif. The antagonist rig runs "
             "--mode co_contraction (flexor, then both muscles)."
         ),
     )
@@ -52,7 +51,6 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    os.environ.setdefault("MUJOCO_GL", "egl")
     with OutputDir(args.out, force=args.force) as out:
         return _run(args, out)
 

@@ -1,8 +1,8 @@
 """Offscreen videos of a rig running a protocol, with the stimulation and force traces.
 
-Each frame is the MuJoCo scene (rendered offscreen, e.g. with ``MUJOCO_GL=egl`` on a CPU)
-next to a panel with σ/q and the forces over the whole experiment and a cursor at the
-frame's time. The MTC tendons are coloured by their muscle's activity q (grey-blue at rest,
+Each frame is the MuJoCo scene (rendered offscreen: :func:`offscreen_renderer` finds an OpenGL
+back end that works here, or names the fix) next to a panel with σ/q and the forces over the
+whole experiment and a cursor at the frame's time. The MTC tendons are coloured by their muscle's activity q (grey-blue at rest,
 red at full activation).
 
 The experiment runs twice: once for the traces, once to render; the simulation is
@@ -13,11 +13,16 @@ deterministic, so both runs agree. :func:`render_frames` produces the frames;
 
 from __future__ import annotations
 
+import importlib
 import math
 import os
+import platform
+import sys
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NoReturn
 
 import mujoco
 import numpy as np
@@ -29,10 +34,137 @@ from ..simulate import SimulationResult
 from .experiments import run
 from .rigs import Rig
 
-__all__ = ["VideoSettings", "Overlay", "render_frames", "render_video", "activation_rgba", "default_camera"]
+__all__ = [
+    "VideoSettings",
+    "Overlay",
+    "render_frames",
+    "render_video",
+    "activation_rgba",
+    "default_camera",
+    "offscreen_renderer",
+    "OffscreenRenderingError",
+]
 
 _REST = np.array([0.55, 0.62, 0.75, 1.0])
 _ACTIVE = np.array([0.85, 0.08, 0.08, 1.0])
+
+
+class OffscreenRenderingError(RuntimeError):
+    """MuJoCo cannot render offscreen in this process: no OpenGL back end works here."""
+
+
+_FIX = "set MUJOCO_GL=egl (or MUJOCO_GL=osmesa, with its library installed) before starting Python"
+# Once MuJoCo failed to make a GL context, a second attempt can abort the process (a FatalError
+# inside a static initialiser): the first failure is kept and raised again instead.
+_gl_failure: str | None = None
+_gl_ready = False
+
+
+def _one_line(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+
+
+def _glfw_opens_a_window(cls) -> bool:
+    """Whether mujoco's GLFW context gets a window: without one (no display) it fails silently,
+    and MuJoCo's context creation raises FatalError."""
+    import glfw
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # GLFWError warnings: the answer is the False below
+            ctx = cls(16, 16)
+            try:
+                ctx.make_current()
+                return bool(glfw.get_current_context())
+            finally:
+                ctx.free()
+    except Exception:
+        return False
+
+
+def _working_context(name: str):
+    """mujoco's GLContext class of the back end ``name`` ("egl", "osmesa") if it makes a context here."""
+    platform_before = os.environ.get("PYOPENGL_PLATFORM")
+    try:
+        cls = importlib.import_module(f"mujoco.{name}").GLContext  # sets PYOPENGL_PLATFORM if unset
+        # without __del__, as mujoco.Renderer makes its contexts: a constructor that raised leaves
+        # an object whose __del__ fails with "Exception ignored" noise at exit
+        ctx = type(f"_Probe{cls.__name__}", (cls,), {"__del__": lambda self: None})(16, 16)
+        try:
+            ctx.make_current()
+        finally:
+            ctx.free()
+        return cls
+    except Exception:
+        # the next back end's import refuses a PYOPENGL_PLATFORM naming another one
+        if platform_before is None:
+            os.environ.pop("PYOPENGL_PLATFORM", None)
+        raise
+
+
+def _ensure_gl_context() -> None:
+    """Make mujoco.Renderer's GL back end one that works here (see :func:`offscreen_renderer`),
+    or raise OffscreenRenderingError. Only GLFW is probed: EGL and OSMesa raise Python errors
+    of their own before MuJoCo makes its context."""
+    global _gl_ready
+    if _gl_failure is not None:
+        raise OffscreenRenderingError(_gl_failure)
+    if _gl_ready:
+        return
+    # the module mujoco.Renderer takes its GLContext from (mujoco.rendering.classic.gl_context in 4.x)
+    gl_context = sys.modules[mujoco.Renderer.__module__].gl_context
+    cls = getattr(gl_context, "GLContext", None)
+    if cls is None or not cls.__module__.startswith("mujoco.glfw") or _glfw_opens_a_window(cls):
+        _gl_ready = True
+        return
+    requested = os.environ.get("MUJOCO_GL", "")
+    if requested.strip().lower() == "glfw" or platform.system() != "Linux":
+        _fail(
+            f"MuJoCo cannot render offscreen: GLFW opens no window here (MUJOCO_GL={requested!r}, no display?); {_FIX}"
+        )
+    tried = []
+    for name in ("egl", "osmesa"):
+        try:
+            gl_context.GLContext = _working_context(name)
+        except Exception as exc:
+            tried.append(f"{name}: {_one_line(exc)}")
+            continue
+        os.environ["MUJOCO_GL"] = name
+        _gl_ready = True
+        return
+    _fail(
+        f"MuJoCo cannot render offscreen: MUJOCO_GL is {'unset' if not requested else repr(requested)} and GLFW "
+        f"opens no window here (no display), and neither offscreen back end works ({'; '.join(tried)}); {_FIX}"
+    )
+
+
+def _fail(message: str) -> NoReturn:
+    global _gl_failure
+    _gl_failure = message
+    raise OffscreenRenderingError(message)
+
+
+def offscreen_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """A ``mujoco.Renderer`` on an OpenGL back end that works in this process.
+
+    mujoco picks its back end once, from MUJOCO_GL, when it is first imported; unset, that is
+    GLFW, which needs a display. Where GLFW opens no window on Linux, mujoco.Renderer is
+    switched to EGL, or else OSMesa, as if MUJOCO_GL had named it (and MUJOCO_GL is set for
+    child processes). A back end MUJOCO_GL names is kept. A machine where none works gets one
+    line that says what to set, never MuJoCo's FatalError or an abort at the next attempt.
+
+    Raises:
+        OffscreenRenderingError: no back end works here (raised again by every later call).
+        ValueError: the size exceeds the model's offscreen buffer.
+    """
+    _ensure_gl_context()
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except ValueError:
+        raise  # the model's offscreen buffer is too small: nothing to do with GL
+    except Exception as exc:  # GL back ends raise assorted types (ImportError, RuntimeError, FatalError)
+        gl = os.environ.get("MUJOCO_GL")
+        _fail(f"MuJoCo cannot render offscreen (MUJOCO_GL={gl!r}; {_one_line(exc)}); {_FIX}")
 
 
 def activation_rgba(q: float) -> np.ndarray:
@@ -260,6 +392,7 @@ def render_frames(
             f"video size {width}x{height} exceeds the model's offscreen buffer "
             f"{m.vis.global_.offwidth}x{m.vis.global_.offheight} (<visual><global offwidth/offheight>)"
         )
+    _ensure_gl_context()  # a machine that cannot render says so before the traced run
     result = run(rig, protocol, dt=settings.trace_dt, initial_sigma=initial_sigma)
     results = result.extra.get("muscles", {rig.muscle_names[0]: result})
     title = title or f"{protocol.mode} on the {rig.name} rig ({rig.muscle().name}/{rig.muscle().variant})"
@@ -267,7 +400,7 @@ def render_frames(
     times = settings.frame_times(protocol.t_span)
     tendons = [int(t) for t in rig.hill.tendon_ids]
     original_rgba = m.tendon_rgba[tendons].copy()
-    renderer = mujoco.Renderer(m, height=height, width=width)
+    renderer = offscreen_renderer(m, height, width)
     state: dict = {}
     bar = progress_bar(total=len(times), desc=f"rendering {protocol.mode}", unit="frame", enabled=progress)
 

@@ -4,7 +4,6 @@ reconstruction of a recording beside the recording."""
 from __future__ import annotations
 
 import dataclasses
-import os
 from pathlib import Path
 
 import numpy as np
@@ -18,17 +17,17 @@ __all__ = ["preflight_video", "best_result", "render_best"]
 
 
 def preflight_video() -> None:
-    """Fail before the reconstructions run if offscreen rendering is impossible here."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    """Fail before the reconstructions run if offscreen rendering is impossible here.
+
+    Raises:
+        hillmj.mujoco.video.OffscreenRenderingError: no OpenGL back end works; the message says
+            what to set.
+    """
     import mujoco
 
-    try:
-        renderer = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), height=16, width=16)
-    except Exception as exc:  # the GL back ends raise assorted types
-        raise ImportError(
-            f"--video cannot render offscreen ({type(exc).__name__}: {exc}); set MUJOCO_GL=egl or osmesa"
-        ) from None
-    renderer.close()
+    from ..mujoco.video import offscreen_renderer
+
+    offscreen_renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 16, 16).close()
 
 
 def best_result(job: RecordingJob) -> ReconstructionResult:
