@@ -34,8 +34,10 @@ argument               default            meaning
 Observation (float32; every entry O(1)): angle/rad, angular velocity/(10 rad/s), the target
 angle now and ``L = round(lookahead/control_dt)`` intervals ahead, each muscle's activity q,
 each muscle's force / its F_max, the elapsed fraction of the episode, the previous σ.
-Reward: the sum of the three terms, each also in ``info`` with the angle, target, σ, the
-activities and forces.
+Reward: the sum of the three terms, each also in ``info`` with the angle (also as
+``measured``, the tracked output's name in every hillmj environment), target, σ, the
+activities and forces. The reset's ``info`` holds the target trajectory, its times and its
+``target_description`` (the waypoints).
 """
 
 from __future__ import annotations
@@ -103,6 +105,8 @@ class HillMyoElbowEnv(gym.Env):
         w_smoothness: float = 0.01,
         render_mode: str | None = None,
     ):
+        # what __setstate__ rebuilds a pickled or copied environment from
+        self._arguments = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         if muscles not in MUSCLES:
             raise ValueError(f"muscles = {muscles!r} is invalid: expected one of {', '.join(MUSCLES)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -133,10 +137,12 @@ class HillMyoElbowEnv(gym.Env):
         self.n_muscles = self.model.nu
         self.muscle_names = tuple(self.model.actuator(i).name for i in range(self.n_muscles))
         self.extensors = np.array([n in _EXTENSORS for n in self.muscle_names])
-        self._joint = self.model.joint(_JOINT)
-        self._qadr, self._vadr = int(self._joint.qposadr[0]), int(self._joint.dofadr[0])
+        # ids, not the model's named views (model.joint(...)): those cannot be pickled or deep-copied
+        self._joint_id = int(self.model.joint(_JOINT).id)
+        self._qadr = int(self.model.jnt_qposadr[self._joint_id])
+        self._vadr = int(self.model.jnt_dofadr[self._joint_id])
         lo, hi = (float(x) for x in target_range)
-        j_lo, j_hi = (float(x) for x in self.model.jnt_range[self._joint.id])
+        j_lo, j_hi = (float(x) for x in self.model.jnt_range[self._joint_id])
         if not (j_lo <= lo < hi <= j_hi):
             raise ValueError(
                 f"target_range = {target_range!r} is invalid: expected lo < hi within the joint range "
@@ -161,6 +167,8 @@ class HillMyoElbowEnv(gym.Env):
             nonnegative(type(self).__name__, name, w, "reward weight")
         self.w_tracking, self.w_effort, self.w_smoothness = float(w_tracking), float(w_effort), float(w_smoothness)
         self.render_mode = render_mode
+        #: the tracked output's scale [rad], as HillTrackingEnv.scale: the tracking reward's unit
+        self.scale = 1.0
         self.times = self.control_dt * np.arange(self.n_steps + 1)
         n_obs = 2 + (1 + self.n_lookahead) + 2 * self.n_muscles + 1 + self.n_muscles
         self.observation_space = spaces.Box(-100.0, 100.0, shape=(n_obs,), dtype=np.float32)
@@ -173,7 +181,7 @@ class HillMyoElbowEnv(gym.Env):
 
     # -- the task ------------------------------------------------------------------------------
 
-    def _draw_target(self) -> np.ndarray:
+    def _draw_target(self) -> tuple[np.ndarray, str]:
         lo, hi = self.target_range
         n_way = int(np.ceil(self.duration / self.waypoint_dt)) + 1
         way = self.np_random.uniform(lo, hi, n_way)
@@ -182,7 +190,8 @@ class HillMyoElbowEnv(gym.Env):
         seg = np.minimum((t / self.waypoint_dt).astype(int), n_way - 2)
         s = t / self.waypoint_dt - seg
         blend = 0.5 - 0.5 * np.cos(np.pi * s)
-        return way[seg] + (way[seg + 1] - way[seg]) * blend
+        desc = f"waypoints {', '.join(f'{w:.2f}' for w in way)} rad every {self.waypoint_dt:g} s"
+        return way[seg] + (way[seg + 1] - way[seg]) * blend, desc
 
     def activities(self) -> np.ndarray:
         """Each muscle's activity q (Hill: from its activation state; native: MuJoCo's act)."""
@@ -216,13 +225,18 @@ class HillMyoElbowEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         warn_if_cut("HillMyoElbow-v0", self._k, TIME_LIMIT, self.n_steps)
         super().reset(seed=seed)
-        self._target = self._draw_target()
+        self._target, desc = self._draw_target()
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self._qadr] = self._target[0]
         mujoco.mj_forward(self.model, self.data)  # the Hill muscles start at rest here
         self._k = 0
         self._prev[:] = 0.0
-        return self._observe(), {"target": self._target[: self.n_steps + 1].copy(), "times": self.times.copy()}
+        info = {
+            "target": self._target[: self.n_steps + 1].copy(),
+            "times": self.times.copy(),
+            "target_description": desc,
+        }
+        return self._observe(), info
 
     def step(self, action):
         a = checked_action(action, self.n_muscles)
@@ -245,6 +259,8 @@ class HillMyoElbowEnv(gym.Env):
             "reward_smoothness": r_smooth,
             "time": float(self.times[self._k]),
             "angle": self.angle(),
+            # the tracked output under the name all hillmj tracking environments give it
+            "measured": self.angle(),
             "target": float(self._target[self._k]),
             "sigma": a.copy(),
             "activity": q,
@@ -259,11 +275,13 @@ class HillMyoElbowEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, height=480, width=640)
+            from hillmj.mujoco.video import offscreen_renderer
+
+            self._renderer = offscreen_renderer(self.model, 480, 640)
             # a side view of the right arm, centred a little above the elbow (the model has no camera)
             self._camera = mujoco.MjvCamera()
             mujoco.mj_kinematics(self.model, self.data)
-            self._camera.lookat[:] = self.data.xanchor[self._joint.id] + np.array([0.0, 0.0, 0.1])
+            self._camera.lookat[:] = self.data.xanchor[self._joint_id] + np.array([0.0, 0.0, 0.1])
             self._camera.distance, self._camera.azimuth, self._camera.elevation = 0.8, 0.0, -5.0
         self._renderer.update_scene(self.data, camera=self._camera)
         return self._renderer.render()
@@ -272,3 +290,22 @@ class HillMyoElbowEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+    # -- pickling and copying: rebuild the model, restore the physics state ---------------------
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Neither MjModel nor MjData is kept: MjData's pickle copies the Hill plugin's per-instance
+        # pointers (plugin_data) verbatim, so that a copy would share the original's and free them
+        # a second time, and an MjModel names its plugins by their registration slot in this
+        # process. A renderer owns a GL context; a copy makes its own at its first render().
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, physics, spec)
+        skip = ("model", "data", "_renderer", "_camera")
+        return {"attributes": {k: v for k, v in self.__dict__.items() if k not in skip}, "physics": physics}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(**state["attributes"]["_arguments"])
+        self.__dict__.update(state["attributes"])
+        mujoco.mj_setState(self.model, self.data, state["physics"], mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(self.model, self.data)
