@@ -338,3 +338,42 @@ def test_the_converted_hatze_activation_saturates_early_and_zajac_less():
         _, k, a = K.pack(m)
         q[kind] = K.steady_activation(0.5, m.ce.l_ce_opt, m.ce.l_ce_opt, k, a)[1]
     assert q["hatze"] == pytest.approx(0.979, abs=5e-4) and q["zajac"] == pytest.approx(0.801, abs=5e-4)
+
+
+def test_the_written_model_is_the_converted_one_at_full_precision(tmp_path, arm_path):
+    native = mujoco.MjModel.from_xml_path(str(arm_path))
+    conv = conversion(arm_path)
+    memory = conv.spec.compile()
+    # the source's length ranges, the given one and the one MuJoCo computed for the extensor,
+    # on actuators with the plugin's fixed gain and no bias
+    np.testing.assert_array_equal(memory.actuator_lengthrange[1:3], native.actuator_lengthrange[1:3])
+    assert native.actuator_lengthrange[1].tolist() == [0.26, 0.32]
+    assert list(memory.actuator_gaintype[1:3]) == [mujoco.mjtGain.mjGAIN_FIXED] * 2
+    assert list(memory.actuator_biastype[1:3]) == [mujoco.mjtBias.mjBIAS_NONE] * 2
+    computed = float(native.actuator_lengthrange[2, 0])
+    assert f"{computed:.6g}" != repr(computed)  # a number MuJoCo's writer would round
+    out = tmp_path / "elsewhere" / "arm_hill.xml"
+    out.parent.mkdir()
+    text = conv.to_xml(out.parent)
+    assert repr(computed) in text and 'class="hillmj_muscle"' in text
+    # the writer's precision is MuJoCo's again afterwards
+    assert f"{computed:.6g}" in conv.spec.to_xml() and repr(computed) not in conv.spec.to_xml()
+    out.write_text(text)
+    reloaded = mujoco.MjModel.from_xml_path(str(out))
+    assert conv.differences(reloaded) == {}
+    np.testing.assert_array_equal(reloaded.actuator_lengthrange, memory.actuator_lengthrange)
+
+
+def test_the_cli_warns_where_the_written_file_is_not_the_conversion(tmp_path, arm_path, cli, monkeypatch):
+    from hillmj.mujoco.converter import Conversion
+
+    # MuJoCo's writer as it is: 6 significant digits, so the computed length range moves
+    monkeypatch.setattr(Conversion, "to_xml", lambda self, directory=None: self.spec.to_xml())
+    out = tmp_path / "arm_hill.xml"
+    code, cap = cli(["convert", str(arm_path), "--out", str(out)])
+    assert code == 0, cap.err
+    warning = re.search(r"warning: .*arm_hill.xml compiles to another model than the conversion, in (.*): ", cap.out)
+    assert warning and "actuator_lengthrange (by " in warning.group(1), cap.out
+    monkeypatch.setattr(Conversion, "to_xml", lambda self, directory=None: "<mujoco><frog/></mujoco>")
+    code, cap = cli(["convert", str(arm_path), "--out", str(out), "--force"])
+    assert code == 0 and re.search(r"warning: .*arm_hill.xml does not load in MuJoCo \(.*frog", cap.out), cap.out

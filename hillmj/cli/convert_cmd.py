@@ -15,7 +15,9 @@ def register(sub) -> None:
         description=(
             "Convert every MuJoCo muscle on a tendon of an MJCF model into a hillmj.muscle actuator with parameters "
             "mapped from the native ones (docs/mujoco.md), keeping everything else. Writes OUT and, next to it, "
-            "OUT's stem + '.muscles.csv': every muscle's parameters with the source of each value."
+            "OUT's stem + '.muscles.csv': every muscle's parameters with the source of each value. OUT loads in any "
+            "MuJoCo process that has the plugin as the converted model; the command loads it back to check, and warns "
+            "where it does not."
         ),
     )
     p.add_argument("model", metavar="IN.xml", help="the MJCF model to convert")
@@ -60,9 +62,32 @@ def run(args: argparse.Namespace) -> int:
     xml = result.to_xml(out.parent)
     rows = result.table()
     columns = {key: [row[key] for row in rows] for key in ("actuator", "parameter", "value", "source")}
-    directory.write_text(out.name, xml)
+    written = directory.write_text(out.name, xml)
     directory.write_csv(table_name, columns)
     for warning in result.warnings:
         print(f"warning: {warning}")
+    reloaded = _reload_warning(result, written)
+    if reloaded:
+        print(f"warning: {reloaded}")
     print(f"converted {len(result.muscles)} muscles ({args.activation} activation): {out}, {out.with_name(table_name)}")
     return 0
+
+
+def _reload_warning(result, path: Path) -> str | None:
+    """What is wrong with the written file, loaded as MuJoCo loads it, if it is not the conversion."""
+    import mujoco
+
+    try:
+        model = mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:
+        message = " ".join(str(exc).split())  # MuJoCo's spans lines
+        return f"{path} does not load in MuJoCo ({message}): the converted spec (hillmj.mujoco.conversion) does"
+    differences = result.differences(model)
+    if not differences:
+        return None
+    listed = ", ".join(f"{name} (by {value:.3g})" for name, value in list(differences.items())[:6])
+    more = f" and {len(differences) - 6} more" if len(differences) > 6 else ""
+    return (
+        f"{path} compiles to another model than the conversion, in {listed}{more}: MuJoCo's XML writer does not "
+        "write this model exactly; the converted spec (hillmj.mujoco.conversion) is exact"
+    )

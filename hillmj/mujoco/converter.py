@@ -7,6 +7,11 @@ the actuator list, tendon, ``ctrlrange``/``ctrllimited``, group - with parameter
 the native ones (:func:`map_muscle`). Everything else in the model is left as it is.
 :func:`convert` returns just the converted spec.
 
+A converted actuator leaves its muscle default class for one of its own (``hillmj_muscle``,
+under ``main``: an MJCF ``<plugin>`` actuator takes its gain and bias from its class) and keeps
+the source's compiled ``lengthrange``, so :meth:`Conversion.to_xml` writes MJCF that compiles,
+in any process, to the model the spec compiles to.
+
 The mapping, muscle by muscle (the native values are those of the compiled source model, so
 ``force = -1`` and computed length ranges are resolved; ``L`` is MuJoCo's normalised fibre
 length, ``L0 = (lengthrange[1] - lengthrange[0]) / (range[1] - range[0])`` its optimal fibre
@@ -47,10 +52,13 @@ mus01's 1.5. Each fallback is a warning naming the muscle.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import functools
 import math
 import os
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -119,7 +127,8 @@ class Conversion:
     """A converted model: its spec and the mapping of every muscle.
 
     Attributes:
-        spec: the converted :class:`mujoco.MjSpec` (compile it, or write it with ``to_xml()``).
+        spec: the converted :class:`mujoco.MjSpec` (compile it; :meth:`to_xml` writes it as MJCF that
+            compiles to the same model, which ``spec.to_xml()`` does not).
         muscles: the mappings, in actuator order.
     """
 
@@ -134,29 +143,158 @@ class Conversion:
         """The per-muscle parameter table (long format: one row per muscle and parameter)."""
         return [row for m in self.muscles for row in m.rows()]
 
+    def differences(self, model: mujoco.MjModel) -> dict[str, float]:
+        """Where a compiled model is not the compiled :attr:`spec`: field -> largest difference.
+
+        Every array, size, option, visual and statistic of ``mjModel`` is compared; a field of
+        another shape or kind differs by ``inf``. Empty for the file :meth:`to_xml` writes,
+        loaded by MuJoCo from where it was written.
+        """
+        ours, theirs = _model_fields(self.spec.compile()), _model_fields(model)
+        out = {}
+        for name in sorted(set(ours) | set(theirs)):
+            a, b = ours.get(name), theirs.get(name)
+            if a is not None and b is not None and a.shape == b.shape and a.dtype == b.dtype:
+                if np.array_equal(a, b, equal_nan=a.dtype.kind in "fc"):
+                    continue
+                if a.dtype.kind in "iufcb":
+                    out[name] = float(np.nanmax(np.abs(a.astype(float) - b.astype(float))))
+                    continue
+            out[name] = math.inf
+        return out
+
     def to_xml(self, directory: str | Path | None = None) -> str:
         """The converted model as MJCF text, its asset paths valid from ``directory``.
 
-        ``meshdir`` and ``texturedir`` are rewritten relative to ``directory`` (where the
-        text will be saved; default: the source model's own directory), so the meshes and
-        textures of the source model are found from there.
+        The text compiles to the same model as :attr:`spec`: every number is written as the
+        shortest text that reads back as the same double (MuJoCo's writer rounds to 6
+        significant digits by default), and ``meshdir`` and ``texturedir`` are rewritten
+        relative to ``directory`` (where the text will be saved; default: the source model's
+        own directory), so the meshes and textures of the source model are found from there.
         """
-        text = self.spec.to_xml()
+        with _exact_numbers():
+            text = self.spec.to_xml()
+        root = ET.fromstring(text)
+        _write_mesh_geom_poses(root, self.spec)
         source = Path(self.spec.modelfiledir or ".").resolve()
         target = (Path(directory) if directory is not None else source).resolve()
-        if target == source:
-            return text
-        root = ET.fromstring(text)
-        compiler = root.find("compiler")
-        if compiler is None:
-            compiler = ET.Element("compiler")
-            root.insert(0, compiler)
-        for attr in ("meshdir", "texturedir"):
-            value = compiler.get(attr, "")
-            if not Path(value).is_absolute():
-                compiler.set(attr, os.path.relpath(source / value, target))
+        if target != source:
+            compiler = root.find("compiler")
+            if compiler is None:
+                compiler = ET.Element("compiler")
+                root.insert(0, compiler)
+            for attr in ("meshdir", "texturedir"):
+                value = compiler.get(attr, "")
+                if not Path(value).is_absolute():
+                    compiler.set(attr, os.path.relpath(source / value, target))
         ET.indent(root, space="  ")
         return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _model_fields(model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    """Every array and number of a compiled model, with those of its options, visual and
+    statistics (``opt.timestep``, ``vis.global_.fovy``), by name."""
+    out: dict[str, np.ndarray] = {}
+
+    def walk(obj, prefix: str) -> None:
+        for name in dir(obj):
+            if name.startswith("_"):
+                continue
+            value = getattr(obj, name)
+            if isinstance(value, np.ndarray):
+                out[prefix + name] = value
+            elif isinstance(value, bytes):
+                out[prefix + name] = np.frombuffer(value, dtype=np.uint8)
+            elif isinstance(value, (bool, int, float)):
+                out[prefix + name] = np.asarray(value)
+            elif type(value).__module__ == mujoco._structs.__name__ and not callable(value):
+                walk(value, f"{prefix}{name}.")
+
+    walk(model, "")
+    return out
+
+
+def _numbers(values) -> str:
+    return " ".join(repr(float(v)) for v in values)
+
+
+def _write_mesh_geom_poses(root: ET.Element, spec: mujoco.MjSpec) -> None:
+    """Geoms on meshes in the written tree as the spec gives them: ``pos``, ``quat``, ``mesh``.
+
+    MuJoCo 4.1's writer writes a mesh geom's frame back from the compiled one, which the mesh's
+    own frame has moved, and that undoing is off by rounding (``quat="1.0000000000000027 0 0 0"``
+    for an authored identity), which moves the compiled geoms and the bodies' inertias; a
+    primitive fitted to a mesh it writes as the fitted primitive, rounded the same way.
+    """
+    elements = list(root.find("worldbody").iter("geom"))
+    geoms = list(spec.geoms)
+    # the writer writes the bodies depth first and a body's geoms before its children, the order
+    # of spec.geoms; names and meshes confirm each pair
+    if len(elements) != len(geoms) or any(
+        e.get("name", "") != g.name or (g.type == mujoco.mjtGeom.mjGEOM_MESH and e.get("mesh") != g.meshname)
+        for e, g in zip(elements, geoms)
+    ):
+        raise RuntimeError(
+            f"MuJoCo {mujoco.__version__} wrote the geoms in another order than the spec has them: expected the "
+            "order of mujoco 4.1.0's writer"
+        )
+    for element, geom in zip(elements, geoms):
+        if not geom.meshname or geom.type not in _MESH_GEOMS or not math.isnan(geom.fromto[0]):
+            continue
+        if geom.alt.type == mujoco.mjtOrientation.mjORIENTATION_QUAT:
+            quat = geom.quat
+        else:
+            # what the compiler makes of an euler, axisangle, xyaxes or zaxis (units, sequence)
+            quat = spec.resolve_orientation(spec.compiler.degree, spec.compiler.eulerseq, geom.alt)
+        element.set("mesh", geom.meshname)
+        element.set("pos", _numbers(geom.pos))
+        element.set("quat", _numbers(quat))
+        if geom.type != mujoco.mjtGeom.mjGEOM_MESH:
+            element.set("size", _numbers(geom.size))  # the compiler fits it to the mesh
+
+
+# geoms whose frame the compiler takes from their mesh: the mesh itself, or a primitive fitted to it
+_MESH_GEOMS = frozenset(
+    getattr(mujoco.mjtGeom, f"mjGEOM_{kind}") for kind in ("MESH", "SPHERE", "CAPSULE", "ELLIPSOID", "CYLINDER", "BOX")
+)
+
+
+@functools.cache
+def _xml_precision() -> tuple[Callable[[], int], Callable[[int], None]]:
+    """libmujoco's getter and setter of its XML writer's number precision (0: exact).
+
+    Both are exported but not in MuJoCo's headers (MuJoCo's own tests write exact XML with them);
+    mujoco is pinned, and the round-trip tests hold the written files to the compiled spec.
+    """
+    here = Path(mujoco.__file__).parent
+    names = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+    library = next((str(path) for name in names for path in sorted(here.glob(name))), "libmujoco (not found)")
+    try:
+        lib = ctypes.CDLL(library)
+        get, put = lib._mjPRIVATE__get_xml_precision, lib._mjPRIVATE__set_xml_precision
+    except (OSError, AttributeError) as exc:
+        raise RuntimeError(
+            f"MuJoCo {mujoco.__version__}'s library in {here} offers no way to write exact numbers in XML ({exc}): "
+            "expected the precision setter of mujoco 4.1.0, which hillmj is built for"
+        ) from None
+    get.restype, get.argtypes = ctypes.c_int, []
+    put.restype, put.argtypes = None, [ctypes.c_int]
+    return get, put
+
+
+@contextlib.contextmanager
+def _exact_numbers():
+    """Within: MuJoCo's XML writer writes every number as the shortest text that reads back as it.
+
+    The precision is MuJoCo's per thread, so the writer must run in this thread (it does).
+    """
+    get, put = _xml_precision()
+    before = get()
+    put(0)
+    try:
+        yield
+    finally:
+        put(before)
 
 
 def _strain_at(see: SerialElastic, force: float) -> float:
@@ -455,6 +593,32 @@ def _stiff_tendon_warning(mapping: MuscleMapping, inverse_mass: float, timestep:
     )
 
 
+_PLUGIN_CLASS = "hillmj_muscle"
+
+
+def _set_plugin_actuator(act) -> None:
+    """The dynamics, gain and bias of a ``hillmj.muscle`` actuator (or class): the plugin's own."""
+    act.dyntype = mujoco.mjtDyn.mjDYN_USER
+    act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    act.biastype = mujoco.mjtBias.mjBIAS_NONE
+    act.gainprm = [1.0] + [0.0] * 9
+    act.biasprm = [0.0] * 10
+    act.dynprm = [1.0] + [0.0] * 9
+    act.actdim = 2
+    act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
+def _plugin_class(spec: mujoco.MjSpec) -> mujoco.MjsDefault:
+    """A default class for converted actuators, under ``main``, named ``hillmj_muscle`` (or with a
+    suffix where the model has a class of that name)."""
+    name = _PLUGIN_CLASS
+    while spec.find_default(name) is not None:
+        name = f"{name}_"
+    cls = spec.add_default(name, spec.default)
+    _set_plugin_actuator(cls.actuator)
+    return cls
+
+
 def _is_native_muscle(act) -> bool:
     return (
         act.dyntype == mujoco.mjtDyn.mjDYN_MUSCLE
@@ -532,6 +696,7 @@ def conversion(
     taken = {p.name for p in spec.plugins}
     mappings = []
     spec.activate_plugin(PLUGIN_NAME)
+    hill_class = _plugin_class(spec)
     for name in names:
         i = model.actuator(name).id
         length0 = float(data.ten_length[model.actuator_trnid[i, 0]])
@@ -557,15 +722,13 @@ def conversion(
         act.plugin.plugin_name = PLUGIN_NAME
         act.plugin.name = instance
         act.plugin.active = True
-        act.dyntype = mujoco.mjtDyn.mjDYN_USER
-        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-        act.biastype = mujoco.mjtBias.mjBIAS_NONE
-        act.gainprm = [1.0] + [0.0] * 9
-        act.biasprm = [0.0] * 10
-        act.dynprm = [1.0] + [0.0] * 9
-        act.actdim = 2
-        act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
-        act.lengthrange = [0.0, 0.0]
+        # a written <plugin> actuator has no gaintype, biastype, gainprm or biasprm of its own:
+        # it takes them from its class, which must not be the muscle class it came from
+        act.classname = hill_class
+        _set_plugin_actuator(act)
+        # the source's (maybe computed) length range, kept: MuJoCo would compute none for a
+        # plugin actuator, and one that reloads as a muscle would be computed as one
+        act.lengthrange = model.actuator_lengthrange[i].tolist()
     return Conversion(spec=spec, muscles=tuple(mappings))
 
 
