@@ -7,13 +7,10 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.hillmj-installed
-# the MuJoCo engine plugin, built by the install (setup.py); rebuilt here when its C sources change
-PLUGIN  = hillmj/mujoco/plugin/libhillmj_muscle.so
-PLUGIN_SOURCES = setup.py hillmj/mujoco/plugin/_build.py $(wildcard hillmj/mujoco/plugin/*.c hillmj/mujoco/plugin/*.h)
 OUT    ?= out/demo
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test test-all bench lint clean clean-numba-cache
+.PHONY: demo test test-all bench lint clean clean-numba-cache plugin
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,20 +20,21 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -e ".[dev]"
 	touch $(STAMP)
 
-$(PLUGIN): $(STAMP) $(PLUGIN_SOURCES)
-	$(PY) -m pip install --no-deps --no-build-isolation -e .
-	touch $(PLUGIN)
+# the MuJoCo engine plugin for the installed MuJoCo, compiled here once (and again when its C
+# sources change) rather than by the first process that imports mujoco; prints the library's path
+plugin: $(STAMP)
+	$(PY) -m hillmj.mujoco.plugin
 
-demo: $(STAMP) $(PLUGIN)
+demo: $(STAMP) plugin
 	$(PY) scripts/demo.py --out $(OUT) $(if $(FORCE),--force)
 
-test: $(STAMP) $(PLUGIN)
+test: $(STAMP) plugin
 	$(PY) -m pytest -q -n 2
 
-test-all: $(STAMP) $(PLUGIN)
+test-all: $(STAMP) plugin
 	$(PY) -m pytest -q -n 2 -m "slow or not slow"
 
-bench: $(STAMP) $(PLUGIN)
+bench: $(STAMP) plugin
 	$(PY) benchmarks/run.py
 
 lint: $(STAMP)
@@ -48,4 +46,4 @@ clean-numba-cache:
 	find . -not -path './$(VENV)/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete
 
 clean: clean-numba-cache
-	rm -rf $(VENV) build dist *.egg-info $(PLUGIN)
+	rm -rf $(VENV) build dist *.egg-info hillmj/mujoco/plugin/lib

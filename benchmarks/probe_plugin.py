@@ -1,7 +1,7 @@
 """Where the plugin's time goes: the 50-unit bank stepped with probe builds of ``hillmj.muscle``.
 
 Each probe is the shipped plugin source with a few exact text edits (some of them wrong
-physics, timing probes only) and extra compiler flags, built with setup.py's flags
+physics, timing probes only) and extra compiler flags, built with the shipped build's flags
 (``hillmj/mujoco/plugin/_build.py``) under its own plugin name (``-DHM_PLUGIN_NAME``) so that
 all probes run in one process next to each other and to the native bank. Every round steps each
 bank for one slice of about ``SLICE_SECONDS`` in a random order; a probe's figure is the median

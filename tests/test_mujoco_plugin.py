@@ -23,7 +23,6 @@ from hillmj.mujoco import (
     HillMuscles,
     HillStateError,
     IsometricRig,
-    PluginError,
     configure,
     plugin_config,
     run,
@@ -728,7 +727,7 @@ def test_a_shared_instance_steps_its_muscles_in_pairs_bit_identically_to_one_ins
 
 @pytest.fixture(scope="module")
 def sse2_plugin(tmp_path_factory):
-    """The plugin compiled with setup.py's compiler flags (``_build.CFLAGS``) but without the AVX
+    """The plugin compiled with the shipped build's compiler flags (``_build.CFLAGS``) but without the AVX
     clone of its evaluation, registered as ``hm_sse2`` in this process. Skips where the shipped
     library would not run its AVX clone (no clone built, or a CPU without AVX): there the two builds
     would run the same code and the comparison would test nothing."""
@@ -817,27 +816,15 @@ def test_a_shared_instance_serves_each_actuator_with_its_own_status():
 # loading, and hosts without hillmj
 
 
-def test_load_is_idempotent_and_a_version_mismatch_names_both_versions(monkeypatch):
+def test_load_is_idempotent_and_the_library_is_where_mujoco_s_bindings_take_it():
     assert P.load() is P.load() and P.plugin_slot() >= 0
-    P.load.cache_clear()
-    monkeypatch.setattr(P.mujoco, "mj_version", lambda: 4002000)
-    monkeypatch.setattr(P.mujoco, "mj_versionString", lambda: "4.2.0")
-    try:
-        with pytest.raises(PluginError, match=r"built against MuJoCo 4\.1\.0 but this process runs MuJoCo 4\.2\.0"):
-            P.load()
-    finally:
-        monkeypatch.undo()
-        P.load.cache_clear()
-        P.load()
-    monkeypatch.setattr(P, "PLUGIN_LIBRARY", Path("/nonexistent/libhillmj_muscle.so"))
-    P.load.cache_clear()
-    try:
-        with pytest.raises(PluginError, match="does not exist: hillmj builds it when it is installed"):
-            P.load()
-    finally:
-        monkeypatch.undo()
-        P.load.cache_clear()
-        P.load()
+    # a str, as mj_loadPluginLibrary takes it (loading it again registers nothing twice)
+    assert isinstance(PLUGIN_LIBRARY, str) and Path(PLUGIN_LIBRARY).is_file()
+    mujoco.mj_loadPluginLibrary(PLUGIN_LIBRARY)
+    assert Path(PLUGIN_LIBRARY).parent.name.startswith(f"mujoco-{mujoco.__version__}-")
+    # for hosts outside Python: the path of the build for the running MuJoCo
+    proc = subprocess.run([sys.executable, "-m", "hillmj.mujoco.plugin"], capture_output=True, text=True, check=True)
+    assert proc.stdout.strip() == PLUGIN_LIBRARY
 
 
 PLAIN = r"""

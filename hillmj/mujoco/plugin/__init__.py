@@ -1,13 +1,17 @@
-"""The MuJoCo engine plugin ``hillmj.muscle``: the built library, loading it, and its C API.
+"""The MuJoCo engine plugin ``hillmj.muscle``: the library, loading it, and its C API.
 
-The plugin (``hill_muscle.c`` with the model in ``hill_model.c``) is a shared library built when
-hillmj is installed, against the headers of the pinned MuJoCo. Any MuJoCo host loads it::
+The plugin (``hill_muscle.c`` with the model in ``hill_model.c``) is a shared library compiled
+for the MuJoCo that runs, on first use, with the headers the ``mujoco`` wheel ships (see
+:mod:`hillmj.mujoco.plugin._library`: one build per MuJoCo version, kept for the next process).
+Any MuJoCo host loads it::
 
     import mujoco
     mujoco.mj_loadPluginLibrary(hillmj.mujoco.PLUGIN_LIBRARY)   # or simulate's plugin directory
 
 after which MJCF models with ``hillmj.muscle`` actuators compile and run, in C, C++, Python or
-the viewer. ``import hillmj.mujoco`` does this once per process (:func:`load`).
+the viewer. ``import mujoco`` does this through hillmj's ``mujoco.plugins`` entry point, and
+``import hillmj.mujoco`` once per process (:func:`load`); ``python -m hillmj.mujoco.plugin``
+prints the library's path (building it if needed), for hosts outside Python.
 
 Besides registering the plugin, the library exports a small C API (``hillmj_*`` functions) that
 this module wraps: how the plugin reads an instance's config (:func:`instance_config`), the
@@ -21,10 +25,10 @@ from __future__ import annotations
 
 
 def register() -> None:
-    """The ``mujoco.plugins`` entry point: ``import mujoco`` calls it, so any MuJoCo host in Python
-    (``python -m mujoco.viewer`` included) knows ``hillmj.muscle`` without importing hillmj."""
+    """Load the plugin now, unless this module is still being imported (see below); the
+    ``mujoco.plugins`` entry point (:func:`hillmj._mujoco_entry.register`) calls it."""
     # Defined before `import mujoco` below: when this module is what imports mujoco, mujoco calls
-    # this while the module is incomplete, and the module loads the plugin itself once complete.
+    # the entry point while the module is incomplete, and the module loads the plugin itself once complete.
     if _COMPLETE:
         load()
 
@@ -33,13 +37,14 @@ _COMPLETE = False
 
 import ctypes  # noqa: E402
 import functools  # noqa: E402
-import importlib.metadata  # noqa: E402
-import re  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+
+from . import _library  # noqa: E402
+from ._library import PluginError  # noqa: E402
 
 __all__ = [
     "PLUGIN_NAME",
@@ -62,12 +67,10 @@ __all__ = [
 ]
 
 PLUGIN_NAME = "hillmj.muscle"
-PLUGIN_LIBRARY: Path = Path(__file__).with_name("libhillmj_muscle.so")
-"""Path of the built plugin library (inside the installed package)."""
-
-
-class PluginError(ImportError):
-    """The plugin library is missing, cannot be loaded, or was built for another MuJoCo."""
+MUJOCO_DIR = Path(mujoco.__file__).parent
+PLUGIN_LIBRARY: str = str(_library.library_path(mujoco.mj_versionString()))
+"""Path of the plugin library for the running MuJoCo (built by :func:`load` if it was missing), a
+``str`` as ``mujoco.mj_loadPluginLibrary`` takes it."""
 
 
 @dataclass(frozen=True)
@@ -84,17 +87,6 @@ class ConfigKey:
     key: str
     doc: str
     default: float | None
-
-
-def _pinned_mujoco() -> str:
-    try:
-        for req in importlib.metadata.requires("hillmj") or ():
-            m = re.fullmatch(r"mujoco\s*==\s*([\w.]+)", req.split(";")[0].strip())
-            if m:
-                return m.group(1)
-    except importlib.metadata.PackageNotFoundError:
-        pass
-    return "the pinned version"
 
 
 _SIGNATURES = {
@@ -148,26 +140,23 @@ _SIGNATURES = {
 
 @functools.cache
 def load() -> ctypes.CDLL:
-    """Load the plugin into MuJoCo's registry (once per process) and return its C API.
+    """Load the plugin into MuJoCo's registry (once per process), building it first for the running
+    MuJoCo if this machine has no build yet, and return its C API.
 
     Raises:
-        PluginError: if the library was not built (hillmj not installed with ``pip install``),
-            cannot be loaded, or was built against another MuJoCo version than the one running
-            (the message names both).
+        PluginError: if there is no build for the running MuJoCo and none can be made (no
+            compiler, no headers, an unsupported version), or the library does not load; the
+            message names the running version, the versions built here, and the fix.
     """
     running = mujoco.mj_versionString()
-    if not PLUGIN_LIBRARY.is_file():
-        raise PluginError(
-            f"the {PLUGIN_NAME} plugin library {PLUGIN_LIBRARY} does not exist: hillmj builds it when it is "
-            f"installed (pip install -e . in the repository, which the README's make commands run)"
-        )
-    mujoco.mj_loadPluginLibrary(str(PLUGIN_LIBRARY))
+    path = str(_library.build(running, MUJOCO_DIR))
     try:
-        lib = ctypes.CDLL(str(PLUGIN_LIBRARY))
-    except OSError as exc:
+        mujoco.mj_loadPluginLibrary(path)
+        lib = ctypes.CDLL(path)
+    except Exception as exc:  # mujoco.FatalError or OSError, with the loader's message
         raise PluginError(
-            f"cannot load the {PLUGIN_NAME} plugin library {PLUGIN_LIBRARY} ({exc}); it was built for MuJoCo "
-            f"{_pinned_mujoco()} and this process runs MuJoCo {running}: reinstall hillmj with the MuJoCo it runs with"
+            f"cannot load the {PLUGIN_NAME} plugin library {path} into MuJoCo {running} ({str(exc).strip()}); "
+            f"remove it to have it rebuilt, or set {_library.ENV_DIR} to another directory"
         ) from None
     for name, (restype, argtypes) in _SIGNATURES.items():
         fn = getattr(lib, name)
@@ -176,11 +165,11 @@ def load() -> ctypes.CDLL:
     if built != mujoco.mj_version():
         version = f"{built // 1000000}.{built // 1000 % 1000}.{built % 1000}"
         raise PluginError(
-            f"the {PLUGIN_NAME} plugin library {PLUGIN_LIBRARY} was built against MuJoCo {version} but this process "
-            f"runs MuJoCo {running}: reinstall hillmj (pip install -e .) with the MuJoCo it runs with"
+            f"the {PLUGIN_NAME} plugin library {path} was built against MuJoCo {version} but this process runs "
+            f"MuJoCo {running}: remove it to have it rebuilt for {running}"
         )
     if lib.hillmj_plugin_slot() < 0:
-        raise PluginError(f"the {PLUGIN_NAME} plugin library {PLUGIN_LIBRARY} loaded but did not register the plugin")
+        raise PluginError(f"the {PLUGIN_NAME} plugin library {path} loaded but did not register the plugin")
     return lib
 
 
