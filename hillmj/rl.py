@@ -301,7 +301,7 @@ def bundled_policy(name: str = "ppo_isometric"):
 class EpisodeScore:
     """Tracking quality of one deterministic episode."""
 
-    output_rmse: float  # normalised by the task scale (F_max or 0.1 l_ref)
+    output_rmse: float  # normalised by the task scale (the environment's scale: F_max, 0.1 l_ref or 1 rad)
     sigma_rmse: float | None  # against the target's true stimulation, if known
     reward: float
     description: str
@@ -324,7 +324,7 @@ class Evaluation:
 
 
 def _run_episode(model, env, seed: int):
-    """One deterministic episode: (reset info, σ, measured output, target, return).
+    """One deterministic episode: (reset info, σ (steps × muscles), measured output, target, return).
 
     The action is what ``model.predict(obs, deterministic=True)`` returns, clipped to [0, 1],
     computed by the policy's ``_predict`` directly: predict's per-call conversions and checks
@@ -342,7 +342,7 @@ def _run_episode(model, env, seed: int):
             action = policy._predict(torch.as_tensor(obs[None]), deterministic=True).numpy()[0]
         action = np.clip(action, 0.0, 1.0)
         obs, r, term, trunc, step_info = env.step(action)
-        sig.append(step_info["sigma"][0])
+        sig.append(step_info["sigma"])
         meas.append(step_info["measured"])
         targ.append(step_info["target"])
         rew += r
@@ -355,8 +355,12 @@ def evaluate(
 ) -> Evaluation:
     """Deterministic episodes on held-out generated targets (seeds ``seed``, ``seed+1``, ...).
 
-    σ RMSE compares the agent's σ on each control interval with the true stimulation at the
-    interval's start (the value held over it).
+    Any hillmj environment can be scored: each reports its tracked output as ``measured`` and
+    ``target`` in a step's info (scaled by its ``scale``), the σ applied as ``sigma``, and at
+    reset the ``target_description`` and, where the target was made by a known stimulation,
+    ``target_sigma``. σ RMSE, over every muscle, compares the agent's σ on each control interval
+    with the true stimulation at the interval's start (the value held over it); it is None for
+    targets without one (HillMyoElbow-v0's waypoints).
     """
     import gymnasium as gym
 
@@ -365,7 +369,9 @@ def evaluate(
     for i in range(n_episodes):
         info, sig, meas, targ, rew = _run_episode(model, env, seed + i)
         true_sigma = info.get("target_sigma")
-        s_rmse = float(np.sqrt(np.mean((sig - true_sigma[:-1]) ** 2))) if true_sigma is not None else None
+        s_rmse = None
+        if true_sigma is not None:
+            s_rmse = float(np.sqrt(np.mean((sig - np.reshape(true_sigma[:-1], sig.shape)) ** 2)))
         scores.append(
             EpisodeScore(
                 float(np.sqrt(np.mean((meas - targ) ** 2)) / env.scale), s_rmse, float(rew), info["target_description"]
@@ -569,4 +575,4 @@ def policy_stimulation(
     _, sig, meas, _, _ = _run_episode(model, env, 0)
     t = env.times
     env.close()
-    return t[:-1], sig, meas
+    return t[:-1], sig[:, 0], meas  # a recording is of one muscle

@@ -189,3 +189,61 @@ def test_held_sigma_on_the_recording_grid_keeps_switch_times_and_area():
     grid = held_on_grid(np.arange(0.0, 0.1, 0.01), levels, t)
     area = np.sum(0.5 * (grid[1:] + grid[:-1]) * np.diff(t))  # what the engines' linear interpolation integrates
     assert area == pytest.approx(0.01 * levels.sum(), abs=0.002 * 0.5 * abs(levels[0] - levels[-1]) + 1e-12)
+
+
+def _bundled_policy_names():
+    from hillmj.rl import bundled_policy_names
+
+    return bundled_policy_names()
+
+
+@pytest.mark.parametrize("name", _bundled_policy_names())
+def test_rl_evaluate_scores_every_bundled_policy_as_its_record_says(name, tmp_path, cli):
+    """``hillmj rl evaluate --policy bundled:NAME`` on the policy's own held-out targets (seeds from
+    10 000, the default --seed) reproduces the scores its JSON records: per episode for the
+    tracking policies (the first episode here), the 20-episode mean of HillMyoElbow-v0's."""
+    import json
+    from importlib import resources
+
+    record = json.loads((resources.files("hillmj") / "data" / "policies" / f"{name}.json").read_text())
+    if record["config"]["env_id"] == "HillMyoElbow-v0":
+        pytest.importorskip("myo_sim")
+    held_out = record.get("held_out", {}).get("PPO")
+    episodes = 20 if held_out else 1
+    code, captured = cli(["rl", "evaluate", "--policy", f"bundled:{name}", "--episodes", episodes, "--out", tmp_path])
+    assert code == 0, captured.err
+    result = json.loads((tmp_path / "evaluation.json").read_text())
+    rmse = result["mean_output_rmse"]
+    assert np.isfinite(rmse) and rmse > 0 and result["episodes"] == episodes
+    assert f"mean output RMSE {rmse:.4f}" in captured.out
+    if held_out:  # the angle error in rad (HillMyoElbow-v0's scale is 1 rad)
+        # measured: 3.4e-4 relative for the Hill muscles (plugin builds since training), 0 for native
+        assert np.degrees(rmse) == pytest.approx(held_out["angle_rmse_deg"], rel=0.01)
+        assert result["mean_sigma_rmse"] is None  # waypoint targets have no true stimulation
+    else:
+        # measured: 5e-7 relative (the numba and torch builds since the policies were scored)
+        first = record["episodes"][0]
+        assert rmse == pytest.approx(first["output_rmse"], rel=1e-4)
+        assert result["mean_sigma_rmse"] == pytest.approx(first["sigma_rmse"], rel=1e-4)
+
+
+def test_evaluate_scores_sigma_over_every_muscle_of_a_two_muscle_environment():
+    """HillAntagonist-v0 knows both muscles' true stimulation: σ RMSE is over both, as computed
+    here from the episode itself (the first muscle's σ alone did not broadcast against them)."""
+    import gymnasium as gym
+
+    cfg = TrainConfig(env_id="HillAntagonist-v0", total_timesteps=64, n_envs=1, seed=5, hyperparameters=SMALL)
+    model, _ = train(cfg)
+    ev = evaluate(model, "HillAntagonist-v0", n_episodes=1, seed=3)
+    env = gym.make("HillAntagonist-v0").unwrapped
+    obs, info = env.reset(seed=3)
+    sigma, errors, done = [], [], False
+    while not done:
+        obs, _, done, _, step = env.step(np.clip(model.predict(obs, deterministic=True)[0], 0.0, 1.0))
+        sigma.append(step["sigma"])
+        errors.append(step["measured"] - step["target"])
+    sigma = np.array(sigma)
+    assert sigma.shape == (env.n_steps, 2) and np.ptp(sigma, axis=0).min() > 0  # both muscles vary
+    (score,) = ev.episodes
+    assert score.sigma_rmse == pytest.approx(np.sqrt(np.mean((sigma - info["target_sigma"][:-1]) ** 2)), rel=1e-6)
+    assert score.output_rmse == pytest.approx(np.sqrt(np.mean(np.square(errors))), rel=1e-6)  # scale 1 rad
