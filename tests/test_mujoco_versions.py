@@ -170,3 +170,36 @@ def test_without_a_compiler_import_mujoco_is_quiet_and_hillmj_mujoco_says_why(mu
     assert "no C compiler 'no-such-compiler'" in message
     assert f"pip install mujoco=={mujoco.__version__}" in message and "install a C compiler" in message
     assert not list(plugin_dir.glob("mujoco-4.2.0-*/*.so"))
+
+
+CONVERT = r"""
+import json, sys
+from pathlib import Path
+import mujoco
+from hillmj.mujoco import conversion
+out = {}
+for source in sys.argv[2:]:
+    conv = conversion(source)
+    path = Path(sys.argv[1]) / Path(source).name
+    path.write_text(conv.to_xml(path.parent))
+    out[Path(source).name] = conv.differences(mujoco.MjModel.from_xml_path(str(path)))
+print(json.dumps({"version": mujoco.__version__, "differences": out}))
+"""
+
+
+def test_the_converted_file_is_the_converted_model_under_each_mujoco_4(mujocos, plain_runs, tmp_path):
+    """The converter's exact numbers come from MuJoCo's own XML writer: under each MuJoCo 4 the
+    file it writes for myo-sim's elbow and finger compiles to the in-memory conversion, field for
+    field (plain_runs has built the plugin for each version already)."""
+    myo_sim = pytest.importorskip("myo_sim")
+    legacy = Path(myo_sim.__file__).parent / "models" / "legacy"
+    sources = [str(legacy / "elbow" / "myoelbow_1dof6muscles.xml"), str(legacy / "finger" / "myofinger_v0.xml")]
+    for version, path in mujocos.items():
+        out = tmp_path / version
+        out.mkdir()
+        proc = subprocess.run([sys.executable, "-c", CONVERT, str(out), *sources], capture_output=True, text=True,
+                              cwd=tmp_path, env=_env(path, plain_runs[version][0]), timeout=600, check=False)  # fmt: skip
+        assert proc.returncode == 0, f"MuJoCo {version}:\n{proc.stderr}"
+        result = json.loads(proc.stdout)
+        assert result["version"] == version
+        assert result["differences"] == {"myoelbow_1dof6muscles.xml": {}, "myofinger_v0.xml": {}}, version

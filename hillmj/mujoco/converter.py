@@ -221,7 +221,7 @@ def _numbers(values) -> str:
 def _write_mesh_geom_poses(root: ET.Element, spec: mujoco.MjSpec) -> None:
     """Geoms on meshes in the written tree as the spec gives them: ``pos``, ``quat``, ``mesh``.
 
-    MuJoCo 4.1's writer writes a mesh geom's frame back from the compiled one, which the mesh's
+    MuJoCo 4's writer writes a mesh geom's frame back from the compiled one, which the mesh's
     own frame has moved, and that undoing is off by rounding (``quat="1.0000000000000027 0 0 0"``
     for an authored identity), which moves the compiled geoms and the bodies' inertias; a
     primitive fitted to a mesh it writes as the fitted primitive, rounded the same way.
@@ -236,7 +236,7 @@ def _write_mesh_geom_poses(root: ET.Element, spec: mujoco.MjSpec) -> None:
     ):
         raise RuntimeError(
             f"MuJoCo {mujoco.__version__} wrote the geoms in another order than the spec has them: expected the "
-            "order of mujoco 4.1.0's writer"
+            "order of MuJoCo 4.0-4.2's writers"
         )
     for element, geom in zip(elements, geoms):
         if not geom.meshname or geom.type not in _MESH_GEOMS or not math.isnan(geom.fromto[0]):
@@ -264,7 +264,8 @@ def _xml_precision() -> tuple[Callable[[], int], Callable[[int], None]]:
     """libmujoco's getter and setter of its XML writer's number precision (0: exact).
 
     Both are exported but not in MuJoCo's headers (MuJoCo's own tests write exact XML with them);
-    mujoco is pinned, and the round-trip tests hold the written files to the compiled spec.
+    MuJoCo 4.0.1, 4.1.0 and 4.2.0 have them, and the round-trip tests (tests/test_mujoco_versions.py under
+    each) hold the written files to the compiled spec.
     """
     here = Path(mujoco.__file__).parent
     names = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
@@ -275,7 +276,7 @@ def _xml_precision() -> tuple[Callable[[], int], Callable[[int], None]]:
     except (OSError, AttributeError) as exc:
         raise RuntimeError(
             f"MuJoCo {mujoco.__version__}'s library in {here} offers no way to write exact numbers in XML ({exc}): "
-            "expected the precision setter of mujoco 4.1.0, which hillmj is built for"
+            "expected the precision setter that MuJoCo 4.0-4.2 export"
         ) from None
     get.restype, get.argtypes = ctypes.c_int, []
     put.restype, put.argtypes = None, [ctypes.c_int]
