@@ -18,6 +18,9 @@ LEGACY = Path(myo_sim.__file__).parent / "models" / "legacy"
 # tendon, muscles whose tendon is too stiff for the model's timestep)
 MODELS = [
     ("elbow/myoelbow_1dof6muscles.xml", 6, 0, 0),
+    ("elbow/myoelbow_1dof6muscles_1dofexo.xml", 6, 0, 0),
+    ("elbow/myoelbow_1dof6muscles_1dofSoftexo_Ideal.xml", 6, 0, 0),
+    ("elbow/myoelbow_1dof6muscles_1dofSoftexo_sim2.xml", 6, 0, 0),
     ("elbow/myoelbow_2dof6muscles.xml", 6, 0, 0),
     ("finger/myofinger_v0.xml", 5, 4, 5),
     ("osl/myolegs_osl.xml", 54, 0, 4),  # its tendons state their slack lengths (springlength)
