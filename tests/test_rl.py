@@ -220,11 +220,13 @@ def test_rl_evaluate_scores_every_bundled_policy_as_its_record_says(name, tmp_pa
         # measured: 3.4e-4 relative for the Hill muscles (plugin builds since training), 0 for native
         assert np.degrees(rmse) == pytest.approx(held_out["angle_rmse_deg"], rel=0.01)
         assert result["mean_sigma_rmse"] is None  # waypoint targets have no true stimulation
+        assert "mean sigma RMSE n/a (the target has no stimulation)" in captured.out
     else:
         # measured: 5e-7 relative (the numba and torch builds since the policies were scored)
         first = record["episodes"][0]
         assert rmse == pytest.approx(first["output_rmse"], rel=1e-4)
         assert result["mean_sigma_rmse"] == pytest.approx(first["sigma_rmse"], rel=1e-4)
+        assert f"mean sigma RMSE {result['mean_sigma_rmse']:.4f}" in captured.out
 
 
 def test_evaluate_scores_sigma_over_every_muscle_of_a_two_muscle_environment():

@@ -91,8 +91,10 @@ def run_evaluate(args: argparse.Namespace) -> int:
         out.write_json("evaluation.json", {"env": env_id, "env_kwargs": env_kwargs, "policy": args.policy,
                                            "mean_output_rmse": ev.mean_output_rmse,
                                            "mean_sigma_rmse": ev.mean_sigma_rmse, "episodes": len(ev.episodes)})  # fmt: skip
+    # a task whose target carries no stimulation (a pose to reach) has no sigma to compare with
+    sigma = "n/a (the target has no stimulation)" if ev.mean_sigma_rmse is None else f"{ev.mean_sigma_rmse:.4f}"
     print(f"{env_id} {json.dumps(env_kwargs)}: mean output RMSE {ev.mean_output_rmse:.4f} (normalised), "
-          f"mean sigma RMSE {ev.mean_sigma_rmse}; wrote {out.root}")  # fmt: skip
+          f"mean sigma RMSE {sigma}; wrote {out.root}")  # fmt: skip
     return 0
 
 
