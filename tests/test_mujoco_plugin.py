@@ -887,3 +887,53 @@ def test_a_c_host_loads_the_plugin_and_reproduces_the_reference(tmp_path):
     np.testing.assert_allclose(rows[:, 0], ref.t, atol=1e-9)
     rms = np.sqrt(np.mean((rows[:, 1] - ref.F_MTC) ** 2)) / muscle.ce.f_max
     assert rows[:, 2].max() == 0 and rms < 0.005 * 0.01, rms
+
+
+# ------------------------------------------------------------------------------------------
+# one message for a model the plugin refuses
+
+WRONG_ACTDIM = r"""
+import sys
+import mujoco
+import hillmj.mujoco  # registers the shipped plugin, as a user's script does
+try:
+    mujoco.MjModel.from_xml_string(sys.stdin.read())
+except ValueError as exc:
+    print(exc)
+else:
+    print("compiled")
+"""
+
+
+def test_a_wrong_actdim_is_one_message_naming_the_actuator():
+    """A fresh process compiling a Hill actuator with actdim="1": the compiler's error is the shape
+    check's message once, without the "plugin->init failed" MuJoCo prints when init refuses the
+    instance (then with the message twice)."""
+    act = HILL.replace('name="m"', 'name="soleus"').replace('actdim="2"', 'actdim="1"').format(config="")
+    proc = subprocess.run(
+        [sys.executable, "-c", WRONG_ACTDIM], input=BASE.format(instances="", actuators=act),
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    said = proc.stdout + proc.stderr
+    assert "plugin->init failed" not in said, said
+    assert said.count('has actdim="1"') == 1, said
+    assert "actuator 'soleus' has actdim=\"1\", expected 2" in said, said
+
+
+@pytest.mark.parametrize(
+    "actuator, instances, message",
+    [
+        (HILL.replace('tendon="t"', 'joint="x"'), "", "acts on a transmission of type 0 instead of a tendon"),
+        (HILL.replace('dyntype="user"', 'dyntype="filter"'), "", "has a MuJoCo dyntype"),
+        (HILL.replace('ctrllimited="true"', 'gear="2" ctrllimited="true"'), "", 'has gear "2 0 0 0 0 0"'),
+        (HILL.replace('ctrllimited="true"', 'actlimited="true" actrange="0 1" ctrllimited="true"'), "", "actlimited"),
+        (HILL, '<instance name="spare"/>', "instance 'spare': no actuator uses this instance"),
+        (HILL.replace('actdim="2"', 'actdim="3"'), "", 'has actdim="3", expected 2'),
+    ],
+)
+def test_every_refused_shape_is_the_compilers_one_error(actuator, instances, message):
+    with pytest.raises(ValueError) as info:
+        model_of(actuators=actuator.format(config=""), instances=instances)
+    said = str(info.value)
+    assert "plugin->init failed" not in said and said.count(message) == 1, said

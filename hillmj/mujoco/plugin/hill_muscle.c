@@ -622,12 +622,31 @@ static int actuator_disabled(const mjModel* m, int i) {
 /* ------------------------------------------------------------------------------------------ */
 /* plugin callbacks */
 
+/* whether m holds the shape of the instance's actuators yet (see cb_nstate): the compiler's model
+ * is zeroed until they are copied, and a copied Hill actuator has a tendon, states, a control and
+ * a force output; one with all of these zero is no Hill muscle either, and init reports it */
+static int actuators_copied(const mjModel* m, int instance) {
+  int n = 0;
+  for (int i = 0; i < m->nactuator; i++) {
+    if (m->actuator_plugin[i] != instance) continue;
+    n++;
+    if (m->actuator_trntype[i] || m->actuator_actnum[i] || m->actuator_dyntype[i] || m->actuator_ctrlnum[i] ||
+        m->actuator_outnum[i])
+      return 1;
+  }
+  return !n; /* no actuator uses the instance: actuator_plugin alone says so, and it is copied first */
+}
+
 static int cb_nstate(const mjModel* m, int instance) {
-  /* called by the compiler before the actuators are copied into m (only actuator_plugin is), so
-   * the config is checked here and the actuators' shape in init, which the compiler runs too */
+  /* The compiler calls this twice: before the actuators are copied into m (only actuator_plugin
+   * is), and again with the whole model when it validates it. An error here is the compiler's
+   * error, one message; a failing init would make MuJoCo print "plugin->init failed" before the
+   * message, which then appears twice. So the config is checked in both calls, the actuators'
+   * shape as soon as it is there, and init checks both again for a model edited after compiling. */
   hm_config c;
   char err[1024];
   if (parse_config(m, instance, &c, err, sizeof(err))) mju_error("%s", err);
+  if (actuators_copied(m, instance) && check_actuators(m, instance, err, sizeof(err))) mju_error("%s", err);
   return HM_NSTATUS * nactuators(m, instance);
 }
 
