@@ -158,9 +158,9 @@ def _ulp_error(x, exact):
 
 
 def test_c_cube_root_is_accurate():
-    """hm_cbrt (x^(4/3) = x cbrt(x) in the compact Hatze rate): <= 2 ulp from the exact cube root,
-    <= 5 ulp from libm's cbrt (itself a few ulp off at worst), and its polynomial is the one its comment
-    derives: the degree-6 interpolant of m^(-1/3) at the Chebyshev nodes of [1, 2] in powers of m - 1.5."""
+    """hm_cbrt (x^(4/3) = x cbrt(x) in the compact Hatze rate): <= 2 ulp from the exact cube root, the
+    C library's accuracy where it defers to cbrt, and its polynomial is the one its comment derives:
+    the degree-6 interpolant of m^(-1/3) at the Chebyshev nodes of [1, 2] in powers of m - 1.5."""
     import mpmath
 
     mpmath.mp.dps = 40
@@ -175,15 +175,23 @@ def test_c_cube_root_is_accurate():
     x = x[x > 0]
     c = P.cbrt(x)
     assert np.all(c > 0)
-    exact = [mpmath.cbrt(mpmath.mpf(v)) for v in x[::10]]
-    worst = max(_ulp_error(v, e) for v, e in zip(c[::10], exact, strict=True))
+    worst = max(_ulp_error(v, mpmath.cbrt(mpmath.mpf(u))) for u, v in zip(x, c, strict=True))
     assert worst <= 2.0, worst
-    libm = np.cbrt(x)
-    assert np.max(np.abs(c - libm) / (np.nextafter(libm, np.inf) - libm)) <= 5.0
     assert P.cbrt(np.array([8.0, 27.0, 0.125, 1.0])).tolist() == [2.0, 3.0, 0.5, 1.0]
-    # what the plugin passes to libm: zero, subnormals, negative, inf, NaN
-    odd = np.array([0.0, 5e-324, 1e-310, -8.0, np.inf, -np.inf, np.nan])
-    np.testing.assert_array_equal(P.cbrt(odd), np.cbrt(odd))
+    # what the plugin passes to the C library's cbrt: subnormal and negative x are held to the
+    # exact root (glibc documents up to 4 ulp for cbrt; 2.8 measured on subnormals), only the
+    # exact results to equality: no CPU-dependent cbrt (numpy's SIMD one) is a reference
+    odd = np.concatenate([[5e-324, 1e-310, 2.0**-1022 - 2.0**-1074, -1e-310, -3.0, -0.7],
+                          2.0 ** -rng.uniform(1022, 1074, 300)])  # fmt: skip
+    odd = odd[odd != 0]
+    root = P.cbrt(odd)
+    exact = [mpmath.sign(v) * mpmath.cbrt(abs(mpmath.mpf(v))) for v in odd]
+    worst = max(_ulp_error(v, e) for v, e in zip(root, exact, strict=True))
+    assert worst <= 4.0, worst
+    special = np.array([0.0, -0.0, -8.0, np.inf, -np.inf, np.nan])
+    got = P.cbrt(special)
+    np.testing.assert_array_equal(got, [0.0, -0.0, -2.0, np.inf, -np.inf, np.nan])
+    assert np.signbit(got[:-1]).tolist() == [False, True, True, False, True]  # cbrt(-0) = -0
     # the rate's power against pow, on the rate's range of w
     w = np.concatenate([2.0 ** rng.uniform(-60, 0, 20000), rng.uniform(0.0, 1.0, 20000)])
     w = w[w > 0]
