@@ -3,7 +3,8 @@ are whole or absent.
 
 Every writer goes through :class:`OutputDir`: it refuses a file that already exists unless
 ``force`` was given. A command's results are one transaction (``with OutputDir(...) as out``):
-they appear together, replacing the earlier result as a whole, or not at all.
+they appear together, replacing the earlier result as a whole, or not at all; and one
+transaction at a time writes to a directory.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ __all__ = [
     "OutputDir",
     "OutputExistsError",
     "OutputLocationError",
+    "OutputInUseError",
     "write_csv",
     "read_csv_columns",
     "read_parameter_table",
@@ -39,7 +41,12 @@ class OutputLocationError(OSError):
     """The output location cannot hold results (not a directory, not writable, ...)."""
 
 
+class OutputInUseError(OutputLocationError):
+    """Another run's transaction is writing to the output directory."""
+
+
 _STAGING_TAG = ".hillmj-"
+_LOCK_TAG = ".hillmj.lock"
 
 
 class OutputDir:
@@ -54,7 +61,9 @@ class OutputDir:
     the exchange is impossible (no ``renameat2``, the directory is a mount point or the current
     working directory, hard links refused, a parent that is not writable) the new files replace
     the old ones one by one, each atomically, and :meth:`commit` warns that the set was not
-    replaced as a whole.
+    replaced as a whole. From entry to the end of the block the transaction holds a lock on the
+    directory (``flock`` on a hidden file beside it, released with the process however it ends):
+    a second transaction on the directory, in any process, fails on entry, before its work.
 
     Without ``with``, each write goes straight into the directory, atomically per file: that is
     for stores whose files must survive an interruption (checkpoints, sweep chunks).
@@ -65,6 +74,8 @@ class OutputDir:
 
     Raises:
         OutputLocationError: naming the path, if it exists and is not a directory.
+        OutputInUseError: on entry, naming the directory and the process id of the run whose
+            transaction holds it.
     """
 
     def __init__(self, path: str | os.PathLike, force: bool = False):
@@ -76,6 +87,7 @@ class OutputDir:
         self._written: set[str] = set()
         self._discard: set[str] = set()
         self._created: list[Path] = []
+        self._lock: _Lock | None = None
 
     # -- the transaction ------------------------------------------------------------------
 
@@ -84,7 +96,14 @@ class OutputDir:
             raise RuntimeError(f"the output transaction on {self.root} is already open")
         self._written.clear()
         self._discard.clear()
-        self._stage = _open_stage(_absolute(self.root), self._created)
+        root = _absolute(self.root)
+        try:
+            _make_parents(root, self._created)
+            self._lock = _Lock.take(root)
+            self._stage = _open_stage(root)
+        except BaseException:
+            self.abort()
+            raise
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -101,6 +120,7 @@ class OutputDir:
         finally:
             # whatever is left there is this run's unused stage or, after the exchange, the old result
             shutil.rmtree(stage, ignore_errors=True)
+            self._release()
             self._created.clear()
 
     def abort(self) -> None:
@@ -108,6 +128,7 @@ class OutputDir:
         stage, self._stage = self._stage, None
         if stage is not None:
             shutil.rmtree(stage, ignore_errors=True)
+        self._release()
         for d in reversed(self._created):  # directories made only to hold the stage
             try:
                 d.rmdir()
@@ -123,6 +144,11 @@ class OutputDir:
             self._discard.add(rel)
             return
         _remove_files(_absolute(self.root), {rel})
+
+    def _release(self) -> None:
+        lock, self._lock = self._lock, None
+        if lock is not None:
+            lock.release()
 
     def _require_stage(self) -> Path:
         if self._stage is None:
@@ -206,8 +232,8 @@ def _relative(name: str) -> str:
     return rel.as_posix()
 
 
-def _open_stage(root: Path, created: list[Path]) -> Path:
-    """Create the hidden sibling that receives a run's files; the probe of the location."""
+def _make_parents(root: Path, created: list[Path]) -> None:
+    """Create the missing parents of ``root``, recording them in ``created`` (for :meth:`OutputDir.abort`)."""
     missing = []
     for d in [root.parent, *root.parent.parents]:
         if d.exists():
@@ -221,6 +247,10 @@ def _open_stage(root: Path, created: list[Path]) -> Path:
         except OSError as exc:
             raise OutputLocationError(f"cannot create the output directory {d}: {exc.strerror}") from None
         created.append(d)
+
+
+def _open_stage(root: Path) -> Path:
+    """Create the hidden sibling that receives a run's files; the probe of the location."""
     if not root.parent.is_dir():
         raise OutputLocationError(f"cannot write results to {root}: {root.parent} is not a directory")
     _remove_abandoned_stages(root)
@@ -237,6 +267,70 @@ def _open_stage(root: Path, created: list[Path]) -> Path:
         return stage
     reason = "is not writable" if root.exists() else "cannot be created"
     raise OutputLocationError(f"cannot write results to {root}: the directory {reason}")
+
+
+class _Lock:
+    """An exclusive ``flock`` on a hidden file beside the output directory (inside it where only
+    the directory is writable, as for the stage), which holds the process id of its owner.
+
+    The kernel releases it when its process ends in any way, so a killed run leaves no lock
+    behind, at most the file, which the next run takes over.
+    """
+
+    def __init__(self, fd: int, path: Path):
+        self.fd, self.path = fd, path
+
+    @classmethod
+    def take(cls, root: Path) -> _Lock | None:
+        """The lock on ``root``; None where no lock file can be created (then :func:`_open_stage`
+        fails too, with its message) or the file system has no locks.
+
+        Raises:
+            OutputInUseError: another transaction holds it.
+        """
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX: transactions are not serialised
+            return None
+        for path in (root.parent / f".{root.name}{_LOCK_TAG}", root / _LOCK_TAG):
+            while True:
+                try:
+                    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+                except OSError:
+                    break  # not writable here: the next place
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    owner = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+                    os.close(fd)
+                    who = "another transaction of this process" if owner == str(os.getpid()) else "another run"
+                    raise OutputInUseError(
+                        f"{root} is in use: {who} (pid {owner}) is writing its results there; wait for it to "
+                        "finish or choose another output directory"
+                    ) from None
+                except OSError:
+                    os.close(fd)
+                    return None  # a file system without locks
+                # the owner removes the file before it lets go: if it did between our open and our
+                # lock, ours is on a removed file and another run may hold the one now there
+                try:
+                    current = os.stat(path)
+                except FileNotFoundError:
+                    current = None
+                if current is None or not os.path.samestat(os.fstat(fd), current):
+                    os.close(fd)
+                    continue
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+                return cls(fd, path)
+        return None
+
+    def release(self) -> None:
+        try:
+            self.path.unlink()  # while still held: see take
+        except OSError:
+            pass
+        os.close(self.fd)
 
 
 def _remove_abandoned_stages(root: Path) -> None:

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import hillmj.io
-from hillmj.io import OutputDir, OutputExistsError, OutputLocationError
+from hillmj.io import OutputDir, OutputExistsError, OutputInUseError, OutputLocationError
 
 
 def _tree(root: Path) -> dict[str, str]:
@@ -264,3 +264,74 @@ def test_interrupted_cli_reruns_leave_the_old_or_the_new_result(tmp_path):
         assert (root / "mine.txt").read_text() == "the user's"
         assert b"Traceback" not in err
     assert "old" in outcomes and "new" in outcomes, outcomes
+
+
+_HOLDER = textwrap.dedent(
+    """
+    import importlib.util, sys
+    spec = importlib.util.spec_from_file_location("hillmj_io", sys.argv[2])
+    io = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(io)
+    with io.OutputDir(sys.argv[1], force=True) as out:
+        out.write_text("a.txt", "the holder's")
+        print("open", flush=True)
+        sys.stdin.readline()
+    """
+)
+
+
+def _holder(root: Path) -> subprocess.Popen:
+    """A process with an open transaction on ``root``, until it reads a line."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _HOLDER, str(root), hillmj.io.__file__],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    assert proc.stdout.readline().strip() == "open"
+    return proc
+
+
+def test_one_transaction_at_a_time_per_directory(tmp_path):
+    """While another process's transaction is open on the directory, a second one (even with force)
+    fails on entry naming the directory and that process, and leaves no trace; once the first
+    ends, the lock file has gone with it and the directory is free."""
+    root = tmp_path / "sub" / "out"
+    holder = _holder(root)
+    try:
+        for force in (False, True):
+            with pytest.raises(OutputInUseError, match=rf"{root} is in use: another run \(pid {holder.pid}\)"):
+                with OutputDir(root, force=force):
+                    pytest.fail("entered a directory another transaction holds")
+        names = sorted(p.name for p in (tmp_path / "sub").iterdir())
+        # the holder's stage and lock file, nothing of ours
+        assert [n for n in names if not n.startswith(f".out.hillmj-{holder.pid}.")] == [".out.hillmj.lock"], names
+        holder.communicate("go\n", timeout=30)
+    finally:
+        holder.kill()
+    assert holder.returncode == 0 and (root / "a.txt").read_text() == "the holder's"
+    assert sorted(p.name for p in (tmp_path / "sub").iterdir()) == ["out"]
+    with OutputDir(root, force=True) as out:
+        out.write_text("a.txt", "mine")
+    assert (root / "a.txt").read_text() == "mine"
+
+
+def test_a_killed_holder_leaves_the_directory_free(tmp_path):
+    """SIGKILL leaves the lock file, not the lock: the kernel releases it with the process."""
+    root = tmp_path / "out"
+    holder = _holder(root)
+    holder.kill()
+    holder.wait(timeout=30)
+    assert (tmp_path / ".out.hillmj.lock").exists()
+    with OutputDir(root) as out:
+        out.write_text("a.txt", "mine")
+    assert (root / "a.txt").read_text() == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_second_transaction_in_the_same_process_is_refused_too(tmp_path):
+    root = tmp_path / "out"
+    with OutputDir(root) as out:
+        out.write_text("a.txt", "1")
+        with pytest.raises(OutputInUseError, match=rf"another transaction of this process \(pid {os.getpid()}\)"):
+            with OutputDir(root, force=True):
+                pass
+    assert _tree(root).keys() == {"a.txt"}
