@@ -1,13 +1,19 @@
-"""The command line: outputs, refusal to overwrite, one-line errors with exit code 2."""
+"""The command line: outputs, refusal to overwrite, one-line errors with exit code 2, Ctrl-C, one
+run per output directory."""
 
+import json
+import signal
 import subprocess
 import sys
+import textwrap
+import time
 
 import numpy as np
 import pytest
 
 from hillmj.cli import main
 from hillmj.io import read_csv_columns
+from hillmj.recordings import bundled_recordings
 
 
 def test_help_lists_subcommands(capsys):
@@ -147,6 +153,48 @@ def test_internal_errors_interrupts_and_debug(tmp_path, cli, monkeypatch):
     assert code == 130 and cap.err.strip() == "hillmj simulate: interrupted"
 
 
+def test_an_error_raised_while_ctrl_c_unwinds_is_the_interruption(tmp_path, cli, monkeypatch):
+    """What ``hillmj rl train --vec-env subproc`` met: the Ctrl-C also ends the worker processes, and
+    a clean-up on the KeyboardInterrupt's way out reads their closed pipe."""
+
+    def workers_gone(*args, **kwargs):
+        try:
+            raise KeyboardInterrupt
+        finally:
+            raise ConnectionResetError(104, "Connection reset by peer")
+
+    def plain_failure(*args, **kwargs):
+        try:
+            raise ValueError("a value")
+        finally:
+            raise ConnectionResetError(104, "Connection reset by peer")
+
+    import hillmj.cli as cli_pkg
+
+    parser_func = cli_pkg.build_parser
+    monkeypatch.setattr(cli_pkg, "build_parser", lambda: _with_func(parser_func(), "simulate", workers_gone))
+    code, cap = cli(["simulate", "--out", tmp_path / "o"])
+    assert code == 130 and cap.err.strip() == "hillmj simulate: interrupted"
+    monkeypatch.setattr(cli_pkg, "build_parser", lambda: _with_func(parser_func(), "simulate", plain_failure))
+    code, cap = cli(["simulate", "--out", tmp_path / "o"])
+    assert code == 2 and cap.err.strip() == "hillmj simulate: error: [Errno 104] Connection reset by peer"
+
+
+def test_ctrl_c_while_the_commands_load_is_one_line(cli, monkeypatch):
+    """Importing the subcommands takes a second or more of each start: Ctrl-C there too."""
+
+    def loading(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    import hillmj.cli as cli_pkg
+
+    monkeypatch.setattr(cli_pkg, "build_parser", loading)
+    code, cap = cli(["simulate", "--out", "x"])
+    assert code == 130 and cap.err == "hillmj: interrupted\n"
+    with pytest.raises(KeyboardInterrupt):
+        cli(["--debug", "simulate", "--out", "x"])
+
+
 def _with_func(parser, command, func):
     """The parser with ``command``'s function replaced (argparse keeps it as a sub-parser default)."""
     for action in parser._subparsers._group_actions:
@@ -162,3 +210,118 @@ def test_warnings_are_one_line_naming_the_command(tmp_path, cli, monkeypatch):
     assert code == 0, cap.err
     assert cap.err.startswith("hillmj simulate: warning: ") and "file by file" in cap.err
     assert cap.err.count("\n") == 1 and "UserWarning" not in cap.err
+
+
+# ------------------------------------------------------------------------------------------
+# Ctrl-C and concurrent runs, in real processes
+
+_AT_WORK = textwrap.dedent(
+    """
+    import importlib, signal, sys
+    # as in a shell: Ctrl-C raises KeyboardInterrupt (a pytest worker may pass SIGINT on ignored)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    method, hold, argv = sys.argv[1], sys.argv[2] == "hold", sys.argv[3:]
+
+    def at_work():
+        # the test's cue; with "hold" wait for its line on stdin
+        print("at work", file=sys.stderr, flush=True)
+        if hold:
+            sys.stdin.readline()
+
+    if method == "direct":  # the cue when IPOPT starts, not when the collocation is being built
+        import casadi
+
+        nlpsol = casadi.nlpsol
+
+        class Cued:
+            def __init__(self, solver):
+                self.solver = solver
+
+            def __call__(self, *args, **kwargs):
+                at_work()
+                return self.solver(*args, **kwargs)
+
+            def __getattr__(self, name):
+                return getattr(self.solver, name)
+
+        casadi.nlpsol = lambda *args, **kwargs: Cued(nlpsol(*args, **kwargs))
+    else:
+        module = importlib.import_module(f"hillmj.reconstruction.methods.{method}")
+        entry = getattr(module, f"reconstruct_{method}")
+
+        def cued(*args, **kwargs):
+            at_work()
+            return entry(*args, **kwargs)
+
+        setattr(module, f"reconstruct_{method}", cued)
+    from hillmj.cli import main
+
+    sys.exit(main(argv))
+    """
+)
+
+
+def _reconstruct(method: str, out, hold: bool = False) -> subprocess.Popen:
+    """``hillmj reconstruct`` of one bundled recording by ``method`` in a new process, cueing "at
+    work" on stderr when the method is (see _AT_WORK)."""
+    rec = next(p for p in bundled_recordings("clean") if p.stem == "iso_clean_1.00")
+    argv = ["reconstruct", str(rec), "--method", method, "--alpha", "0.1", "--out", str(out), "--no-progress"]
+    return subprocess.Popen(
+        [sys.executable, "-c", _AT_WORK, method, "hold" if hold else "go", *argv],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+
+def _wait_until_at_work(proc: subprocess.Popen) -> None:
+    for line in proc.stderr:
+        if line.strip() == "at work":
+            return
+    proc.wait(timeout=60)
+    pytest.fail(f"the run ended (exit code {proc.returncode}) before its method started")
+
+
+@pytest.mark.parametrize("method", ["ocp", "asm", "direct", "rl"])
+def test_ctrl_c_during_a_method_exits_130_and_writes_nothing(tmp_path, method):
+    """SIGINT while the method computes (for direct: while IPOPT iterates, which catches it itself):
+    exit code 130, one line, and no trace of the run in the output's parent."""
+    if method in ("direct", "rl"):
+        pytest.importorskip({"direct": "casadi", "rl": "stable_baselines3"}[method])
+    proc = _reconstruct(method, tmp_path / "out")
+    try:
+        _wait_until_at_work(proc)
+        time.sleep(0.2)  # into the method's work (IPOPT alone takes about a minute here)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert err.splitlines() == ["hillmj reconstruct: interrupted"], err
+    assert list(tmp_path.iterdir()) == []  # no results, no stage, no lock file
+
+
+def test_a_second_run_on_the_same_out_fails_at_once_naming_the_first(tmp_path):
+    """Two ``hillmj reconstruct`` on one --out: while the first computes, the second fails with exit
+    code 2 before any method runs, naming the directory and the first run's pid; the first then
+    writes its results as if alone, and a third run is refused by the existing results, before
+    its method too."""
+    out = tmp_path / "out"
+    first = _reconstruct("ocp", out, hold=True)
+    try:
+        _wait_until_at_work(first)
+        second = _reconstruct("ocp", out)
+        _, err = second.communicate(timeout=120)
+        assert second.returncode == 2, err
+        assert "at work" not in err
+        assert f"{out} is in use: another run (pid {first.pid})" in err and err.count("\n") == 1, err
+        first.stdin.write("go\n")
+        first.stdin.flush()
+        _, first_err = first.communicate(timeout=120)
+    finally:
+        first.kill()
+    assert first.returncode == 0, first_err
+    summary = json.loads((out / "summary.json").read_text())
+    assert "ocp" in json.dumps(summary)
+    third = _reconstruct("ocp", out)
+    _, err = third.communicate(timeout=120)
+    assert third.returncode == 2 and "at work" not in err and "--force" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # the lock file went with its run

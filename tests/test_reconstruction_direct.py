@@ -86,3 +86,42 @@ def test_direct_method_refuses_concentric_recordings():
     rec = synthesize(m, proto)
     with pytest.raises(NotImplementedError, match="isometric recordings only"):
         reconstruct_direct(m, proto, rec)
+
+
+def test_ctrl_c_inside_ipopt_is_a_keyboard_interrupt(monkeypatch, capsys):
+    """CasADi catches the KeyboardInterrupt of a Ctrl-C inside IPOPT and returns as if IPOPT had
+    failed (NonIpopt_Exception_Thrown); the direct method raises it again instead of reporting a
+    failed solve, leaves the SIGINT handler as it found it and CasADi's warning out of stderr."""
+    import os
+    import signal
+    import threading
+
+    m = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    proto = hillmj.Isometric(l_mtc_rel=1.0)
+    rec = synthesize(m, proto, 2, force_noise=0.05)
+    nlpsol = casadi.nlpsol
+    timers = []
+
+    def interrupted_solver(*args, **kwargs):
+        solver = nlpsol(*args, **kwargs)
+
+        def solve(**inputs):
+            # 0.3 s into IPOPT's iterations (the solve takes tens of seconds on this grid)
+            timers.append(threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)))
+            timers[-1].start()
+            return solver(**inputs)
+
+        solve.stats = solver.stats
+        return solve
+
+    monkeypatch.setattr(casadi, "nlpsol", interrupted_solver)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)  # a pytest worker may ignore it
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            reconstruct_direct(m, proto, rec, uncertainty=False)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        for t in timers:
+            t.cancel()
+        signal.signal(signal.SIGINT, before)
+    assert len(timers) == 1 and "KeyboardInterruptException" not in capsys.readouterr().err

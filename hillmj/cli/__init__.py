@@ -7,7 +7,9 @@ One error boundary for every command: an error a user can fix (bad values, exist
 unwritable outputs, missing optional dependencies, hillmj's named errors such as a simulation
 that fails for the given parameters) ends the program with a one-line message and exit code 2;
 anything else with a one-line message, a request to report it and exit code 1; Ctrl-C with one
-line and exit code 130. ``hillmj --debug ...`` (or ``HILLMJ_DEBUG=1``) shows the traceback instead.
+line and exit code 130 (also where the interruption surfaces as another error raised while it
+unwound, such as a broken pipe to a worker process the same Ctrl-C ended). ``hillmj --debug ...``
+(or ``HILLMJ_DEBUG=1``) shows the traceback instead.
 """
 
 from __future__ import annotations
@@ -59,6 +61,20 @@ def _is_input_error(exc: BaseException) -> bool:
     return isinstance(exc, _INPUT_ERRORS) or type(exc).__module__.split(".")[0] == "hillmj"
 
 
+def _during_ctrl_c(exc: BaseException) -> bool:
+    """Whether ``exc`` was raised while a KeyboardInterrupt unwound: e.g. the pipe of a worker
+    process that the same Ctrl-C ended breaking under a clean-up. What the user did, and is told
+    about, is the Ctrl-C."""
+    seen = set()
+    cause = exc.__context__
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__context__
+    return False
+
+
 def _one_line(exc: BaseException) -> str:
     msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
     return " ".join(str(msg).split()) or type(exc).__name__
@@ -71,13 +87,23 @@ def _one_line_warning(command: str):
     return show
 
 
+def _debug_from_environment() -> bool:
+    return os.environ.get("HILLMJ_DEBUG", "") not in ("", "0")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    try:
+        parser = build_parser()  # imports every subcommand: a second or more of the start
+    except KeyboardInterrupt:
+        if _debug_from_environment() or "--debug" in (sys.argv[1:] if argv is None else argv):
+            raise
+        print("hillmj: interrupted", file=sys.stderr)
+        return 130
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    debug = args.debug or os.environ.get("HILLMJ_DEBUG", "") not in ("", "0")
+    debug = args.debug or _debug_from_environment()
     try:
         with warnings.catch_warnings():
             if not debug:  # a warning is one line too, not Python's file:line and source echo
@@ -91,6 +117,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:
         if debug:
             raise
+        if _during_ctrl_c(exc):
+            print(f"hillmj {args.command}: interrupted", file=sys.stderr)
+            return 130
         if _is_input_error(exc):
             print(f"hillmj {args.command}: error: {_one_line(exc)}", file=sys.stderr)
             return 2

@@ -35,6 +35,10 @@ model to the compiled kernels away from the switches.
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import sys
+import threading
 import time
 
 import numpy as np
@@ -138,6 +142,74 @@ def smoothed_model(muscle: Muscle, l_mtc: float, k: float = SMOOTHING_K):
         "hill_mtc_smoothed", [a_st, l_ce, v, sigma], [rate, residual, f_mtc, q], ["a", "l_ce", "v", "sigma"],
         ["rate", "residual", "f_mtc", "q"],
     )  # fmt: skip
+
+
+@contextlib.contextmanager
+def _ctrl_c_kept():
+    """Raise the KeyboardInterrupt of a Ctrl-C during the solve once IPOPT has returned.
+
+    CasADi checks for Ctrl-C between IPOPT's evaluations by running Python's SIGINT handler; it
+    catches the KeyboardInterrupt that raises, prints a warning, stops IPOPT (status
+    ``NonIpopt_Exception_Thrown``) and returns normally, so the interrupted solve would look like
+    a failed method. The handler installed here notes the interrupt on its way through, and that
+    warning is left out of standard error (the interruption is reported by whoever catches it).
+    IPOPT's own handling of SIGINT ends with ``User_Requested_Stop``: :func:`solve_direct` raises
+    for that.
+    """
+    previous = signal.getsignal(signal.SIGINT)
+    # only the main thread may set handlers; an ignored or default SIGINT never reaches CasADi
+    if threading.current_thread() is not threading.main_thread() or not callable(previous):
+        yield
+        return
+    interrupted = []
+
+    def note(signum, frame):
+        try:
+            previous(signum, frame)
+        except KeyboardInterrupt:
+            interrupted.append(signum)
+            raise
+
+    stderr = sys.stderr
+    filtered = _LinesWithout('WARNING("KeyboardInterruptException")', stderr)
+    signal.signal(signal.SIGINT, note)
+    sys.stderr = filtered
+    try:
+        yield
+    finally:
+        sys.stderr = stderr
+        signal.signal(signal.SIGINT, previous)
+        filtered.close()
+    if interrupted:
+        raise KeyboardInterrupt
+
+
+class _LinesWithout:
+    """A text stream that passes whole lines on to ``stream``, except those containing ``text``
+    (CasADi writes a warning in many pieces)."""
+
+    def __init__(self, text: str, stream):
+        self._text, self._stream, self._line = text, stream, ""
+
+    def write(self, s: str) -> int:
+        *lines, self._line = (self._line + s).split("\n")
+        for line in lines:
+            if self._text not in line:
+                self._stream.write(line + "\n")
+        return len(s)
+
+    def flush(self) -> None:
+        self._stream.flush()
+
+    def close(self) -> None:
+        """Pass on an unfinished last line (the stream itself stays open)."""
+        if self._line and self._text not in self._line:
+            self._stream.write(self._line)
+        self._line = ""
+        self._stream.flush()
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
 
 
 class DirectSolution:
@@ -252,8 +324,11 @@ def solve_direct(
     guess = np.concatenate([X0[:, 0], X0[:, 1] / l_opt, V0 / v_scale, U0])
     ng = 3 * N1 - 2
     build = time.perf_counter() - wall0
-    sol = solver(x0=guess, lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
+    with _ctrl_c_kept():
+        sol = solver(x0=guess, lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
     stats = solver.stats()
+    if stats.get("return_status") == "User_Requested_Stop":
+        raise KeyboardInterrupt  # IPOPT caught the Ctrl-C itself
     zz = np.asarray(sol["x"]).ravel()
     Aopt, Lopt, Vopt, Sopt = zz[:N1], zz[N1 : 2 * N1] * l_opt, zz[2 * N1 : 3 * N1] * v_scale, zz[3 * N1 :]
     Fopt = np.asarray(nodes(Aopt[None, :], Lopt[None, :], Vopt[None, :], Sopt[None, :])[2]).ravel()
