@@ -312,7 +312,7 @@ def test_a_second_run_on_the_same_out_fails_at_once_naming_the_first(tmp_path):
         _, err = second.communicate(timeout=120)
         assert second.returncode == 2, err
         assert "at work" not in err
-        assert f"{out} is in use: another run (pid {first.pid})" in err and err.count("\n") == 1, err
+        assert f"{out.resolve()} is in use: another run (pid {first.pid})" in err and err.count("\n") == 1, err
         first.stdin.write("go\n")
         first.stdin.flush()
         _, first_err = first.communicate(timeout=120)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -298,7 +299,8 @@ def test_one_transaction_at_a_time_per_directory(tmp_path):
     holder = _holder(root)
     try:
         for force in (False, True):
-            with pytest.raises(OutputInUseError, match=rf"{root} is in use: another run \(pid {holder.pid}\)"):
+            in_use = rf"{re.escape(str(root.resolve()))} is in use: another run \(pid {holder.pid}\)"
+            with pytest.raises(OutputInUseError, match=in_use):
                 with OutputDir(root, force=force):
                     pytest.fail("entered a directory another transaction holds")
         names = sorted(p.name for p in (tmp_path / "sub").iterdir())
