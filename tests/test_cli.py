@@ -299,11 +299,10 @@ def test_ctrl_c_during_a_method_exits_130_and_writes_nothing(tmp_path, method):
     assert list(tmp_path.iterdir()) == []  # no results, no stage, no lock file
 
 
-def test_a_second_run_on_the_same_out_fails_at_once_naming_the_first(tmp_path):
+def test_a_second_run_on_the_same_out_fails_at_once_naming_the_first(tmp_path, cli, monkeypatch):
     """Two ``hillmj reconstruct`` on one --out: while the first computes, the second fails with exit
     code 2 before any method runs, naming the directory and the first run's pid; the first then
-    writes its results as if alone, and a third run is refused by the existing results, before
-    its method too."""
+    writes its results as if alone, and a third run is refused by them, before its method too."""
     out = tmp_path / "out"
     first = _reconstruct("ocp", out, hold=True)
     try:
@@ -319,9 +318,16 @@ def test_a_second_run_on_the_same_out_fails_at_once_naming_the_first(tmp_path):
     finally:
         first.kill()
     assert first.returncode == 0, first_err
-    summary = json.loads((out / "summary.json").read_text())
-    assert "ocp" in json.dumps(summary)
-    third = _reconstruct("ocp", out)
-    _, err = third.communicate(timeout=120)
-    assert third.returncode == 2 and "at work" not in err and "--force" in err, err
+    assert json.loads((out / "summary.json").read_text())["methods"] == ["ocp"]
+    assert sorted(p.name for p in out.iterdir()) == ["ocp.csv", "report.md", "report.png", "summary.json"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # the lock file went with its run
+
+    import hillmj.reconstruction.methods.ocp as ocp_method
+
+    def never(*args, **kwargs):
+        pytest.fail("the method ran although the results exist")
+
+    monkeypatch.setattr(ocp_method, "reconstruct_ocp", never)
+    rec = next(p for p in bundled_recordings("clean") if p.stem == "iso_clean_1.00")
+    code, cap = cli(["reconstruct", rec, "--method", "ocp", "--alpha", "0.1", "--out", out, "--no-progress"])
+    assert code == 2 and "already contains" in cap.err and "--force" in cap.err, cap.err
