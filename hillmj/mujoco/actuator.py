@@ -25,7 +25,8 @@ The plugin evaluates the muscles; this module is the Python side of them: the co
 :class:`hillmj.Muscle` is written as (:func:`plugin_config`, :func:`configure`, for a model
 about to be compiled) and :class:`HillMuscles`, a reader and writer of the compiled model's
 muscles (parameters as the plugin reads them, state, forces, equilibrium, the plugin's
-per-``MjData`` status).
+per-``MjData`` status), and the largest timestep each muscle's fast modes allow
+(:func:`safe_timesteps`, :meth:`HillMuscles.safe_timesteps`).
 """
 
 from __future__ import annotations
@@ -38,7 +39,9 @@ import mujoco
 import numpy as np
 
 from .. import kernels as K
-from ..equilibrium import find_equilibrium
+from ..dynamics import INERTIAL
+from ..dynamics import Model as _KernelModel
+from ..equilibrium import NoEquilibriumError, find_equilibrium, steady_activation
 from ..forces import MTCForces, mtc_forces
 from ..params import (
     ContractileElement,
@@ -57,6 +60,8 @@ __all__ = [
     "HillMuscles",
     "MuscleState",
     "MuscleStatus",
+    "SafeTimestep",
+    "safe_timesteps",
     "plugin_config",
     "configure",
     "hill_actuators",
@@ -261,6 +266,359 @@ def configure(spec: mujoco.MjSpec, muscles: Mapping[str, Muscle], *, initial_sig
 
 
 # ------------------------------------------------------------------------------------------
+# the largest timestep a muscle's fast modes allow
+
+# MuJoCo's integrators by name; implicit and implicitfast reach a plugin's states and force as
+# euler does (their implicit part is the joints' damping and the derivatives of affine actuators)
+_INTEGRATOR_NAMES = {
+    int(mujoco.mjtIntegrator.mjINT_EULER): "euler",
+    int(mujoco.mjtIntegrator.mjINT_IMPLICIT): "implicit",
+    int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST): "implicitfast",
+    int(mujoco.mjtIntegrator.mjINT_RK4): "rk4",
+}
+# the safe step is this share of the stability limit: at half of Euler's limit a real mode's
+# discrete eigenvalue 1 + h λ stays in [0, 1] (it decays without alternating sign, which is
+# what chatter is) and an undamped oscillation gets 2π steps per period
+SAFETY = 0.5
+_LONGEST = 10.0  # s: a stability limit beyond this is no limit for any step MuJoCo takes
+_SIDE = 1e-9  # l_CE offset (in l_CE,opt) that puts the Jacobian on one side of the kink at v_CE = 0
+_GRID, _FINE = 2.0**0.25, 2.0 ** (1.0 / 64.0)  # the scan's steps, and the bisection's last interval
+_SHARE = 0.1  # a muscle takes part in a mode that moves it by at least this share of the most moved one
+_MODES = ("activation", "CE relaxation", "tendon-mass oscillation", "tendon-mass oscillation")
+
+
+@dataclass(frozen=True)
+class SafeTimestep:
+    """The largest timestep one Hill muscle's fast modes allow at a pose (:func:`safe_timesteps`).
+
+    Attributes:
+        muscle: the actuator's name.
+        safe: the safe timestep, :data:`SAFETY` times :attr:`stable` [s] (``inf``: nothing limits it).
+        stable: the smallest timestep at which the integrator's linearised one-step map has a growing
+            mode in which this muscle takes part [s], to 1.1 % (rounded down).
+        mode: what moves this muscle most in that mode: ``"tendon-mass oscillation"`` (its tendon
+            against the mass it moves, with SDE and CE), ``"CE relaxation"`` (its CE length settling
+            through the SEE/SDE/CE force balance), ``"activation"``; or ``"none"`` (no limit below
+            10 s) or ``"slack tendon"`` (no rest state at this pose: the tendon carries nothing).
+        partners: the other muscles that take part in that mode (co-contracting muscles on the
+            same joints add their stiffness to the joints' modes).
+        sigma: the stimulation of the rest state that limits it [-].
+        timestep: the model's timestep [s].
+        integrator: the integrator the limit is for (``"euler"``, ``"implicit"``,
+            ``"implicitfast"`` or ``"rk4"``).
+        inverse_mass: J M⁻¹ Jᵀ of the muscle's tendon at the pose: the inverse of the mass it moves
+            alone [1/kg].
+    """
+
+    muscle: str
+    safe: float
+    stable: float
+    mode: str
+    partners: tuple[str, ...]
+    sigma: float
+    timestep: float
+    integrator: str
+    inverse_mass: float
+
+    @property
+    def factor(self) -> float:
+        """The model's timestep over the safe one: above 1, the step is too large for this muscle."""
+        return self.timestep / self.safe
+
+    @property
+    def exceeded(self) -> bool:
+        """Whether the model's timestep is larger than the safe one."""
+        return self.timestep > self.safe
+
+
+def _integrator_name(model: mujoco.MjModel) -> str:
+    return _INTEGRATOR_NAMES.get(int(model.opt.integrator), f"mjtIntegrator {int(model.opt.integrator)}")
+
+
+class _Linearisation:
+    """The muscles' dynamics at their rest states, coupled through the masses their tendons move.
+
+    With W = J M⁻¹ Jᵀ the tendons' inverse mass matrix (J: the tendons' Jacobian) and W = U Uᵀ
+    (U: n × r, r = rank W), the tendon lengths are l = l* + U z and the joints give
+    dz/dt = w, dw/dt = -Uᵀ F_MTC(a, l_CE, l, U w), each muscle adding its activation a and CE
+    length l_CE. The state (a for every present muscle, then l_CE, then z, then w) is 2 n + 2 r
+    long; muscles without a rest state (slack) carry no force and are left out.
+    """
+
+    def __init__(self, muscles, l_mtc, basis, sigma):
+        self.basis = basis
+        rows = []
+        for i, muscle in enumerate(muscles):
+            rest = _rest_state(muscle, float(l_mtc[i]), sigma)
+            if rest is None:
+                continue
+            # the concentric side of the kink: the CE less damped there (the eccentric side moves the
+            # tendon-mass limit by at most a few per cent and the CE relaxation's up to twice)
+            y = rest + np.array([0.0, _SIDE * muscle.ce.l_ce_opt, 0.0, 0.0])
+            kernel = _KernelModel(muscle)
+            try:
+                jac = kernel.jacobian(y, sigma, INERTIAL, kernel.aux(mass=1.0, g=0.0)).states
+            except FloatingPointError:  # at the pole of Hatze's ρ: no rate to linearise
+                continue
+            rows.append((i, jac, muscle.ce.l_ce_opt))
+        self.present = np.array([i for i, _, _ in rows], dtype=np.int64)
+        self.l_opt = np.array([l for _, _, l in rows])
+        n, r = len(rows), basis.shape[1]
+        self.n, self.r = n, r
+        a = np.zeros((2 * n + 2 * r, 2 * n + 2 * r))
+        z, w = slice(2 * n, 2 * n + r), slice(2 * n + r, 2 * n + 2 * r)
+        a[z, w] = np.eye(r)
+        for p, (i, jac, _) in enumerate(rows):
+            u = basis[i]
+            for row, own in ((p, jac[0]), (n + p, jac[1])):  # activation and CE rates
+                a[row, p], a[row, n + p] = own[0], own[1]
+                a[row, z], a[row, w] = own[2] * u, own[3] * u
+            force = -jac[3]  # dF_MTC/d(a, l_CE, l_MTC, v_MTC): the inertial row on a unit mass
+            a[w, p] -= u * force[0]
+            a[w, n + p] -= u * force[1]
+            a[w, z] -= np.outer(u, u) * force[2]
+            a[w, w] -= np.outer(u, u) * force[3]
+        self.jac = a
+
+    def one_step_map(self, h: float, integrator: str) -> np.ndarray:
+        """The linearised one-step map of MuJoCo's integrator.
+
+        Euler (also implicit and implicitfast): the plugin's states by explicit Euler, the joints
+        semi-implicitly (w from the forces at the start of the step, then z with the new w). RK4:
+        the stability polynomial of h·jac, since MuJoCo's RK4 takes joints and plugin states together.
+        """
+        step = h * self.jac
+        eye = np.eye(step.shape[0])
+        if integrator == "rk4":
+            out, term = eye.copy(), eye
+            for k in range(1, 5):
+                term = term @ step / k
+                out = out + term
+            return out
+        out = eye + step
+        z, w = slice(2 * self.n, 2 * self.n + self.r), slice(2 * self.n + self.r, None)
+        out[z] = eye[z] + h * out[w]  # z_k+1 = z_k + h w_k+1
+        return out
+
+    def growing(self, h: float, integrator: str, growth: float) -> dict[int, tuple[float, str, tuple[int, ...]]]:
+        """Present muscle -> (|μ|, mode, partners) of the fastest-growing mode it takes part in at h.
+
+        A mode grows when its discrete eigenvalue's modulus exceeds the muscles' own growth over the
+        step (1 where they are stable; a muscle pulling a free mass along its force-length
+        relation may have a slowly growing mode, which is not the integrator's doing).
+        """
+        values, vectors = np.linalg.eig(self.one_step_map(h, integrator))
+        bound = math.exp(h * growth) * (1.0 + 1e-9)
+        n, r = self.n, self.r
+        out: dict[int, tuple[float, str, tuple[int, ...]]] = {}
+        for k in np.flatnonzero(np.abs(values) > bound):
+            v = np.abs(vectors[:, k])
+            u = np.abs(self.basis[self.present] @ vectors[2 * n : 2 * n + r, k])
+            du = np.abs(self.basis[self.present] @ vectors[2 * n + r :, k]) * h
+            # how far the mode moves each muscle's activation, CE and tendon, in units of its l_CE,opt
+            # (activation: of its range); a muscle takes part where one of these is a tenth of the
+            # most moved muscle's, in a part the mode moves by a tenth of its largest (a joint's mode
+            # carries every tendon on the joint, whichever CE yields most)
+            parts = np.stack([v[:n], v[n : 2 * n] / self.l_opt, u / self.l_opt, du / self.l_opt], axis=1)
+            column = parts.max(axis=0)
+            moved = column >= _SHARE * column.max()
+            taking = np.flatnonzero(np.any(parts[:, moved] >= _SHARE * column[moved], axis=1))
+            for p in taking:
+                if p not in out or abs(values[k]) > out[p][0]:
+                    out[int(p)] = (
+                        float(abs(values[k])),
+                        _MODES[int(np.argmax(parts[p]))],
+                        tuple(int(q) for q in taking),
+                    )
+        return out
+
+
+def _rest_state(muscle: Muscle, l_mtc: float, sigma: float) -> np.ndarray | None:
+    """The isometric rest state (a, l_CE, l_MTC, 0) of the muscle at l_MTC and σ (the shortest
+    stable one where there are several), or None where a slack tendon leaves none."""
+    try:
+        first = find_equilibrium(muscle, l_mtc, sigma, select=0)
+    except NoEquilibriumError:
+        return None
+    l_ce = next((l for l, stable in zip(first.roots, first.stable_roots) if stable), None)
+    if l_ce is None:
+        return None
+    state, _ = steady_activation(muscle, sigma, l_ce)
+    return np.array([state, l_ce, l_mtc, 0.0])
+
+
+def _limits(lin: _Linearisation, integrator: str, cap: float) -> dict[int, tuple[float, str, tuple[int, ...]]]:
+    """Present muscle -> (stable step, mode, partners) for the limits below ``cap``.
+
+    The first step at which any mode grows is bracketed by doubling from 1/16 of the fastest
+    mode's time scale; from there the step is scanned up by 2^(1/4), and where muscles first
+    take part in a growing mode the interval is bisected (in log) down to 2^(1/64), each muscle
+    going with the half where it first does: its limit is the lower end of its last interval.
+    """
+    eig = np.linalg.eigvals(lin.jac)
+    fastest = float(np.max(np.abs(eig))) if eig.size else 0.0
+    if not (fastest > 0.0 and np.all(np.isfinite(eig))):
+        return {}
+    growth = max(float(np.max(eig.real)), 0.0)
+
+    def stable(h: float) -> bool:
+        radius = float(np.max(np.abs(np.linalg.eigvals(lin.one_step_map(h, integrator)))))
+        return radius <= math.exp(h * growth) * (1.0 + 1e-9)
+
+    lo = 0.0625 / fastest
+    while not stable(lo) and lo > 1e-15:
+        lo *= 0.5
+    hi = lo
+    while stable(hi):
+        lo, hi = hi, hi * 2.0
+        if lo > cap:
+            return {}
+    while hi / lo > _GRID:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    out: dict[int, tuple[float, str, tuple[int, ...]]] = {}
+    while len(out) < lin.n and lo <= cap:
+        hi = lo * _GRID
+        at_hi = lin.growing(hi, integrator, growth)
+        pending = [(lo, hi, set(at_hi) - set(out), at_hi)]
+        while pending:
+            a, b, muscles, at_b = pending.pop()
+            if not muscles:
+                continue
+            if b / a <= _FINE * (1.0 + 1e-12):
+                out.update({p: (a, *at_b[p][1:]) for p in muscles})
+                continue
+            mid = math.sqrt(a * b)
+            at_mid = lin.growing(mid, integrator, growth)
+            early = muscles & set(at_mid)
+            pending += [(a, mid, early, at_mid), (mid, b, muscles - early, at_b)]
+        lo = hi
+    return out
+
+
+def safe_timesteps(
+    muscles: Mapping[str, Muscle],
+    l_mtc,
+    inverse_mass,
+    timestep: float,
+    *,
+    integrator: str = "euler",
+    sigmas: tuple[float, ...] = (0.0, 1.0),
+) -> tuple[SafeTimestep, ...]:
+    """The largest timestep MuJoCo's integrator takes stably for each muscle, on the masses they move.
+
+    The muscles' dynamics (activation, l_CE, MTC length and velocity; the reference model's
+    analytic Jacobian, :meth:`hillmj.dynamics.Model.jacobian`) are linearised at their isometric
+    rest states at ``l_mtc``, all at one stimulation, and coupled through ``inverse_mass``
+    (d²l_MTC/dt² = -W F_MTC, W = J M⁻¹ Jᵀ of their tendons, so co-contracting muscles on one
+    joint add up), for each stimulation in ``sigmas`` (default rest and full: at full activation
+    the tendons are in their stiff linear zone and every muscle pulls at once, at rest the CE,
+    whose force-velocity damping scales with q F_max, relaxes fastest against a stretched PEE).
+    A muscle's stability limit is the smallest step at which the integrator's one-step map of
+    that linearisation has a growing mode in which the muscle takes part (moved by at least a
+    tenth of the most moved muscle), over the stimulations; its safe step is :data:`SAFETY`
+    times that. Other forces on the joints (joint damping, which MuJoCo's Euler integrates
+    implicitly, gravity, contacts) are left out.
+
+    Args:
+        muscles: the muscles by actuator name, in the order of ``l_mtc`` and ``inverse_mass``.
+        l_mtc: their MTC (tendon) lengths at the pose [m].
+        inverse_mass: W = J M⁻¹ Jᵀ of their tendons at the pose [1/kg], n × n (zeros: the
+            tendons move nothing).
+        timestep: the model's timestep [s] (each result compares it with the safe one).
+        integrator: ``"euler"``, ``"implicit"``, ``"implicitfast"`` or ``"rk4"``.
+        sigmas: the stimulations of the rest states to linearise at, each in [0, 1].
+
+    Returns:
+        One :class:`SafeTimestep` per muscle, in the order of ``muscles``.
+
+    Raises:
+        ValueError: for a timestep that is not a positive number, an unknown integrator, an
+            inverse mass matrix of another shape or that is not symmetric positive semidefinite, or
+            a stimulation outside [0, 1].
+    """
+    names = list(muscles)
+    n = len(names)
+    if not (isinstance(timestep, (int, float)) and math.isfinite(timestep) and timestep > 0.0):
+        raise ValueError(f"timestep = {timestep!r} is invalid: expected a positive time in s")
+    if integrator not in _INTEGRATOR_NAMES.values():
+        raise ValueError(
+            f"integrator {integrator!r} is invalid: expected one of {', '.join(_INTEGRATOR_NAMES.values())}"
+        )
+    l_mtc = np.asarray(l_mtc, dtype=float).reshape(-1)
+    w = np.asarray(inverse_mass, dtype=float)
+    if l_mtc.shape != (n,) or w.shape != (n, n):
+        raise ValueError(
+            f"l_mtc of shape {l_mtc.shape} and inverse_mass of shape {w.shape} are invalid for {n} muscles: "
+            f"expected ({n},) and ({n}, {n})"
+        )
+    values, vectors = np.linalg.eigh(0.5 * (w + w.T)) if n else (np.zeros(0), np.zeros((0, 0)))
+    scale = float(np.max(np.abs(values))) if n else 0.0
+    if not (np.all(np.isfinite(w)) and np.allclose(w, w.T, rtol=1e-6, atol=1e-12 * scale)
+            and np.all(values >= -1e-9 * scale)):  # fmt: skip
+        raise ValueError(
+            f"inverse_mass = {w.tolist()!r} is invalid: expected J M^-1 J^T, a symmetric positive semidefinite "
+            "matrix in 1/kg"
+        )
+    keep = values > 1e-12 * scale
+    basis = vectors[:, keep] * np.sqrt(values[keep])
+    order = [muscles[name] for name in names]
+    best: dict[int, tuple[float, str, tuple[int, ...], float]] = {}
+    rested: set[int] = set()
+    for sigma in sigmas:
+        lin = _Linearisation(order, l_mtc, basis, float(sigma))
+        rested |= set(int(i) for i in lin.present)
+        # a scan past every muscle's best so far would find nothing smaller
+        cap = min(_LONGEST, max((best[i][0] if i in best else math.inf) for i in range(n)))
+        for p, (h, mode, partners) in _limits(lin, integrator, cap).items():
+            i = int(lin.present[p])
+            if i not in best or h < best[i][0]:
+                best[i] = (h, mode, tuple(int(lin.present[q]) for q in partners if q != p), float(sigma))
+    out = []
+    for i, name in enumerate(names):
+        stable, mode, partners, sigma = best.get(i, (math.inf, "none" if i in rested else "slack tendon", (), math.nan))
+        out.append(
+            SafeTimestep(
+                muscle=name, safe=SAFETY * stable, stable=stable, mode=mode,
+                partners=tuple(names[q] for q in partners), sigma=sigma, timestep=float(timestep),
+                integrator=integrator, inverse_mass=float(w[i, i]),
+            )
+        )  # fmt: skip
+    return tuple(out)
+
+
+def _tendon_inverse_mass(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """J M⁻¹ Jᵀ of the tendons at the pose in ``data`` (ntendon × ntendon) [1/kg]: its diagonal is
+    the inverse of the mass each tendon moves alone.
+
+    The tendon Jacobian J by central differences of the tendon lengths over each degree of
+    freedom (MuJoCo keeps it sparse, and not for every tendon type in the same layout). Leaves
+    ``data`` at its pose after :func:`mujoco.mj_fwdPosition` (no actuator is evaluated).
+    """
+    q0 = data.qpos.copy()
+    jac = np.empty((model.ntendon, model.nv))
+    eps = 1e-6
+    for k in range(model.nv):
+        lengths = []
+        for sign in (1.0, -1.0):
+            dq = np.zeros(model.nv)
+            dq[k] = sign * eps
+            q = q0.copy()
+            mujoco.mj_integratePos(model, q, dq, 1.0)
+            data.qpos[:] = q
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            mujoco.mj_tendon(model, data)
+            lengths.append(data.ten_length.copy())
+        jac[:, k] = (lengths[0] - lengths[1]) / (2.0 * eps)
+    data.qpos[:] = q0
+    mujoco.mj_fwdPosition(model, data)
+    x = np.zeros_like(jac)
+    mujoco.mj_solveM(model, data, x, jac)
+    return jac @ x.T
+
+
+# ------------------------------------------------------------------------------------------
 # the compiled model's muscles
 
 
@@ -438,6 +796,35 @@ class HillMuscles:
             adr = int(self.act_adr[s])
             data.act[adr] = eq.activation_state
             data.act[adr + 1] = eq.l_ce
+
+    # -- timestep ----------------------------------------------------------------------------
+
+    def safe_timesteps(
+        self, data: mujoco.MjData, integrator: str | None = None, *, sigmas: tuple[float, ...] = (0.0, 1.0)
+    ) -> tuple[SafeTimestep, ...]:
+        """The safe timestep of every muscle at the pose in ``data`` (:func:`safe_timesteps`).
+
+        The muscles are linearised at their rest states at their tendons' lengths in that pose,
+        coupled through the masses the tendons move there (J M⁻¹ Jᵀ); ``data`` is read, not changed.
+
+        Args:
+            data: its ``qpos`` (and mocap poses) give the pose; a fresh ``MjData`` is at ``qpos0``.
+            integrator: the integrator to check for (default: the model's).
+            sigmas: the stimulations of the rest states (default: rest and full).
+
+        Returns:
+            One :class:`SafeTimestep` per muscle, in the order of :attr:`names`.
+        """
+        model = self.model
+        pose = mujoco.MjData(model)
+        pose.qpos[:] = data.qpos
+        pose.mocap_pos[:] = data.mocap_pos
+        pose.mocap_quat[:] = data.mocap_quat
+        inverse_mass = _tendon_inverse_mass(model, pose)[np.ix_(self.tendon_ids, self.tendon_ids)]
+        return safe_timesteps(
+            self._muscles, pose.ten_length[self.tendon_ids], inverse_mass, float(model.opt.timestep),
+            integrator=_integrator_name(model) if integrator is None else integrator, sigmas=sigmas,
+        )  # fmt: skip
 
     # -- status ------------------------------------------------------------------------------
 

@@ -74,7 +74,7 @@ from ..params import (
     ZajacActivation,
 )
 from ..presets import load_muscle
-from .actuator import plugin_config
+from .actuator import SafeTimestep, _integrator_name, _tendon_inverse_mass, plugin_config, safe_timesteps
 from .plugin import PLUGIN_NAME
 
 __all__ = [
@@ -544,54 +544,23 @@ def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin:
     return MuscleMapping(mapping.actuator, muscle, src, mapping.warnings)
 
 
-def _tendon_inverse_masses(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-    """J M^-1 J^T of every tendon at the pose in ``data``: the inverse of the mass it moves.
-
-    The tendon Jacobian J by central differences of the tendon lengths over each degree of
-    freedom (MuJoCo keeps it sparse, and not for every tendon type in the same layout).
-    """
-    q0 = data.qpos.copy()
-    jac = np.empty((model.ntendon, model.nv))
-    eps = 1e-6
-    for k in range(model.nv):
-        lengths = []
-        for sign in (1.0, -1.0):
-            dq = np.zeros(model.nv)
-            dq[k] = sign * eps
-            q = q0.copy()
-            mujoco.mj_integratePos(model, q, dq, 1.0)
-            data.qpos[:] = q
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_comPos(model, data)
-            mujoco.mj_tendon(model, data)
-            lengths.append(data.ten_length.copy())
-        jac[:, k] = (lengths[0] - lengths[1]) / (2.0 * eps)
-    data.qpos[:] = q0
-    mujoco.mj_forward(model, data)
-    x = np.zeros_like(jac)
-    mujoco.mj_solveM(model, data, x, jac)
-    return np.einsum("ij,ij->i", jac, x)
-
-
-def _stiff_tendon_warning(mapping: MuscleMapping, inverse_mass: float, timestep: float) -> str | None:
-    """A warning if the tendon, as a spring on the mass it moves, is too fast for the timestep.
-
-    MuJoCo's Euler step is semi-implicit in the joints and explicit in actuator forces: an
-    undamped spring-mass of frequency ω is stable for h ω < 2. The SEE's stiffness at F_max
-    (its linear zone, ΔF_SEE,0 / (ΔU_SEE,l l_SEE,0)) on the tendon's effective mass gives ω; the
-    warning starts at h ω > 1, half the limit, where the step resolves the oscillation poorly.
-    """
-    see = mapping.muscle.see
-    stiffness = see.delta_f_see0 / (see.delta_u_l * see.l_see0)
-    omega = math.sqrt(stiffness * max(inverse_mass, 0.0))
-    if not timestep * omega > 1.0:
+def _timestep_warning(check: SafeTimestep) -> str | None:
+    """A warning if the model's timestep is beyond the muscle's safe one (:func:`safe_timesteps`)."""
+    if not check.exceeded:
         return None
+    at = {0.0: "at rest", 1.0: "at full stimulation"}.get(check.sigma, f"at stimulation {check.sigma:g}")
+    partners = f" with {', '.join(check.partners)}" if check.partners else ""
     return (
-        f"muscle {mapping.actuator!r}: its tendon (stiffness {stiffness:.3g} N/m at F_max) on the mass it moves at the "
-        f"reference pose oscillates at {omega:.4g} rad/s; the model's timestep {timestep:g} s is h omega = "
-        f"{timestep * omega:.2f}, beyond 1 (Euler's stability limit is 2): expect chatter, or use a timestep of at "
-        f"most {1.0 / omega:.2g} s"
+        f"muscle {check.muscle!r}: its {check.mode}{partners} (linearised {at} at the reference pose, on the masses "
+        f"the tendons move) makes {check.integrator} unstable beyond a timestep of {check.stable:.2g} s; the model's "
+        f"timestep {check.timestep:g} s is {check.factor:.2f} times the safe step of half that: expect chatter, or "
+        f"use a timestep of at most {check.safe:.2g} s"
     )
+
+
+def _tendon_inverse_masses(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """J M⁻¹ Jᵀ of each tendon alone at the pose in ``data``: the inverse of the mass it moves [1/kg]."""
+    return np.diag(_tendon_inverse_mass(model, data)).copy()
 
 
 _PLUGIN_CLASS = "hillmj_muscle"
@@ -693,7 +662,6 @@ def conversion(
             )
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)  # the reference pose qpos0: tendon lengths, mass matrix
-    inverse_mass = _tendon_inverse_masses(model, data)
     taken = {p.name for p in spec.plugins}
     mappings = []
     spec.activate_plugin(PLUGIN_NAME)
@@ -707,9 +675,6 @@ def conversion(
             mapping = MuscleMapping(name, given, dict.fromkeys(list(mapping.sources) + ["activation"], "given"))
         if overrides and name in overrides:
             mapping = apply_overrides(mapping, overrides[name], overrides_origin)
-        stiff = _stiff_tendon_warning(mapping, inverse_mass[model.actuator_trnid[i, 0]], float(model.opt.timestep))
-        if stiff:
-            mapping = replace(mapping, warnings=(*mapping.warnings, stiff))
         mappings.append(mapping)
         instance = name
         while instance in taken:  # instances have their own namespace, shared with other plugins
@@ -730,6 +695,17 @@ def conversion(
         # the source's (maybe computed) length range, kept: MuJoCo would compute none for a
         # plugin actuator, and one that reloads as a muscle would be computed as one
         act.lengthrange = model.actuator_lengthrange[i].tolist()
+    # the timestep check on the source model: the converted one has the same joints, tendons and pose
+    tendons = model.actuator_trnid[[model.actuator(name).id for name in names], 0]
+    checks = safe_timesteps(
+        {m.actuator: m.muscle for m in mappings}, data.ten_length[tendons],
+        _tendon_inverse_mass(model, data)[np.ix_(tendons, tendons)], float(model.opt.timestep),
+        integrator=_integrator_name(model),
+    )  # fmt: skip
+    for k, check in enumerate(checks):
+        too_long = _timestep_warning(check)
+        if too_long:
+            mappings[k] = replace(mappings[k], warnings=(*mappings[k].warnings, too_long))
     return Conversion(spec=spec, muscles=tuple(mappings))
 
 
