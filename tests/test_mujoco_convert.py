@@ -377,3 +377,22 @@ def test_the_cli_warns_where_the_written_file_is_not_the_conversion(tmp_path, ar
     monkeypatch.setattr(Conversion, "to_xml", lambda self, directory=None: "<mujoco><frog/></mujoco>")
     code, cap = cli(["convert", str(arm_path), "--out", str(out), "--force"])
     assert code == 0 and re.search(r"warning: .*arm_hill.xml does not load in MuJoCo \(.*frog", cap.out), cap.out
+
+
+def test_the_cli_warns_for_the_muscles_whose_safe_timestep_the_model_exceeds(tmp_path, cli):
+    # the arm at 20 ms under Euler: past the extensor's safe step (its 4 mm fibre on the forearm);
+    # at its own 0.5 ms under RK4, past none
+    slow = tmp_path / "arm_20ms.xml"
+    slow.write_text(ARM.replace('timestep="5e-4" integrator="RK4"', 'timestep="0.02" integrator="Euler"'))
+    code, cap = cli(["convert", str(slow), "--out", str(tmp_path / "slow_hill.xml")])
+    assert code == 0, cap.err
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "slow_hill.xml"))
+    checks = HillMuscles(model).safe_timesteps(mujoco.MjData(model))
+    assert [c.muscle for c in checks if c.exceeded] == ["extensor"]
+    for c in checks:
+        line = re.search(rf"warning: muscle '{c.muscle}': its {c.mode} .* euler unstable beyond .* is "
+                         rf"{0.02 / c.safe:.2f} times the safe step .*: expect chatter, or use a timestep of at "
+                         rf"most (\S+) s", cap.out)  # fmt: skip
+        assert bool(line) == c.exceeded, cap.out
+        assert not line or float(line.group(1)) == float(f"{c.safe:.2g}")
+    assert not any("chatter" in w for w in conversion(mujoco.MjSpec.from_string(ARM)).warnings)
