@@ -6,7 +6,7 @@ model's safe step (the smallest over its muscles), and the total variation of ev
 F_MTC/F_max over 1 s of random piecewise-constant σ (seed 0, a level per muscle every 0.2 s)
 at a step over that of the same run at a twentieth of it, sampled at the coarse step: at the
 model's step and at its safe step. A ratio near 1 is a smooth run; chatter makes it large.
-Needs ``myo-sim``; myolegs_osl's run at a twentieth of its safe step takes most of the time.
+Needs ``myo-sim``.
 """
 
 from __future__ import annotations

@@ -147,6 +147,60 @@ def test_a_heavy_load_leaves_the_ce_relaxation_to_limit_the_step():
     assert beyond[-20:].max() > 1e3
 
 
+# the tendon ends on a light "kneecap" whose slide joint an equality constraint ties to the load's
+KNEECAP = """
+<mujoco model="kneecap">
+  <option timestep="2e-3" gravity="0 0 0"/>
+  <worldbody>
+    <site name="origin"/>
+    <body name="load" pos="0.3 0 0">
+      <joint name="slide" type="slide" axis="1 0 0"/>
+      <geom type="sphere" size="0.01" mass="1" contype="0" conaffinity="0"/>
+    </body>
+    <body name="cap" pos="0.3 0 0">
+      <joint name="cap" type="slide" axis="1 0 0"/>
+      <geom type="sphere" size="0.005" mass="0.05" contype="0" conaffinity="0"/>
+      <site name="insertion"/>
+    </body>
+  </worldbody>
+  <equality><joint joint1="cap" joint2="slide"/></equality>
+  <tendon><spatial name="mtc"><site site="origin"/><site site="insertion"/></spatial></tendon>
+  <actuator>
+    <muscle name="m" tendon="mtc" force="1000" lengthrange="0.27 0.33" ctrllimited="true" ctrlrange="0 1"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def test_an_equality_constraint_lends_the_tendon_the_mass_it_ties_on():
+    model = conversion(mujoco.MjSpec.from_string(KNEECAP)).spec.compile()
+    hill = HillMuscles(model)
+    (check,) = hill.safe_timesteps(mujoco.MjData(model))
+    # the cap's inverse inertia once MuJoCo's solver has imposed the constraint with its regularisation
+    # R: 1/m_c - m_c^-2 / (1/m_c + 1/m_l + R), between the cap's alone (20 1/kg) and the pair's (0.95)
+    data = mujoco.MjData(model)
+    mujoco.mj_fwdPosition(model, data)
+    r = float(data.efc_R[0])
+    assert check.inverse_mass == pytest.approx(20.0 - 400.0 / (21.0 + r), rel=1e-6)
+    assert 1.0 / 1.05 < check.inverse_mass < 20.0 / 2
+    # MuJoCo settles just inside the limit and grows by half as much again beyond it: the constraint's
+    # own spring stiffens it over the steps, so the instantaneous give makes the limit conservative
+    rest = find_equilibrium(hill.muscle(), 0.3, 1.0)
+    growth = {}
+    for factor in (0.95, 1.5):
+        model.opt.timestep = factor * check.stable
+        model.opt.gravity[:] = [rest.f_mtc / 1.05, 0.0, 0.0]  # on load and cap, held by the muscle
+        data = mujoco.MjData(model)
+        data.ctrl[:] = 1.0
+        hill.set_state(data, None, rest.q, rest.l_ce * (1.0 + 1e-6))
+        deviation = []
+        for _ in range(600):
+            mujoco.mj_step(model, data)
+            deviation.append(abs(data.act[hill.act_adr[0] + 1] - rest.l_ce))
+        growth[factor] = max(deviation[-50:]) / max(deviation[:100])
+    assert growth[0.95] < 0.5 and growth[1.5] > 5.0, growth
+
+
 def test_the_check_reads_the_pose_and_leaves_the_data_alone():
     _, model, hill = _slider(mass=0.05)
     data = mujoco.MjData(model)

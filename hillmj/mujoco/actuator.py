@@ -588,12 +588,18 @@ def safe_timesteps(
 
 
 def _tendon_inverse_mass(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-    """J M⁻¹ Jᵀ of the tendons at the pose in ``data`` (ntendon × ntendon) [1/kg]: its diagonal is
+    """J P Jᵀ of the tendons at the pose in ``data`` (ntendon × ntendon) [1/kg]: its diagonal is
     the inverse of the mass each tendon moves alone.
 
-    The tendon Jacobian J by central differences of the tendon lengths over each degree of
-    freedom (MuJoCo keeps it sparse, and not for every tendon type in the same layout). Leaves
-    ``data`` at its pose after :func:`mujoco.mj_fwdPosition` (no actuator is evaluated).
+    P = M⁻¹ - M⁻¹ Gᵀ (G M⁻¹ Gᵀ + R)⁻¹ G M⁻¹ is the joints' inverse inertia once MuJoCo's solver
+    has imposed the model's equality constraints within the step (G their Jacobian, R their
+    regularisation, the give of a soft constraint): a kneecap or knee translation that OpenSim
+    couples to the knee angle moves with the leg, not as a free light body. Contacts and joint
+    limits, which act only where they are active, are left out, and so is the constraints'
+    slower restoring spring. The tendon Jacobian J by central differences of the tendon lengths
+    over each degree of freedom (MuJoCo keeps it sparse, and not for every tendon type in the
+    same layout). Leaves ``data`` at its pose after :func:`mujoco.mj_fwdPosition` (no actuator
+    is evaluated).
     """
     q0 = data.qpos.copy()
     jac = np.empty((model.ntendon, model.nv))
@@ -615,7 +621,27 @@ def _tendon_inverse_mass(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarr
     mujoco.mj_fwdPosition(model, data)
     x = np.zeros_like(jac)
     mujoco.mj_solveM(model, data, x, jac)
-    return jac @ x.T
+    out = jac @ x.T
+    rows = np.flatnonzero(data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+    if rows.size:
+        g = _constraint_jacobian(model, data)[rows]
+        y = np.zeros_like(g)
+        mujoco.mj_solveM(model, data, y, g)
+        coupling = jac @ y.T  # J M⁻¹ Gᵀ
+        out -= coupling @ np.linalg.solve(g @ y.T + np.diag(data.efc_R[rows]), coupling.T)
+    return out
+
+
+def _constraint_jacobian(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """data.efc_J as a dense nefc × nv array, from whichever layout the model uses."""
+    nefc, nv = data.nefc, model.nv
+    if not mujoco.mj_isSparse(model):
+        return np.asarray(data.efc_J[: nefc * nv]).reshape(nefc, nv).copy()
+    out = np.zeros((nefc, nv))
+    for i in range(nefc):
+        adr, nnz = int(data.efc_J_rowadr[i]), int(data.efc_J_rownnz[i])
+        out[i, data.efc_J_colind[adr : adr + nnz]] = data.efc_J[adr : adr + nnz]
+    return out
 
 
 # ------------------------------------------------------------------------------------------
