@@ -559,7 +559,8 @@ def _timestep_warning(check: SafeTimestep) -> str | None:
 
 
 def _tendon_inverse_masses(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-    """J M⁻¹ Jᵀ of each tendon alone at the pose in ``data``: the inverse of the mass it moves [1/kg]."""
+    """The inverse of the mass each tendon moves alone at the pose in ``data`` [1/kg]: the diagonal of
+    J P Jᵀ, equality constraints imposed (benchmarks/bench_myo_timestep.py tabulates h ω from it)."""
     return np.diag(_tendon_inverse_mass(model, data)).copy()
 
 
