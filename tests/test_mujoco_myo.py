@@ -15,7 +15,7 @@ myo_sim = pytest.importorskip("myo_sim")
 LEGACY = Path(myo_sim.__file__).parent / "models" / "legacy"
 
 # every standalone legacy model with muscles: (path, muscles, muscles whose native data imply no
-# tendon, muscles whose tendon is too stiff for the model's timestep)
+# tendon, muscles the timestep check flags at the model's timestep)
 MODELS = [
     ("elbow/myoelbow_1dof6muscles.xml", 6, 0, 0),
     ("elbow/myoelbow_1dof6muscles_1dofexo.xml", 6, 0, 0),
@@ -23,7 +23,7 @@ MODELS = [
     ("elbow/myoelbow_1dof6muscles_1dofSoftexo_sim2.xml", 6, 0, 0),
     ("elbow/myoelbow_2dof6muscles.xml", 6, 0, 0),
     ("finger/myofinger_v0.xml", 5, 4, 5),
-    ("osl/myolegs_osl.xml", 54, 0, 4),  # its tendons state their slack lengths (springlength)
+    ("osl/myolegs_osl.xml", 54, 0, 0),  # its tendons state their slack lengths (springlength)
 ]
 
 
@@ -63,7 +63,7 @@ def test_a_converted_myosuite_model_runs_under_random_stimulation_with_resets(re
     conv = conversion(LEGACY / rel)
     assert len(conv.muscles) == n_muscles
     assert sum("imply a tendon" in w for w in conv.warnings) == n_fallback
-    assert sum("oscillates at" in w for w in conv.warnings) == n_stiff
+    assert sum("expect chatter" in w for w in conv.warnings) == n_stiff
     model = conv.spec.compile()
     hill = HillMuscles(model)
     report = _episodes(model, hill, seed=0)
@@ -78,7 +78,7 @@ def test_the_stiff_tendon_warning_is_where_the_step_chatters():
     """The finger's kN muscles on mm tendons: the converter warns, and at the model's 2 ms the
     forces chatter (total variation 18-82x that of a 0.1 ms run); at 0.1 ms they do not."""
     conv = conversion(LEGACY / "finger/myofinger_v0.xml")
-    assert sum("oscillates at" in w for w in conv.warnings) == 5
+    assert sum("expect chatter" in w for w in conv.warnings) == 5
     variation = {}
     for timestep in (2e-3, 1e-4):
         model = conv.spec.compile()

@@ -33,9 +33,11 @@ _EXPORTS = {
         "HillStateError",
         "MuscleState",
         "MuscleStatus",
+        "SafeTimestep",
         "configure",
         "hill_actuators",
         "plugin_config",
+        "safe_timesteps",
     ),
     ".converter": ("Conversion", "ConversionError", "MuscleMapping", "conversion", "convert"),
     ".experiments": ("CoContraction", "default_rig_for", "run", "task_for"),
@@ -64,9 +66,11 @@ if TYPE_CHECKING:
         HillStateError,
         MuscleState,
         MuscleStatus,
+        SafeTimestep,
         configure,
         hill_actuators,
         plugin_config,
+        safe_timesteps,
     )
     from .converter import Conversion, ConversionError, MuscleMapping, conversion, convert
     from .experiments import CoContraction, default_rig_for, run, task_for
