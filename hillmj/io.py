@@ -14,7 +14,9 @@ import glob
 import json
 import os
 import shutil
+import signal
 import tempfile
+import threading
 import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -30,7 +32,43 @@ __all__ = [
     "write_csv",
     "read_csv_columns",
     "read_parameter_table",
+    "remember_interrupts",
+    "interrupted",
 ]
+
+
+# -- Ctrl-C that cannot be lost on the way -------------------------------------------------
+# Python raises KeyboardInterrupt wherever the main thread is when SIGINT arrives. Raised inside
+# a weakref callback, a __del__ or another finaliser (numba's type cache runs one whenever the
+# garbage collector frees a type), it is printed as "Exception ignored in ..." and dropped, and
+# the run goes on as if nothing had happened: it would finish and commit its results after the
+# user pressed Ctrl-C. The handler remembers the interrupt, so that OutputDir.commit (and the
+# CLI at a command's end) can raise it again.
+
+_interrupted = False
+
+
+def _remembering_handler(signum, frame) -> None:
+    global _interrupted
+    _interrupted = True
+    raise KeyboardInterrupt
+
+
+def remember_interrupts() -> None:
+    """Have SIGINT remembered as well as raised, where Python's own handler is in place (the CLI
+    calls this): a transaction then refuses to commit after a Ctrl-C whose KeyboardInterrupt was
+    lost. A no-op outside the main thread, or where SIGINT is ignored or has another handler."""
+    global _interrupted
+    _interrupted = False
+    if threading.current_thread() is threading.main_thread():
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            signal.signal(signal.SIGINT, _remembering_handler)
+
+
+def interrupted() -> bool:
+    """Whether SIGINT arrived since :func:`remember_interrupts`, whether or not its
+    KeyboardInterrupt got through."""
+    return _interrupted
 
 
 class OutputExistsError(FileExistsError):
@@ -113,7 +151,15 @@ class OutputDir:
             self.abort()
 
     def commit(self) -> None:
-        """Put this run's files in place (see the class docs); called by a clean ``with`` exit."""
+        """Put this run's files in place (see the class docs); called by a clean ``with`` exit.
+
+        Raises:
+            KeyboardInterrupt: after dropping this run's files, if Ctrl-C came during the run
+                but its KeyboardInterrupt was lost on the way (:func:`remember_interrupts`).
+        """
+        if interrupted():
+            self.abort()
+            raise KeyboardInterrupt
         stage, self._stage = self._require_stage(), None
         try:
             _commit(stage, _absolute(self.root), self._written, self._discard)

@@ -337,3 +337,42 @@ def test_a_second_transaction_in_the_same_process_is_refused_too(tmp_path):
             with OutputDir(root, force=True):
                 pass
     assert _tree(root).keys() == {"a.txt"}
+
+
+DROPPED = r"""
+import os, signal, sys
+from hillmj.io import OutputDir, remember_interrupts
+
+remember_interrupts()
+
+
+class Finaliser:
+    def __del__(self):
+        # SIGINT lands while a finaliser runs (as numba's type cache's does under the garbage
+        # collector): Python prints "Exception ignored" and drops the KeyboardInterrupt
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(1000):
+            pass
+
+
+try:
+    with OutputDir(sys.argv[1]) as out:
+        out.write_text("result.txt", "computed after the Ctrl-C")
+        f = Finaliser()
+        del f
+        print("the run went on", flush=True)
+except KeyboardInterrupt:
+    print("interrupted at commit", flush=True)
+"""
+
+
+def test_a_ctrl_c_a_finaliser_dropped_still_stops_the_commit(tmp_path):
+    """A KeyboardInterrupt raised inside a finaliser is lost (Python only prints it); the run goes
+    on, and its commit must still see the Ctrl-C, drop the run's files and raise."""
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-c", DROPPED, str(out)], capture_output=True, text=True, timeout=60,
+                          check=False)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "Exception ignored" in proc.stderr and "KeyboardInterrupt" in proc.stderr  # the drop happened
+    assert proc.stdout.splitlines() == ["the run went on", "interrupted at commit"]
+    assert not out.exists() and os.listdir(tmp_path) == []

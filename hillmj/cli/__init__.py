@@ -22,7 +22,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from ..io import OutputExistsError
+from ..io import OutputExistsError, interrupted, remember_interrupts
 
 # the order of ``hillmj --help``; modules named ``<name>_cmd`` not listed here follow alphabetically
 _ORDER = ("simulate", "stability", "video", "sensitivity", "estimate", "ocp", "asm", "rl", "reconstruct")
@@ -92,6 +92,7 @@ def _debug_from_environment() -> bool:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    remember_interrupts()
     try:
         parser = build_parser()  # imports every subcommand: a second or more of the start
     except KeyboardInterrupt:
@@ -108,7 +109,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings.catch_warnings():
             if not debug:  # a warning is one line too, not Python's file:line and source echo
                 warnings.showwarning = _one_line_warning(args.command)
-            return int(args.func(args) or 0)
+            code = int(args.func(args) or 0)
+        if interrupted():  # a Ctrl-C whose KeyboardInterrupt a finaliser dropped
+            raise KeyboardInterrupt
+        return code
     except KeyboardInterrupt:
         if debug:
             raise
