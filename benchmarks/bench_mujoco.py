@@ -19,9 +19,16 @@ the acceptance figure (50-muscle bank ≥ 0.85, aim ≥ 1.0 on the single-muscle
 A bank of 50 independent muscle units (each a muscle pulling a 0.1 kg mass on its own slide
 joint) shows how the cost grows with the number of muscles. Its identical muscles share one
 plugin instance, as MuJoCo models share an instance between actuators with the same
-configuration; the same bank with one instance per muscle (how a converted model with a
-different parameter set per muscle looks) shows MuJoCo's own cost per plugin instance, which
-its actuation loops pay once per instance and model evaluation.
+configuration; the same bank with one instance per muscle shows MuJoCo's own cost per plugin
+instance, which its actuation loops pay once per instance and model evaluation. The converted
+bank is the path a converted model takes: 50 native MuJoCo muscles with different parameters
+each (:func:`native_bank_xml`), turned into Hill muscles by ``hillmj convert``
+(:func:`hillmj.mujoco.conversion`), against that native bank. The MyoSuite rows are
+``hillmj convert``'s models against their sources, at the model's own timestep.
+
+The cost per simulated second at equal accuracy (the Hill model at the timestep its accuracy
+needs against the native one at its own) is a measure of the timestep study, not of this
+benchmark; its column is left for it.
 
 Run with ``python benchmarks/run.py bench_mujoco`` on an idle machine.
 """
@@ -88,7 +95,7 @@ def _rates(hill_model, hill: HillMuscles, native_model) -> dict:
 def _row(label: str, how: str, r: dict) -> str:
     return (
         f"| {label} | {how} | {r['hill']:,.0f} | {r['native']:,.0f} | {r['ratio']:.2f} "
-        f"({r['q25']:.2f}-{r['q75']:.2f}) |"
+        f"({r['q25']:.2f}-{r['q75']:.2f}) | - |"
     )
 
 
@@ -124,6 +131,35 @@ def bank_xml(n: int, hill: bool, shared: bool = True) -> str:
     )
 
 
+def native_bank_xml(n: int) -> str:
+    """n units as :func:`bank_xml`'s, each with a native MuJoCo muscle of its own parameters (force,
+    length range, operating range, force-length and force-velocity shape, time constants), all
+    valid for ``hillmj convert``'s mapping (a tendon of positive length beside the fibre)."""
+    rng = np.random.default_rng(50)
+    muscles = []
+    for k in range(n):
+        lo = rng.uniform(0.054, 0.058)
+        hi = lo + rng.uniform(0.007, 0.010)
+        r0, r1 = rng.uniform(0.70, 0.80), rng.uniform(1.00, 1.10)
+        muscles.append(
+            f'<muscle name="m{k}" tendon="t{k}" force="{rng.uniform(20.0, 60.0):.6g}" lengthrange="{lo:.6g} {hi:.6g}" '
+            f'range="{r0:.6g} {r1:.6g}" lmin="{rng.uniform(0.45, 0.55):.6g}" lmax="{rng.uniform(1.5, 1.7):.6g}" '
+            f'vmax="{rng.uniform(1.2, 1.8):.6g}" fpmax="{rng.uniform(1.1, 1.4):.6g}" fvmax="{rng.uniform(1.2, 1.6):.6g}" '
+            f'timeconst="{rng.uniform(0.008, 0.012):.6g} {rng.uniform(0.035, 0.045):.6g}"/>'
+        )
+    xml = bank_xml(n, hill=False)
+    head, tail = xml.split("<actuator>")
+    return f"{head}<actuator>{''.join(muscles)}</actuator></mujoco>"
+
+
+def converted_bank(n: int) -> tuple[mujoco.MjModel, mujoco.MjModel]:
+    """(the Hill model ``hillmj convert`` makes of :func:`native_bank_xml`, the native model)."""
+    from hillmj.mujoco import conversion
+
+    native = mujoco.MjModel.from_xml_string(native_bank_xml(n))
+    return conversion(mujoco.MjSpec.from_string(native_bank_xml(n))).spec.compile(), native
+
+
 MYO_MODELS = ("elbow/myoelbow_1dof6muscles.xml", "osl/myolegs_osl.xml")
 
 
@@ -150,8 +186,9 @@ def run() -> list[str]:
         f"Ratio: median (quartiles) of the ratio Hill/native over {PAIRS} adjacent pairs of "
         f"{SLICE_SECONDS:g} s slices; steps/s: the medians of the slices.",
         "",
-        "| model | integrator, timestep | Hill [steps/s] | native [steps/s] | ratio Hill/native |",
-        "|---|---|---|---|---|",
+        "| model | integrator, timestep | Hill [steps/s] | native [steps/s] | steps/s ratio Hill/native at the "
+        "model's own step | cost per simulated second at equal accuracy |",
+        "|---|---|---|---|---|---|",
     ]
     muscle = hillmj.load_muscle("piglet_soleus", activation="start")
     ratios = []
@@ -170,6 +207,17 @@ def run() -> list[str]:
             per_muscle[n] = r
         how = "one shared instance" if shared or n == 1 else "one instance per muscle"
         rows.append(_row(f"bank of {n} muscle unit{'s' if n > 1 else ''}, {how}", "rk4, 0.0001 s", r))
+    hm, nm = converted_bank(50)
+    instances = len(set(hm.actuator_plugin.tolist()))
+    r = _rates(hm, HillMuscles(hm), nm)
+    rows.append(
+        _row(
+            f"bank of 50 muscle units converted by hillmj convert (50 parameter sets, {instances} plugin "
+            f"instance{'s' if instances > 1 else ''})",
+            "rk4, 0.0001 s",
+            r,
+        )
+    )
     try:
         import myo_sim
     except ImportError:
