@@ -53,7 +53,7 @@ PROBES = {
                 "hill_muscle.c",
                 "  hm_instance* h = (hm_instance*)d->plugin_data[instance];\n"
                 "  mjtNum* status = d->plugin_state + m->plugin_stateadr[instance];\n"
-                "  /* The presets'",
+                "  /* one compiled evaluation",
                 "  hm_instance* h = (hm_instance*)d->plugin_data[instance];\n"
                 "  for (int k = 0; k < h->n; k++) {\n"
                 "    int adr = m->actuator_actadr[h->id[k]];\n"
@@ -63,7 +63,7 @@ PROBES = {
                 "  }\n"
                 "  if (h->n) return;\n"
                 "  mjtNum* status = d->plugin_state + m->plugin_stateadr[instance];\n"
-                "  /* The presets'",
+                "  /* one compiled evaluation",
             )
         ],
         [],

@@ -55,7 +55,7 @@ def test_an_episode_starts_at_rest_on_the_target():
         assert st.ok and st.rest_starts == 1
     # the observed activities are the plugin's, read from the activation states
     m = hill.muscle(hill.names[0])
-    p, kind, a = P.instance_config(env.model, int(hill.instance_ids[0]))[:3]
+    p, kind, a = P.actuator_config(env.model, int(hill.actuator_ids[0]))[:3]
     u = env.data.act[hill.act_adr[0]]
     assert env.activities()[env.muscle_names.index(hill.names[0])] == pytest.approx(
         P.activity(u, env.data.act[hill.act_adr[0] + 1], m.ce.l_ce_opt, kind, a), rel=1e-12

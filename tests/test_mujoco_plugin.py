@@ -28,6 +28,7 @@ from hillmj.mujoco import (
     run,
 )
 from hillmj.mujoco import plugin as P
+from hillmj.params import MTC_PARAMETER_NAMES
 from hillmj.presets import list_presets
 
 MODELS = sorted(Path(hillmj.models.__file__).parent.glob("*.xml"))
@@ -135,9 +136,10 @@ def test_the_force_law_of_two_states_at_once_is_bit_identical_to_one_at_a_time(p
         (general, _pair_states(rng, general, 2001)),
     ):
         p, _, _ = K.pack(m)
-        pairs = P.force_law_pairs(states, p)
+        pairs, paired = P.force_law_pairs(states, p)
         alone = np.array([P.force_law(*row, p) for row in states])
         np.testing.assert_array_equal(pairs, alone)
+        assert paired == len(states) // 2
         branches = set(np.unique(alone[:, 7]).astype(int))
         assert branches >= {K.BRANCH_CONCENTRIC, K.BRANCH_ECCENTRIC}, branches
         # pairs of mixed branches, and of a slack and a taut tendon, occur
@@ -147,6 +149,40 @@ def test_the_force_law_of_two_states_at_once_is_bit_identical_to_one_at_a_time(p
         assert np.any(slack[:, 0] != slack[:, 1])
     with pytest.raises(ValueError, match=r"shape \(3,\) are invalid"):
         P.force_law_pairs(np.zeros(3), p)
+
+
+def _varied(rng, muscle, eccentric=0.8):
+    """The muscle with its MTC parameters but the exponents (whose kinds pick the code, not the
+    numbers) each scaled by a random factor in [0.9, 1.1], the eccentric branch on with probability
+    ``eccentric``."""
+    fixed = {"nu_asc", "nu_des", "nu_pee", "delta_u_nll", "delta_u_l", "l_pee0_rel"}
+    varied = muscle.with_parameters(**{
+        name: muscle.get(name) * rng.uniform(0.9, 1.1) for name in MTC_PARAMETER_NAMES if name not in fixed
+    })  # fmt: skip
+    return replace(varied, ce=replace(varied.ce, eccentric=bool(rng.random() < eccentric)))
+
+
+def test_the_two_lane_force_law_with_other_parameters_per_lane_is_bit_identical_to_one_at_a_time():
+    """Each lane of a pair with its own parameters (hm_pair: what one instance of muscles with
+    parameters of their own evaluates): every output the scalar law's for that state and its own
+    parameters, to the last bit; lanes of other power kinds (a selection of code, not of numbers)
+    go one at a time, with the same numbers."""
+    rng = np.random.default_rng(23)
+    base = [hillmj.load_muscle("piglet_soleus"), hillmj.load_muscle("mus01")]
+    general = replace(base[0], ce=replace(base[0].ce, nu_des=2.7, nu_asc=3.3), pee=replace(base[0].pee, nu_pee=2.2))
+    # pairs of one kind (piglet's presets, mus01's, general exponents) and pairs that mix kinds
+    kinds = [base[0]] * 1000 + [base[1]] * 1000 + [general] * 500 + [base[0], general] * 250 + [base[1], base[0]] * 250
+    order = np.arange(len(kinds)).reshape(-1, 2)
+    muscles = [_varied(rng, kinds[k]) for k in order.ravel()]
+    states = np.vstack([_pair_states(rng, m, 1) for m in muscles])
+    params = np.array([K.pack(m)[0] for m in muscles])
+    pairs, paired = P.force_law_pairs(states, params)
+    alone = np.array([P.force_law(*row, p) for row, p in zip(states, params)])
+    np.testing.assert_array_equal(pairs, alone)
+    assert paired == 1250  # the 1000 mixed-kind states, 500 pairs, one at a time
+    assert np.ptp(params[:, K.F_MAX]) > 0 and 0.0 < params[:, K.ECC_FLAG].mean() < 1.0
+    branches = alone[:, 7].reshape(-1, 2)
+    assert np.any(branches[:, 0] != branches[:, 1]) and set(np.unique(branches)) >= {0, 1}
 
 
 def _ulp_error(x, exact):
@@ -278,7 +314,9 @@ BAD_CONFIGS = [
     ({"l_pee0_rel": "1.2"}, "l_pee0_rel", "expected a value below 1 \\+ delta_w_des"),
     ({"initial_sigma": "2"}, "initial_sigma", r"expected a number in \[0, 1\]"),
     ({"d_se": "1e400"}, "d_se", "expected a number >= 0"),
-    ({"m": "15 s"}, "m", "expected a number > 0"),
+    ({"m": "15 s"}, "m", r"'15 s' has 2 values, expected 1 \(the instance has one actuator\)"),
+    ({"m": "15s"}, "m", "expected a number > 0"),
+    ({"f_max": "3" * 70}, "f_max", "has a word of 70 characters"),
 ]
 
 
@@ -301,6 +339,76 @@ def test_unknown_keys_and_named_instances_fail_with_their_names():
         model_of(actuators=act, instances=named)
 
 
+def _three(cfg):
+    """Three actuators m0, m1, m2 on one instance 'bank' with config cfg."""
+    acts = "".join(
+        f'<plugin name="m{k}" plugin="hillmj.muscle" instance="bank" tendon="t" actdim="2" dyntype="user"/>'
+        for k in range(3)
+    )
+    return model_of(actuators=acts, instances=f'<instance name="bank">{config_xml(cfg)}</instance>')
+
+
+def test_config_values_per_actuator_are_read_per_actuator():
+    """A key with one word per actuator gives each its own value, "-" leaves an actuator's key unset (its
+    default; the other activation model's keys), one word is every actuator's; read back per actuator
+    as the kernels' packed layout, also in HillMuscles.parameter_table."""
+    model = _three({
+        "f_max": "31 32.5 33", "l_see0": "0.046", "activation": "hatze zajac hatze", "tau": "- 0.03 -",
+        "rho_c": "7.3 - -", "hatze_form": "gamma - -", "eccentric": "true true false", "initial_sigma": "0 0.25 -",
+    })  # fmt: skip
+    hill = HillMuscles(model)
+    rows, kinds = hill.parameter_table()
+    assert rows.shape == (3, K.N_MTC + 1 + K.N_ACT + 2) and kinds.tolist() == [K.HATZE_GAMMA, K.ZAJAC, K.HATZE_COMPACT]
+    third = hillmj.load_muscle("piglet_soleus", activation="start", l_see0=0.046, f_max=33.0)
+    expected = [
+        hillmj.load_muscle(
+            "piglet_soleus", activation="start", hatze_form="gamma", l_see0=0.046, f_max=31.0, rho_c=7.3
+        ),
+        hillmj.load_muscle("piglet_soleus", activation="zajac", l_see0=0.046, f_max=32.5, tau=0.03),
+        replace(third, ce=replace(third.ce, eccentric=False)),
+    ]
+    for k, muscle in enumerate(expected):
+        p, kind, a = K.pack(muscle)
+        np.testing.assert_array_equal(rows[k, : K.N_MTC + 1], p)
+        np.testing.assert_array_equal(rows[k, K.N_MTC + 1 : K.N_MTC + 1 + K.N_ACT], a)
+        assert kind == kinds[k] and rows[k, -2] == third.l_mtc_ref
+        read = hill.muscle(f"m{k}")
+        assert read.name == f"m{k}" and read.to_array().tolist() == muscle.to_array().tolist()
+        got = P.actuator_config(model, k)
+        np.testing.assert_array_equal(got[0], p)
+    assert rows[:, -1].tolist() == [0.0, 0.25, 0.0]
+    with pytest.raises(ValueError, match=r"instance 'bank' \(actuator 'm1'\): its parameters are not those of the "):
+        P.instance_config(model, 0)
+    with pytest.raises(ValueError, match="no actuator 7"):
+        P.actuator_config(model, 7)
+    # one set for all: the instance's name, and instance_config reads it
+    same = HillMuscles(_three({"f_max": "40 40 40"}))
+    assert {same.muscle(f"m{k}").name for k in range(3)} == {"bank"} and same.muscle().ce.f_max == 40.0
+    assert P.instance_config(same.model, 0)[0][K.F_MAX] == 40.0
+
+
+@pytest.mark.parametrize(
+    "cfg, message",
+    [
+        (
+            {"f_max": "30 31"},
+            r"instance 'bank' \(actuator 'm0'\): config key 'f_max' has 2 values, expected 1 \(for "
+            r"every actuator of the instance\) or 3 \(one per actuator, in actuator order\)",
+        ),
+        ({"f_max": "30 31 x"}, r"\(actuator 'm2'\): config key 'f_max' = 'x' is invalid: expected a number > 0"),
+        (
+            {"activation": "zajac hatze zajac", "rho_c": "7 7 7"},
+            r"\(actuator 'm0'\): config key 'rho_c' = '7' is invalid with activation = 'zajac'",
+        ),
+        ({"hatze_form": "compact - frog"}, r"\(actuator 'm2'\): config key 'hatze_form' = 'frog' is invalid"),
+        ({"l_pee0_rel": "0.9 1.2 0.9"}, r"\(actuator 'm1'\): config key 'l_pee0_rel' = 1.2 is invalid"),
+    ],
+)
+def test_a_bad_per_actuator_config_names_instance_actuator_key_and_count(cfg, message):
+    with pytest.raises(ValueError, match=message):
+        _three(cfg)
+
+
 @pytest.mark.parametrize(
     "actuator, message",
     [
@@ -320,6 +428,26 @@ def test_an_actuator_that_is_not_a_hill_muscle_fails_at_compile_time(actuator, m
 def test_an_unused_instance_is_an_error():
     with pytest.raises(ValueError, match="instance 'spare': no actuator uses this instance"):
         model_of(instances='<instance name="spare"/>')
+
+
+def test_configure_gives_the_actuators_of_one_instance_muscles_of_their_own():
+    """Two actuators of the shared instance mus01: each may get its own muscle, and one not named keeps its own."""
+    spec = mujoco.MjSpec.from_file(str(hillmj.models.path("antagonist")))
+    flexor = hillmj.load_muscle("mus01", activation="ch7_zajac", f_max=1500.0)
+    extensor = hillmj.load_muscle("mus01", f_max=1300.0, hatze_form="gamma")
+    configure(spec, {"flexor": flexor, "extensor": extensor})
+    hill = HillMuscles(spec.compile(), muscles={"flexor": flexor, "extensor": extensor})
+    assert hill.instance_ids[0] == hill.instance_ids[1]
+    assert hill.muscle("flexor") is flexor and hill.muscle("extensor") is extensor
+    configure(spec, {"extensor": hillmj.load_muscle("mus01", f_max=1250.0)}, initial_sigma=0.5)
+    hill = HillMuscles(spec.compile(), muscles={"flexor": flexor})
+    assert hill.muscle("extensor").ce.f_max == 1250.0 and hill.initial_sigma("extensor") == 0.5
+    assert hill.initial_sigma("flexor") == 0.0
+    # one muscle for both: one value per key again
+    configure(spec, {"flexor": flexor, "extensor": flexor})
+    assert all(len(v.split()) == 1 for v in spec.plugins[0].config.values())
+    assert plugin_config([flexor, extensor])["f_max"] == "1500.0 1300.0"
+    assert plugin_config([flexor, extensor])["hatze_form"] == "- gamma"
 
 
 def test_configure_writes_muscles_into_a_spec_for_a_new_run():
@@ -686,6 +814,34 @@ def _bank_xml(n, shared, config=""):
     )
 
 
+def _bank_of(muscles, shared):
+    """:func:`_bank_xml`'s units with muscles of their own: one instance with per-actuator values, or one each."""
+    xml = _bank_xml(len(muscles), shared)
+    configs = [plugin_config(muscles)] if shared else [plugin_config(m) for m in muscles]
+    for k, cfg in enumerate(configs):
+        name = "all" if shared else f"i{k}"
+        xml = xml.replace(
+            f'<instance name="{name}"></instance>', f'<instance name="{name}">{config_xml(cfg)}</instance>'
+        )
+    return xml
+
+
+def _per_actuator_muscles(mixed):
+    """Seven muscles with parameters of their own (:func:`_varied`). Of one activation model and the
+    presets' exponents (mixed=False: the preset evaluation, all in pairs), or (mixed=True) pairs
+    with Zajac and Hatze's two forms in their lanes, a pair of other power kinds (one at a time) and
+    an eccentric branch off; the seventh muscle alone."""
+    rng = np.random.default_rng(31)
+    piglet = hillmj.load_muscle("piglet_soleus")
+    if not mixed:
+        return [_varied(rng, piglet, eccentric=1.0) for _ in range(7)]
+    zajac = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    gamma = hillmj.load_muscle("piglet_soleus", hatze_form="gamma")
+    general = replace(piglet, ce=replace(piglet.ce, nu_des=2.7))
+    model1 = hillmj.load_muscle("piglet_soleus", activation="model1")  # Zajac, no eccentric branch
+    return [_varied(rng, m, eccentric=1.0) for m in (piglet, zajac, gamma, piglet, general, model1, piglet)]
+
+
 def _bank_control(n):
     """6000 steps of random stimulation per muscle: blocks of 20 ms, half of them off."""
     rng = np.random.default_rng(8)
@@ -705,32 +861,42 @@ def _bank_trajectory(model, data, control, act_writes=None):
     return np.array(traj)
 
 
-BANK_CONFIGS = pytest.mark.parametrize(
-    "config",
-    ["", config_xml({"activation": "zajac"}), config_xml({"nu_des": 2.7, "nu_pee": 2.2})],
-    ids=["preset-hatze", "preset-zajac", "general-exponents"],
-)
+# banks as (one shared instance, one instance each): five muscles of one config, or seven with their own
+BANKS = {
+    "preset-hatze": lambda shared: _bank_xml(5, shared),
+    "preset-zajac": lambda shared: _bank_xml(5, shared, config_xml({"activation": "zajac"})),
+    "general-exponents": lambda shared: _bank_xml(5, shared, config_xml({"nu_des": 2.7, "nu_pee": 2.2})),
+    "per-actuator-preset": lambda shared: _bank_of(_per_actuator_muscles(False), shared),
+    "per-actuator-mixed": lambda shared: _bank_of(_per_actuator_muscles(True), shared),
+}
+BANK_CONFIGS = pytest.mark.parametrize("bank", list(BANKS))
 
 
 @BANK_CONFIGS
-def test_a_shared_instance_steps_its_muscles_in_pairs_bit_identically_to_one_instance_each(config):
-    """Five muscles (two pairs and one alone) under their own random stimulation: the same trajectory, to
-    the last bit, as five instances of one muscle each, which evaluate one muscle at a time; the muscles
-    lengthen eccentrically and shorten, and an invalid state in one muscle of a pair is contained."""
-    n = 5
+def test_a_shared_instance_steps_its_muscles_in_pairs_bit_identically_to_one_instance_each(bank):
+    """Five or seven muscles (pairs and one alone) under their own random stimulation, in one instance: the
+    same trajectory, to the last bit, as one instance per muscle, which evaluates one muscle at a time;
+    with one config for all and with parameters per actuator; the muscles lengthen eccentrically and
+    shorten, and an invalid state in one muscle of a pair is contained."""
     runs = []
     for shared in (True, False):
-        model = mujoco.MjModel.from_xml_string(_bank_xml(n, shared, config))
+        model = mujoco.MjModel.from_xml_string(BANKS[bank](shared))
+        assert model.nplugin == (1 if shared else model.nu)
+        n = model.nu
         data = mujoco.MjData(model)
         hill = HillMuscles(model)
         # muscle 3 (a pair's second) invalid from step 4500
         traj = _bank_trajectory(model, data, _bank_control(n), {4500: (hill.act_adr[3] + 1, -1.0)})
-        runs.append((traj, [hill.status(data, f"m{k}") for k in range(n)]))
+        runs.append((traj, [hill.status(data, f"m{k}") for k in range(n)], hill.parameter_table()))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     status, alone = runs[0][1], runs[1][1]
-    assert [s.code for s in status] == [s.code for s in alone] == [0, 0, 0, 2, 0]
+    assert [s.code for s in status] == [s.code for s in alone] == [0, 0, 0, 2] + [0] * (n - 4)
     assert sum(s.eccentric for s in status[:2]) > 0 and sum(s.eccentric for s in status[2:]) > 0
     assert np.ptp(runs[0][0][-1, 2 * n + 1 : 4 * n : 2]) > 0  # the muscles' l_CE differ
+    # both layouts hold the same parameters per actuator, different ones where the bank has them
+    np.testing.assert_array_equal(runs[0][2][0], runs[1][2][0])
+    np.testing.assert_array_equal(runs[0][2][1], runs[1][2][1])
+    assert (np.ptp(runs[0][2][0][:, K.F_MAX]) > 0) == bank.startswith("per-actuator")
 
 
 @pytest.fixture(scope="module")
@@ -759,22 +925,23 @@ def sse2_plugin(tmp_path_factory):
 
 
 @BANK_CONFIGS
-def test_the_build_without_the_avx_clone_steps_bit_identically(config, sse2_plugin):
+def test_the_build_without_the_avx_clone_steps_bit_identically(bank, sse2_plugin):
     """Where the CPU has AVX, the shipped library evaluates muscles in its AVX clone; compiled without
     it (SSE2 only) the plugin must give the same trajectory to the last bit: both perform the same
     IEEE operations in the same order. Muscle 3 (a pair's second) turns invalid half way, so the
     pairs' mixed path runs too."""
-    n = 5
     runs, writes = [], None
     for name in ("hillmj.muscle", sse2_plugin):
-        model = mujoco.MjModel.from_xml_string(_bank_xml(n, True, config).replace('"hillmj.muscle"', f'"{name}"'))
+        model = mujoco.MjModel.from_xml_string(BANKS[bank](True).replace('"hillmj.muscle"', f'"{name}"'))
+        n = model.nu
         writes = writes or {4500: (HillMuscles(model).act_adr[3] + 1, -1.0)}  # the same layout in both
         data = mujoco.MjData(model)
         runs.append((_bank_trajectory(model, data, _bank_control(n), writes), data.plugin_state.copy()))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
-    assert np.ptp(runs[0][0][-1, 2 * n + 1 : 4 * n : 2][[0, 1, 2, 4]]) > 0  # the valid muscles' l_CE differ
-    assert runs[0][1].reshape(n, -1)[3, 0] != 0 and not runs[0][1].reshape(n, -1)[[0, 1, 2, 4], 0].any()
+    valid = [k for k in range(n) if k != 3]
+    assert np.ptp(runs[0][0][-1, 2 * n + 1 : 4 * n : 2][valid]) > 0  # the valid muscles' l_CE differ
+    assert runs[0][1].reshape(n, -1)[3, 0] != 0 and not runs[0][1].reshape(n, -1)[valid, 0].any()
 
 
 def test_two_datas_stepped_alternately_stay_independent():

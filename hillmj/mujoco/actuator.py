@@ -31,7 +31,7 @@ per-``MjData`` status).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -151,16 +151,34 @@ class MuscleStatus:
 # Muscle <-> plugin config
 
 
-def plugin_config(muscle: Muscle, *, initial_sigma: float | None = None) -> dict[str, str]:
-    """The ``hillmj.muscle`` config (key -> value text) of a muscle, with every parameter explicit.
+def plugin_config(
+    muscle: Muscle | Sequence[Muscle], *, initial_sigma: float | Sequence[float | None] | None = None
+) -> dict[str, str]:
+    """The ``hillmj.muscle`` config (key -> value text) of a muscle, or of the muscles of one plugin
+    instance, with every parameter explicit.
+
+    For several muscles (the instance's actuators, in actuator order) a key whose value is the
+    same for all is written once; otherwise its value is one word per muscle, ``"-"`` for a muscle
+    that does not have the key (a Zajac muscle's ``hatze_form``, the other activation model's
+    parameters): the per-actuator values of ``docs/mujoco.md``. One instance for many muscles is
+    the faster layout (the plugin evaluates an instance's muscles two at a time).
 
     Args:
-        muscle: the muscle.
+        muscle: the muscle, or the muscles.
         initial_sigma: the stimulation of the rest state the plugin starts from after a reset
-            (default: left out, i.e. the plugin's 0, the passive equilibrium).
+            (default: left out, i.e. the plugin's 0, the passive equilibrium); for several muscles
+            one for all or one per muscle.
     """
+    if not isinstance(muscle, Muscle) and isinstance(muscle, Sequence) and muscle:
+        muscles = list(muscle)
+        sigmas = list(initial_sigma) if isinstance(initial_sigma, Sequence) else [initial_sigma] * len(muscles)
+        if len(sigmas) != len(muscles):
+            raise HillDeclarationError(
+                f"initial_sigma has {len(sigmas)} values for {len(muscles)} muscles: expected one for all or one each"
+            )
+        return _merged([plugin_config(m, initial_sigma=s) for m, s in zip(muscles, sigmas)])
     if not isinstance(muscle, Muscle):
-        raise HillDeclarationError(f"muscle {muscle!r} is invalid: expected a hillmj.Muscle")
+        raise HillDeclarationError(f"muscle {muscle!r} is invalid: expected a hillmj.Muscle or a list of them")
     act = muscle.activation
     cfg = {"activation": act.kind}
     if isinstance(act, HatzeActivation):
@@ -170,6 +188,10 @@ def plugin_config(muscle: Muscle, *, initial_sigma: float | None = None) -> dict
     cfg.update({name: repr(muscle.get(name)) for name in muscle.parameter_names})
     cfg["l_mtc_ref"] = repr(float(muscle.l_mtc_ref))
     if initial_sigma is not None:
+        if isinstance(initial_sigma, Sequence):
+            raise HillDeclarationError(
+                f"initial_sigma = {initial_sigma!r} is invalid for one muscle: expected a number"
+            )
         s = float(initial_sigma)
         if not (math.isfinite(s) and 0.0 <= s <= 1.0):
             raise HillDeclarationError(
@@ -177,6 +199,33 @@ def plugin_config(muscle: Muscle, *, initial_sigma: float | None = None) -> dict
             )
         cfg["initial_sigma"] = repr(s)
     return cfg
+
+
+def _merged(configs: Sequence[Mapping[str, str]]) -> dict[str, str]:
+    """One instance's config from its actuators' own (in actuator order): a value the same for all
+    written once, else one word per actuator (``"-"`` where an actuator has no value)."""
+    keys = list(dict.fromkeys(key for cfg in configs for key in cfg))
+    out = {}
+    for key in keys:
+        words = [cfg.get(key, "-") for cfg in configs]
+        out[key] = words[0] if len(set(words)) == 1 else " ".join(words)
+    return out
+
+
+def _actuator_words(config: Mapping[str, str], rank: int, n: int, instance: str) -> dict[str, str]:
+    """The config of the instance's actuator of rank ``rank`` (of ``n``) from the instance's config."""
+    out = {}
+    for key, value in config.items():
+        words = str(value).split()
+        if len(words) not in (0, 1, n):
+            raise HillDeclarationError(
+                f"plugin instance {instance!r}: config key {key!r} has {len(words)} values, expected 1 (for every "
+                f"actuator of the instance) or {n} (one per actuator, in actuator order)"
+            )
+        word = words[0] if len(words) == 1 else words[rank] if words else "-"
+        if word != "-":
+            out[key] = word
+    return out
 
 
 def _muscle_from_plugin(p: np.ndarray, kind: int, a: np.ndarray, l_mtc_ref: float, name: str) -> Muscle:
@@ -224,16 +273,17 @@ def hill_actuators(spec: mujoco.MjSpec) -> tuple[str, ...]:
 def configure(spec: mujoco.MjSpec, muscles: Mapping[str, Muscle], *, initial_sigma: float | None = None) -> None:
     """Write muscles into the ``hillmj.muscle`` actuators of a model about to be compiled.
 
-    The config of each named actuator (its own, or that of the plugin instance it refers to)
-    is replaced by :func:`plugin_config` of its muscle, so the compiled model carries every
-    parameter. An instance shared by several actuators must get the same muscle for all.
+    Each named actuator's parameters are replaced by its muscle's (:func:`plugin_config`), so the
+    compiled model carries every parameter: in its own config, or, for an actuator of a named
+    plugin instance, in its words of the instance's per-actuator values. The other actuators of
+    such an instance keep theirs, so actuators sharing an instance may be given different muscles.
 
     Raises:
         HillDeclarationError: naming the actuator, for a name that is not a Hill muscle of the
-            spec or different muscles for one shared instance.
+            spec or that refers to a missing instance.
     """
     hill = hill_actuators(spec)
-    written: dict[str, Muscle] = {}
+    shared: dict[str, dict[str, Muscle]] = {}
     for name, muscle in muscles.items():
         if name not in hill:
             raise HillDeclarationError(
@@ -243,21 +293,22 @@ def configure(spec: mujoco.MjSpec, muscles: Mapping[str, Muscle], *, initial_sig
         plugin = spec.actuator(name).plugin
         if plugin.name:
             # refers to a named instance (the bindings cannot read such an actuator's own config)
-            instance = next((p for p in spec.plugins if p.name == plugin.name), None)
-            if instance is None:
-                raise HillDeclarationError(
-                    f"actuator {name!r} refers to plugin instance {plugin.name!r}, which is missing"
-                )
-            earlier = written.get(plugin.name)
-            if earlier is not None and not _same_physics(earlier, muscle):
-                raise HillDeclarationError(
-                    f"actuators sharing plugin instance {plugin.name!r} were given different muscles; "
-                    f"give {name!r} its own instance (or inline <config> elements)"
-                )
-            written[plugin.name] = muscle
-            instance.config = cfg
+            shared.setdefault(plugin.name, {})[name] = muscle
         else:
             plugin.config = cfg
+    for instance_name, given in shared.items():
+        instance = next((p for p in spec.plugins if p.name == instance_name), None)
+        if instance is None:
+            raise HillDeclarationError(
+                f"actuator {next(iter(given))!r} refers to plugin instance {instance_name!r}, which is missing"
+            )
+        members = [name for name in hill if spec.actuator(name).plugin.name == instance_name]
+        old = dict(instance.config)
+        instance.config = _merged([
+            plugin_config(given[name], initial_sigma=initial_sigma) if name in given
+            else _actuator_words(old, rank, len(members), instance_name)
+            for rank, name in enumerate(members)
+        ])  # fmt: skip
 
 
 # ------------------------------------------------------------------------------------------
@@ -275,8 +326,8 @@ class HillMuscles:
         muscles: the :class:`~hillmj.params.Muscle` objects the model was written from, by
             actuator name (e.g. by :func:`configure`); :meth:`muscle` returns these (with their
             names) after checking they equal what the model holds. Muscles read from the
-            model are named after their plugin instance, or their actuator if the instance has
-            no name, with variant ``"mjcf"``.
+            model are named after their plugin instance where its actuators share one parameter
+            set, else after their actuator, with variant ``"mjcf"``.
 
     Raises:
         HillDeclarationError: if the model has no Hill muscles, or a given muscle names another
@@ -321,11 +372,20 @@ class HillMuscles:
                 f"muscles names {extra[0]!r}, which is not a Hill muscle of this model (Hill muscles: "
                 f"{', '.join(self.names)})"
             )
-        for name, inst in zip(self.names, self.instance_ids):
-            p, kind, a, (l_mtc_ref, initial_sigma) = P.instance_config(model, int(inst))
-            # named after its plugin instance (e.g. "mus01" shared by two muscles), else its actuator
-            label = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_PLUGIN, int(inst)) or name
-            read = _muscle_from_plugin(p, kind, a, l_mtc_ref, label)
+        configs = [P.actuator_config(model, int(i)) for i in ids]
+        rows = [np.concatenate([p, a, extra]) for p, _, a, extra in configs]
+        self._table = (np.array(rows), np.array([kind for _, kind, _, _ in configs], dtype=np.int64))
+        # an instance whose actuators share one parameter set names it (e.g. "mus01" of two muscles)
+        sets: dict[int, list] = {}
+        for inst, row, kind in zip(self.instance_ids.tolist(), rows, self._table[1].tolist()):
+            sets.setdefault(inst, []).append((kind, row))
+        one_set = {
+            inst: all(kind == group[0][0] and np.array_equal(row, group[0][1]) for kind, row in group)
+            for inst, group in sets.items()
+        }
+        for name, inst, (p, kind, a, (l_mtc_ref, initial_sigma)) in zip(self.names, self.instance_ids, configs):
+            label = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_PLUGIN, int(inst)) if one_set[int(inst)] else None
+            read = _muscle_from_plugin(p, kind, a, l_mtc_ref, label or name)
             m = given.get(name, read)
             if not _same_physics(m, read):
                 raise HillDeclarationError(
@@ -354,6 +414,20 @@ class HillMuscles:
     def initial_sigma(self, name: str | None = None) -> float:
         """The stimulation of the rest state the plugin starts muscle ``name`` from after a reset."""
         return self._initial_sigma[self.names[self.index(name)]]
+
+    def parameter_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every muscle's parameters as the plugin reads them, one row per muscle (in the order of
+        :attr:`names`): the per-actuator layout a batched engine reads instead of the plugin's config.
+
+        Returns:
+            ``(rows, kinds)``: ``rows`` of shape ``(n, 27)`` with columns ``p`` (0-19: the MTC
+            parameters in :data:`hillmj.params.MTC_PARAMETER_NAMES` order and the eccentric flag,
+            as :func:`hillmj.kernels.pack`'s ``p``), ``a`` (20-24: q0 and tau, beta (Zajac) or
+            l_rho, rho_c, m, nu (Hatze), as its ``a``) and (25, 26) ``l_mtc_ref`` [m] and
+            ``initial_sigma``; ``kinds`` the activation kind of each (:data:`hillmj.kernels.ZAJAC`,
+            ``HATZE_COMPACT``, ``HATZE_GAMMA``).
+        """
+        return self._table[0].copy(), self._table[1].copy()
 
     # -- state -------------------------------------------------------------------------------
 

@@ -14,7 +14,8 @@ the viewer. ``import mujoco`` does this through hillmj's ``mujoco.plugins`` entr
 prints the library's path (building it if needed), for hosts outside Python.
 
 Besides registering the plugin, the library exports a small C API (``hillmj_*`` functions) that
-this module wraps: how the plugin reads an instance's config (:func:`instance_config`), the
+this module wraps: how the plugin reads each actuator's parameters from the config
+(:func:`actuator_config`, and :func:`instance_config` for an instance's shared ones), the
 layout of its per-actuator plugin state (:data:`STATUS_FIELDS`), the config keys with their
 defaults (:func:`config_keys`), and the C force law, activation dynamics and equilibrium
 (:func:`force_law`, :func:`activation_rate`, :func:`activity`, :func:`equilibrium`), so tests can
@@ -57,6 +58,7 @@ __all__ = [
     "config_keys",
     "STATUS_FIELDS",
     "STATUS_TEXT",
+    "actuator_config",
     "instance_config",
     "force_law",
     "force_law_pairs",
@@ -113,11 +115,24 @@ _SIGNATURES = {
             ctypes.c_int,
         ],
     ),  # fmt: skip
+    "hillmj_actuator_config": (
+        ctypes.c_int,
+        [
+            ctypes.c_void_p,
+            ctypes.c_int,
+            ctypes.c_void_p,
+            ctypes.POINTER(ctypes.c_int),
+            ctypes.c_void_p,
+            ctypes.c_void_p,
+            ctypes.c_char_p,
+            ctypes.c_int,
+        ],
+    ),  # fmt: skip
     "hillmj_force_law": (
         None,
         [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p],
     ),
-    "hillmj_force_law_pairs": (None, [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]),
+    "hillmj_force_law_pairs": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]),
     "hillmj_cbrt": (None, [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]),
     "hillmj_activation_rate": (
         ctypes.c_double,
@@ -204,16 +219,7 @@ STATUS_TEXT: dict[int, str]
 STATUS_FIELDS, STATUS_TEXT = _status_layout()  # loads the plugin
 
 
-def instance_config(model: mujoco.MjModel, instance: int) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
-    """How the plugin reads instance ``instance`` of ``model``.
-
-    Returns:
-        ``(p, kind, a, extra)``: the packed MTC parameters and activation (the layout of
-        :func:`hillmj.kernels.pack`) and ``extra = (l_mtc_ref [m], initial_sigma)``.
-
-    Raises:
-        ValueError: with the plugin's message (naming instance and key) for an invalid config.
-    """
+def _read_config(fn, model: mujoco.MjModel, index: int) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
     from ... import kernels as K  # numba: not on the path of `import mujoco` (see register)
 
     p = np.zeros(K.N_MTC + 1)
@@ -221,12 +227,38 @@ def instance_config(model: mujoco.MjModel, instance: int) -> tuple[np.ndarray, i
     extra = np.zeros(2)
     kind = ctypes.c_int(0)
     err = ctypes.create_string_buffer(1024)
-    rc = load().hillmj_instance_config(
-        model._address, int(instance), p.ctypes.data, ctypes.byref(kind), a.ctypes.data, extra.ctypes.data, err, 1024
-    )
+    rc = fn(model._address, int(index), p.ctypes.data, ctypes.byref(kind), a.ctypes.data, extra.ctypes.data, err, 1024)
     if rc != 0:
         raise ValueError(err.value.decode())
     return p, int(kind.value), a, extra
+
+
+def actuator_config(model: mujoco.MjModel, actuator: int) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """How the plugin reads the parameters of actuator ``actuator`` (its id) of ``model``.
+
+    Returns:
+        ``(p, kind, a, extra)``: the packed MTC parameters and activation (the layout of
+        :func:`hillmj.kernels.pack`) and ``extra = (l_mtc_ref [m], initial_sigma)``.
+
+    Raises:
+        ValueError: with the plugin's message for an actuator that is not a Hill muscle or an
+            invalid config (naming instance, actuator and key).
+    """
+    return _read_config(load().hillmj_actuator_config, model, actuator)
+
+
+def instance_config(model: mujoco.MjModel, instance: int) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """How the plugin reads instance ``instance`` of ``model``, whose actuators share their parameters.
+
+    Returns:
+        ``(p, kind, a, extra)`` as :func:`actuator_config`.
+
+    Raises:
+        ValueError: with the plugin's message (naming instance and key) for an invalid config, or
+            for an instance with values per actuator that differ (read those with
+            :func:`actuator_config`).
+    """
+    return _read_config(load().hillmj_instance_config, model, instance)
 
 
 def force_law(l_ce: float, l_mtc: float, v_mtc: float, q: float, p: np.ndarray) -> np.ndarray:
@@ -237,16 +269,30 @@ def force_law(l_ce: float, l_mtc: float, v_mtc: float, q: float, p: np.ndarray) 
     return out
 
 
-def force_law_pairs(states: np.ndarray, p: np.ndarray) -> np.ndarray:
+def force_law_pairs(states: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, int]:
     """The C force law of the rows ``(l_CE, l_MTC, v_MTC, q)`` of ``states``, two at a time as the
-    plugin evaluates the muscles of one instance: an ``(n, 8)`` array of :func:`force_law`'s columns."""
+    plugin evaluates the muscles of one instance.
+
+    Args:
+        states: ``(n, 4)`` rows.
+        p: the packed MTC parameters (:func:`hillmj.kernels.pack`) for every row, or ``(n, 20)``
+            rows of them, one per state.
+
+    Returns:
+        ``(out, paired)``: an ``(n, 8)`` array of :func:`force_law`'s columns, and how many pairs of
+        rows were evaluated in one two-lane pass (those whose parameters share the power kinds).
+    """
     states = np.ascontiguousarray(states, dtype=float)
     if states.ndim != 2 or states.shape[1] != 4:
         raise ValueError(f"states of shape {states.shape} are invalid: expected (n, 4) rows (l_CE, l_MTC, v_MTC, q)")
-    p = np.ascontiguousarray(p, dtype=float)
-    out = np.empty((states.shape[0], 8))
-    load().hillmj_force_law_pairs(states.ctypes.data, states.shape[0], p.ctypes.data, out.ctypes.data)
-    return out
+    n = states.shape[0]
+    p = np.asarray(p, dtype=float)
+    rows = np.ascontiguousarray(np.broadcast_to(p, (n, p.shape[-1])) if p.ndim == 1 else p)
+    if rows.shape != (n, 20):
+        raise ValueError(f"parameters of shape {p.shape} are invalid: expected (20,) or ({n}, 20)")
+    out = np.empty((n, 8))
+    paired = load().hillmj_force_law_pairs(states.ctypes.data, n, rows.ctypes.data, out.ctypes.data)
+    return out, int(paired)
 
 
 def cbrt(x: np.ndarray) -> np.ndarray:

@@ -7,6 +7,7 @@
 #include "hill_model.h"
 
 #include <math.h>
+#include <string.h>
 
 void hm_derive(const double* p, hm_derived* dv) {
   double l_opt = p[HM_L_OPT];
@@ -31,6 +32,34 @@ void hm_force_law(double l_ce, double l_mtc, double v_mtc, double q, const doubl
   hm_derived dv;
   hm_derive(p, &dv);
   hm_force_law_inline(l_ce / p[HM_L_OPT], l_ce, l_mtc, v_mtc, q, p, &dv, out);
+}
+
+int hm_pairable(const hm_derived* d0, const hm_derived* d1) {
+  return d0->pow_des == d1->pow_des && d0->pow_asc == d1->pow_asc && d0->pow_pee == d1->pow_pee &&
+         d0->pow_see == d1->pow_see;
+}
+
+void hm_pack_pair(const double* p0, const hm_derived* d0, const double* p1, const hm_derived* d1, hm_pair* out) {
+  memset(out, 0, sizeof(*out));
+  for (int k = 0; k <= HM_N_MTC; k++) out->p[k] = (hm_v2){p0[k], p1[k]};
+  hm_derived_v2* dv = &out->dv;
+#define HM_LANES(field) dv->field = (hm_v2){d0->field, d1->field}
+  HM_LANES(l_pee0);
+  HM_LANES(pee_span);
+  HM_LANES(l_nll);
+  HM_LANES(see_toe);
+  HM_LANES(nu_see);
+  HM_LANES(see_lin);
+  HM_LANES(d_se_max);
+  HM_LANES(f_pee_max);
+  HM_LANES(a_rel_4);
+  HM_LANES(one_r_se);
+#undef HM_LANES
+  dv->pow_des = d0->pow_des;
+  dv->pow_asc = d0->pow_asc;
+  dv->pow_pee = d0->pow_pee;
+  dv->pow_see = d0->pow_see;
+  dv->eccentric = (hm_m2){d0->eccentric ? -1 : 0, d1->eccentric ? -1 : 0};
 }
 
 double hm_rho(double l_rel, const double* a) { return hm_rho_inline(l_rel, a); }

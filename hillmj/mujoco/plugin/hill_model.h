@@ -118,9 +118,10 @@ static inline int hm_power_kind(double e) {
 }
 
 /* x^e for x >= 0 (kernels.power) with kind = hm_power_kind(e), for T = double (hm_power) and for
- * two lanes (hm_power_v2, below), with the square root, cube root and pow of T */
+ * two lanes (hm_power_v2, below: e per lane, one kind for both), with the square root, cube root
+ * and pow of T */
 #define HM_DEFINE_POWER(NAME, T, SQRT, CBRT, POW)  \
-  HM_INLINE T NAME(T x, double e, int kind) {     \
+  HM_INLINE T NAME(T x, T e, int kind) {          \
     switch (kind) {                               \
       case HM_POW_3: return x * x * x;            \
       case HM_POW_4: {                            \
@@ -181,38 +182,39 @@ HM_INLINE int hm_quadratic_root(double c2, double c1, double c0, int plus, doubl
  * underflows towards zero at very short l_CE (kernels.QF_ECC_MIN) */
 #define HM_QF_ECC_MIN 1e-12
 
-/* The parts of the force law whose arithmetic is the same for one state (T = double) and for
- * two at once (T = hm_v2, below: GCC's vector types take the same operators, a double operand
- * broadcast to both lanes). One text defines both versions, so the scalar law and the two-lane
- * law perform the same operations in the same order and cannot drift apart. */
-#define HM_DEFINE_LAW_PARTS(SUFFIX, T)                                                                      \
+/* The parts of the force law whose arithmetic is the same for one state (T = double, parameters p
+ * and dv of one muscle) and for two at once (T = hm_v2, below, with the two muscles' parameters
+ * lane-packed: hm_pair; GCC's vector types take the same operators, a double constant broadcast
+ * to both lanes). One text defines both versions, so the scalar law and the two-lane law perform
+ * the same operations in the same order and cannot drift apart. DV is the derived quantities'
+ * type, hm_derived or hm_derived_v2. */
+#define HM_DEFINE_LAW_PARTS(SUFFIX, T, DV)                                                                  \
   /* the eccentric Hill constants (Eq 7.8, 7.9 with S_e, F_e) from the concentric a_rel, b_rel */          \
-  HM_INLINE void hm_eccentric_constants##SUFFIX(T a_rel, T b_rel, T qf, T qf_e, const double* p, T* a,     \
-                                                T* b) {                                                     \
+  HM_INLINE void hm_eccentric_constants##SUFFIX(T a_rel, T b_rel, T qf, T qf_e, const T* p, T* a, T* b) {  \
     *b = b_rel * (1.0 - p[HM_F_E]) / (p[HM_S_E] * (1.0 + a_rel / qf_e));                                   \
     *a = -p[HM_F_E] * qf;                                                                                   \
   }                                                                                                         \
   /* c2 v^2 + c1 v + c0 = 0: the force balance of CE, PEE, SEE and SDE for v_CE (Eq 2.11/7.13) with     \
    * the Hill constants (a, b); fpn = F_PEE / F_max */                                                      \
-  HM_INLINE void hm_balance##SUFFIX(T a, T b, T qf, T fpn, T f_see, T f_pee, T v_mtc, const double* p,     \
-                                    const hm_derived* dv, T* c2, T* c1, T* c0) {                            \
-    double l_opt = p[HM_L_OPT], f_max = p[HM_F_MAX], d_se_max = dv->d_se_max;                             \
-    double r_se = p[HM_R_SE], one_r_se = dv->one_r_se;                                                     \
+  HM_INLINE void hm_balance##SUFFIX(T a, T b, T qf, T fpn, T f_see, T f_pee, T v_mtc, const T* p,          \
+                                    const DV* dv, T* c2, T* c1, T* c0) {                                    \
+    T l_opt = p[HM_L_OPT], f_max = p[HM_F_MAX], d_se_max = dv->d_se_max;                                  \
+    T r_se = p[HM_R_SE], one_r_se = dv->one_r_se;                                                          \
     T d0 = l_opt * b * d_se_max * (r_se + one_r_se * (qf + fpn));                                          \
     *c2 = d_se_max * (r_se - (a - fpn) * one_r_se);                                                        \
     *c1 = -(*c2 * v_mtc + d0 + f_see - f_pee + f_max * a);                                                 \
     *c0 = d0 * v_mtc + l_opt * b * (f_see - f_pee - f_max * qf);                                           \
   }                                                                                                         \
   /* F_CE (Eq 7.5) and F_SDE (Eq 7.12) at v_CE = v with the branch's Hill constants (a, b) */             \
-  HM_INLINE void hm_ce_sde##SUFFIX(T a, T b, T qf, T f_pee, T v, T v_mtc, const double* p,                 \
-                                   const hm_derived* dv, T* f_ce, T* f_sde) {                               \
-    double l_opt = p[HM_L_OPT], f_max = p[HM_F_MAX], d_se_max = dv->d_se_max;                             \
-    double r_se = p[HM_R_SE], one_r_se = dv->one_r_se;                                                     \
+  HM_INLINE void hm_ce_sde##SUFFIX(T a, T b, T qf, T f_pee, T v, T v_mtc, const T* p, const DV* dv,       \
+                                   T* f_ce, T* f_sde) {                                                     \
+    T l_opt = p[HM_L_OPT], f_max = p[HM_F_MAX], d_se_max = dv->d_se_max;                                  \
+    T r_se = p[HM_R_SE], one_r_se = dv->one_r_se;                                                          \
     *f_ce = f_max * ((qf + a) / (1.0 - v / (b * l_opt)) - a);                                              \
     *f_sde = d_se_max * (one_r_se * (*f_ce + f_pee) / f_max + r_se) * (v_mtc - v);                         \
   }
 
-HM_DEFINE_LAW_PARTS(, double)
+HM_DEFINE_LAW_PARTS(, double, hm_derived)
 
 /* the force law's results into *out (hm_forces, or hm_forces_v2 for two lanes), with the MTC's
  * force F_MTC = F_SEE + F_SDE (Eq 7.3) */
@@ -298,7 +300,9 @@ HM_INLINE void hm_force_law_inline(double l_rel, double l_ce, double l_mtc, doub
  * form), branches become selections between both sides computed as in hm_force_law_inline, and
  * exp, pow and hm_cbrt stay scalar calls per lane: the results are bit-identical to two calls of
  * hm_force_law_inline (tests/test_mujoco_plugin.py checks it on the MATLAB grids and on random
- * states of both branches), at about the cost of one. */
+ * states of both branches, for equal and for different parameters per lane), at about the cost
+ * of one. Each lane has its own parameters (hm_pair, packed once per pair of actuators); what the
+ * lanes must share is the power kinds (hm_pairable), since a kind selects code, not numbers. */
 typedef double hm_v2 __attribute__((vector_size(16)));
 typedef long long hm_m2 __attribute__((vector_size(16)));  /* lane masks: all ones or zero */
 
@@ -318,11 +322,30 @@ HM_INLINE hm_v2 hm_v2_fabs(hm_v2 x) {
   return (hm_v2)((hm_m2)x & (hm_m2){0x7fffffffffffffffLL, 0x7fffffffffffffffLL});
 }
 
-HM_DEFINE_LAW_PARTS(_v2, hm_v2)
+/* hm_derived of two parameter sets, one per lane (the same fields; see hm_derived) */
+typedef struct {
+  hm_v2 l_pee0, pee_span, l_nll, see_toe, nu_see, see_lin, d_se_max, f_pee_max, a_rel_4, one_r_se;
+  int pow_des, pow_asc, pow_pee, pow_see;  /* one kind for both lanes (hm_pairable) */
+  hm_m2 eccentric;                         /* per lane: all ones where the eccentric branch is on */
+} hm_derived_v2;
+
+/* the parameters of two muscles for hm_force_law_x2, lane k holding muscle k's */
+typedef struct {
+  hm_v2 p[HM_N_MTC + 1];
+  hm_derived_v2 dv;
+} hm_pair;
+
+/* whether two parameter sets can share a two-lane evaluation: the same power kinds */
+int hm_pairable(const hm_derived* d0, const hm_derived* d1);
+
+/* the pair of two parameter sets (p, dv) for hm_force_law_x2; hm_pairable(d0, d1) must hold */
+void hm_pack_pair(const double* p0, const hm_derived* d0, const double* p1, const hm_derived* d1, hm_pair* out);
+
+HM_DEFINE_LAW_PARTS(_v2, hm_v2, hm_derived_v2)
 
 /* hm_power per lane for x >= 0 (the same products; libm and hm_cbrt per lane) */
 HM_INLINE hm_v2 hm_cbrt_v2(hm_v2 x) { return (hm_v2){hm_cbrt(x[0]), hm_cbrt(x[1])}; }
-HM_INLINE hm_v2 hm_pow_v2(hm_v2 x, double e) { return (hm_v2){pow(x[0], e), pow(x[1], e)}; }
+HM_INLINE hm_v2 hm_pow_v2(hm_v2 x, hm_v2 e) { return (hm_v2){pow(x[0], e[0]), pow(x[1], e[1])}; }
 HM_DEFINE_POWER(hm_power_v2, hm_v2, hm_v2_sqrt, hm_cbrt_v2, hm_pow_v2)
 
 /* hm_quadratic_root per lane: the same formula per lane, chosen by the sign of c1; v = 0 where
@@ -356,20 +379,19 @@ HM_INLINE void hm_forces_lane(const hm_forces_v2* f, int k, hm_forces* out) {
   out->branch = (int)f->branch[k];
 }
 
-/* hm_force_law_inline for the states of lanes 0 and 1 (arguments as there, one per lane); a caller
- * that reads only some of the results (the plugin: F_MTC, v_CE, branch) lets the compiler drop
- * the others */
-HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc, hm_v2 q, const double* p,
-                               const hm_derived* dv, hm_forces_v2* out) {
-  double l_opt = p[HM_L_OPT];
-  double f_max = p[HM_F_MAX];
+/* hm_force_law_inline for the states of lanes 0 and 1 (arguments as there, one per lane, and the
+ * pair's parameters p = hm_pair.p, dv = hm_pair.dv); a caller that reads only some of the results
+ * (the plugin: F_MTC, v_CE, branch) lets the compiler drop the others */
+HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc, hm_v2 q, const hm_v2* p,
+                               const hm_derived_v2* dv, hm_forces_v2* out) {
+  hm_v2 l_opt = p[HM_L_OPT];
+  hm_v2 f_max = p[HM_F_MAX];
   hm_v2 zero = {0.0, 0.0};
 
   /* F_isom, Eq 7.4: the descending or ascending limb's width and exponent per lane */
   hm_v2 x = l_rel - 1.0;
   hm_m2 desc = l_ce >= l_opt;
-  hm_v2 y = hm_v2_fabs(x / hm_v2_select(desc, (hm_v2){p[HM_DW_DES], p[HM_DW_DES]},
-                                         (hm_v2){p[HM_DW_ASC], p[HM_DW_ASC]}));
+  hm_v2 y = hm_v2_fabs(x / hm_v2_select(desc, p[HM_DW_DES], p[HM_DW_ASC]));
   hm_v2 z = hm_v2_select(desc, hm_power_v2(y, p[HM_NU_DES], dv->pow_des), hm_power_v2(y, p[HM_NU_ASC], dv->pow_asc));
   hm_v2 f_isom = {exp(-z[0]), exp(-z[1])};
 
@@ -380,7 +402,7 @@ HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc
 
   /* SEE, Eq 7.11: slack, nonlinear toe or linear, per lane */
   hm_v2 l_see = l_mtc - l_ce;
-  double l_see0 = p[HM_L_SEE0];
+  hm_v2 l_see0 = p[HM_L_SEE0];
   hm_m2 taut = ~(l_see <= l_see0);
   hm_m2 toe = l_see < dv->l_nll;
   hm_v2 t = hm_v2_select(taut, (l_see - l_see0) / dv->see_toe, zero);
@@ -401,22 +423,20 @@ HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc
   hm_balance_v2(a, b, qf, fpn, f_see, f_pee, v_mtc, p, dv, &c2, &c1, &c0);
   hm_m2 real;
   hm_v2 v = hm_quadratic_root_v2(c2, c1, c0, 0, &real);
-  hm_m2 ecc = {0, 0};
-  if (dv->eccentric) {
-    ecc = v > 0.0;
-    if (ecc[0] | ecc[1]) {
-      /* eccentric constants and the +sqrt root, taken in the lanes where v > 0 */
-      hm_v2 qf_e = hm_v2_select(qf > HM_QF_ECC_MIN, qf, (hm_v2){HM_QF_ECC_MIN, HM_QF_ECC_MIN});
-      hm_v2 a_e, b_e, c2_e, c1_e, c0_e;
-      hm_eccentric_constants_v2(a_rel, b_rel, qf, qf_e, p, &a_e, &b_e);
-      hm_balance_v2(a_e, b_e, qf, fpn, f_see, f_pee, v_mtc, p, dv, &c2_e, &c1_e, &c0_e);
-      hm_m2 real_e;
-      hm_v2 v_e = hm_quadratic_root_v2(c2_e, c1_e, c0_e, 1, &real_e);
-      a = hm_v2_select(ecc, a_e, a);
-      b = hm_v2_select(ecc, b_e, b);
-      v = hm_v2_select(ecc, v_e, v);
-      real = (ecc & real_e) | (~ecc & real);
-    }
+  /* eccentric where v > 0 in the lanes whose muscle has the branch */
+  hm_m2 ecc = (v > 0.0) & dv->eccentric;
+  if (ecc[0] | ecc[1]) {
+    /* eccentric constants and the +sqrt root, taken in those lanes */
+    hm_v2 qf_e = hm_v2_select(qf > HM_QF_ECC_MIN, qf, (hm_v2){HM_QF_ECC_MIN, HM_QF_ECC_MIN});
+    hm_v2 a_e, b_e, c2_e, c1_e, c0_e;
+    hm_eccentric_constants_v2(a_rel, b_rel, qf, qf_e, p, &a_e, &b_e);
+    hm_balance_v2(a_e, b_e, qf, fpn, f_see, f_pee, v_mtc, p, dv, &c2_e, &c1_e, &c0_e);
+    hm_m2 real_e;
+    hm_v2 v_e = hm_quadratic_root_v2(c2_e, c1_e, c0_e, 1, &real_e);
+    a = hm_v2_select(ecc, a_e, a);
+    b = hm_v2_select(ecc, b_e, b);
+    v = hm_v2_select(ecc, v_e, v);
+    real = (ecc & real_e) | (~ecc & real);
   }
 
   /* CE force (Eq 7.5), SDE (Eq 7.12), MTC (Eq 7.3) */

@@ -18,15 +18,17 @@
  *   force   = -F_MTC along the tendon (the MTC pulls); l_MTC and v_MTC are the tendon's length
  *             and velocity.
  *
- * One instance may serve several actuators (all with its parameters); the config keys are the flat
- * parameter names of hillmj.Muscle plus activation, hatze_form, eccentric, l_mtc_ref and
- * initial_sigma (docs/mujoco.md has the table). Everything is checked when the model is compiled
- * (unknown keys by MuJoCo's compiler, values and the actuators' shape here), so a running model
- * never meets a bad parameter.
+ * One instance may serve several actuators; the config keys are the flat parameter names of
+ * hillmj.Muscle plus activation, hatze_form, eccentric, l_mtc_ref and initial_sigma (docs/mujoco.md
+ * has the table), each a value for all of the instance's actuators or one word per actuator (see
+ * config_values), so muscles with parameters of their own can share one instance. Everything is
+ * checked when the model is compiled (unknown keys by MuJoCo's compiler, values and the actuators'
+ * shape here), so a running model never meets a bad parameter.
  *
- * Per mjData and instance (plugin_data) the plugin keeps the parsed parameters and the force of the
- * last act_dot evaluation, so the force law runs once per model evaluation: MuJoCo asks for act_dot
- * first and for the force after, from the same state. Per actuator the plugin state (plugin_state,
+ * Per mjData and instance (plugin_data) the plugin keeps the parsed parameters of each actuator, the
+ * pairs of them lane-packed for the two-lane force law, and the force of the last act_dot
+ * evaluation, so the force law runs once per model evaluation: MuJoCo asks for act_dot first and
+ * for the force after, from the same state. Per actuator the plugin state (plugin_state,
  * HM_NSTATUS numbers) holds counters and the first invalid state met; nothing is process-global but
  * the registration, so any number of mjData can be stepped from any number of threads.
  *
@@ -171,42 +173,140 @@ static int nactuators(const mjModel* m, int instance) {
   return n;
 }
 
-/* "hillmj.muscle instance 'name' (actuator 'a')" */
-static void describe_instance(const mjModel* m, int instance, char* buf, int len) {
-  const char* name = mj_id2name(m, mjOBJ_PLUGIN, instance);
-  int first = -1;
-  for (int i = 0; i < m->nactuator && first < 0; i++) {
-    if (m->actuator_plugin[i] == instance) first = i;
+/* the id of the instance's actuator of rank `rank` (its place among the instance's actuators), or -1 */
+static int actuator_of(const mjModel* m, int instance, int rank) {
+  for (int i = 0; i < m->nactuator; i++) {
+    if (m->actuator_plugin[i] == instance && rank-- == 0) return i;
   }
-  const char* act = first >= 0 ? mj_id2name(m, mjOBJ_ACTUATOR, first) : NULL;
+  return -1;
+}
+
+/* "hillmj.muscle instance 'name' (actuator 'a')", a the instance's actuator of rank `rank` */
+static void describe_instance(const mjModel* m, int instance, int rank, char* buf, int len) {
+  const char* name = mj_id2name(m, mjOBJ_PLUGIN, instance);
+  int id = actuator_of(m, instance, rank);
+  const char* act = id >= 0 ? mj_id2name(m, mjOBJ_ACTUATOR, id) : NULL;
   char who[128], what[160];
   if (name && name[0]) snprintf(who, sizeof(who), "instance '%s'", name);
   else snprintf(who, sizeof(who), "instance %d", instance);
   if (act && act[0]) snprintf(what, sizeof(what), " (actuator '%s')", act);
-  else if (first >= 0) snprintf(what, sizeof(what), " (actuator %d)", first);
+  else if (id >= 0) snprintf(what, sizeof(what), " (actuator %d)", id);
   else what[0] = '\0';
   snprintf(buf, len, "%s %s%s", PLUGIN_NAME, who, what);
 }
 
-static int fail(char* err, int len, const mjModel* m, int instance, const char* fmt, ...) {
+static int vfail(char* err, int len, const mjModel* m, int instance, int rank, const char* fmt, va_list ap) {
   char head[320], body[512];
-  describe_instance(m, instance, head, sizeof(head));
+  describe_instance(m, instance, rank, head, sizeof(head));
+  vsnprintf(body, sizeof(body), fmt, ap);
+  snprintf(err, len, "%s: %s", head, body);
+  return -1;
+}
+
+/* -1, with the message in err naming the instance and its first actuator */
+static int fail(char* err, int len, const mjModel* m, int instance, const char* fmt, ...) {
   va_list ap;
   va_start(ap, fmt);
-  vsnprintf(body, sizeof(body), fmt, ap);
+  vfail(err, len, m, instance, 0, fmt, ap);
   va_end(ap);
-  snprintf(err, len, "%s: %s", head, body);
+  return -1;
+}
+
+/* -1, with the message in err naming the instance and its actuator of rank `rank` */
+static int fail_at(char* err, int len, const mjModel* m, int instance, int rank, const char* fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  vfail(err, len, m, instance, rank, fmt, ap);
+  va_end(ap);
   return -1;
 }
 
 /* ------------------------------------------------------------------------------------------ */
 /* parsing and checking */
 
-static const char* config_value(const mjModel* m, int instance, const char* key) {
-  const char* v = mj_getPluginConfig(m, instance, key);
-  if (!v) return NULL;
-  while (*v == ' ' || *v == '\t' || *v == '\n') v++;
-  return *v ? v : NULL;
+/* Per-actuator values. A key's value is one word for all the instance's actuators or n words
+ * separated by white space, one per actuator in actuator order (n: its actuators); a word "-"
+ * leaves that actuator's key unset (its default; or, for a key of the other activation model,
+ * nothing). So a model with one parameter set per muscle can keep all its muscles in one instance,
+ * whose actuators the plugin evaluates two at a time, instead of paying MuJoCo's per-instance
+ * dispatch once per muscle. Any key of KEYS may be given so. */
+
+/* the longest word of a value (a shortest round-trip double has at most 24 characters) */
+enum { HM_WORD_MAX = 63 };
+
+static int is_space(char ch) { return ch == ' ' || ch == '\t' || ch == '\n' || ch == '\r'; }
+
+static const char* skip_space(const char* s) {
+  while (is_space(*s)) s++;
+  return s;
+}
+
+static const char* skip_word(const char* s) {
+  while (*s && !is_space(*s)) s++;
+  return s;
+}
+
+/* An instance's config read once per key (mj_getPluginConfig walks the instance's whole config),
+ * with a cursor per key at the word of the actuator being parsed: parse_config reads the
+ * actuators in order and config_next moves on, so n actuators cost one pass over the config. */
+typedef struct {
+  int n;                  /* the instance's actuators */
+  int words[NKEYS];       /* 0 (the key is absent), 1 (one value for all) or n */
+  const char* at[NKEYS];  /* the current actuator's word */
+} hm_values;
+
+/* the instance's values, positioned at its first actuator; -1 with a message naming instance and
+ * key for a count of words that is neither 1 nor n, or a word longer than HM_WORD_MAX */
+static int config_values(const mjModel* m, int instance, hm_values* vals, char* err, int len) {
+  vals->n = nactuators(m, instance);
+  for (int k = 0; k < NKEYS; k++) {
+    const char* v = mj_getPluginConfig(m, instance, KEYS[k].key);
+    int count = 0;
+    v = v ? skip_space(v) : "";
+    vals->at[k] = v;
+    for (const char* s = v; *s; s = skip_space(s)) {
+      const char* end = skip_word(s);
+      if (end - s > HM_WORD_MAX)
+        return fail(err, len, m, instance, "config key '%s' has a word of %d characters ('%.24s...'): expected "
+                    "words of at most %d", KEYS[k].key, (int)(end - s), s, HM_WORD_MAX);
+      count++;
+      s = end;
+    }
+    if (count > 1 && vals->n == 1)
+      return fail(err, len, m, instance, "config key '%s' = '%s' has %d values, expected 1 (the instance has one "
+                  "actuator)", KEYS[k].key, v, count);
+    if (count > 1 && count != vals->n)
+      return fail(err, len, m, instance,
+                  "config key '%s' has %d values, expected 1 (for every actuator of the instance) or %d (one per "
+                  "actuator, in actuator order)", KEYS[k].key, count, vals->n);
+    vals->words[k] = count;
+  }
+  return 0;
+}
+
+/* the cursors at the next actuator's words */
+static void config_next(hm_values* vals) {
+  for (int k = 0; k < NKEYS; k++) {
+    if (vals->words[k] > 1) vals->at[k] = skip_space(skip_word(vals->at[k]));
+  }
+}
+
+/* the cursors at the words of the actuator of rank `rank` (from the first actuator's) */
+static void config_seek(hm_values* vals, int rank) {
+  for (int r = 0; r < rank; r++) config_next(vals);
+}
+
+/* the current actuator's value of `key` (a NUL-terminated word in buf), or NULL if it has none */
+static const char* config_value(const hm_values* vals, const char* key, char buf[HM_WORD_MAX + 1]) {
+  for (int k = 0; k < NKEYS; k++) {
+    if (strcmp(KEYS[k].key, key)) continue;
+    if (!vals->words[k]) return NULL;
+    int n = (int)(skip_word(vals->at[k]) - vals->at[k]);
+    memcpy(buf, vals->at[k], n);
+    buf[n] = '\0';
+    return strcmp(buf, "-") ? buf : NULL;
+  }
+  return NULL;
 }
 
 /* a whole, finite number (surrounding white space allowed) */
@@ -251,31 +351,37 @@ static int check_ok(int check, double v) {
   }
 }
 
-/* the instance's parameters from its config; -1 with a message naming instance and key */
-static int parse_config(const mjModel* m, int instance, hm_config* c, char* err, int len) {
+/* the parameters of the instance's actuator of rank `rank` from its config values (vals at its
+ * words); -1 with a message naming instance, actuator and key */
+static int parse_config(const mjModel* m, int instance, int rank, const hm_values* vals, hm_config* c, char* err,
+                        int len) {
   memset(c, 0, sizeof(*c));
+  char buf[HM_WORD_MAX + 1];
   const char* v;
   int hatze = 1;
-  if ((v = config_value(m, instance, "activation"))) {
+  if ((v = config_value(vals, "activation", buf))) {
     if (word_is(v, "zajac")) hatze = 0;
     else if (!word_is(v, "hatze"))
-      return fail(err, len, m, instance, "config key 'activation' = '%s' is invalid: expected 'hatze' or 'zajac'", v);
+      return fail_at(err, len, m, instance, rank,
+                     "config key 'activation' = '%s' is invalid: expected 'hatze' or 'zajac'", v);
   }
   c->kind = hatze ? HM_HATZE_COMPACT : HM_ZAJAC;
-  if ((v = config_value(m, instance, "hatze_form"))) {
+  if ((v = config_value(vals, "hatze_form", buf))) {
     if (!hatze)
-      return fail(err, len, m, instance,
-                  "config key 'hatze_form' = '%s' is invalid with activation = 'zajac': it is a Hatze option", v);
+      return fail_at(err, len, m, instance, rank,
+                     "config key 'hatze_form' = '%s' is invalid with activation = 'zajac': it is a Hatze option", v);
     if (word_is(v, "gamma")) c->kind = HM_HATZE_GAMMA;
     else if (!word_is(v, "compact"))
-      return fail(err, len, m, instance,
-                  "config key 'hatze_form' = '%s' is invalid: expected 'compact' (Eq 3.5) or 'gamma' (Eq 3.2-3.4)", v);
+      return fail_at(err, len, m, instance, rank,
+                     "config key 'hatze_form' = '%s' is invalid: expected 'compact' (Eq 3.5) or 'gamma' (Eq "
+                     "3.2-3.4)", v);
   }
   c->p[HM_ECC_FLAG] = 1.0;
-  if ((v = config_value(m, instance, "eccentric"))) {
+  if ((v = config_value(vals, "eccentric", buf))) {
     if (word_is(v, "false") || word_is(v, "0")) c->p[HM_ECC_FLAG] = 0.0;
     else if (!(word_is(v, "true") || word_is(v, "1")))
-      return fail(err, len, m, instance, "config key 'eccentric' = '%s' is invalid: expected 'true' or 'false'", v);
+      return fail_at(err, len, m, instance, rank,
+                     "config key 'eccentric' = '%s' is invalid: expected 'true' or 'false'", v);
   }
   for (int k = 0; k < NKEYS; k++) {
     const hm_key* key = &KEYS[k];
@@ -283,17 +389,17 @@ static int parse_config(const mjModel* m, int instance, hm_config* c, char* err,
     int applies = key->target != T_ZAJAC && key->target != T_HATZE;
     applies = applies || (key->target == T_ZAJAC) == !hatze;
     double x = key->value;
-    if ((v = config_value(m, instance, key->key))) {
+    if ((v = config_value(vals, key->key, buf))) {
       if (!applies)
-        return fail(err, len, m, instance,
-                    "config key '%s' = '%s' is invalid with activation = '%s': it is a parameter of %s activation",
-                    key->key, v, hatze ? "hatze" : "zajac", hatze ? "Zajac" : "Hatze");
+        return fail_at(err, len, m, instance, rank,
+                       "config key '%s' = '%s' is invalid with activation = '%s': it is a parameter of %s activation",
+                       key->key, v, hatze ? "hatze" : "zajac", hatze ? "Zajac" : "Hatze");
       if (!parse_number(v, &x))
-        return fail(err, len, m, instance, "config key '%s' = '%s' is invalid: expected %s (%s)", key->key, v,
-                    check_text(key->check), key->what);
+        return fail_at(err, len, m, instance, rank, "config key '%s' = '%s' is invalid: expected %s (%s)",
+                       key->key, v, check_text(key->check), key->what);
       if (!check_ok(key->check, x))
-        return fail(err, len, m, instance, "config key '%s' = '%s' is invalid: expected %s (%s)", key->key, v,
-                    check_text(key->check), key->what);
+        return fail_at(err, len, m, instance, rank, "config key '%s' = '%s' is invalid: expected %s (%s)",
+                       key->key, v, check_text(key->check), key->what);
     }
     if (!applies) continue;
     if (key->target == T_MTC) c->p[key->index] = x;
@@ -301,10 +407,10 @@ static int parse_config(const mjModel* m, int instance, hm_config* c, char* err,
     else c->a[key->index] = x;
   }
   if (!(c->p[HM_L_PEE0_REL] < 1.0 + c->p[HM_DW_DES]))
-    return fail(err, len, m, instance,
-                "config key 'l_pee0_rel' = %.17g is invalid: expected a value below 1 + delta_w_des = %.17g (the PEE "
-                "normalisation length l_CE,opt (1 + dW_des) must exceed the PEE slack length)",
-                c->p[HM_L_PEE0_REL], 1.0 + c->p[HM_DW_DES]);
+    return fail_at(err, len, m, instance, rank,
+                   "config key 'l_pee0_rel' = %.17g is invalid: expected a value below 1 + delta_w_des = %.17g (the "
+                   "PEE normalisation length l_CE,opt (1 + dW_des) must exceed the PEE slack length)",
+                   c->p[HM_L_PEE0_REL], 1.0 + c->p[HM_DW_DES]);
   hm_derive(c->p, &c->dv);
   hm_act_derive(c->kind, c->a, &c->ad);
   return 0;
@@ -352,9 +458,22 @@ static int check_actuators(const mjModel* m, int instance, char* err, int len) {
   return 0;
 }
 
+/* the parameters of each of the instance's actuators into c[rank] (c = NULL: only checked); -1 with a
+ * message naming instance, actuator and key */
+static int parse_configs(const mjModel* m, int instance, hm_config* c, char* err, int len) {
+  hm_values vals;
+  hm_config scratch;
+  if (config_values(m, instance, &vals, err, len)) return -1;
+  for (int r = 0; r < vals.n; r++, config_next(&vals)) {
+    if (parse_config(m, instance, r, &vals, c ? &c[r] : &scratch, err, len)) return -1;
+  }
+  return 0;
+}
+
+/* the actuators' shape, then each actuator's parameters into c[rank] (as parse_configs) */
 static int check_instance(const mjModel* m, int instance, hm_config* c, char* err, int len) {
   if (check_actuators(m, instance, err, len)) return -1;
-  return parse_config(m, instance, c, err, len);
+  return parse_configs(m, instance, c, err, len);
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -364,48 +483,78 @@ static int check_instance(const mjModel* m, int instance, hm_config* c, char* er
 enum { V_GENERAL = 0, V_PRESET_HATZE, V_PRESET_ZAJAC };
 
 typedef struct {
-  hm_config c;
-  int variant;           /* V_*: the presets' exponents compiled in, or the general evaluation */
-  int n;                 /* actuators of this instance */
-  int* id;               /* their ids */
-  double* f_mtc;         /* F_MTC of the last act_dot evaluation, per actuator */
-  unsigned char* fresh;  /* whether f_mtc belongs to the current model evaluation */
+  int variant;             /* V_*: the presets' exponents compiled in, or the general evaluation */
+  int n;                   /* actuators of this instance */
+  int* id;                 /* their ids */
+  hm_config* c;            /* their parameters */
+  hm_pair* pair;           /* actuators 2k and 2k + 1 lane-packed, for the two-lane force law */
+  unsigned char* paired;   /* per pair: whether its actuators share a two-lane evaluation */
+  double* f_mtc;           /* F_MTC of the last act_dot evaluation, per actuator */
+  unsigned char* fresh;    /* whether f_mtc belongs to the current model evaluation */
 } hm_instance;
 
-static hm_instance* instance_new(const mjModel* m, int instance, const hm_config* c) {
-  int n = nactuators(m, instance);
-  hm_instance* h = (hm_instance*)calloc(1, sizeof(hm_instance));
-  if (!h) return NULL;
-  h->c = *c;
+/* the variant whose constant kinds are those of c (V_GENERAL if none is) */
+static int variant_of(const hm_config* c) {
   const hm_derived* dv = &c->dv;
   const hm_act_derived* ad = &c->ad;
   int preset = dv->pow_des == HM_POW_3 && dv->pow_asc == HM_POW_4 && dv->pow_pee == HM_POW_2_5 &&
                dv->pow_see == HM_POW_2_5;
-  h->variant = V_GENERAL;
   if (preset && ad->kind == HM_HATZE_COMPACT && ad->pow_nu == HM_POW_3 && ad->pow_w == HM_POW_4_3)
-    h->variant = V_PRESET_HATZE;
-  else if (preset && ad->kind == HM_ZAJAC)
-    h->variant = V_PRESET_ZAJAC;
-  h->n = n;
-  h->id = (int*)calloc(n, sizeof(int));
-  h->f_mtc = (double*)calloc(n, sizeof(double));
-  h->fresh = (unsigned char*)calloc(n, 1);
-  if (!h->id || !h->f_mtc || !h->fresh) {
-    free(h->id); free(h->f_mtc); free(h->fresh); free(h);
+    return V_PRESET_HATZE;
+  if (preset && ad->kind == HM_ZAJAC) return V_PRESET_ZAJAC;
+  return V_GENERAL;
+}
+
+/* whether two actuators' force laws can run in the two lanes of one evaluation */
+static int pairable(const hm_config* a, const hm_config* b) { return hm_pairable(&a->dv, &b->dv); }
+
+static void instance_free(hm_instance* h) {
+  if (!h) return;
+  free(h->id);
+  free(h->c);
+  free(h->pair);
+  free(h->paired);
+  free(h->f_mtc);
+  free(h->fresh);
+  free(h);
+}
+
+/* the instance's data for one mjData, its config checked (NULL with the message in err) */
+static hm_instance* instance_new(const mjModel* m, int instance, char* err, int len) {
+  if (check_actuators(m, instance, err, len)) return NULL;
+  int n = nactuators(m, instance);
+  hm_instance* h = (hm_instance*)calloc(1, sizeof(hm_instance));
+  if (h) {
+    h->n = n;
+    h->id = (int*)calloc(n, sizeof(int));
+    h->c = (hm_config*)calloc(n, sizeof(hm_config));
+    h->pair = (hm_pair*)calloc(n / 2 + 1, sizeof(hm_pair));
+    h->paired = (unsigned char*)calloc(n / 2 + 1, 1);
+    h->f_mtc = (double*)calloc(n, sizeof(double));
+    h->fresh = (unsigned char*)calloc(n, 1);
+  }
+  if (!h || !h->id || !h->c || !h->pair || !h->paired || !h->f_mtc || !h->fresh) {
+    instance_free(h);
+    snprintf(err, len, "%s: out of memory", PLUGIN_NAME);
+    return NULL;
+  }
+  if (parse_configs(m, instance, h->c, err, len)) {
+    instance_free(h);
     return NULL;
   }
   for (int i = 0, k = 0; i < m->nactuator; i++) {
     if (m->actuator_plugin[i] == instance) h->id[k++] = i;
   }
+  /* one variant for the instance: the constant kinds where all its actuators have them */
+  h->variant = variant_of(&h->c[0]);
+  for (int k = 1; k < n; k++) {
+    if (variant_of(&h->c[k]) != h->variant) h->variant = V_GENERAL;
+  }
+  for (int k = 0; k + 1 < n; k += 2) {
+    h->paired[k / 2] = pairable(&h->c[k], &h->c[k + 1]);
+    if (h->paired[k / 2]) hm_pack_pair(h->c[k].p, &h->c[k].dv, h->c[k + 1].p, &h->c[k + 1].dv, &h->pair[k / 2]);
+  }
   return h;
-}
-
-static void instance_free(hm_instance* h) {
-  if (!h) return;
-  free(h->id);
-  free(h->f_mtc);
-  free(h->fresh);
-  free(h);
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -587,30 +736,36 @@ HM_INLINE double evaluate(const mjModel* m, mjData* d, const hm_config* c, const
   return finish(m, d, c, ad, &ln, f.f_mtc, f.v_ce, f.branch, status, rates);
 }
 
-/* evaluate for two actuators i and j of one instance, with rates: the force law of both in one
- * pass where both states are valid (hm_force_law_x2; the same numbers as evaluate) */
-HM_INLINE void evaluate_pair(const mjModel* m, mjData* d, const hm_config* c, const hm_derived* dv,
-                             const hm_act_derived* ad, int i, int j, mjtNum* status_i, mjtNum* status_j,
+/* the force law of one lane whose pair partner's state is invalid: rare, so out of line and with
+ * the kinds of c->dv (the same numbers as with constant ones) */
+static __attribute__((noinline)) void force_law_alone(const hm_lane* ln, const hm_config* c, hm_forces* f) {
+  hm_force_law_inline(ln->l_rel, ln->l_ce, ln->l_mtc, ln->v_mtc, ln->q, c->p, &c->dv, f);
+}
+
+/* evaluate for two actuators i and j of one instance (parameters ci, cj, lane-packed in pair with
+ * dv = pair->dv or a copy whose power kinds are constants), with rates: the force law of both in
+ * one pass where both states are valid (hm_force_law_x2; the same numbers as evaluate) */
+HM_INLINE void evaluate_pair(const mjModel* m, mjData* d, const hm_config* ci, const hm_config* cj,
+                             const hm_act_derived* ai, const hm_act_derived* aj, const hm_pair* pair,
+                             const hm_derived_v2* dv, int i, int j, mjtNum* status_i, mjtNum* status_j,
                              double* f_i, double* f_j) {
   hm_lane ln[2];
-  prepare(m, d, c, ad, i, status_i, 1, &ln[0]);
-  prepare(m, d, c, ad, j, status_j, 1, &ln[1]);
+  prepare(m, d, ci, ai, i, status_i, 1, &ln[0]);
+  prepare(m, d, cj, aj, j, status_j, 1, &ln[1]);
   if (ln[0].code == ST_OK && ln[1].code == ST_OK) {
     hm_forces_v2 fv;
     hm_force_law_x2((hm_v2){ln[0].l_rel, ln[1].l_rel}, (hm_v2){ln[0].l_ce, ln[1].l_ce},
                     (hm_v2){ln[0].l_mtc, ln[1].l_mtc}, (hm_v2){ln[0].v_mtc, ln[1].v_mtc},
-                    (hm_v2){ln[0].q, ln[1].q}, c->p, dv, &fv);
-    *f_i = finish(m, d, c, ad, &ln[0], fv.f_mtc[0], fv.v_ce[0], (int)fv.branch[0], status_i, 1);
-    *f_j = finish(m, d, c, ad, &ln[1], fv.f_mtc[1], fv.v_ce[1], (int)fv.branch[1], status_j, 1);
+                    (hm_v2){ln[0].q, ln[1].q}, pair->p, dv, &fv);
+    *f_i = finish(m, d, ci, ai, &ln[0], fv.f_mtc[0], fv.v_ce[0], (int)fv.branch[0], status_i, 1);
+    *f_j = finish(m, d, cj, aj, &ln[1], fv.f_mtc[1], fv.v_ce[1], (int)fv.branch[1], status_j, 1);
     return;
   }
   hm_forces f[2] = {{.f_mtc = 0.0}, {.f_mtc = 0.0}};
-  for (int k = 0; k < 2; k++) {
-    if (ln[k].code == ST_OK)
-      hm_force_law_inline(ln[k].l_rel, ln[k].l_ce, ln[k].l_mtc, ln[k].v_mtc, ln[k].q, c->p, dv, &f[k]);
-  }
-  *f_i = finish(m, d, c, ad, &ln[0], f[0].f_mtc, f[0].v_ce, f[0].branch, status_i, 1);
-  *f_j = finish(m, d, c, ad, &ln[1], f[1].f_mtc, f[1].v_ce, f[1].branch, status_j, 1);
+  if (ln[0].code == ST_OK) force_law_alone(&ln[0], ci, &f[0]);
+  if (ln[1].code == ST_OK) force_law_alone(&ln[1], cj, &f[1]);
+  *f_i = finish(m, d, ci, ai, &ln[0], f[0].f_mtc, f[0].v_ce, f[0].branch, status_i, 1);
+  *f_j = finish(m, d, cj, aj, &ln[1], f[1].f_mtc, f[1].v_ce, f[1].branch, status_j, 1);
 }
 
 static int actuator_disabled(const mjModel* m, int i) {
@@ -642,24 +797,20 @@ static int cb_nstate(const mjModel* m, int instance) {
    * is), and again with the whole model when it validates it. An error here is the compiler's
    * error, one message; a failing init would make MuJoCo print "plugin->init failed" before the
    * message, which then appears twice. So the config is checked in both calls, the actuators'
-   * shape as soon as it is there, and init checks both again for a model edited after compiling. */
-  hm_config c;
+   * shape as soon as it is there, and init checks both again for a model edited after compiling.
+   * The count of per-actuator values is checked in both calls too: actuator_plugin, which gives
+   * the instance's actuators, is there in the first. */
   char err[1024];
-  if (parse_config(m, instance, &c, err, sizeof(err))) mju_error("%s", err);
+  if (parse_configs(m, instance, NULL, err, sizeof(err))) mju_error("%s", err);
   if (actuators_copied(m, instance) && check_actuators(m, instance, err, sizeof(err))) mju_error("%s", err);
   return HM_NSTATUS * nactuators(m, instance);
 }
 
 static int cb_init(const mjModel* m, mjData* d, int instance) {
-  hm_config c;
   char err[1024];
-  if (check_instance(m, instance, &c, err, sizeof(err))) {
-    mju_warning("%s", err);
-    return -1;
-  }
-  hm_instance* h = instance_new(m, instance, &c);
+  hm_instance* h = instance_new(m, instance, err, sizeof(err));
   if (!h) {
-    mju_warning("%s: out of memory", PLUGIN_NAME);
+    mju_warning("%s", err);
     return -1;
   }
   d->plugin_data[instance] = (uintptr_t)h;
@@ -678,17 +829,50 @@ static void cb_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, 
   if (h) memset(h->fresh, 0, h->n);
 }
 
-HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h,
-                                                              mjtNum* status, const hm_derived* dv,
-                                                              const hm_act_derived* ad) {
+/* The presets' exponents (nu_des 3, nu_asc 4, nu_PEE = nu_SEE = 2.5; Hatze nu = 3 or Zajac) as
+ * constants in copies of the derived quantities, for variant (a constant where act_dot_all is
+ * inlined): hm_power's switch on the kind folds away (about 30 instructions and a switch per power
+ * and evaluation). The general variant keeps the kinds as they are; both compute the same numbers. */
+#define HM_CONSTANT_POWERS(variant, dv)                                      \
+  do {                                                                       \
+    if ((variant) != V_GENERAL) {                                            \
+      (dv).pow_des = HM_POW_3, (dv).pow_asc = HM_POW_4;                      \
+      (dv).pow_pee = (dv).pow_see = HM_POW_2_5;                              \
+    }                                                                        \
+  } while (0)
+
+HM_INLINE void constant_activation(int variant, hm_act_derived* ad) {
+  if (variant == V_PRESET_HATZE) ad->kind = HM_HATZE_COMPACT, ad->pow_nu = HM_POW_3, ad->pow_w = HM_POW_4_3;
+  else if (variant == V_PRESET_ZAJAC) ad->kind = HM_ZAJAC;
+}
+
+/* every actuator of the instance with rates, two at a time where their force laws pair (always in
+ * the preset variants, whose actuators share the kinds) */
+HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h, mjtNum* status, int variant) {
   int k = 0;
   for (; k + 1 < h->n; k += 2) {
-    evaluate_pair(m, d, &h->c, dv, ad, h->id[k], h->id[k + 1], status + HM_NSTATUS * k,
-                  status + HM_NSTATUS * (k + 1), &h->f_mtc[k], &h->f_mtc[k + 1]);
+    const hm_config *ci = &h->c[k], *cj = &h->c[k + 1];
+    hm_act_derived ai = ci->ad, aj = cj->ad;
+    constant_activation(variant, &ai);
+    constant_activation(variant, &aj);
+    mjtNum *status_i = status + HM_NSTATUS * k, *status_j = status_i + HM_NSTATUS;
+    if (variant != V_GENERAL || h->paired[k / 2]) {
+      hm_derived_v2 dv = h->pair[k / 2].dv;
+      HM_CONSTANT_POWERS(variant, dv);
+      evaluate_pair(m, d, ci, cj, &ai, &aj, &h->pair[k / 2], &dv, h->id[k], h->id[k + 1], status_i, status_j,
+                    &h->f_mtc[k], &h->f_mtc[k + 1]);
+    } else {
+      h->f_mtc[k] = evaluate(m, d, ci, &ci->dv, &ai, h->id[k], status_i, 1);
+      h->f_mtc[k + 1] = evaluate(m, d, cj, &cj->dv, &aj, h->id[k + 1], status_j, 1);
+    }
     h->fresh[k] = h->fresh[k + 1] = 1;
   }
   if (k < h->n) {
-    h->f_mtc[k] = evaluate(m, d, &h->c, dv, ad, h->id[k], status + HM_NSTATUS * k, 1);
+    hm_derived dv = h->c[k].dv;
+    hm_act_derived ad = h->c[k].ad;
+    HM_CONSTANT_POWERS(variant, dv);
+    constant_activation(variant, &ad);
+    h->f_mtc[k] = evaluate(m, d, &h->c[k], &dv, &ad, h->id[k], status + HM_NSTATUS * k, 1);
     h->fresh[k] = 1;
   }
 }
@@ -715,27 +899,10 @@ HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h,
 HM_AVX_CLONES static void cb_act_dot(const mjModel* m, mjData* d, int instance) {
   hm_instance* h = (hm_instance*)d->plugin_data[instance];
   mjtNum* status = d->plugin_state + m->plugin_stateadr[instance];
-  /* The presets' exponents (nu_des 3, nu_asc 4, nu_PEE = nu_SEE = 2.5; Hatze nu = 3 or Zajac)
-   * get an evaluation compiled with them as constants: hm_power's switch on the kind folds away
-   * (about 30 instructions and a switch per power and evaluation). Other parameter sets take
-   * the general one; both compute the same numbers. */
-  const hm_derived* dv = &h->c.dv;
-  const hm_act_derived* ad = &h->c.ad;
-  if (h->variant == V_PRESET_HATZE) {
-    hm_derived dc = *dv;
-    hm_act_derived ac = *ad;
-    dc.pow_des = HM_POW_3, dc.pow_asc = HM_POW_4, dc.pow_pee = dc.pow_see = HM_POW_2_5;
-    ac.kind = HM_HATZE_COMPACT, ac.pow_nu = HM_POW_3, ac.pow_w = HM_POW_4_3;
-    act_dot_all(m, d, h, status, &dc, &ac);
-  } else if (h->variant == V_PRESET_ZAJAC) {
-    hm_derived dc = *dv;
-    hm_act_derived ac = *ad;
-    dc.pow_des = HM_POW_3, dc.pow_asc = HM_POW_4, dc.pow_pee = dc.pow_see = HM_POW_2_5;
-    ac.kind = HM_ZAJAC;
-    act_dot_all(m, d, h, status, &dc, &ac);
-  } else {
-    act_dot_all(m, d, h, status, dv, ad);
-  }
+  /* one compiled evaluation per variant (HM_CONSTANT_POWERS) */
+  if (h->variant == V_PRESET_HATZE) act_dot_all(m, d, h, status, V_PRESET_HATZE);
+  else if (h->variant == V_PRESET_ZAJAC) act_dot_all(m, d, h, status, V_PRESET_ZAJAC);
+  else act_dot_all(m, d, h, status, V_GENERAL);
 }
 
 /* evaluate without rates, for cb_compute's rare fallback: out of line, so that cb_compute stays small */
@@ -751,7 +918,7 @@ static void cb_compute(const mjModel* m, mjData* d, int instance, int capability
   for (int k = 0; k < h->n; k++) {
     int i = h->id[k];
     /* MuJoCo calls act_dot first; evaluate here only if it did not (e.g. a caller's own pipeline) */
-    double f = h->fresh[k] ? h->f_mtc[k] : force_only(m, d, &h->c, i, status + HM_NSTATUS * k);
+    double f = h->fresh[k] ? h->f_mtc[k] : force_only(m, d, &h->c[k], i, status + HM_NSTATUS * k);
     h->fresh[k] = 0;
     d->actuator_force[m->actuator_outadr[i]] = actuator_disabled(m, i) ? 0.0 : -f;
   }
@@ -801,22 +968,72 @@ HM_EXPORT const char* hillmj_status_field(int k) { return k >= 0 && k < HM_NSTAT
 HM_EXPORT int hillmj_ncodes(void) { return HM_NCODES; }
 HM_EXPORT const char* hillmj_status_text(int code) { return code >= 0 && code < HM_NCODES ? STATUS_TEXT[code] : NULL; }
 
-/* the parameters of plugin instance `instance` of a compiled model, as the plugin reads them:
- * p[HM_N_MTC + 1], kind, a[HM_N_ACT], extra[2] = (l_mtc_ref, initial_sigma). Returns 0, or -1 with
- * the message in err. */
+static void config_out(const hm_config* c, double* p, int* kind, double* a, double* extra) {
+  memcpy(p, c->p, sizeof(c->p));
+  *kind = c->kind;
+  memcpy(a, c->a, sizeof(c->a));
+  memcpy(extra, c->extra, sizeof(c->extra));
+}
+
+/* whether two actuators have the same parameters */
+static int same_config(const hm_config* x, const hm_config* y) {
+  return x->kind == y->kind && !memcmp(x->p, y->p, sizeof(x->p)) && !memcmp(x->a, y->a, sizeof(x->a)) &&
+         !memcmp(x->extra, y->extra, sizeof(x->extra));
+}
+
+/* The parameters of actuator `actuator` of a compiled model, as the plugin reads them: p[HM_N_MTC + 1]
+ * (hillmj.kernels.pack's layout), kind, a[HM_N_ACT], extra[2] = (l_mtc_ref, initial_sigma). Returns 0,
+ * or -1 with the message in err. This is the per-actuator layout of a model's Hill muscles for any
+ * host, also one that does not run the plugin (a batched engine reads these rows). */
+HM_EXPORT int hillmj_actuator_config(const mjModel* m, int actuator, double* p, int* kind, double* a,
+                                     double* extra, char* err, int len) {
+  if (actuator < 0 || actuator >= m->nu) {
+    snprintf(err, len, "%s: no actuator %d (the model has %d)", PLUGIN_NAME, actuator, (int)m->nu);
+    return -1;
+  }
+  int instance = m->actuator_plugin[actuator];
+  if (instance < 0 || m->plugin[instance] != plugin_slot) {
+    const char* name = mj_id2name(m, mjOBJ_ACTUATOR, actuator);
+    snprintf(err, len, "%s: actuator '%s' (%d) is not a %s actuator", PLUGIN_NAME, name ? name : "", actuator,
+             PLUGIN_NAME);
+    return -1;
+  }
+  int rank = 0;
+  for (int i = 0; i < actuator; i++) rank += m->actuator_plugin[i] == instance;
+  hm_values vals;
+  hm_config c;
+  if (check_actuators(m, instance, err, len) || config_values(m, instance, &vals, err, len)) return -1;
+  config_seek(&vals, rank);
+  if (parse_config(m, instance, rank, &vals, &c, err, len)) return -1;
+  config_out(&c, p, kind, a, extra);
+  return 0;
+}
+
+/* the parameters of plugin instance `instance` of a compiled model, as hillmj_actuator_config, for an
+ * instance whose actuators share them; -1 with the message in err (also for one whose actuators
+ * have parameters of their own: read those per actuator) */
 HM_EXPORT int hillmj_instance_config(const mjModel* m, int instance, double* p, int* kind, double* a,
                                      double* extra, char* err, int len) {
-  hm_config c;
   if (instance < 0 || instance >= m->nplugin) {
     snprintf(err, len, "%s: no plugin instance %d (the model has %d)", PLUGIN_NAME, instance, (int)m->nplugin);
     return -1;
   }
-  if (check_instance(m, instance, &c, err, len)) return -1;
-  memcpy(p, c.p, sizeof(c.p));
-  *kind = c.kind;
-  memcpy(a, c.a, sizeof(c.a));
-  memcpy(extra, c.extra, sizeof(c.extra));
-  return 0;
+  int n = nactuators(m, instance);
+  hm_config* c = (hm_config*)calloc(n > 0 ? n : 1, sizeof(hm_config));
+  if (!c) {
+    snprintf(err, len, "%s: out of memory", PLUGIN_NAME);
+    return -1;
+  }
+  int rc = check_instance(m, instance, c, err, len);
+  for (int r = 1; r < n && !rc; r++) {
+    if (!same_config(&c[0], &c[r]))
+      rc = fail_at(err, len, m, instance, r,
+                   "its parameters are not those of the instance's first actuator (the config gives values per "
+                   "actuator): read them per actuator (hillmj_actuator_config)");
+  }
+  if (!rc) config_out(&c[0], p, kind, a, extra);
+  free(c);
+  return rc;
 }
 
 /* a force law result as the row (F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch) */
@@ -832,26 +1049,40 @@ HM_EXPORT void hillmj_force_law(double l_ce, double l_mtc, double v_mtc, double 
   forces_row(&f, out);
 }
 
-/* the force law of n states (rows l_CE, l_MTC, v_MTC, q) evaluated as the bank loop does, in
- * pairs by hm_force_law_x2 (an odd last one alone), into rows of 8 as hillmj_force_law: for the
- * tests that the pairs give the numbers of one state at a time */
-HM_EXPORT void hillmj_force_law_pairs(const double* states, int n, const double* p, double* out) {
-  hm_derived dv;
-  hm_derive(p, &dv);
+/* the force law of n states (rows l_CE, l_MTC, v_MTC, q) with parameters params[n][HM_N_MTC + 1]
+ * (one row per state) evaluated as the bank loop does: states 2k and 2k + 1 in one pass of
+ * hm_force_law_x2 where their parameters pair, else (and an odd last one) one at a time, into
+ * rows of 8 as hillmj_force_law; returns the number of pairs evaluated in one pass. For the
+ * tests that the pairs give the numbers of one state at a time. */
+HM_EXPORT int hillmj_force_law_pairs(const double* states, int n, const double* params, double* out) {
+  int npaired = 0;
   for (int k = 0; k < n; k += 2) {
     const double* s = states + 4 * k;
+    const double* p0 = params + (HM_N_MTC + 1) * k;
+    const double* p1 = p0 + HM_N_MTC + 1;
+    hm_derived dv[2];
     hm_forces f[2];
-    int pair = k + 1 < n;
-    if (pair) {
+    int both = k + 1 < n;
+    hm_derive(p0, &dv[0]);
+    if (both) hm_derive(p1, &dv[1]);
+    if (both && hm_pairable(&dv[0], &dv[1])) {
+      hm_pair pair;
       hm_forces_v2 fv;
-      hm_force_law_x2((hm_v2){s[0] / p[HM_L_OPT], s[4] / p[HM_L_OPT]}, (hm_v2){s[0], s[4]}, (hm_v2){s[1], s[5]},
-                      (hm_v2){s[2], s[6]}, (hm_v2){s[3], s[7]}, p, &dv, &fv);
+      hm_pack_pair(p0, &dv[0], p1, &dv[1], &pair);
+      hm_force_law_x2((hm_v2){s[0] / p0[HM_L_OPT], s[4] / p1[HM_L_OPT]}, (hm_v2){s[0], s[4]},
+                      (hm_v2){s[1], s[5]}, (hm_v2){s[2], s[6]}, (hm_v2){s[3], s[7]}, pair.p, &pair.dv, &fv);
       for (int j = 0; j < 2; j++) hm_forces_lane(&fv, j, &f[j]);
+      npaired++;
     } else {
-      hm_force_law_inline(s[0] / p[HM_L_OPT], s[0], s[1], s[2], s[3], p, &dv, &f[0]);
+      for (int j = 0; j <= both; j++) {
+        const double* sj = s + 4 * j;
+        const double* pj = j ? p1 : p0;
+        hm_force_law_inline(sj[0] / pj[HM_L_OPT], sj[0], sj[1], sj[2], sj[3], pj, &dv[j], &f[j]);
+      }
     }
-    for (int j = 0; j <= pair; j++) forces_row(&f[j], out + 8 * (k + j));
+    for (int j = 0; j <= both; j++) forces_row(&f[j], out + 8 * (k + j));
   }
+  return npaired;
 }
 
 /* out[k] = cbrt(x[k]) as the plugin computes it (hm_cbrt), for the tests */
