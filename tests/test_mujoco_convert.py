@@ -67,6 +67,9 @@ def test_muscles_become_plugin_actuators_in_place(arm_path):
     np.testing.assert_array_equal(model.actuator_ctrlrange, native.actuator_ctrlrange)
     np.testing.assert_array_equal(model.actuator_trnid, native.actuator_trnid)
     assert model.actuator_plugin[0] == -1 and model.actuator_plugin[3] == -1
+    # one plugin instance for all muscles, each with its own parameters
+    assert model.nplugin == 1 and mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_PLUGIN, 0) == "hillmj_muscles"
+    assert hill.instance_ids.tolist() == [0, 0] and hill.muscle("flexor").name == "flexor"
     assert model.nsensor == 1 and model.actuator_gainprm[3, 0] == 5.0  # the rest is untouched
     # the mapped parameters are the compiled native model's (force = -1 resolved to scale/acc0)
     flexor, extensor = hill.muscle("flexor"), hill.muscle("extensor")
@@ -250,6 +253,25 @@ def test_cli_writes_the_model_and_its_table_and_never_overwrites(tmp_path, arm_p
     assert code == 2 and "no MuJoCo muscles" in cap.err and not (tmp_path / "iso.xml").exists()
     code, cap = cli(["convert", str(arm_path), "--out", str(tmp_path / "arm.txt")])
     assert code == 2 and "expected a path ending in .xml" in cap.err
+
+
+def test_the_muscles_instance_takes_another_name_where_the_model_has_one_of_its_name():
+    """A source with a Hill muscle of its own on an instance named hillmj_muscles keeps it; the converted
+    muscles get hillmj_muscles_hill, and each keeps its parameters."""
+    spec = mujoco.MjSpec.from_string(
+        ARM.replace("<worldbody>", '<extension><plugin plugin="hillmj.muscle"><instance name="hillmj_muscles">'
+                    '<config key="f_max" value="77"/></instance></plugin></extension><worldbody>')
+        .replace('<position name="hold" joint="elbow" kp="5"/>', '<plugin name="own" plugin="hillmj.muscle" '
+                 'instance="hillmj_muscles" tendon="flexor_t" actdim="2" dyntype="user"/>')
+    )  # fmt: skip
+    result = conversion(spec)
+    model = result.spec.compile()
+    hill = HillMuscles(model)
+    names = sorted(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_PLUGIN, i) for i in range(model.nplugin))
+    assert names == ["hillmj_muscles", "hillmj_muscles_hill"]
+    assert hill.muscle("own").ce.f_max == 77.0 and hill.muscle("own").name == "hillmj_muscles"
+    assert hill.muscle("flexor").to_array().tolist() == result.muscles[0].muscle.to_array().tolist()
+    assert hill.muscle("extensor").to_array().tolist() == result.muscles[1].muscle.to_array().tolist()
 
 
 def test_import_mujoco_alone_loads_the_plugin_through_the_entry_point(tmp_path):

@@ -595,6 +595,7 @@ def _stiff_tendon_warning(mapping: MuscleMapping, inverse_mass: float, timestep:
 
 
 _PLUGIN_CLASS = "hillmj_muscle"
+_INSTANCE = "hillmj_muscles"  # the plugin instance of the converted muscles
 
 
 def _set_plugin_actuator(act) -> None:
@@ -694,7 +695,12 @@ def conversion(
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)  # the reference pose qpos0: tendon lengths, mass matrix
     inverse_mass = _tendon_inverse_masses(model, data)
+    # One instance for all converted muscles, with per-actuator values: the plugin evaluates an
+    # instance's muscles two at a time, and MuJoCo dispatches once per instance, not per muscle.
+    instance = _INSTANCE
     taken = {p.name for p in spec.plugins}
+    while instance in taken:  # instances have their own namespace, shared with other plugins
+        instance = f"{instance}_hill"
     mappings = []
     spec.activate_plugin(PLUGIN_NAME)
     hill_class = _plugin_class(spec)
@@ -711,12 +717,6 @@ def conversion(
         if stiff:
             mapping = replace(mapping, warnings=(*mapping.warnings, stiff))
         mappings.append(mapping)
-        instance = name
-        while instance in taken:  # instances have their own namespace, shared with other plugins
-            instance = f"{instance}_hill"
-        taken.add(instance)
-        plugin = spec.add_plugin(name=instance, plugin_name=PLUGIN_NAME, active=True)
-        plugin.config = plugin_config(mapping.muscle)
         act = spec.actuator(name)
         # in place, so the actuator keeps its position (ctrl index), tendon, ctrlrange and group;
         # the bindings cannot give a native actuator an inline config, hence a named instance
@@ -730,6 +730,8 @@ def conversion(
         # the source's (maybe computed) length range, kept: MuJoCo would compute none for a
         # plugin actuator, and one that reloads as a muscle would be computed as one
         act.lengthrange = model.actuator_lengthrange[i].tolist()
+    plugin = spec.add_plugin(name=instance, plugin_name=PLUGIN_NAME, active=True)
+    plugin.config = plugin_config([mapping.muscle for mapping in mappings])
     return Conversion(spec=spec, muscles=tuple(mappings))
 
 
