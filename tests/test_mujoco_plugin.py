@@ -826,13 +826,16 @@ def _bank_of(muscles, shared):
     return xml
 
 
-def _per_actuator_muscles(mixed):
-    """Seven muscles with parameters of their own (:func:`_varied`). Of one activation model and the
-    presets' exponents (mixed=False: the preset evaluation, all in pairs), or (mixed=True) pairs
-    with Zajac and Hatze's two forms in their lanes, a pair of other power kinds (one at a time) and
-    an eccentric branch off; the seventh muscle alone."""
+def _per_actuator_muscles(mixed, activation="start", exponents=None):
+    """Seven muscles with parameters of their own (:func:`_varied`). Of one activation model and one
+    preset's exponents (mixed=False: the piglet's, or mus01's nu_asc, nu_des given as ``exponents``:
+    an evaluation with the kinds compiled in, all in pairs), or (mixed=True) pairs with Zajac and
+    Hatze's two forms in their lanes, a pair of other power kinds (one at a time) and an eccentric
+    branch off; the seventh muscle alone."""
     rng = np.random.default_rng(31)
-    piglet = hillmj.load_muscle("piglet_soleus")
+    piglet = hillmj.load_muscle("piglet_soleus", activation=activation)
+    if exponents:
+        piglet = replace(piglet, ce=replace(piglet.ce, nu_asc=exponents[0], nu_des=exponents[1]))
     if not mixed:
         return [_varied(rng, piglet, eccentric=1.0) for _ in range(7)]
     zajac = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
@@ -867,6 +870,12 @@ BANKS = {
     "preset-zajac": lambda shared: _bank_xml(5, shared, config_xml({"activation": "zajac"})),
     "general-exponents": lambda shared: _bank_xml(5, shared, config_xml({"nu_des": 2.7, "nu_pee": 2.2})),
     "per-actuator-preset": lambda shared: _bank_of(_per_actuator_muscles(False), shared),
+    "per-actuator-mus01-kinds-hatze": lambda shared: _bank_of(
+        _per_actuator_muscles(False, exponents=(3.0, 1.5)), shared
+    ),
+    "per-actuator-mus01-kinds-zajac": lambda shared: _bank_of(
+        _per_actuator_muscles(False, "ch7_zajac", exponents=(3.0, 1.5)), shared
+    ),
     "per-actuator-mixed": lambda shared: _bank_of(_per_actuator_muscles(True), shared),
 }
 BANK_CONFIGS = pytest.mark.parametrize("bank", list(BANKS))
@@ -897,6 +906,60 @@ def test_a_shared_instance_steps_its_muscles_in_pairs_bit_identically_to_one_ins
     np.testing.assert_array_equal(runs[0][2][0], runs[1][2][0])
     np.testing.assert_array_equal(runs[0][2][1], runs[1][2][1])
     assert (np.ptp(runs[0][2][0][:, K.F_MAX]) > 0) == bank.startswith("per-actuator")
+
+
+@pytest.mark.parametrize(
+    "activation, exponents",
+    [("start", None), ("ch7_zajac", None), ("start", (3.0, 1.5)), ("ch7_zajac", (3.0, 1.5)), ("start", (3.3, 2.7))],
+    ids=["piglet-hatze", "piglet-zajac", "mus01-kinds-hatze", "mus01-kinds-zajac", "general"],
+)
+def test_one_instance_of_muscles_with_their_own_parameters_evaluates_each_as_the_kernels(activation, exponents):
+    """Eight clamped muscles of one kind (each kind with its own compiled evaluation but the general one),
+    parameters of their own, in one instance: force and both rates of each the kernels' at its state, on
+    both limbs of F_isom, tendons in the toe and the linear zone, shortening and lengthening."""
+    rng = np.random.default_rng(41)
+    muscles = list(_per_actuator_muscles(False, activation, exponents)) + [
+        _varied(rng, hillmj.load_muscle("piglet_soleus", activation=activation))
+    ]
+    if exponents:
+        muscles[-1] = replace(muscles[-1], ce=replace(muscles[-1].ce, nu_asc=exponents[0], nu_des=exponents[1]))
+    l_ce = [m.ce.l_ce_opt * (0.8 if k % 2 else 1.15) for k, m in enumerate(muscles)]
+    stretch = [(0.5 if k % 4 < 2 else 1.3) * m.see.delta_u_nll for k, m in enumerate(muscles)]
+    l_mtc = [lc + m.see.l_see0 * (1 + s) for lc, m, s in zip(l_ce, muscles, stretch)]
+    units = "".join(
+        f'<site name="o{k}" pos="0 {0.05 * k} 0"/><body pos="{x!r} {0.05 * k} 0"><joint type="slide" axis="1 0 0"/>'
+        f'<geom size="0.005" mass="0.1"/><site name="e{k}"/></body>'
+        for k, x in enumerate(l_mtc)
+    )
+    tendons = "".join(f'<spatial name="t{k}"><site site="o{k}"/><site site="e{k}"/></spatial>' for k in range(8))
+    acts = "".join(
+        f'<plugin name="m{k}" plugin="hillmj.muscle" instance="all" tendon="t{k}" actdim="2" dyntype="user"/>'
+        for k in range(8)
+    )
+    model = mujoco.MjModel.from_xml_string(
+        f'<mujoco><option timestep="1e-4"/><extension><plugin plugin="hillmj.muscle"><instance name="all">'
+        f"{config_xml(plugin_config(muscles))}</instance></plugin></extension><worldbody>{units}</worldbody>"
+        f"<tendon>{tendons}</tendon><actuator>{acts}</actuator></mujoco>"
+    )
+    data = mujoco.MjData(model)
+    hill = HillMuscles(model)
+    sigma = rng.uniform(0.2, 0.9, 8)
+    data.ctrl[:] = sigma
+    data.qvel[:] = [0.02 if k % 3 else -0.05 for k in range(8)]
+    for k in range(8):
+        hill.set_state(data, f"m{k}", q=rng.uniform(0.3, 0.9), l_ce=l_ce[k])
+    mujoco.mj_forward(model, data)
+    branches = set()
+    for k, muscle in enumerate(muscles):
+        p, kind, a = K.pack(muscle)
+        adr = hill.act_adr[k]
+        f = hill.forces(data, f"m{k}")
+        assert -data.actuator_force[k] == pytest.approx(float(f.F_MTC), rel=1e-12), k
+        assert data.act_dot[adr + 1] == pytest.approx(float(f.v_CE), rel=1e-12), k
+        rate = K.activation_rate(data.act[adr], sigma[k], l_ce[k], p[K.L_OPT], kind, a)
+        assert data.act_dot[adr] == pytest.approx(rate, rel=1e-12), k
+        branches.add(float(f.v_CE) > 0)
+    assert branches == {False, True}
 
 
 @pytest.fixture(scope="module")

@@ -55,10 +55,7 @@ void hm_pack_pair(const double* p0, const hm_derived* d0, const double* p1, cons
   HM_LANES(a_rel_4);
   HM_LANES(one_r_se);
 #undef HM_LANES
-  dv->pow_des = d0->pow_des;
-  dv->pow_asc = d0->pow_asc;
-  dv->pow_pee = d0->pow_pee;
-  dv->pow_see = d0->pow_see;
+  out->pw = (hm_powers){d0->pow_des, d0->pow_asc, d0->pow_pee, d0->pow_see};
   dv->eccentric = (hm_m2){d0->eccentric ? -1 : 0, d1->eccentric ? -1 : 0};
 }
 

@@ -322,17 +322,23 @@ HM_INLINE hm_v2 hm_v2_fabs(hm_v2 x) {
   return (hm_v2)((hm_m2)x & (hm_m2){0x7fffffffffffffffLL, 0x7fffffffffffffffLL});
 }
 
-/* hm_derived of two parameter sets, one per lane (the same fields; see hm_derived) */
+/* hm_derived's numbers of two parameter sets, one per lane (see hm_derived) */
 typedef struct {
   hm_v2 l_pee0, pee_span, l_nll, see_toe, nu_see, see_lin, d_se_max, f_pee_max, a_rel_4, one_r_se;
-  int pow_des, pow_asc, pow_pee, pow_see;  /* one kind for both lanes (hm_pairable) */
-  hm_m2 eccentric;                         /* per lane: all ones where the eccentric branch is on */
+  hm_m2 eccentric;  /* per lane: all ones where the eccentric branch is on */
 } hm_derived_v2;
+
+/* hm_derived's power kinds, one for both lanes (hm_pairable); apart from the numbers, so that a
+ * caller can give constants (the plugin's compiled variants) without copying a pair */
+typedef struct {
+  int des, asc, pee, see;
+} hm_powers;
 
 /* the parameters of two muscles for hm_force_law_x2, lane k holding muscle k's */
 typedef struct {
   hm_v2 p[HM_N_MTC + 1];
   hm_derived_v2 dv;
+  hm_powers pw;
 } hm_pair;
 
 /* whether two parameter sets can share a two-lane evaluation: the same power kinds */
@@ -380,10 +386,10 @@ HM_INLINE void hm_forces_lane(const hm_forces_v2* f, int k, hm_forces* out) {
 }
 
 /* hm_force_law_inline for the states of lanes 0 and 1 (arguments as there, one per lane, and the
- * pair's parameters p = hm_pair.p, dv = hm_pair.dv); a caller that reads only some of the results
- * (the plugin: F_MTC, v_CE, branch) lets the compiler drop the others */
+ * pair's parameters p = hm_pair.p, dv = hm_pair.dv, pw = hm_pair.pw); a caller that reads only some
+ * of the results (the plugin: F_MTC, v_CE, branch) lets the compiler drop the others */
 HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc, hm_v2 q, const hm_v2* p,
-                               const hm_derived_v2* dv, hm_forces_v2* out) {
+                               const hm_derived_v2* dv, hm_powers pw, hm_forces_v2* out) {
   hm_v2 l_opt = p[HM_L_OPT];
   hm_v2 f_max = p[HM_F_MAX];
   hm_v2 zero = {0.0, 0.0};
@@ -392,13 +398,13 @@ HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc
   hm_v2 x = l_rel - 1.0;
   hm_m2 desc = l_ce >= l_opt;
   hm_v2 y = hm_v2_fabs(x / hm_v2_select(desc, p[HM_DW_DES], p[HM_DW_ASC]));
-  hm_v2 z = hm_v2_select(desc, hm_power_v2(y, p[HM_NU_DES], dv->pow_des), hm_power_v2(y, p[HM_NU_ASC], dv->pow_asc));
+  hm_v2 z = hm_v2_select(desc, hm_power_v2(y, p[HM_NU_DES], pw.des), hm_power_v2(y, p[HM_NU_ASC], pw.asc));
   hm_v2 f_isom = {exp(-z[0]), exp(-z[1])};
 
   /* PEE, Eq 7.10 (r >= 0 where it is used; clamped so the other lane computes no NaN) */
   hm_m2 pee_on = l_ce >= dv->l_pee0;
   hm_v2 r = hm_v2_select(pee_on, (l_ce - dv->l_pee0) / dv->pee_span, zero);
-  hm_v2 f_pee = hm_v2_select(pee_on, dv->f_pee_max * hm_power_v2(r, p[HM_NU_PEE], dv->pow_pee), zero);
+  hm_v2 f_pee = hm_v2_select(pee_on, dv->f_pee_max * hm_power_v2(r, p[HM_NU_PEE], pw.pee), zero);
 
   /* SEE, Eq 7.11: slack, nonlinear toe or linear, per lane */
   hm_v2 l_see = l_mtc - l_ce;
@@ -406,7 +412,7 @@ HM_INLINE void hm_force_law_x2(hm_v2 l_rel, hm_v2 l_ce, hm_v2 l_mtc, hm_v2 v_mtc
   hm_m2 taut = ~(l_see <= l_see0);
   hm_m2 toe = l_see < dv->l_nll;
   hm_v2 t = hm_v2_select(taut, (l_see - l_see0) / dv->see_toe, zero);
-  hm_v2 f_toe = p[HM_DF_SEE0] * hm_power_v2(t, dv->nu_see, dv->pow_see);
+  hm_v2 f_toe = p[HM_DF_SEE0] * hm_power_v2(t, dv->nu_see, pw.see);
   hm_v2 f_lin = p[HM_DF_SEE0] * (1.0 + (l_see - dv->l_nll) / dv->see_lin);
   hm_v2 f_see = hm_v2_select(taut, hm_v2_select(toe, f_toe, f_lin), zero);
 

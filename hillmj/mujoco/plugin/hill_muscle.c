@@ -480,10 +480,24 @@ static int check_instance(const mjModel* m, int instance, hm_config* c, char* er
 /* per-mjData instance data */
 
 /* which compiled evaluation an instance uses (cb_act_dot) */
-enum { V_GENERAL = 0, V_PRESET_HATZE, V_PRESET_ZAJAC };
+enum { V_GENERAL = 0, V_PIGLET_HATZE, V_PIGLET_ZAJAC, V_MUS01_HATZE, V_MUS01_ZAJAC, HM_NVARIANTS };
+
+/* The kinds each variant has as constants (HM_CONSTANT_KINDS): the exponents of the presets
+ * (hm_power_kind of nu_des, nu_asc, nu_PEE, nu_SEE) with Hatze's compact form at nu = 3 (pow_nu,
+ * pow_w) or Zajac. The piglet's (3, 4, 2.5, 2.5) and mus01's (1.5, 3, 2.5, 2.5), which is also
+ * every muscle hillmj convert maps. */
+static const struct {
+  hm_powers pw;
+  int act, nu, w;
+} VARIANT_KINDS[HM_NVARIANTS] = {
+  [V_PIGLET_HATZE] = {{HM_POW_3, HM_POW_4, HM_POW_2_5, HM_POW_2_5}, HM_HATZE_COMPACT, HM_POW_3, HM_POW_4_3},
+  [V_PIGLET_ZAJAC] = {{HM_POW_3, HM_POW_4, HM_POW_2_5, HM_POW_2_5}, HM_ZAJAC, 0, 0},
+  [V_MUS01_HATZE] = {{HM_POW_1_5, HM_POW_3, HM_POW_2_5, HM_POW_2_5}, HM_HATZE_COMPACT, HM_POW_3, HM_POW_4_3},
+  [V_MUS01_ZAJAC] = {{HM_POW_1_5, HM_POW_3, HM_POW_2_5, HM_POW_2_5}, HM_ZAJAC, 0, 0},
+};
 
 typedef struct {
-  int variant;             /* V_*: the presets' exponents compiled in, or the general evaluation */
+  int variant;             /* V_*: a preset's kinds compiled in (VARIANT_KINDS), or the general evaluation */
   int n;                   /* actuators of this instance */
   int* id;                 /* their ids */
   hm_config* c;            /* their parameters */
@@ -497,11 +511,13 @@ typedef struct {
 static int variant_of(const hm_config* c) {
   const hm_derived* dv = &c->dv;
   const hm_act_derived* ad = &c->ad;
-  int preset = dv->pow_des == HM_POW_3 && dv->pow_asc == HM_POW_4 && dv->pow_pee == HM_POW_2_5 &&
-               dv->pow_see == HM_POW_2_5;
-  if (preset && ad->kind == HM_HATZE_COMPACT && ad->pow_nu == HM_POW_3 && ad->pow_w == HM_POW_4_3)
-    return V_PRESET_HATZE;
-  if (preset && ad->kind == HM_ZAJAC) return V_PRESET_ZAJAC;
+  for (int v = V_GENERAL + 1; v < HM_NVARIANTS; v++) {
+    const hm_powers* pw = &VARIANT_KINDS[v].pw;
+    if (dv->pow_des == pw->des && dv->pow_asc == pw->asc && dv->pow_pee == pw->pee && dv->pow_see == pw->see &&
+        ad->kind == VARIANT_KINDS[v].act &&
+        (ad->kind == HM_ZAJAC || (ad->pow_nu == VARIANT_KINDS[v].nu && ad->pow_w == VARIANT_KINDS[v].w)))
+      return v;
+  }
   return V_GENERAL;
 }
 
@@ -742,13 +758,12 @@ static __attribute__((noinline)) void force_law_alone(const hm_lane* ln, const h
   hm_force_law_inline(ln->l_rel, ln->l_ce, ln->l_mtc, ln->v_mtc, ln->q, c->p, &c->dv, f);
 }
 
-/* evaluate for two actuators i and j of one instance (parameters ci, cj, lane-packed in pair with
- * dv = pair->dv or a copy whose power kinds are constants), with rates: the force law of both in
- * one pass where both states are valid (hm_force_law_x2; the same numbers as evaluate) */
+/* evaluate for two actuators i and j of one instance (parameters ci, cj, lane-packed in pair; pw
+ * = pair->pw or the same kinds as constants), with rates: the force law of both in one pass where
+ * both states are valid (hm_force_law_x2; the same numbers as evaluate) */
 HM_INLINE void evaluate_pair(const mjModel* m, mjData* d, const hm_config* ci, const hm_config* cj,
-                             const hm_act_derived* ai, const hm_act_derived* aj, const hm_pair* pair,
-                             const hm_derived_v2* dv, int i, int j, mjtNum* status_i, mjtNum* status_j,
-                             double* f_i, double* f_j) {
+                             const hm_act_derived* ai, const hm_act_derived* aj, const hm_pair* pair, hm_powers pw,
+                             int i, int j, mjtNum* status_i, mjtNum* status_j, double* f_i, double* f_j) {
   hm_lane ln[2];
   prepare(m, d, ci, ai, i, status_i, 1, &ln[0]);
   prepare(m, d, cj, aj, j, status_j, 1, &ln[1]);
@@ -756,7 +771,7 @@ HM_INLINE void evaluate_pair(const mjModel* m, mjData* d, const hm_config* ci, c
     hm_forces_v2 fv;
     hm_force_law_x2((hm_v2){ln[0].l_rel, ln[1].l_rel}, (hm_v2){ln[0].l_ce, ln[1].l_ce},
                     (hm_v2){ln[0].l_mtc, ln[1].l_mtc}, (hm_v2){ln[0].v_mtc, ln[1].v_mtc},
-                    (hm_v2){ln[0].q, ln[1].q}, pair->p, dv, &fv);
+                    (hm_v2){ln[0].q, ln[1].q}, pair->p, &pair->dv, pw, &fv);
     *f_i = finish(m, d, ci, ai, &ln[0], fv.f_mtc[0], fv.v_ce[0], (int)fv.branch[0], status_i, 1);
     *f_j = finish(m, d, cj, aj, &ln[1], fv.f_mtc[1], fv.v_ce[1], (int)fv.branch[1], status_j, 1);
     return;
@@ -829,25 +844,28 @@ static void cb_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, 
   if (h) memset(h->fresh, 0, h->n);
 }
 
-/* The presets' exponents (nu_des 3, nu_asc 4, nu_PEE = nu_SEE = 2.5; Hatze nu = 3 or Zajac) as
- * constants in copies of the derived quantities, for variant (a constant where act_dot_all is
- * inlined): hm_power's switch on the kind folds away (about 30 instructions and a switch per power
- * and evaluation). The general variant keeps the kinds as they are; both compute the same numbers. */
-#define HM_CONSTANT_POWERS(variant, dv)                                      \
-  do {                                                                       \
-    if ((variant) != V_GENERAL) {                                            \
-      (dv).pow_des = HM_POW_3, (dv).pow_asc = HM_POW_4;                      \
-      (dv).pow_pee = (dv).pow_see = HM_POW_2_5;                              \
-    }                                                                        \
-  } while (0)
+/* A variant's kinds as constants, for variant (a constant where act_dot_all is inlined): the
+ * power kinds of a pair (variant_powers), of one actuator's derived quantities and of its
+ * activation (in copies of them). hm_power's switch on the kind folds away (about 30 instructions
+ * and a switch per power and evaluation). The general variant keeps the kinds as they are; all
+ * compute the same numbers. */
+HM_INLINE hm_powers variant_powers(int variant, hm_powers pw) {
+  return variant == V_GENERAL ? pw : VARIANT_KINDS[variant].pw;
+}
+
+HM_INLINE void constant_powers(int variant, hm_derived* dv) {
+  hm_powers pw = variant_powers(variant, (hm_powers){dv->pow_des, dv->pow_asc, dv->pow_pee, dv->pow_see});
+  dv->pow_des = pw.des, dv->pow_asc = pw.asc, dv->pow_pee = pw.pee, dv->pow_see = pw.see;
+}
 
 HM_INLINE void constant_activation(int variant, hm_act_derived* ad) {
-  if (variant == V_PRESET_HATZE) ad->kind = HM_HATZE_COMPACT, ad->pow_nu = HM_POW_3, ad->pow_w = HM_POW_4_3;
-  else if (variant == V_PRESET_ZAJAC) ad->kind = HM_ZAJAC;
+  if (variant == V_GENERAL) return;
+  ad->kind = VARIANT_KINDS[variant].act;
+  if (ad->kind != HM_ZAJAC) ad->pow_nu = VARIANT_KINDS[variant].nu, ad->pow_w = VARIANT_KINDS[variant].w;
 }
 
 /* every actuator of the instance with rates, two at a time where their force laws pair (always in
- * the preset variants, whose actuators share the kinds) */
+ * the constant variants, whose actuators share the kinds) */
 HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h, mjtNum* status, int variant) {
   int k = 0;
   for (; k + 1 < h->n; k += 2) {
@@ -857,10 +875,9 @@ HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h, mjtNum* 
     constant_activation(variant, &aj);
     mjtNum *status_i = status + HM_NSTATUS * k, *status_j = status_i + HM_NSTATUS;
     if (variant != V_GENERAL || h->paired[k / 2]) {
-      hm_derived_v2 dv = h->pair[k / 2].dv;
-      HM_CONSTANT_POWERS(variant, dv);
-      evaluate_pair(m, d, ci, cj, &ai, &aj, &h->pair[k / 2], &dv, h->id[k], h->id[k + 1], status_i, status_j,
-                    &h->f_mtc[k], &h->f_mtc[k + 1]);
+      const hm_pair* pair = &h->pair[k / 2];
+      evaluate_pair(m, d, ci, cj, &ai, &aj, pair, variant_powers(variant, pair->pw), h->id[k], h->id[k + 1],
+                    status_i, status_j, &h->f_mtc[k], &h->f_mtc[k + 1]);
     } else {
       h->f_mtc[k] = evaluate(m, d, ci, &ci->dv, &ai, h->id[k], status_i, 1);
       h->f_mtc[k + 1] = evaluate(m, d, cj, &cj->dv, &aj, h->id[k + 1], status_j, 1);
@@ -870,7 +887,7 @@ HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h, mjtNum* 
   if (k < h->n) {
     hm_derived dv = h->c[k].dv;
     hm_act_derived ad = h->c[k].ad;
-    HM_CONSTANT_POWERS(variant, dv);
+    constant_powers(variant, &dv);
     constant_activation(variant, &ad);
     h->f_mtc[k] = evaluate(m, d, &h->c[k], &dv, &ad, h->id[k], status + HM_NSTATUS * k, 1);
     h->fresh[k] = 1;
@@ -899,10 +916,14 @@ HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h, mjtNum* 
 HM_AVX_CLONES static void cb_act_dot(const mjModel* m, mjData* d, int instance) {
   hm_instance* h = (hm_instance*)d->plugin_data[instance];
   mjtNum* status = d->plugin_state + m->plugin_stateadr[instance];
-  /* one compiled evaluation per variant (HM_CONSTANT_POWERS) */
-  if (h->variant == V_PRESET_HATZE) act_dot_all(m, d, h, status, V_PRESET_HATZE);
-  else if (h->variant == V_PRESET_ZAJAC) act_dot_all(m, d, h, status, V_PRESET_ZAJAC);
-  else act_dot_all(m, d, h, status, V_GENERAL);
+  /* one compiled evaluation per variant (variant_powers) */
+  switch (h->variant) {
+    case V_PIGLET_HATZE: act_dot_all(m, d, h, status, V_PIGLET_HATZE); break;
+    case V_PIGLET_ZAJAC: act_dot_all(m, d, h, status, V_PIGLET_ZAJAC); break;
+    case V_MUS01_HATZE: act_dot_all(m, d, h, status, V_MUS01_HATZE); break;
+    case V_MUS01_ZAJAC: act_dot_all(m, d, h, status, V_MUS01_ZAJAC); break;
+    default: act_dot_all(m, d, h, status, V_GENERAL);
+  }
 }
 
 /* evaluate without rates, for cb_compute's rare fallback: out of line, so that cb_compute stays small */
@@ -1070,7 +1091,8 @@ HM_EXPORT int hillmj_force_law_pairs(const double* states, int n, const double* 
       hm_forces_v2 fv;
       hm_pack_pair(p0, &dv[0], p1, &dv[1], &pair);
       hm_force_law_x2((hm_v2){s[0] / p0[HM_L_OPT], s[4] / p1[HM_L_OPT]}, (hm_v2){s[0], s[4]},
-                      (hm_v2){s[1], s[5]}, (hm_v2){s[2], s[6]}, (hm_v2){s[3], s[7]}, pair.p, &pair.dv, &fv);
+                      (hm_v2){s[1], s[5]}, (hm_v2){s[2], s[6]}, (hm_v2){s[3], s[7]}, pair.p, &pair.dv, pair.pw,
+                      &fv);
       for (int j = 0; j < 2; j++) hm_forces_lane(&fv, j, &f[j]);
       npaired++;
     } else {
