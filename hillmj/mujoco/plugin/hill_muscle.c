@@ -569,6 +569,8 @@ static hm_instance* instance_new(const mjModel* m, int instance, char* err, int 
   for (int k = 0; k + 1 < n; k += 2) {
     h->paired[k / 2] = pairable(&h->c[k], &h->c[k + 1]);
     if (h->paired[k / 2]) hm_pack_pair(h->c[k].p, &h->c[k].dv, h->c[k + 1].p, &h->c[k + 1].dv, &h->pair[k / 2]);
+    /* the compiled variants pair every pair (act_dot_all); only the general one has the other path */
+    else h->variant = V_GENERAL;
   }
   return h;
 }
