@@ -565,6 +565,7 @@ def _tendon_inverse_masses(model: mujoco.MjModel, data: mujoco.MjData) -> np.nda
 
 
 _PLUGIN_CLASS = "hillmj_muscle"
+_INSTANCE = "hillmj_muscles"  # the plugin instance of the converted muscles
 
 
 def _set_plugin_actuator(act) -> None:
@@ -663,7 +664,12 @@ def conversion(
             )
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)  # the reference pose qpos0: tendon lengths, mass matrix
+    # One instance for all converted muscles, with per-actuator values: the plugin evaluates an
+    # instance's muscles two at a time, and MuJoCo dispatches once per instance, not per muscle.
+    instance = _INSTANCE
     taken = {p.name for p in spec.plugins}
+    while instance in taken:  # instances have their own namespace, shared with other plugins
+        instance = f"{instance}_hill"
     mappings = []
     spec.activate_plugin(PLUGIN_NAME)
     hill_class = _plugin_class(spec)
@@ -677,12 +683,6 @@ def conversion(
         if overrides and name in overrides:
             mapping = apply_overrides(mapping, overrides[name], overrides_origin)
         mappings.append(mapping)
-        instance = name
-        while instance in taken:  # instances have their own namespace, shared with other plugins
-            instance = f"{instance}_hill"
-        taken.add(instance)
-        plugin = spec.add_plugin(name=instance, plugin_name=PLUGIN_NAME, active=True)
-        plugin.config = plugin_config(mapping.muscle)
         act = spec.actuator(name)
         # in place, so the actuator keeps its position (ctrl index), tendon, ctrlrange and group;
         # the bindings cannot give a native actuator an inline config, hence a named instance
@@ -707,6 +707,8 @@ def conversion(
         too_long = _timestep_warning(check)
         if too_long:
             mappings[k] = replace(mappings[k], warnings=(*mappings[k].warnings, too_long))
+    plugin = spec.add_plugin(name=instance, plugin_name=PLUGIN_NAME, active=True)
+    plugin.config = plugin_config([mapping.muscle for mapping in mappings])
     return Conversion(spec=spec, muscles=tuple(mappings))
 
 
