@@ -1,0 +1,226 @@
+"""MyoSuite's own environments with Hill muscles (hillmj.myosuite): same ctrl for the same action,
+observations and rewards that read the activity q, the conditions, pickling, and the sweep."""
+
+from __future__ import annotations
+
+import copy
+import pickle
+import warnings
+
+import numpy as np
+import pytest
+
+pytest.importorskip("myosuite")
+gym = pytest.importorskip("gymnasium")
+
+import hillmj.myosuite as hm  # noqa: E402
+from hillmj.mujoco import ConversionError  # noqa: E402
+
+ELBOW = "myoElbowPose1D6MRandom-v0"
+
+
+@pytest.fixture(autouse=True)
+def _quiet():
+    # MyoSuite's observation space is unbounded float32 while Gymnasium's checker compares
+    # float64 reset observations; its warning is the same for both muscle models
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        yield
+
+
+def _episode(env, actions, seed=0):
+    """ctrl, observations, rewards and info of an episode under the given actions."""
+    obs, _ = env.reset(seed=seed)
+    ctrls, observations, rewards, infos = [], [obs], [], []
+    for a in actions:
+        obs, reward, _, _, info = env.step(a)
+        ctrls.append(np.array(env.unwrapped.data.ctrl))
+        observations.append(obs)
+        rewards.append(reward)
+        infos.append(info)
+    return np.array(ctrls), observations, np.array(rewards), infos
+
+
+def _actions(env, n, seed=1):
+    env.action_space.seed(seed)
+    return [env.action_space.sample() for _ in range(n)]
+
+
+def _q(env):
+    """Each Hill muscle's activity as HillMuscles reads it, in actuator order."""
+    u = env.unwrapped
+    return np.array([u.hill_muscles.state(u.data, name).q for name in u.hill_muscles.names])
+
+
+def test_elbow_same_ctrl_spaces_and_timestep_as_native():
+    native, hill = gym.make(ELBOW), hm.make(ELBOW)
+    assert hill.action_space == native.action_space
+    assert hill.observation_space.shape == native.observation_space.shape == (9,)
+    assert hill.unwrapped.model.opt.timestep == native.unwrapped.model.opt.timestep
+    actions = _actions(native, 20)
+    ctrl_native, _, _, _ = _episode(native, actions)
+    ctrl_hill, obs, _, _ = _episode(hill, actions)
+    # MyoSuite's sigmoid maps [-1, 1] into (0, 1): no ctrl clipped to 0, every one as natively
+    np.testing.assert_array_equal(ctrl_hill, ctrl_native)
+    assert ctrl_hill.min() > 0.0
+    assert all(o.shape == (9,) for o in obs)
+    # the model is the converted one: six plugin muscles, two states each
+    assert hill.unwrapped.model.na == 12 and len(hill.unwrapped.hill_muscles.names) == 6
+
+
+def test_elbow_act_observation_and_reward_read_the_activity():
+    hill = hm.make(ELBOW)
+    actions = [np.full(6, 0.8, dtype=np.float32)] * 15
+    _, obs, rewards, infos = _episode(hill, actions)
+    q = _q(hill)
+    assert 0.05 < q.min() and q.max() <= 1.0
+    # obs: qpos (1), qvel (1), pose_err (1), act (6): MyoSuite appends act last
+    np.testing.assert_allclose(obs[-1][-6:], q, rtol=1e-6)
+    np.testing.assert_allclose(infos[-1]["obs_dict"]["act"], q, rtol=1e-12)
+    # MyoSuite's act_reg is -|act| / na with na the native 6 activations
+    assert infos[-1]["rwd_dict"]["act_reg"] == pytest.approx(-np.linalg.norm(q) / 6, rel=1e-12)
+    rwd = infos[-1]["rwd_dict"]
+    weights = hill.unwrapped.rwd_keys_wt
+    assert rewards[-1] == pytest.approx(sum(w * rwd[k] for k, w in weights.items()), rel=1e-12)
+
+
+# the hand's 39 muscles take 15-20 s to convert: behind the marker, as the legs
+@pytest.mark.slow
+def test_hand_observation_size_and_activity():
+    native, hill = gym.make("myoHandPoseRandom-v0"), hm.make("myoHandPoseRandom-v0")
+    assert hill.observation_space.shape == native.observation_space.shape
+    actions = _actions(native, 5)
+    ctrl_native, _, _, _ = _episode(native, actions)
+    ctrl_hill, obs, _, infos = _episode(hill, actions)
+    np.testing.assert_array_equal(ctrl_hill, ctrl_native)
+    assert obs[-1].shape == native.observation_space.shape
+    np.testing.assert_allclose(infos[-1]["obs_dict"]["act"], _q(hill), rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_reafferentation_transfers_eip_to_epl_as_natively():
+    env_id = "myoReafHandPoseFixed-v0"
+    native, hill = gym.make(env_id), hm.make(env_id)
+    actions = _actions(native, 5)
+    ctrl_native, _, _, _ = _episode(native, actions)
+    ctrl_hill, _, _, _ = _episode(hill, actions)
+    np.testing.assert_array_equal(ctrl_hill, ctrl_native)
+    model = hill.unwrapped.model
+    sfx = hill.unwrapped._stage_actuator_suffix()  # "_r" on MyoSuite's recipe-built hands
+    epl, eip = model.actuator("EPL" + sfx).id, model.actuator("EIP" + sfx).id
+    assert np.all(ctrl_hill[:, eip] == 0.0)
+    # EPL carries EIP's command: the sigmoid of EIP's action
+    np.testing.assert_allclose(ctrl_hill[:, epl], 1 / (1 + np.exp(-5 * (np.array(actions)[:, eip] - 0.5))), rtol=1e-6)
+
+
+def _force_ratio(make, condition_id, base_id, steps):
+    action = np.ones(6, dtype=np.float32)
+    forces = []
+    for env_id in (condition_id, base_id):
+        env = make(env_id)
+        _episode(env, [action] * steps)
+        forces.append(np.abs(env.unwrapped.data.actuator_force).sum())
+    return forces[0] / forces[1]
+
+
+def test_sarcopenia_halves_hill_forces_as_it_does_mujocos():
+    native = _force_ratio(gym.make, "myoSarc" + ELBOW[3:], ELBOW, 50)
+    hill = _force_ratio(hm.make, "myoSarc" + ELBOW[3:], ELBOW, 50)
+    assert 0.5 < native < 0.6  # MuJoCo's: 0.56 after 1 s at full action
+    assert hill == pytest.approx(native, abs=0.08)
+    assert hill < 0.6
+    env = hm.make("myoSarc" + ELBOW[3:])
+    base = hm.make(ELBOW)
+    f_sarc = [m.muscle.ce.f_max for m in env.unwrapped.hill_conversion.muscles]
+    f_base = [m.muscle.ce.f_max for m in base.unwrapped.hill_conversion.muscles]
+    np.testing.assert_allclose(np.array(f_sarc) / f_base, 0.5, rtol=1e-12)
+
+
+def test_sarcopenia_twice_is_refused():
+    env = hm.make("myoSarc" + ELBOW[3:])
+    with pytest.raises(ValueError, match="already applied"):
+        hm.HillSarcopeniaWrapper(env)
+
+
+def test_fatigue_variant_is_refused_with_the_reason():
+    with pytest.raises(ValueError, match=r"myoFatiElbowPose1D6MRandom-v0: not made with Hill muscles: .*0\.94x"):
+        hm.make("myoFati" + ELBOW[3:])
+    with pytest.raises(ValueError, match="saturating activation"):
+        gym.make("HillMyo/myoFati" + ELBOW[3:])
+
+
+def test_gym_make_route_is_make():
+    a = gym.make("HillMyo/" + ELBOW, activation="zajac")
+    b = hm.make(ELBOW, activation="zajac")
+    actions = _actions(a, 10)
+    ea, eb = _episode(a, actions), _episode(b, actions)
+    np.testing.assert_array_equal(ea[0], eb[0])
+    np.testing.assert_array_equal(ea[1][-1], eb[1][-1])
+    assert a.unwrapped.hill_activation == "zajac"
+    assert a.spec.max_episode_steps == gym.spec(ELBOW).max_episode_steps == 100
+
+
+def test_pickle_and_deepcopy_rebuild_the_hill_env_like_the_native_one():
+    env = hm.make(ELBOW)
+    actions = _actions(env, 5)
+    first = _episode(env, actions)
+    native = gym.make(ELBOW)
+    for clone, native_clone in ((pickle.loads(pickle.dumps(env)), pickle.loads(pickle.dumps(native))),
+                                (copy.deepcopy(env), copy.deepcopy(native))):  # fmt: skip
+        assert type(clone.unwrapped).__name__ == "HillPoseEnvV0"
+        assert type(native_clone.unwrapped).__name__ == "PoseEnvV0"
+        assert clone.unwrapped.model.na == 12
+        again = _episode(clone, actions)
+        np.testing.assert_array_equal(again[0], first[0])
+        np.testing.assert_array_equal(again[1][-1], first[1][-1])
+
+
+def test_errors_name_the_value():
+    with pytest.raises(ValueError, match="activation = 'hill' is invalid: expected one of hatze, zajac"):
+        hm.make(ELBOW, activation="hill")
+    with pytest.raises(gym.error.Error, match="'myoNope-v0' is not a registered MyoSuite environment"):
+        hm.make("myoNope-v0")
+    with pytest.raises(ConversionError, match="motorFingerPoseFixed-v0: .*no MuJoCo muscles"):
+        hm.make("motorFingerPoseFixed-v0")
+
+
+@pytest.mark.slow
+def test_legs_observation_size():
+    native, hill = gym.make("myoLegWalk-v0"), hm.make("myoLegWalk-v0")
+    assert hill.observation_space.shape == native.observation_space.shape == (403,)
+    actions = _actions(native, 3)
+    ctrl_native, _, _, _ = _episode(native, actions)
+    ctrl_hill, obs, _, infos = _episode(hill, actions)
+    np.testing.assert_array_equal(ctrl_hill, ctrl_native)
+    np.testing.assert_allclose(infos[-1]["obs_dict"]["act"], _q(hill), rtol=1e-12)
+
+
+def _makes_and_steps(make, env_id):
+    env = make(env_id)
+    try:
+        env.reset(seed=0)
+        for a in _actions(env, 3):
+            obs, *_ = env.step(a)
+        return env.observation_space.shape, obs.shape
+    finally:
+        env.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", hm.myosuite_ids())
+def test_sweep_every_id_that_runs_natively_runs_with_hill_muscles(env_id):
+    try:
+        native = _makes_and_steps(gym.make, env_id)
+    except Exception as exc:  # an id that does not run natively here is not ours to run
+        pytest.skip(f"does not make and step natively: {type(exc).__name__}: {exc}")
+    try:
+        hill = _makes_and_steps(hm.make, env_id)
+    except ValueError as exc:
+        if "not made with Hill muscles" in str(exc):
+            pytest.skip(str(exc))
+        raise
+    except ConversionError as exc:
+        if "no MuJoCo muscles" in str(exc):
+            pytest.skip(str(exc))
+        raise
+    assert hill == native
