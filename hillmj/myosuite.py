@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
+import warnings
 from collections.abc import Iterator, Mapping
 from typing import Any
 
@@ -183,6 +184,25 @@ class _HillEnv:
                 setattr(self, key, data)
         self.hill_activation = activation
         self.hill_conversion = conv
+        # the model's own timestep is kept: where it is too large for a muscle, and where the
+        # native data did not determine a parameter, the conversion says so
+        too_long = [w for w in conv.warnings if "the model's timestep" in w]
+        other = len(conv.warnings) - len(too_long)
+        n = len(conv.muscles)
+        if too_long:
+            warnings.warn(
+                f"{type(self).__name__}: the model's timestep is too large for {len(too_long)} of its {n} Hill "
+                f"muscles (env.unwrapped.hill_conversion.warnings), e.g. {too_long[0]}",
+                UserWarning,
+                stacklevel=2,
+            )
+        if other:
+            warnings.warn(
+                f"{type(self).__name__}: converting its {n} muscles took {other} fallback(s) where the native data "
+                "did not determine a parameter (env.unwrapped.hill_conversion.warnings)",
+                UserWarning,
+                stacklevel=2,
+            )
         self._hill_view = _ActivityView(self._hill_native, model)
         self._accessor = CpuEnvAccessor(model, data, self._ctrl_dt)
 

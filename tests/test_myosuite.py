@@ -224,3 +224,15 @@ def test_sweep_every_id_that_runs_natively_runs_with_hill_muscles(env_id):
             pytest.skip(str(exc))
         raise
     assert hill == native
+
+
+def test_the_models_timestep_is_kept_and_the_conversion_warns_where_it_is_too_large():
+    env_id = "myoFingerPoseRandom-v0"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        hill = hm.make(env_id)
+    assert hill.unwrapped.model.opt.timestep == gym.make(env_id).unwrapped.model.opt.timestep == 0.002
+    said = [str(w.message) for w in caught if "timestep is too large" in str(w.message)]
+    assert len(said) == 1 and "for 5 of its 5 Hill muscles" in said[0]
+    flagged = [w for w in hill.unwrapped.hill_conversion.warnings if "timestep" in w]
+    assert len(flagged) == 5  # all five finger muscles (docs/mujoco.md: safe below 0.28 ms)
