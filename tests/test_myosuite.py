@@ -88,7 +88,7 @@ def test_elbow_act_observation_and_reward_read_the_activity():
 @pytest.mark.slow
 def test_hand_observation_size_and_activity():
     native, hill = gym.make("myoHandPoseRandom-v0"), hm.make("myoHandPoseRandom-v0")
-    assert hill.observation_space.shape == native.observation_space.shape
+    assert hill.observation_space.shape == native.observation_space.shape == (108,)
     actions = _actions(native, 5)
     ctrl_native, _, _, _ = _episode(native, actions)
     ctrl_hill, obs, _, infos = _episode(hill, actions)
@@ -236,3 +236,33 @@ def test_the_models_timestep_is_kept_and_the_conversion_warns_where_it_is_too_la
     assert len(said) == 1 and "for 5 of its 5 Hill muscles" in said[0]
     flagged = [w for w in hill.unwrapped.hill_conversion.warnings if "timestep" in w]
     assert len(flagged) == 5  # all five finger muscles (docs/mujoco.md: safe below 0.28 ms)
+
+
+def test_why_fatigue_is_refused_the_same_ctrl_costs_hill_muscles_less_force():
+    """The numbers of the refusal: MyoSuite's fatigue stage run on the Hill env's ctrl by hand."""
+    from myosuite.core.muscle_conditions import CumulativeFatigue
+    from myosuite.envs import muscle_stages
+
+    action = [np.ones(6, dtype=np.float32)] * 100  # 2 s at full action
+
+    def force(env, fatigue_model):
+        host = env.unwrapped
+        if fatigue_model is not None:
+            fatigue = CumulativeFatigue(fatigue_model, host.frame_skip)
+            # a fresh vector per reset: MyoSuite's model keeps it as its state and updates it in place
+            apply, reset = muscle_stages.fatigue_stage(fatigue, lambda: (np.full(6, 0.6), False))
+            host.add_ctrl_stage("fatigue", apply, reset)
+        ctrl, *_ = _episode(env, action)
+        return np.abs(host.data.actuator_force).sum(), ctrl
+
+    ratios, ctrls = {}, {}
+    for kind, make in (("native", gym.make), ("hill", hm.make)):
+        healthy, _ = force(make(ELBOW), None)
+        env = make(ELBOW)
+        # the fatigue model reads the native muscles' time constants, as MyoSuite's wrapper does
+        native_model = getattr(env.unwrapped, "_hill_native", env.unwrapped.model)
+        tired, ctrls[kind] = force(env, native_model)
+        ratios[kind] = tired / healthy
+    np.testing.assert_array_equal(ctrls["hill"], ctrls["native"])
+    assert ratios["native"] == pytest.approx(0.49, abs=0.02)
+    assert ratios["hill"] == pytest.approx(0.94, abs=0.02)
