@@ -85,13 +85,22 @@ def _converted(spec: mujoco.MjSpec, activation: str, force_scale: float) -> Conv
 
 
 def _native_spec(env: Any) -> mujoco.MjSpec:
+    """The spec the environment compiled its model from."""
     spec = getattr(env, "_mj_spec", None)
-    if not isinstance(spec, mujoco.MjSpec):
-        raise TypeError(
-            f"{type(env).__name__} keeps no MjSpec of its model (env._mj_spec is {type(spec).__name__}): "
-            "hillmj.myosuite converts the spec an environment builds its model from"
-        )
-    return spec
+    if isinstance(spec, mujoco.MjSpec):
+        return spec
+    task = getattr(env, "_task_config", None)
+    if task is not None:
+        # MyoSuite's TaskConfig envs (ModularTaskEnv) drop the spec after compiling; building
+        # it again from the task's model (and scene edit) is deterministic
+        from myosuite.envs.modular_env import _build_model_from_task_model
+
+        _, spec = _build_model_from_task_model(task.model)
+        return task.scene(spec) if callable(task.scene) else spec
+    raise TypeError(
+        f"{type(env).__name__} keeps no MjSpec of its model (env._mj_spec is {type(spec).__name__}): "
+        "hillmj.myosuite converts the spec an environment builds its model from"
+    )
 
 
 def _copy_edits(native: mujoco.MjModel, hill: mujoco.MjModel) -> None:
@@ -101,10 +110,10 @@ def _copy_edits(native: mujoco.MjModel, hill: mujoco.MjModel) -> None:
     for name in ("timestep", "gravity", "integrator", "iterations", "tolerance"):
         setattr(hill.opt, name, getattr(native.opt, name))
     for name in dir(native):
-        if not name.startswith(("body_", "jnt_", "dof_", "geom_", "site_", "cam_", "light_", "mat_", "eq_")):
+        if not name.startswith(("body_", "jnt_", "dof_", "geom_", "site_", "cam_", "light_", "mat_", "eq_", "hfield_")):
             continue
         a = getattr(native, name)
-        if isinstance(a, np.ndarray) and a.dtype == np.float64:
+        if isinstance(a, np.ndarray) and np.issubdtype(a.dtype, np.floating):
             b = getattr(hill, name)
             if b.shape == a.shape:
                 b[...] = a

@@ -52,18 +52,21 @@ def _q(env):
     return np.array([u.hill_muscles.state(u.data, name).q for name in u.hill_muscles.names])
 
 
-def test_elbow_same_ctrl_spaces_and_timestep_as_native():
-    native, hill = gym.make(ELBOW), hm.make(ELBOW)
+# PoseEnvV0 keeps the spec it compiled; the TaskConfig env (ModularTaskEnv) builds it again
+@pytest.mark.parametrize(("env_id", "act_key"), [(ELBOW, "act"), ("myoElbowPoseTaskRandom-v0", "muscle_act")])
+def test_elbow_same_ctrl_spaces_and_timestep_as_native(env_id, act_key):
+    native, hill = gym.make(env_id), hm.make(env_id)
     assert hill.action_space == native.action_space
     assert hill.observation_space.shape == native.observation_space.shape == (9,)
     assert hill.unwrapped.model.opt.timestep == native.unwrapped.model.opt.timestep
     actions = _actions(native, 20)
     ctrl_native, _, _, _ = _episode(native, actions)
-    ctrl_hill, obs, _, _ = _episode(hill, actions)
+    ctrl_hill, obs, _, infos = _episode(hill, actions)
     # MyoSuite's sigmoid maps [-1, 1] into (0, 1): no ctrl clipped to 0, every one as natively
     np.testing.assert_array_equal(ctrl_hill, ctrl_native)
     assert ctrl_hill.min() > 0.0
     assert all(o.shape == (9,) for o in obs)
+    np.testing.assert_allclose(infos[-1]["obs_dict"][act_key], _q(hill), rtol=1e-12)
     # the model is the converted one: six plugin muscles, two states each
     assert hill.unwrapped.model.na == 12 and len(hill.unwrapped.hill_muscles.names) == 6
 
