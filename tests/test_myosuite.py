@@ -139,6 +139,14 @@ def test_sarcopenia_halves_hill_forces_as_it_does_mujocos():
     np.testing.assert_allclose(np.array(f_sarc) / f_base, 0.5, rtol=1e-12)
 
 
+def test_sarcopenia_survives_pickling():
+    env = pickle.loads(pickle.dumps(hm.make("myoSarc" + ELBOW[3:])))
+    base = hm.make(ELBOW)
+    f_sarc = [env.unwrapped.hill_muscles.muscle(n).ce.f_max for n in env.unwrapped.hill_muscles.names]
+    f_base = [base.unwrapped.hill_muscles.muscle(n).ce.f_max for n in base.unwrapped.hill_muscles.names]
+    np.testing.assert_allclose(np.array(f_sarc) / f_base, 0.5, rtol=1e-12)
+
+
 def test_sarcopenia_twice_is_refused():
     env = hm.make("myoSarc" + ELBOW[3:])
     with pytest.raises(ValueError, match="already applied"):
