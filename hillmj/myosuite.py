@@ -61,9 +61,25 @@ _REFUSED_WRAPPERS = {
 }
 
 
+# MyoSuite's environment classes that take MuJoCo's activation states for their muscles in a way
+# no view of the activity can answer
+_REFUSED_CLASSES = {
+    "myosuite.envs.myo.tasks.challenge.run_track:RunTrackEnv": (
+        "the OSL running task takes model.na, the number of activation states, as its number of "
+        "muscles, and a Hill muscle has two"
+    ),
+    "myosuite.envs.myo.tasks.mimic.cpu:MuscleMimicFullbodyDirectionalEnv": (
+        "the directional mimic task writes data.act = 0.05 at every reset, MuJoCo's activation, "
+        "which would set each Hill muscle's CE length to 5 cm"
+    ),
+}
+
+
 def myosuite_ids() -> tuple[str, ...]:
-    """Every environment id MyoSuite registers (its ``myosuite_env_suite``)."""
-    return tuple(myosuite.register_all_envs()["all"])
+    """Every environment id MyoSuite registers (its suite, without ids another package registered
+    while MyoSuite was being imported)."""
+    ids = myosuite.register_all_envs()["all"]
+    return tuple(i for i in ids if str(gym.spec(i).entry_point).startswith("myosuite."))
 
 
 # -- the converted model ----------------------------------------------------------------------
@@ -330,7 +346,10 @@ def _native_model(host: _HillEnv) -> Iterator[None]:
 
 def _refuse(env_id: str) -> str | None:
     """Why ``env_id`` is not made with Hill muscles, or None."""
-    for w in gym.spec(env_id).additional_wrappers:
+    native = gym.spec(env_id)
+    if native.entry_point in _REFUSED_CLASSES:
+        return f"{env_id}: not made with Hill muscles: {_REFUSED_CLASSES[native.entry_point]}"
+    for w in native.additional_wrappers:
         if w.entry_point in _REFUSED_WRAPPERS:
             return f"{env_id}: not made with Hill muscles: {_REFUSED_WRAPPERS[w.entry_point]}"
     return None

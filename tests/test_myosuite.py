@@ -277,3 +277,9 @@ def test_why_fatigue_is_refused_the_same_ctrl_costs_hill_muscles_less_force():
     np.testing.assert_array_equal(ctrls["hill"], ctrls["native"])
     assert ratios["native"] == pytest.approx(0.49, abs=0.02)
     assert ratios["hill"] == pytest.approx(0.94, abs=0.02)
+
+
+def test_an_env_that_counts_muscles_by_activation_states_is_refused():
+    with pytest.raises(ValueError, match="myoChallengeOslRunFixed-v0: not made with Hill muscles: .*model.na"):
+        hm.make("myoChallengeOslRunFixed-v0")
+    assert all(i.startswith(("myo", "motor")) for i in hm.myosuite_ids())
