@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
+import inspect
 import warnings
 from collections.abc import Iterator, Mapping
 from typing import Any
@@ -179,6 +180,7 @@ class _HillEnv:
     """Mixed in before MyoSuite's env class by :func:`_hill_class` (see the module docstring)."""
 
     _hill_view: _ActivityView
+    _hill_norm_by_na = False  # set per class by _hill_class
 
     def _hill_setup(self, activation: str, force_scale: float = 1.0) -> None:
         if activation not in ACTIVATIONS:
@@ -269,9 +271,15 @@ class _HillEnv:
     def get_reward_dict(self, obs_dict: dict[str, np.ndarray]) -> dict[str, Any]:
         view = self.__dict__.get("_hill_view")
         act = obs_dict.get("act")
-        if view is None or act is None or np.shape(act) != (view.na,) or self.model.na == view.na:
+        if (
+            not self._hill_norm_by_na
+            or view is None
+            or act is None
+            or np.shape(act) != (view.na,)
+            or self.model.na == view.na
+        ):
             return super().get_reward_dict(obs_dict)  # type: ignore[misc]
-        # MyoSuite's rewards normalise |act| by model.na, the number of activation states: a Hill
+        # most of MyoSuite's rewards take |act| / model.na, the number of activation states: a Hill
         # muscle has two, so the activity is scaled by their ratio to give |q| / (native na)
         scaled = dict(obs_dict, act=np.asarray(act) * (self.model.na / view.na))
         return super().get_reward_dict(scaled)  # type: ignore[misc]
@@ -301,7 +309,15 @@ def _hill_class(entry_point: str) -> type:
         self._hill_entry_point = entry_point
         self._hill_setup(hill_activation)
 
-    return type(f"Hill{native.__name__}", (_HillEnv, native), {"__init__": init, "__module__": __name__})
+    # whether the class's reward divides |act| by model.na (most do; the soccer task and the
+    # TaskConfig terms take mean(act**2), which the view answers as it is)
+    reward = getattr(native, "get_reward_dict", None)
+    norm_by_na = reward is not None and "/ self.model.na" in inspect.getsource(reward)
+    return type(
+        f"Hill{native.__name__}",
+        (_HillEnv, native),
+        {"__init__": init, "__module__": __name__, "_hill_norm_by_na": norm_by_na},
+    )
 
 
 def hill_env(*, native_entry_point: str, activation: str = "hatze", **kwargs: Any) -> Any:

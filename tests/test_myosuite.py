@@ -283,3 +283,12 @@ def test_an_env_that_counts_muscles_by_activation_states_is_refused():
     with pytest.raises(ValueError, match="myoChallengeOslRunFixed-v0: not made with Hill muscles: .*model.na"):
         hm.make("myoChallengeOslRunFixed-v0")
     assert all(i.startswith(("myo", "motor")) for i in hm.myosuite_ids())
+
+
+def test_taskconfig_act_reg_term_reads_the_activity():
+    """MyoSuite's act_reg term is -mean(act**2) over accessor.muscle_act(): the activity, unscaled."""
+    hill = hm.make("myoElbowPoseTaskRandom-v0")
+    _, _, _, infos = _episode(hill, [np.full(6, 0.7, dtype=np.float32)] * 5)
+    q = _q(hill)
+    assert infos[-1]["rwd_dict"]["act_reg/act_reg"] == pytest.approx(-np.mean(q**2), rel=1e-12)
+    assert -np.mean(q**2) < -0.5  # the plugin states (u and l_CE in m, two per muscle) average to about half
