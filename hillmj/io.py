@@ -15,6 +15,7 @@ import json
 import os
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 import warnings
@@ -63,6 +64,21 @@ def remember_interrupts() -> None:
     if threading.current_thread() is threading.main_thread():
         if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
             signal.signal(signal.SIGINT, _remembering_handler)
+            if sys.unraisablehook is not _quiet_when_remembered:
+                global _unraisablehook
+                _unraisablehook = sys.unraisablehook
+                sys.unraisablehook = _quiet_when_remembered
+
+
+_unraisablehook = sys.unraisablehook
+
+
+def _quiet_when_remembered(unraisable) -> None:
+    # the dropped KeyboardInterrupt is remembered and ends the run with the CLI's one line:
+    # Python's "Exception ignored in ..." traceback would only be noise before it
+    if _interrupted and isinstance(unraisable.exc_value, KeyboardInterrupt):
+        return
+    _unraisablehook(unraisable)
 
 
 def interrupted() -> bool:

@@ -373,6 +373,8 @@ def test_a_ctrl_c_a_finaliser_dropped_still_stops_the_commit(tmp_path):
     proc = subprocess.run([sys.executable, "-c", DROPPED, str(out)], capture_output=True, text=True, timeout=60,
                           check=False)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    assert "Exception ignored" in proc.stderr and "KeyboardInterrupt" in proc.stderr  # the drop happened
+    # the run went on: the KeyboardInterrupt was dropped; Python's "Exception ignored" traceback
+    # for it is left out, the interrupt being remembered
     assert proc.stdout.splitlines() == ["the run went on", "interrupted at commit"]
+    assert proc.stderr == ""
     assert not out.exists() and os.listdir(tmp_path) == []
