@@ -29,7 +29,7 @@ __version__ = "0.1.0"
 _EXPORTS = {
     ".dynamics": ("Jacobian", "Model"),
     ".equilibrium": ("Equilibrium", "NoEquilibriumError", "find_equilibrium"),
-    ".forces": ("MTCForces", "mtc_force_gradients", "mtc_forces"),
+    ".forces": ("MTCForces", "mtc_force_gradients", "mtc_forces", "rigid_tendon_forces"),
     ".params": (
         "ContractileElement",
         "HatzeActivation",
@@ -49,7 +49,7 @@ _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in nam
 if TYPE_CHECKING:
     from .dynamics import Jacobian, Model
     from .equilibrium import Equilibrium, NoEquilibriumError, find_equilibrium
-    from .forces import MTCForces, mtc_force_gradients, mtc_forces
+    from .forces import MTCForces, mtc_force_gradients, mtc_forces, rigid_tendon_forces
     from .params import (
         ContractileElement,
         HatzeActivation,
@@ -115,6 +115,7 @@ __all__ = [
     "load_muscle",
     "list_presets",
     "mtc_forces",
+    "rigid_tendon_forces",
     "mtc_force_gradients",
     "MTCForces",
     "Model",

@@ -59,8 +59,9 @@ class Equilibrium:
 
 
 def steady_activation(muscle: Muscle, sigma: float, l_ce: float) -> tuple[float, float]:
-    """(activation state*, q*) at constant σ and CE length l_ce (Eq 2.3, 2.6)."""
-    p, kind, a = K.pack(muscle)
+    """(activation state*, q*) at constant σ and CE length l_ce (Eq 2.3, 2.6); the activation's alone,
+    so for either tendon form."""
+    p, kind, a = K.pack(muscle, rigid=True)
     s, q = K.steady_activation(float(sigma), float(l_ce), p[K.L_OPT], kind, a)
     return float(s), float(q)
 

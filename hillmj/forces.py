@@ -10,7 +10,7 @@ from numba import njit
 from . import kernels as K
 from .params import Muscle
 
-__all__ = ["MTCForces", "mtc_forces", "mtc_force_gradients", "validity", "invalid_state_reason"]
+__all__ = ["MTCForces", "mtc_forces", "rigid_tendon_forces", "mtc_force_gradients", "validity", "invalid_state_reason"]
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,15 @@ def _eval_many(l_ce, l_mtc, v_mtc, q, p, out, branch):
 
 
 @njit(cache=True, error_model="numpy")
+def _eval_many_rigid(l_mtc, v_mtc, q, l_see_rigid, p, out, branch):
+    for i in range(l_mtc.shape[0]):
+        r = K.rigid_force_law(l_mtc[i], v_mtc[i], q[i], l_see_rigid, p)
+        out[0, i], out[1, i], out[2, i], out[3, i] = r[0], r[1], r[2], r[3]
+        out[4, i], out[5, i], out[6, i] = r[4], r[5], r[6]
+        branch[i] = r[7]
+
+
+@njit(cache=True, error_model="numpy")
 def _grad_many(l_ce, l_mtc, v_mtc, q, p, out, grad, branch):
     vals = np.empty(K.N_FORCE_OUT)
     g = np.empty((K.N_FORCE_OUT, K.N_FORCE_IN))
@@ -68,22 +77,28 @@ def _grad_many(l_ce, l_mtc, v_mtc, q, p, out, grad, branch):
         grad[i] = g
 
 
-def _broadcast(muscle: Muscle, l_ce, l_mtc, v_mtc, q):
-    arrs = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (l_ce, l_mtc, v_mtc, q)))
+def _flat_states(names, values):
+    """The state arrays broadcast and flattened (shape, list), finite and with q (the last) in (0, 1]."""
+    arrs = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in values))
     shape = arrs[0].shape
     flat = [np.ascontiguousarray(x.ravel()) for x in arrs]
-    for name, x in zip(("l_ce", "l_mtc", "v_mtc", "q"), flat):
+    for name, x in zip(names, flat):
         bad = ~np.isfinite(x)
         if bad.any():
             raise ValueError(
                 f"{name} contains a non-finite value {float(x[bad][0])!r} (at flat index {int(np.flatnonzero(bad)[0])})"
             )
-    if (flat[0] <= 0).any():
-        raise ValueError(f"l_ce must be positive, got {float(flat[0][flat[0] <= 0][0])!r} m")
-    q_arr = flat[3]
+    q_arr = flat[-1]
     if ((q_arr <= 0) | (q_arr > 1)).any():
         bad = float(q_arr[(q_arr <= 0) | (q_arr > 1)][0])
         raise ValueError(f"q = {bad!r} is invalid: expected an activity in (0, 1]")
+    return shape, flat
+
+
+def _broadcast(muscle: Muscle, l_ce, l_mtc, v_mtc, q):
+    shape, flat = _flat_states(("l_ce", "l_mtc", "v_mtc", "q"), (l_ce, l_mtc, v_mtc, q))
+    if (flat[0] <= 0).any():
+        raise ValueError(f"l_ce must be positive, got {float(flat[0][flat[0] <= 0][0])!r} m")
     return shape, flat
 
 
@@ -112,6 +127,46 @@ def mtc_forces(muscle: Muscle, l_ce, l_mtc, v_mtc, q) -> MTCForces:
     _eval_many(a, b, c, d, p, out, branch)
     return MTCForces(*(out[i].reshape(shape) for i in range(7)), branch=branch.astype(np.int8).reshape(shape),
                      valid=validity(muscle, a, b).reshape(shape))  # fmt: skip
+
+
+def rigid_tendon_forces(muscle: Muscle, l_mtc, v_mtc, q) -> MTCForces:
+    """Element forces of a muscle with a rigid tendon (``muscle.tendon == "rigid"``) at (arrays of) states.
+
+    The CE is where the path puts it, l_CE = l_MTC - l_SEE(F_max) (:attr:`~hillmj.params.Muscle.l_see_loaded`),
+    and moves with it, v_CE = v_MTC; F_MTC = F_CE + F_PEE = F_SEE, F_SDE = 0
+    (:func:`hillmj.kernels.rigid_force_law`).
+
+    Args:
+        muscle: the muscle parameters, with ``tendon="rigid"``.
+        l_mtc: MTC length [m].
+        v_mtc: MTC velocity dl_MTC/dt [m/s].
+        q: activity in (0, 1].
+
+    Returns:
+        :class:`MTCForces` with arrays of the broadcast shape; ``valid`` where l_CE > 0 (and,
+        with Hatze activation, below the pole ℓ_ρ l_CE,opt).
+
+    Raises:
+        ValueError: for an elastic-tendon muscle (use :func:`mtc_forces`), non-finite inputs or q
+            outside (0, 1].
+    """
+    if muscle.tendon != "rigid":
+        raise ValueError(
+            f"muscle {muscle.name!r} has tendon = {muscle.tendon!r}: expected 'rigid' (mtc_forces is the elastic "
+            "tendon's force law)"
+        )
+    l_see = muscle.l_see_loaded
+    shape, (b, c, d) = _flat_states(("l_mtc", "v_mtc", "q"), (l_mtc, v_mtc, q))
+    p, _, _ = K.pack(muscle, rigid=True)
+    out = np.empty((7, b.shape[0]))
+    branch = np.empty(b.shape[0], dtype=np.int64)
+    _eval_many_rigid(b, c, d, l_see, p, out, branch)
+    l_ce = b - l_see
+    valid = l_ce > 0
+    if muscle.activation.kind == "hatze":
+        valid &= l_ce / muscle.ce.l_ce_opt < muscle.activation.l_rho
+    return MTCForces(*(out[i].reshape(shape) for i in range(7)), branch=branch.astype(np.int8).reshape(shape),
+                     valid=valid.reshape(shape))  # fmt: skip
 
 
 def see_strain_limit(muscle: Muscle) -> float:

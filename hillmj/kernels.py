@@ -72,8 +72,19 @@ BRANCH_NAMES = ("concentric", "eccentric", "no_real_root")
 QF_ECC_MIN = 1e-12
 
 
-def pack(muscle: Muscle) -> tuple[np.ndarray, int, np.ndarray]:
-    """Pack a :class:`~hillmj.params.Muscle` into ``(p, kind, a)`` arrays for the kernels."""
+def pack(muscle: Muscle, *, rigid: bool = False) -> tuple[np.ndarray, int, np.ndarray]:
+    """Pack a :class:`~hillmj.params.Muscle` into ``(p, kind, a)`` arrays for the kernels.
+
+    The arrays carry no tendon form: every kernel but :func:`rigid_force_law` is the elastic
+    tendon's, so a muscle with ``tendon="rigid"`` is packed only for callers that say they evaluate
+    it as one (``rigid=True``), and is an error for the rest (the simulations and analyses).
+    """
+    if muscle.tendon == "rigid" and not rigid:
+        raise ValueError(
+            f"muscle {muscle.name!r} has tendon = 'rigid', which the reference model's simulations, equilibria and "
+            "analyses do not integrate (they are the elastic tendon's, Eq 7.11): expected tendon = 'elastic'; the "
+            "rigid form runs in MuJoCo (hillmj.muscle) and in hillmj.rigid_tendon_forces"
+        )
     p = np.empty(N_MTC + 1)
     p[L_SEE0] = muscle.see.l_see0
     p[DU_NLL] = muscle.see.delta_u_nll
@@ -184,6 +195,17 @@ def ce_force(l_ce, v_ce, q, p):
 
 
 @njit(cache=True, error_model="numpy")
+def pee_force(l_ce, p):
+    """F_PEE(l_CE) (Eq 7.10) and whether the PEE is stretched (l_CE >= l_PEE,0)."""
+    l_opt = p[L_OPT]
+    l_pee0 = p[L_PEE0_REL] * l_opt
+    if l_ce >= l_pee0:
+        r = (l_ce - l_pee0) / (l_opt * (1.0 + p[DW_DES] - p[L_PEE0_REL]))
+        return p[F_MAX] * p[F_PEE] * power(r, p[NU_PEE]), True
+    return 0.0, False
+
+
+@njit(cache=True, error_model="numpy")
 def force_law_full(l_ce, l_mtc, v_mtc, q, p):
     """The MTC force law (thesis Eqs 7.3-7.13, Haeufle et al. 2014) with its intermediates.
 
@@ -197,14 +219,7 @@ def force_law_full(l_ce, l_mtc, v_mtc, q, p):
     l_opt = p[L_OPT]
     f_max = p[F_MAX]
     f_isom, desc = isometric_force(l_ce, p)
-    # PEE, Eq 7.10
-    l_pee0 = p[L_PEE0_REL] * l_opt
-    pee_on = l_ce >= l_pee0
-    if pee_on:
-        r = (l_ce - l_pee0) / (l_opt * (1.0 + p[DW_DES] - p[L_PEE0_REL]))
-        f_pee = f_max * p[F_PEE] * power(r, p[NU_PEE])
-    else:
-        f_pee = 0.0
+    f_pee, pee_on = pee_force(l_ce, p)
     # SEE, Eq 7.11 with argument l_SEE = l_MTC - l_CE
     l_see = l_mtc - l_ce
     l_see0 = p[L_SEE0]
@@ -259,6 +274,27 @@ def force_law(l_ce, l_mtc, v_mtc, q, p):
     """``(F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch)`` at one state."""
     r = force_law_full(l_ce, l_mtc, v_mtc, q, p)
     return r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]
+
+
+@njit(cache=True, error_model="numpy")
+def rigid_force_law(l_mtc, v_mtc, q, l_see_rigid, p):
+    """The rigid-tendon form of the MTC: ``(F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch)``.
+
+    The SEE is held at ``l_see_rigid`` = l_SEE(F_max) (:attr:`hillmj.params.Muscle.l_see_loaded`),
+    so l_CE = l_MTC - l_SEE and v_CE = v_MTC; the SDE, in parallel with a tendon that does not
+    stretch, carries no force (F_SDE = 0), and the force balance F_MTC = F_CE + F_PEE = F_SEE
+    (Eq 7.3) needs no quadratic: F_CE is Eq 7.5's explicit F(v), the concentric hyperbola for
+    v < 0 and the eccentric one for v >= 0 (the eccentric branch must be on: the concentric
+    hyperbola has a pole at v = b_rel l_CE,opt). Where the path shortens faster than the CE can
+    (Eq 7.5 below zero), an elastic tendon would go slack: F_CE = 0 there.
+    """
+    l_ce = l_mtc - l_see_rigid
+    f_isom, _ = isometric_force(l_ce, p)
+    f_pee, _ = pee_force(l_ce, p)
+    f_ce = max(ce_force(l_ce, v_mtc, q, p), 0.0)
+    branch = BRANCH_ECCENTRIC if v_mtc >= 0.0 and p[ECC_FLAG] > 0.5 else BRANCH_CONCENTRIC
+    f_see = f_ce + f_pee
+    return f_see, v_mtc, f_see, f_pee, f_isom, f_ce, 0.0, branch
 
 
 # ------------------------------------------------------------------------------------------

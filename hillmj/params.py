@@ -149,9 +149,20 @@ class SerialElastic:
         return (1.0 + self.delta_u_nll) * self.l_see0
 
     @property
+    def linear_stiffness(self) -> float:
+        """k_SEE,l = ΔF_SEE,0/(ΔU_SEE,l·l_SEE,0), the stiffness of the linear part, the SEE's largest [N/m]."""
+        return self.delta_f_see0 / (self.delta_u_l * self.l_see0)
+
+    @property
     def nu_see(self) -> float:
         """ν_SEE = ΔU_SEE,nll/ΔU_SEE,l, exponent of the non-linear SEE regime [-]."""
         return self.delta_u_nll / self.delta_u_l
+
+    def strain_at(self, force: float) -> float:
+        """The SEE strain (l_SEE - l_SEE,0)/l_SEE,0 at which it carries ``force`` [N] (Eq 7.11 inverted) [-]."""
+        if force >= self.delta_f_see0:
+            return self.delta_u_nll + (force / self.delta_f_see0 - 1.0) * self.delta_u_l
+        return self.delta_u_nll * (force / self.delta_f_see0) ** (self.delta_u_l / self.delta_u_nll)
 
 
 @dataclass(frozen=True, slots=True)
@@ -317,6 +328,13 @@ class Muscle:
         l_mtc_ref: ℓ_MTC,ref, reference MTC length used for relative lengths [m].
         name: preset name (informational).
         variant: activation/dynamic-parameter variant name (informational).
+        tendon: ``"elastic"`` (the four-element model: the SEE of Eq 7.11 and the SDE) or
+            ``"rigid"``: the SEE held at its length at F_max, :attr:`l_see_loaded`, so that
+            l_CE = l_MTC - l_SEE(F_max), v_CE = v_MTC, the SDE carries no force and
+            F_MTC = F_CE(l_CE, v_CE, q) + F_PEE(l_CE) (:func:`hillmj.forces.rigid_tendon_forces`;
+            OpenSim's muscles offer the same switch for short tendons). It needs the eccentric
+            branch, and runs in MuJoCo (``hillmj.muscle``'s config key ``tendon``) and in the force
+            law; the reference model's simulations and analyses integrate the elastic tendon.
     """
 
     ce: ContractileElement = ContractileElement()
@@ -327,6 +345,7 @@ class Muscle:
     l_mtc_ref: float = 0.0615
     name: str = "custom"
     variant: str = ""
+    tendon: Literal["elastic", "rigid"] = "elastic"
 
     def __post_init__(self) -> None:
         for field, cls in (
@@ -342,6 +361,14 @@ class Muscle:
                 f"Muscle.activation = {self.activation!r} is invalid: expected ZajacActivation or HatzeActivation"
             )
         positive("Muscle", "l_mtc_ref", self.l_mtc_ref, "reference MTC length, m")
+        if self.tendon not in ("elastic", "rigid"):
+            raise ValueError(f"Muscle.tendon = {self.tendon!r} is invalid: expected 'elastic' or 'rigid'")
+        if self.tendon == "rigid" and not self.ce.eccentric:
+            raise ValueError(
+                "Muscle.tendon = 'rigid' is invalid with ContractileElement.eccentric = False: a rigid tendon gives "
+                "the CE the path's velocity, which reaches the pole of the concentric hyperbola at "
+                "v = b_rel l_CE,opt; use the eccentric branch"
+            )
         denom = 1.0 + self.ce.delta_w_des - self.pee.l_pee0_rel
         if denom <= 0.0:
             raise ValueError(
@@ -358,6 +385,21 @@ class Muscle:
         """d_SE,max = D_SE·F_max·a_rel,0/(l_CE,opt·b_rel,0), maximal serial damping [N s/m]."""
         ce = self.ce
         return self.sde.d_se * ce.f_max * ce.a_rel0 / (ce.l_ce_opt * ce.b_rel0)
+
+    def ce_damping(self, q: float) -> float:
+        """d_CE(q) = dF_CE/dv_CE at v_CE = 0⁻ and l_CE = l_CE,opt: F_max(q + a_rel)/(b_rel·l_CE,opt)
+        with the Hill constants of activity q (Eq 7.5, 7.8, 7.9) [N s/m]. The eccentric slope at
+        v = 0⁺ is S_e times this; both fall with |v_CE| and are largest at q = 1."""
+        ce = self.ce
+        a_rel = ce.a_rel0 * 0.25 * (1.0 + 3.0 * q)
+        b_rel = ce.b_rel0 * (3.0 + 4.0 * q) / 7.0
+        return ce.f_max * (q + a_rel) / (b_rel * ce.l_ce_opt)
+
+    @property
+    def l_see_loaded(self) -> float:
+        """l_SEE(F_max) = l_SEE,0(1 + ε_SEE(F_max)), the SEE's length at F_SEE = F_max: the length
+        a rigid tendon (:attr:`tendon`) is held at [m]."""
+        return self.see.l_see0 * (1.0 + self.see.strain_at(self.ce.f_max))
 
     @property
     def l_pee0(self) -> float:

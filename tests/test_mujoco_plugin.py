@@ -937,7 +937,8 @@ def test_a_wrong_actdim_is_one_message_naming_the_actuator():
         (HILL.replace('ctrllimited="true"', 'gear="2" ctrllimited="true"'), "", 'has gear "2 0 0 0 0 0"'),
         (HILL.replace('ctrllimited="true"', 'actlimited="true" actrange="0 1" ctrllimited="true"'), "", "actlimited"),
         (HILL, '<instance name="spare"/>', "instance 'spare': no actuator uses this instance"),
-        (HILL.replace('actdim="2"', 'actdim="3"'), "", 'has actdim="3", expected 2'),
+        (HILL.replace('actdim="2"', 'actdim="4"'), "", 'has actdim="4", expected 2'),
+        (HILL.replace('actdim="2"', 'actdim="3"'), "", 'has actdim="3", which is for a rigid tendon'),
     ],
 )
 def test_every_refused_shape_is_the_compilers_one_error(actuator, instances, message):

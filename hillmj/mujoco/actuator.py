@@ -42,7 +42,7 @@ from .. import kernels as K
 from ..dynamics import INERTIAL
 from ..dynamics import Model as _KernelModel
 from ..equilibrium import NoEquilibriumError, find_equilibrium, steady_activation
-from ..forces import MTCForces, mtc_forces
+from ..forces import MTCForces, mtc_forces, rigid_tendon_forces
 from ..params import (
     ContractileElement,
     HatzeActivation,
@@ -171,6 +171,7 @@ def plugin_config(muscle: Muscle, *, initial_sigma: float | None = None) -> dict
     if isinstance(act, HatzeActivation):
         cfg["hatze_form"] = act.form
     cfg["eccentric"] = "true" if muscle.ce.eccentric else "false"
+    cfg["tendon"] = muscle.tendon
     # repr of a float is its shortest round-trip text: strtod reads back the same double
     cfg.update({name: repr(muscle.get(name)) for name in muscle.parameter_names})
     cfg["l_mtc_ref"] = repr(float(muscle.l_mtc_ref))
@@ -184,7 +185,9 @@ def plugin_config(muscle: Muscle, *, initial_sigma: float | None = None) -> dict
     return cfg
 
 
-def _muscle_from_plugin(p: np.ndarray, kind: int, a: np.ndarray, l_mtc_ref: float, name: str) -> Muscle:
+def _muscle_from_plugin(
+    p: np.ndarray, kind: int, a: np.ndarray, l_mtc_ref: float, name: str, tendon: str = "elastic"
+) -> Muscle:
     """The :class:`~hillmj.params.Muscle` of a packed plugin parameter set (inverse of kernels.pack)."""
     ce = ContractileElement(
         f_max=p[K.F_MAX], l_ce_opt=p[K.L_OPT], delta_w_asc=p[K.DW_ASC], delta_w_des=p[K.DW_DES],
@@ -202,8 +205,9 @@ def _muscle_from_plugin(p: np.ndarray, kind: int, a: np.ndarray, l_mtc_ref: floa
             form="compact" if kind == K.HATZE_COMPACT else "gamma",
         )  # fmt: skip
     return Muscle(
-        ce=ce, pee=pee, see=see, sde=sde, activation=act, l_mtc_ref=float(l_mtc_ref), name=name, variant="mjcf"
-    )
+        ce=ce, pee=pee, see=see, sde=sde, activation=act, l_mtc_ref=float(l_mtc_ref), name=name, variant="mjcf",
+        tendon=tendon,
+    )  # fmt: skip
 
 
 def _same_physics(a: Muscle, b: Muscle) -> bool:
@@ -211,6 +215,7 @@ def _same_physics(a: Muscle, b: Muscle) -> bool:
         type(a.activation) is type(b.activation)
         and getattr(a.activation, "form", None) == getattr(b.activation, "form", None)
         and a.ce.eccentric == b.ce.eccentric
+        and a.tendon == b.tendon
         and a.l_mtc_ref == b.l_mtc_ref
         and np.array_equal(a.to_array(), b.to_array())
     )
@@ -709,7 +714,7 @@ class HillMuscles:
             p, kind, a, (l_mtc_ref, initial_sigma) = P.instance_config(model, int(inst))
             # named after its plugin instance (e.g. "mus01" shared by two muscles), else its actuator
             label = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_PLUGIN, int(inst)) or name
-            read = _muscle_from_plugin(p, kind, a, l_mtc_ref, label)
+            read = _muscle_from_plugin(p, kind, a, l_mtc_ref, label, P.instance_tendon(model, int(inst)))
             m = given.get(name, read)
             if not _same_physics(m, read):
                 raise HillDeclarationError(
@@ -758,26 +763,37 @@ class HillMuscles:
         return min(max(sigma, 0.0), 1.0)
 
     def state(self, data: mujoco.MjData, name: str | None = None) -> MuscleState:
-        """State of muscle ``name`` as stored in ``data`` (lengths as of the last forward pass)."""
+        """State of muscle ``name`` as stored in ``data`` (lengths as of the last forward pass).
+
+        A rigid tendon's l_CE is where the path puts it, l_MTC - l_SEE(F_max), as the plugin
+        evaluates it (act[1] follows it to within a step).
+        """
         s = self.index(name)
         p, kind, a = self._packed[self.names[s]]
         adr = int(self.act_adr[s])
-        state, l_ce = float(data.act[adr]), float(data.act[adr + 1])
-        q = float(K.activity(state, l_ce, p[K.L_OPT], kind, a))
         o = int(self.out_adr[s])
+        muscle = self.muscle(name)
+        l_mtc = float(data.actuator_length[o])
+        state = float(data.act[adr])
+        l_ce = l_mtc - muscle.l_see_loaded if muscle.tendon == "rigid" else float(data.act[adr + 1])
+        q = float(K.activity(state, l_ce, p[K.L_OPT], kind, a))
         return MuscleState(
             activation_state=state,
             q=q,
             l_ce=l_ce,
-            l_mtc=float(data.actuator_length[o]),
+            l_mtc=l_mtc,
             v_mtc=float(data.actuator_velocity[o]),
             sigma=self._sigma(data, s),
         )
 
     def forces(self, data: mujoco.MjData, name: str | None = None) -> MTCForces:
-        """Element forces of muscle ``name`` at its state in ``data`` (the core force law)."""
+        """Element forces of muscle ``name`` at its state in ``data`` (the core force law, or
+        :func:`hillmj.forces.rigid_tendon_forces` for a rigid tendon)."""
         st = self.state(data, name)
-        return mtc_forces(self.muscle(name), st.l_ce, st.l_mtc, st.v_mtc, st.q)
+        muscle = self.muscle(name)
+        if muscle.tendon == "rigid":
+            return rigid_tendon_forces(muscle, st.l_mtc, st.v_mtc, st.q)
+        return mtc_forces(muscle, st.l_ce, st.l_mtc, st.v_mtc, st.q)
 
     def set_state(self, data: mujoco.MjData, name: str | None, q: float, l_ce: float) -> None:
         """Set muscle ``name`` to activity ``q`` and CE length ``l_ce`` [m]."""
@@ -804,7 +820,9 @@ class HillMuscles:
 
         The electro-mechanical equilibrium (:func:`hillmj.find_equilibrium`) holds the CE at
         rest at constant l_MTC: a muscle's internal start state in a rig held still. (The
-        plugin does the same by itself, at ``initial_sigma``, for a muscle with l_CE = 0.)
+        plugin does the same by itself, at ``initial_sigma``, for a muscle with l_CE = 0.) A
+        rigid tendon's CE has no length of its own (l_MTC - l_SEE(F_max)): its equilibrium is
+        the steady activation there.
         """
         self.update_lengths(data)
         for s, name in enumerate(self.names):
@@ -815,11 +833,17 @@ class HillMuscles:
             else:
                 sg = float(sigma)
             l_mtc = float(data.actuator_length[self.out_adr[s]])
+            adr = int(self.act_adr[s])
+            muscle = self._muscles[name]
+            if muscle.tendon == "rigid":
+                l_ce = l_mtc - muscle.l_see_loaded
+                data.act[adr] = steady_activation(muscle, sg, l_ce)[0]
+                data.act[adr + 1] = l_ce
+                continue
             try:
-                eq = find_equilibrium(self._muscles[name], l_mtc, sg)
+                eq = find_equilibrium(muscle, l_mtc, sg)
             except ValueError as exc:
                 raise ValueError(f"Hill muscle {name!r} at l_MTC = {l_mtc:.6g} m, sigma = {sg:g}: {exc}") from exc
-            adr = int(self.act_adr[s])
             data.act[adr] = eq.activation_state
             data.act[adr + 1] = eq.l_ce
 

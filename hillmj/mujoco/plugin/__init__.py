@@ -58,7 +58,9 @@ __all__ = [
     "STATUS_FIELDS",
     "STATUS_TEXT",
     "instance_config",
+    "instance_tendon",
     "force_law",
+    "force_law_rigid",
     "force_law_pairs",
     "cbrt",
     "activation_rate",
@@ -81,7 +83,7 @@ class ConfigKey:
         key: the key (a flat parameter name of :class:`hillmj.Muscle` or a plugin option).
         doc: symbol and unit, or the accepted words.
         default: the value when the key is missing (None for the word keys, whose defaults are
-            ``hatze``, ``compact`` and ``true``).
+            ``hatze``, ``compact``, ``true`` and ``elastic``).
     """
 
     key: str
@@ -113,6 +115,11 @@ _SIGNATURES = {
             ctypes.c_int,
         ],
     ),  # fmt: skip
+    "hillmj_instance_rigid": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]),
+    "hillmj_force_law_rigid": (
+        None,
+        [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p],
+    ),
     "hillmj_force_law": (
         None,
         [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p],
@@ -227,6 +234,28 @@ def instance_config(model: mujoco.MjModel, instance: int) -> tuple[np.ndarray, i
     if rc != 0:
         raise ValueError(err.value.decode())
     return p, int(kind.value), a, extra
+
+
+def instance_tendon(model: mujoco.MjModel, instance: int) -> str:
+    """The tendon form of instance ``instance`` of ``model`` as the plugin reads it: ``"elastic"`` or ``"rigid"``.
+
+    Raises:
+        ValueError: with the plugin's message for an invalid config.
+    """
+    err = ctypes.create_string_buffer(1024)
+    rc = load().hillmj_instance_rigid(model._address, int(instance), err, 1024)
+    if rc < 0:
+        raise ValueError(err.value.decode())
+    return "rigid" if rc else "elastic"
+
+
+def force_law_rigid(l_mtc: float, v_mtc: float, q: float, p: np.ndarray) -> np.ndarray:
+    """The C rigid-tendon force law: ``(F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch, dF_MTC/dv_MTC)``,
+    the last the damping [N s/m] the plugin hands MuJoCo's implicit integrators (act[2])."""
+    p = np.ascontiguousarray(p, dtype=float)
+    out = np.empty(9)
+    load().hillmj_force_law_rigid(float(l_mtc), float(v_mtc), float(q), p.ctypes.data, out.ctypes.data)
+    return out
 
 
 def force_law(l_ce: float, l_mtc: float, v_mtc: float, q: float, p: np.ndarray) -> np.ndarray:

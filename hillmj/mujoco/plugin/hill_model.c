@@ -25,12 +25,23 @@ void hm_derive(const double* p, hm_derived* dv) {
   dv->pow_pee = hm_power_kind(p[HM_NU_PEE]);
   dv->pow_see = hm_power_kind(dv->nu_see);
   dv->eccentric = p[HM_ECC_FLAG] > 0.5;
+  /* the SEE strain at F_SEE = F_max: Eq 7.11 inverted, in its linear or its non-linear part */
+  double f = p[HM_F_MAX] / p[HM_DF_SEE0];
+  double strain = f >= 1.0 ? p[HM_DU_NLL] + (f - 1.0) * p[HM_DU_L] : p[HM_DU_NLL] * pow(f, p[HM_DU_L] / p[HM_DU_NLL]);
+  dv->l_see_rigid = p[HM_L_SEE0] * (1.0 + strain);
 }
 
 void hm_force_law(double l_ce, double l_mtc, double v_mtc, double q, const double* p, hm_forces* out) {
   hm_derived dv;
   hm_derive(p, &dv);
   hm_force_law_inline(l_ce / p[HM_L_OPT], l_ce, l_mtc, v_mtc, q, p, &dv, out);
+}
+
+void hm_force_law_rigid(double l_mtc, double v_mtc, double q, const double* p, hm_forces* out, double* df_dv) {
+  hm_derived dv;
+  hm_derive(p, &dv);
+  double l_ce = l_mtc - dv.l_see_rigid;
+  hm_force_law_rigid_inline(l_ce / p[HM_L_OPT], l_ce, v_mtc, q, p, &dv, out, df_dv);
 }
 
 double hm_rho(double l_rel, const double* a) { return hm_rho_inline(l_rel, a); }

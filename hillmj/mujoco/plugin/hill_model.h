@@ -152,6 +152,7 @@ typedef struct {
   double one_r_se;    /* 1 - R_SE */
   int pow_des, pow_asc, pow_pee, pow_see;  /* hm_power_kind of nu_des, nu_asc, nu_PEE, nu_SEE */
   int eccentric;      /* p[HM_ECC_FLAG] > 0.5 */
+  double l_see_rigid; /* l_SEE at F_SEE = F_max, l_SEE,0 (1 + strain): a rigid tendon's length [m] */
 } hm_derived;
 
 void hm_derive(const double* p, hm_derived* dv);
@@ -228,26 +229,40 @@ HM_DEFINE_LAW_PARTS(, double)
     (out)->branch = (branch_value);                                               \
   } while (0)
 
+/* F_isom (Eq 7.4) at l_rel = l_CE / l_CE,opt; *desc: whether the descending limb applies */
+HM_INLINE double hm_isometric_force(double l_rel, double l_ce, const double* p, const hm_derived* dv, int* desc) {
+  double x = l_rel - 1.0;
+  *desc = l_ce >= p[HM_L_OPT];
+  return *desc ? exp(-hm_power(fabs(x / p[HM_DW_DES]), p[HM_NU_DES], dv->pow_des))
+               : exp(-hm_power(fabs(x / p[HM_DW_ASC]), p[HM_NU_ASC], dv->pow_asc));
+}
+
+/* F_PEE, Eq 7.10 */
+HM_INLINE double hm_pee_force(double l_ce, const double* p, const hm_derived* dv) {
+  if (!(l_ce >= dv->l_pee0)) return 0.0;
+  double r = (l_ce - dv->l_pee0) / dv->pee_span;
+  return dv->f_pee_max * hm_power(r, p[HM_NU_PEE], dv->pow_pee);
+}
+
+/* the concentric Hill constants a_rel, b_rel (Eq 7.8, 7.9) */
+HM_INLINE void hm_hill_constants(double q, double f_isom, int desc, const double* p, const hm_derived* dv,
+                                 double* a_rel, double* b_rel) {
+  *a_rel = dv->a_rel_4 * (1.0 + 3.0 * q);
+  if (desc) *a_rel *= f_isom;
+  *b_rel = p[HM_B_REL0] * (3.0 + 4.0 * q) / 7.0;
+}
+
 /* The force law with the parameter-only subexpressions precomputed by hm_derive and l_rel =
  * l_CE / l_CE,opt computed by the caller (the plugin shares it with the activation). Inline, so the
  * plugin's evaluation compiles into one function; hm_force_law is this with dv derived per call. */
 HM_INLINE void hm_force_law_inline(double l_rel, double l_ce, double l_mtc, double v_mtc, double q,
                                        const double* p, const hm_derived* dv, hm_forces* out) {
-  double l_opt = p[HM_L_OPT];
   double f_max = p[HM_F_MAX];
 
-  /* F_isom, Eq 7.4 */
-  double x = l_rel - 1.0;
-  int desc = l_ce >= l_opt;
-  double f_isom = desc ? exp(-hm_power(fabs(x / p[HM_DW_DES]), p[HM_NU_DES], dv->pow_des))
-                       : exp(-hm_power(fabs(x / p[HM_DW_ASC]), p[HM_NU_ASC], dv->pow_asc));
-
-  /* PEE, Eq 7.10 */
-  double f_pee = 0.0;
-  if (l_ce >= dv->l_pee0) {
-    double r = (l_ce - dv->l_pee0) / dv->pee_span;
-    f_pee = dv->f_pee_max * hm_power(r, p[HM_NU_PEE], dv->pow_pee);
-  }
+  /* F_isom, Eq 7.4; PEE, Eq 7.10 */
+  int desc;
+  double f_isom = hm_isometric_force(l_rel, l_ce, p, dv, &desc);
+  double f_pee = hm_pee_force(l_ce, p, dv);
 
   /* SEE, Eq 7.11 with argument l_SEE = l_MTC - l_CE */
   double l_see = l_mtc - l_ce;
@@ -262,9 +277,8 @@ HM_INLINE void hm_force_law_inline(double l_rel, double l_ce, double l_mtc, doub
   }
 
   /* Hill constants, Eq 7.8, 7.9 */
-  double a_rel = dv->a_rel_4 * (1.0 + 3.0 * q);
-  if (desc) a_rel *= f_isom;
-  double b_rel = p[HM_B_REL0] * (3.0 + 4.0 * q) / 7.0;
+  double a_rel, b_rel;
+  hm_hill_constants(q, f_isom, desc, p, dv, &a_rel, &b_rel);
   double qf = q * f_isom;
 
   double fpn = f_pee / f_max;
@@ -289,6 +303,45 @@ HM_INLINE void hm_force_law_inline(double l_rel, double l_ce, double l_mtc, doub
   hm_ce_sde(a, b, qf, f_pee, v, v_mtc, p, dv, &f_ce, &f_sde);
   HM_STORE_RESULTS(out, v, f_see, f_pee, f_isom, f_ce, f_sde, branch);
 }
+
+/* The force law of the rigid-tendon form (hillmj.kernels.rigid_force_law): the SEE held at its
+ * length at F_max, l_SEE = dv->l_see_rigid, so l_CE = l_MTC - l_SEE (computed by the caller, with
+ * l_rel = l_CE / l_CE,opt) and v_CE = v_MTC; the SDE, in parallel with a tendon that does not
+ * stretch, carries no force, and the force balance (Eq 7.3) is solved by the explicit F_CE(v_CE) of
+ * Eq 7.5: F_MTC = F_CE(l_CE, v_MTC, q) + F_PEE(l_CE), the concentric hyperbola for v < 0 and the
+ * eccentric one for v >= 0 (the configuration requires the eccentric branch: the concentric
+ * hyperbola's pole at v = b_rel l_CE,opt lies in reach of v_MTC). A path that shortens faster than
+ * the CE can (v_MTC below -b_rel l_CE,opt q F_isom / a_rel, where Eq 7.5 turns negative) leaves an
+ * elastic tendon slack; the rigid form gives F_CE = 0 there, as the slack tendon would carry.
+ * branch: HM_CONCENTRIC or HM_ECCENTRIC. *df_dv: dF_MTC/dv_MTC [N s/m], the slope of the branch's
+ * hyperbola (0 where F_CE = 0): the damping the MTC puts on what it moves. */
+HM_INLINE void hm_force_law_rigid_inline(double l_rel, double l_ce, double v_mtc, double q, const double* p,
+                                         const hm_derived* dv, hm_forces* out, double* df_dv) {
+  int desc;
+  double f_isom = hm_isometric_force(l_rel, l_ce, p, dv, &desc);
+  double f_pee = hm_pee_force(l_ce, p, dv);
+  double a_rel, b_rel;
+  hm_hill_constants(q, f_isom, desc, p, dv, &a_rel, &b_rel);
+  double qf = q * f_isom;
+  double a = a_rel, b = b_rel;
+  int ecc = v_mtc >= 0.0 && dv->eccentric;
+  if (ecc) {
+    double qf_e = qf > HM_QF_ECC_MIN ? qf : HM_QF_ECC_MIN;
+    hm_eccentric_constants(a_rel, b_rel, qf, qf_e, p, &a, &b);
+  }
+  double f_ce, f_sde;
+  hm_ce_sde(a, b, qf, f_pee, v_mtc, v_mtc, p, dv, &f_ce, &f_sde);
+  /* d/dv of F_max ((qf + a) / (1 - v / (b l_CE,opt)) - a) */
+  double bl = b * p[HM_L_OPT], den = 1.0 - v_mtc / bl;
+  *df_dv = f_ce > 0.0 ? p[HM_F_MAX] * (qf + a) / (bl * den * den) : 0.0;
+  if (f_ce < 0.0) f_ce = 0.0;
+  double f_see = f_ce + f_pee;  /* the rigid tendon carries the whole force; f_sde = 0 (v_SEE = 0) */
+  f_sde = 0.0;
+  HM_STORE_RESULTS(out, v_mtc, f_see, f_pee, f_isom, f_ce, f_sde, ecc ? HM_ECCENTRIC : HM_CONCENTRIC);
+}
+
+/* the rigid-tendon force law at one state (l_MTC [m], v_MTC [m/s], activity q) and its dF_MTC/dv_MTC */
+void hm_force_law_rigid(double l_mtc, double v_mtc, double q, const double* p, hm_forces* out, double* df_dv);
 
 /* ------------------------------------------------------------------------------------------ */
 /* The force law for two states at once (two actuators of one instance), for the plugin's bank of

@@ -19,7 +19,7 @@
  *             and velocity.
  *
  * One instance may serve several actuators (all with its parameters); the config keys are the flat
- * parameter names of hillmj.Muscle plus activation, hatze_form, eccentric, l_mtc_ref and
+ * parameter names of hillmj.Muscle plus activation, hatze_form, eccentric, tendon, l_mtc_ref and
  * initial_sigma (docs/mujoco.md has the table). Everything is checked when the model is compiled
  * (unknown keys by MuJoCo's compiler, values and the actuators' shape here), so a running model
  * never meets a bad parameter.
@@ -83,12 +83,13 @@ typedef struct {
   const char* what;   /* symbol and unit, for messages and docs */
 } hm_key;
 
-/* word keys (activation, hatze_form, eccentric) come first; the rest are numbers. The defaults are
+/* word keys (activation, hatze_form, eccentric, tendon) come first; the rest are numbers. The defaults are
  * the piglet soleus of thesis Ch 7 with Hatze activation Lambda_start (hillmj.load_muscle()). */
 static const hm_key KEYS[] = {
   {"activation", T_WORD, 0, 0, 0, "activation dynamics: hatze or zajac"},
   {"hatze_form", T_WORD, 1, 0, 0, "Hatze form: compact (Eq 3.5) or gamma (Eq 3.2-3.4)"},
   {"eccentric", T_WORD, 2, 0, 0, "eccentric force-velocity branch: true or false"},
+  {"tendon", T_WORD, 3, 0, 0, "tendon: elastic (Eq 7.11) or rigid (l_SEE held at its length at F_max)"},
   {"l_see0", T_MTC, HM_L_SEE0, 0.045, C_POSITIVE, "SEE slack length l_SEE,0, m"},
   {"delta_u_nll", T_MTC, HM_DU_NLL, 0.1825, C_POSITIVE, "relative SEE toe-zone stretch dU_SEE,nll, -"},
   {"delta_f_see0", T_MTC, HM_DF_SEE0, 60.0, C_POSITIVE, "SEE force at the toe-zone end dF_SEE,0, N"},
@@ -124,6 +125,7 @@ static const char* ATTRIBUTES[NKEYS];  /* KEYS[i].key, filled at registration */
 typedef struct {
   double p[HM_N_MTC + 1];
   int kind;
+  int rigid;          /* tendon = rigid: hm_force_law_rigid_inline, l_CE = l_MTC - l_SEE(F_max) */
   double a[HM_N_ACT];
   double extra[HM_NEXTRA];
   hm_derived dv;      /* the force law's parameter-only subexpressions */
@@ -277,6 +279,16 @@ static int parse_config(const mjModel* m, int instance, hm_config* c, char* err,
     else if (!(word_is(v, "true") || word_is(v, "1")))
       return fail(err, len, m, instance, "config key 'eccentric' = '%s' is invalid: expected 'true' or 'false'", v);
   }
+  if ((v = config_value(m, instance, "tendon"))) {
+    if (word_is(v, "rigid")) c->rigid = 1;
+    else if (!word_is(v, "elastic"))
+      return fail(err, len, m, instance, "config key 'tendon' = '%s' is invalid: expected 'elastic' or 'rigid'", v);
+    if (c->rigid && !(c->p[HM_ECC_FLAG] > 0.5))
+      return fail(err, len, m, instance,
+                  "config key 'tendon' = 'rigid' is invalid with eccentric = 'false': a rigid tendon gives the CE "
+                  "the path's velocity, which reaches the pole of the concentric hyperbola at v = b_rel l_CE,opt; "
+                  "use the eccentric branch (eccentric = 'true')");
+  }
   for (int k = 0; k < NKEYS; k++) {
     const hm_key* key = &KEYS[k];
     if (key->target == T_WORD) continue;
@@ -325,10 +337,11 @@ static int check_actuators(const mjModel* m, int instance, char* err, int len) {
       return fail(err, len, m, instance,
                   "%s acts on a transmission of type %d instead of a tendon (the MTC is a tendon: l_MTC is its "
                   "length); %s", who, m->actuator_trntype[i], shape);
-    if (m->actuator_actnum[i] != 2)
+    if (m->actuator_actnum[i] != 2 && m->actuator_actnum[i] != 3)
       return fail(err, len, m, instance,
-                  "%s has actdim=\"%d\", expected 2 (the activation variable and l_CE); %s", who,
-                  m->actuator_actnum[i], shape);
+                  "%s has actdim=\"%d\", expected 2 (the activation variable and l_CE; 3 for a rigid tendon with its "
+                  "damping for MuJoCo's implicit integrators, see check_instance); %s", who, m->actuator_actnum[i],
+                  shape);
     if (m->actuator_dyntype[i] != mjDYN_USER && m->actuator_dyntype[i] != mjDYN_NONE)
       return fail(err, len, m, instance,
                   "%s has a MuJoCo dyntype (%d) that would integrate its states itself; use dyntype=\"user\"; %s",
@@ -352,9 +365,36 @@ static int check_actuators(const mjModel* m, int instance, char* err, int len) {
   return 0;
 }
 
+/* A third state act[2] holds a rigid muscle's damping dF_MTC/dv_MTC [N s/m], which the plugin writes at
+ * each evaluation. MuJoCo's implicit and implicitfast integrators take an actuator's velocity
+ * derivative from its gain (gainprm[2] times its last state for an affine gain; a plugin actuator's
+ * force is the plugin's alone), so with gain "0 0 -1" they integrate the rigid tendon's force-velocity
+ * damping implicitly, as they do a native muscle's. The shape is checked here so that a third state
+ * never holds a number MuJoCo would take for something else. */
+static int check_damping_state(const mjModel* m, int instance, const hm_config* c, char* err, int len) {
+  for (int i = 0; i < m->nactuator; i++) {
+    if (m->actuator_plugin[i] != instance || m->actuator_actnum[i] != 3) continue;
+    const char* name = mj_id2name(m, mjOBJ_ACTUATOR, i);
+    const mjtNum* g = m->actuator_gainprm + mjNGAIN * i;
+    int gain_ok = m->actuator_gaintype[i] == mjGAIN_AFFINE && g[0] == 0 && g[1] == 0 && g[2] == -1;
+    for (int k = 3; k < mjNGAIN; k++) gain_ok = gain_ok && g[k] == 0;
+    if (!c->rigid)
+      return fail(err, len, m, instance,
+                  "actuator '%s' has actdim=\"3\", which is for a rigid tendon (config key tendon = 'rigid'): an "
+                  "elastic Hill muscle has actdim=\"2\"", name ? name : "");
+    if (!gain_ok)
+      return fail(err, len, m, instance,
+                  "actuator '%s' has actdim=\"3\" (a rigid tendon's damping in act[2]) but not gaintype=\"affine\" "
+                  "gainprm=\"0 0 -1\", through which MuJoCo's implicit integrators read that damping",
+                  name ? name : "");
+  }
+  return 0;
+}
+
 static int check_instance(const mjModel* m, int instance, hm_config* c, char* err, int len) {
   if (check_actuators(m, instance, err, len)) return -1;
-  return parse_config(m, instance, c, err, len);
+  if (parse_config(m, instance, c, err, len)) return -1;
+  return check_damping_state(m, instance, c, err, len);
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -469,6 +509,7 @@ static void record(mjtNum* status, int code, const mjData* d, double state, doub
 typedef struct {
   int i, adr;
   double l_mtc, v_mtc, sigma, state, l_ce, l_rel, un, q;
+  double df_dv;  /* a rigid tendon's dF_MTC/dv_MTC, from its force law (0 until evaluated) */
   int code;  /* ST_OK: the force law is to be evaluated */
   int done;  /* the rest start failed: rates and force are zero, nothing else to do */
 } hm_lane;
@@ -481,12 +522,21 @@ HM_INLINE void prepare(const mjModel* m, mjData* d, const hm_config* c, const hm
   ln->i = i;
   ln->adr = adr;
   ln->done = 0;
+  ln->df_dv = 0.0;
   ln->l_mtc = d->actuator_length[out];
   ln->v_mtc = d->actuator_velocity[out];
   ln->sigma = stimulation(m, d, i, rates ? status : NULL);
   if (rates && d->act[adr + 1] == 0.0) {
     double l_ce, state, q;
-    int rest = hm_rest_state(ln->l_mtc, c->extra[X_INITIAL_SIGMA], c->p, c->kind, c->a, &l_ce, &state, &q);
+    int rest;
+    if (c->rigid) {
+      /* the rigid tendon leaves the CE no length of its own: at rest is its activation */
+      l_ce = ln->l_mtc - c->dv.l_see_rigid;
+      hm_steady_activation(c->extra[X_INITIAL_SIGMA], l_ce, c->p[HM_L_OPT], c->kind, c->a, &state, &q);
+      rest = HM_REST_TAUT;
+    } else {
+      rest = hm_rest_state(ln->l_mtc, c->extra[X_INITIAL_SIGMA], c->p, c->kind, c->a, &l_ce, &state, &q);
+    }
     if (rest >= 0) {
       d->act[adr] = state;
       d->act[adr + 1] = l_ce;
@@ -500,7 +550,8 @@ HM_INLINE void prepare(const mjModel* m, mjData* d, const hm_config* c, const hm
       return;
     }
   }
-  double state = d->act[adr], l_ce = d->act[adr + 1];
+  /* a rigid tendon's CE is where the path puts it; act[1] only follows it (finish) */
+  double state = d->act[adr], l_ce = c->rigid ? ln->l_mtc - c->dv.l_see_rigid : d->act[adr + 1];
   ln->state = state;
   ln->l_ce = l_ce;
   /* l_CE / l_CE,opt for the force law, rho(l_rel) and the pole test; u^nu for q and the rate */
@@ -524,7 +575,24 @@ HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const h
   int code = ln->code;
   double l_ce = ln->l_ce, l_mtc = ln->l_mtc, v_mtc = ln->v_mtc;
   double f_mtc = 0.0, rate = 0.0, v_ce = 0.0;
-  if (code == ST_OK) {
+  if (code == ST_OK && c->rigid) {
+    f_mtc = law_f_mtc;
+    v_ce = law_v_ce;
+    rate = hm_activation_rate_inline(ln->state, ln->sigma, ln->l_rel, ln->un, c->a, ad);
+    if (any_nonfinite3(f_mtc, v_ce, rate)) {
+      code = ST_NONFINITE_OUTPUT;
+      f_mtc = rate = v_ce = 0.0;
+    } else if (rates) {
+      status[S_EVALUATIONS] += 1.0;
+      if (branch == HM_ECCENTRIC) status[S_ECCENTRIC] += 1.0;
+      /* F_CE = 0 of a path faster than the CE can shorten: where an elastic tendon would go slack */
+      if (!(f_mtc > 0.0)) status[S_SLACK] += 1.0;
+      /* act[1] = l_CE rate: v_CE = v_MTC and what the last step left between act[1] and the path's
+       * l_CE (the step moves the path with the new velocity, act[1] with the old), so that act[1]
+       * is the CE length, as for an elastic tendon, instead of drifting off it */
+      v_ce += (l_ce - d->act[ln->adr + 1]) / m->opt.timestep;
+    }
+  } else if (code == ST_OK) {
     f_mtc = law_f_mtc;
     v_ce = law_v_ce;
     /* A CE as long as the whole path has a tendon of zero length: it cannot lengthen faster than
@@ -574,6 +642,12 @@ HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const h
     d->act_dot[ln->adr] = rate;
     d->act_dot[ln->adr + 1] = v_ce;
   }
+  if (rates && c->rigid && m->actuator_actnum[ln->i] == 3) {
+    /* act[2] = this state's damping, read by MuJoCo's implicit integrators in the step that follows
+     * (check_damping_state); written, not integrated: it is a function of the other states */
+    d->act[ln->adr + 2] = code == ST_OK ? ln->df_dv : 0.0;
+    d->act_dot[ln->adr + 2] = 0.0;
+  }
   return f_mtc;
 }
 
@@ -583,7 +657,9 @@ HM_INLINE double evaluate(const mjModel* m, mjData* d, const hm_config* c, const
   hm_lane ln;
   hm_forces f = {.f_mtc = 0.0};
   prepare(m, d, c, ad, i, status, rates, &ln);
-  if (ln.code == ST_OK) hm_force_law_inline(ln.l_rel, ln.l_ce, ln.l_mtc, ln.v_mtc, ln.q, c->p, dv, &f);
+  if (ln.code == ST_OK && c->rigid)
+    hm_force_law_rigid_inline(ln.l_rel, ln.l_ce, ln.v_mtc, ln.q, c->p, dv, &f, &ln.df_dv);
+  else if (ln.code == ST_OK) hm_force_law_inline(ln.l_rel, ln.l_ce, ln.l_mtc, ln.v_mtc, ln.q, c->p, dv, &f);
   return finish(m, d, c, ad, &ln, f.f_mtc, f.v_ce, f.branch, status, rates);
 }
 
@@ -646,7 +722,9 @@ static int cb_nstate(const mjModel* m, int instance) {
   hm_config c;
   char err[1024];
   if (parse_config(m, instance, &c, err, sizeof(err))) mju_error("%s", err);
-  if (actuators_copied(m, instance) && check_actuators(m, instance, err, sizeof(err))) mju_error("%s", err);
+  if (actuators_copied(m, instance) &&
+      (check_actuators(m, instance, err, sizeof(err)) || check_damping_state(m, instance, &c, err, sizeof(err))))
+    mju_error("%s", err);
   return HM_NSTATUS * nactuators(m, instance);
 }
 
@@ -682,12 +760,13 @@ HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h,
                                                               mjtNum* status, const hm_derived* dv,
                                                               const hm_act_derived* ad) {
   int k = 0;
-  for (; k + 1 < h->n; k += 2) {
+  /* the two-lane evaluation is the elastic law's; a rigid instance's muscles go one at a time */
+  for (; k + 1 < h->n && !h->c.rigid; k += 2) {
     evaluate_pair(m, d, &h->c, dv, ad, h->id[k], h->id[k + 1], status + HM_NSTATUS * k,
                   status + HM_NSTATUS * (k + 1), &h->f_mtc[k], &h->f_mtc[k + 1]);
     h->fresh[k] = h->fresh[k + 1] = 1;
   }
-  if (k < h->n) {
+  for (; k < h->n; k++) {
     h->f_mtc[k] = evaluate(m, d, &h->c, dv, ad, h->id[k], status + HM_NSTATUS * k, 1);
     h->fresh[k] = 1;
   }
@@ -791,7 +870,7 @@ HM_EXPORT int hillmj_plugin_slot(void) { return plugin_slot; }
 HM_EXPORT int hillmj_nkey(void) { return NKEYS; }
 HM_EXPORT const char* hillmj_key(int k) { return k >= 0 && k < NKEYS ? KEYS[k].key : NULL; }
 HM_EXPORT const char* hillmj_key_doc(int k) { return k >= 0 && k < NKEYS ? KEYS[k].what : NULL; }
-/* the default of a numeric key (NaN for the word keys activation, hatze_form, eccentric) */
+/* the default of a numeric key (NaN for the word keys activation, hatze_form, eccentric, tendon) */
 HM_EXPORT double hillmj_key_default(int k) {
   return k >= 0 && k < NKEYS && KEYS[k].target != T_WORD ? KEYS[k].value : NAN;
 }
@@ -819,6 +898,18 @@ HM_EXPORT int hillmj_instance_config(const mjModel* m, int instance, double* p, 
   return 0;
 }
 
+/* 1 if instance `instance` of a compiled model has a rigid tendon (config key tendon), 0 if elastic,
+ * -1 with the message in err for an invalid config */
+HM_EXPORT int hillmj_instance_rigid(const mjModel* m, int instance, char* err, int len) {
+  hm_config c;
+  if (instance < 0 || instance >= m->nplugin) {
+    snprintf(err, len, "%s: no plugin instance %d (the model has %d)", PLUGIN_NAME, instance, (int)m->nplugin);
+    return -1;
+  }
+  if (check_instance(m, instance, &c, err, len)) return -1;
+  return c.rigid;
+}
+
 /* a force law result as the row (F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch) */
 static void forces_row(const hm_forces* f, double* o) {
   o[0] = f->f_mtc; o[1] = f->v_ce; o[2] = f->f_see; o[3] = f->f_pee;
@@ -829,6 +920,13 @@ static void forces_row(const hm_forces* f, double* o) {
 HM_EXPORT void hillmj_force_law(double l_ce, double l_mtc, double v_mtc, double q, const double* p, double* out) {
   hm_forces f;
   hm_force_law(l_ce, l_mtc, v_mtc, q, p, &f);
+  forces_row(&f, out);
+}
+
+/* the rigid-tendon force law: out = its row (forces_row) and dF_MTC/dv_MTC (out[8]) */
+HM_EXPORT void hillmj_force_law_rigid(double l_mtc, double v_mtc, double q, const double* p, double* out) {
+  hm_forces f;
+  hm_force_law_rigid(l_mtc, v_mtc, q, p, &f, out + 8);
   forces_row(&f, out);
 }
 
