@@ -1,80 +1,112 @@
-"""MyoSuite's models converted to Hill muscles at their own timestep: where a stiff tendon chatters.
+"""MyoSuite's models converted to Hill muscles, at their own timestep against a run at a twentieth of it.
 
-For each standalone legacy model: h ω of every muscle (the tendon's spring, ΔF_SEE,0/(ΔU_SEE,l
-l_SEE,0), on the mass it moves at the reference pose; ``hillmj convert`` warns above 1), and the
-total variation of every muscle's force over a run at the model's own step against the same run at
-0.1 ms (sampled at the model's step): 1 s of random piecewise-constant σ (seed 0, a level per
-muscle every 0.2 s). A ratio near 1 is a smooth run; chatter makes it large. Needs ``myo-sim``.
+For each standalone legacy model of myo-sim and MyoSuite's hand (39 muscles) and arm (63), which
+myo-sim composes (``myo_sim.build.compose.build_spec("myohand_r")``, ``"myoarm_r"``): 1 s of
+seeded random piecewise-constant σ (seed 0, a level per muscle every 0.2 s) at the model's step
+and at a twentieth of it, the same levels at the same times (:func:`hillmj.mujoco.compare_timesteps`):
+per muscle the total variation of F_MTC/F_max over the run against the fine run's (a ratio near 1
+is a smooth run, chatter makes it large; a fine variation below 1 % of F_max is rated against that
+floor), the largest difference of a hinge angle between the runs, finiteness, MuJoCo's warnings
+and invalid plugin states. Rows: the conversion as ``hillmj convert`` makes it (``tendon="auto"``:
+rigid tendons where the elastic ones are beyond the step, implicitfast where their damping needs
+it), the conversion with every tendon elastic and the source's integrator (what it was before the
+rigid form), and the source model with MuJoCo's own muscles under its integrator and under
+implicitfast. Needs ``myo-sim``.
 """
 
 from __future__ import annotations
 
-import math
+import contextlib
+import copy
+import os
+import tempfile
+import warnings
 from pathlib import Path
 
 import mujoco
-import numpy as np
 
-from hillmj.mujoco import HillMuscles, conversion
-from hillmj.mujoco.converter import _tendon_inverse_masses
+from hillmj.mujoco import compare_timesteps, conversion
 
-MODELS = ("elbow/myoelbow_1dof6muscles.xml", "elbow/myoelbow_2dof6muscles.xml", "finger/myofinger_v0.xml",
-          "osl/myolegs_osl.xml")  # fmt: skip
-
-
-def _forces(conv, timestep, sample_dt, seconds=1.0, hold=0.2):
-    model = conv.spec.compile()
-    if timestep:
-        model.opt.timestep = timestep
-    data = mujoco.MjData(model)
-    hill = HillMuscles(model)
-    f_max = np.array([hill.muscle(n).ce.f_max for n in hill.names])
-    rng = np.random.default_rng(0)
-    every, per_hold = int(round(sample_dt / model.opt.timestep)), int(round(hold / model.opt.timestep))
-    out = []
-    for k in range(int(round(seconds / model.opt.timestep))):
-        if k % per_hold == 0:
-            data.ctrl[:] = rng.uniform(0.0, 1.0, model.nu)
-        mujoco.mj_step(model, data)
-        if (k + 1) % every == 0:
-            out.append(-data.actuator_force[hill.actuator_ids] / f_max)
-    return hill.names, np.array(out)
+LEGACY = ("elbow/myoelbow_1dof6muscles.xml", "elbow/myoelbow_1dof6muscles_1dofexo.xml",
+          "elbow/myoelbow_1dof6muscles_1dofSoftexo_Ideal.xml", "elbow/myoelbow_1dof6muscles_1dofSoftexo_sim2.xml",
+          "elbow/myoelbow_2dof6muscles.xml", "finger/myofinger_v0.xml", "osl/myolegs_osl.xml")  # fmt: skip
+COMPOSED = ("myohand_r", "myoarm_r")
+_INTEGRATORS = {0: "Euler", 1: "RK4", 2: "implicit", 3: "implicitfast"}
 
 
-def _h_omega(conv):
-    model = conv.spec.compile()
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    inv_mass = _tendon_inverse_masses(model, data)
-    out = []
-    for m in conv.muscles:
-        see = m.muscle.see
-        k = see.delta_f_see0 / (see.delta_u_l * see.l_see0)
-        out.append(model.opt.timestep * math.sqrt(k * inv_mass[model.actuator_trnid[model.actuator(m.actuator).id, 0]]))
-    return np.array(out), model.opt.timestep
+def source(name: str):
+    """A legacy model's path, or the MjSpec myo-sim composes for ``name`` (its log kept out of the cwd)."""
+    import myo_sim
+
+    if name.endswith(".xml"):
+        return Path(myo_sim.__file__).parent / "models" / "legacy" / name
+    from myo_sim.build.compose import build_spec
+
+    # myo-sim's attach() warns through MuJoCo, whose handler writes MUJOCO_LOG.TXT into the cwd
+    with tempfile.TemporaryDirectory() as tmp, contextlib.chdir(tmp), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return build_spec(name)
+
+
+def _native(src) -> mujoco.MjModel:
+    spec = src.copy() if isinstance(src, mujoco.MjSpec) else mujoco.MjSpec.from_file(str(src))
+    return spec.compile()
+
+
+def _cells(r) -> str:
+    health = (
+        "yes"
+        if r.finite and not r.warnings and not r.invalid
+        else f"finite {r.finite}, {r.warnings} warnings, invalid {r.invalid}"
+    )
+    return f"{r.median_ratio:.2f} / {r.worst_ratio:.2f} ({r.worst_muscle}) | {r.angle_difference:.1f} ({r.angle_joint}) | {health}"
 
 
 def run() -> list[str]:
     try:
-        import myo_sim
+        import myo_sim  # noqa: F401
     except ImportError:
         return ["### MyoSuite models at their own timestep", "", "(myo-sim not installed)"]
-    legacy = Path(myo_sim.__file__).parent / "models" / "legacy"
     rows = [
-        "### MyoSuite models converted: tendon stiffness against the timestep, and chatter",
+        "### MyoSuite models at their own timestep: force variation and angles against a run at a twentieth of it",
         "",
-        "| model | timestep | muscles | h ω: median / largest | h ω > 1 | force variation at h / at 0.1 ms: median / largest (muscle) |",
-        "|---|---|---|---|---|---|",
+        "| model | step | run | muscles (rigid) | force variation ratio: median / largest (muscle) | largest angle "
+        "difference [deg] (joint) | finite, no warnings, no invalid state |",
+        "|---|---|---|---|---|---|---|",
     ]  # fmt: skip
-    for rel in MODELS:
-        conv = conversion(legacy / rel)
-        h_omega, h = _h_omega(conv)
-        names, coarse = _forces(conv, None, h)
-        _, fine = _forces(conv, 1e-4, h)
-        ratio = np.abs(np.diff(coarse, axis=0)).sum(0) / np.abs(np.diff(fine, axis=0)).sum(0)
-        worst = int(np.argmax(ratio))
-        rows.append(
-            f"| {rel} | {h * 1e3:g} ms | {len(names)} | {np.median(h_omega):.2f} / {h_omega.max():.2f} | "
-            f"{int((h_omega > 1).sum())} | {np.median(ratio):.2f} / {ratio.max():.1f} ({names[worst]}) |"
-        )
-    return rows
+    rigid_rows = [
+        "",
+        "Rigid tendons of the converted models (`hillmj convert`'s choice, the `tendon` row of OUT.muscles.csv):",
+        "",
+    ]
+    for name in (*LEGACY, *COMPOSED):
+        src = source(name)
+        label = name.split("/")[-1].removesuffix(".xml")
+        runs = []
+        for what, kw in (("converted", {}), ("converted, all elastic", {"tendon": "elastic", "integrator": "keep"})):
+            conv = conversion(src, **kw)
+            model = conv.spec.compile()
+            rigid = [m.actuator for m in conv.muscles if m.muscle.tendon == "rigid"]
+            runs.append((f"{what}, {_INTEGRATORS[int(model.opt.integrator)]}", f"{len(conv.muscles)} ({len(rigid)})",
+                         compare_timesteps(model)))  # fmt: skip
+            if not kw:
+                step = float(model.opt.timestep)
+                why = {m.actuator: m.sources["tendon"] for m in conv.muscles if m.muscle.tendon == "rigid"}
+                listed = "; ".join(f"{n}: {why[n].split('auto: rigid: ', 1)[-1].split(';', 1)[0]}" for n in rigid)
+                rigid_rows.append(f"- {label} ({step * 1e3:g} ms): {listed or 'none'}")
+        native = _native(src)
+        integrator = _INTEGRATORS[int(native.opt.integrator)]
+        runs.append((f"MuJoCo's muscles, {integrator}", str(sum(native.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE)),
+                     compare_timesteps(native)))  # fmt: skip
+        if integrator != "implicitfast":
+            implicit = copy.copy(native)
+            implicit.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+            runs.append(("MuJoCo's muscles, implicitfast", runs[-1][1], compare_timesteps(implicit)))
+        for what, count, r in runs:
+            rows.append(f"| {label} | {r.timestep * 1e3:g} ms | {what} | {count} | {_cells(r)} |")
+    return rows + rigid_rows
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    print("\n".join(run()))

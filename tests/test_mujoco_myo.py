@@ -96,3 +96,28 @@ def test_the_stiff_tendon_warning_is_where_the_step_chatters():
         variation[timestep] = np.abs(np.diff(np.array(forces), axis=0)).sum(axis=0)
     assert np.all(variation[2e-3] > 10 * variation[1e-4]), variation
     assert np.all(variation[1e-4] < 5.0)
+
+
+def test_compare_timesteps_sees_mujocos_own_finger_chatter_under_euler_and_not_under_implicitfast():
+    """MuJoCo's own muscles on the finger at its 2 ms: their force-velocity damping on the light
+    segments is beyond explicit Euler (the force varies tens of times more than at 0.1 ms) and
+    within implicitfast's reach, which takes its derivative (1.2 at most over 1 s: docs/benchmarks.md)."""
+    from hillmj.mujoco import compare_timesteps
+
+    model = mujoco.MjModel.from_xml_path(str(LEGACY / "finger/myofinger_v0.xml"))
+    euler = compare_timesteps(model, seconds=0.4)
+    assert euler.names == tuple(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu))
+    assert euler.timestep == 2e-3 and euler.fine_timestep == 1e-4 and euler.median_ratio > 10.0
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    implicit = compare_timesteps(model, seconds=0.4)
+    assert implicit.worst_ratio < 1.5 and implicit.finite and implicit.warnings == 0
+    assert implicit.angle_difference < euler.angle_difference
+    # the same run twice is the same run
+    same = compare_timesteps(model, seconds=0.2, factor=1)
+    assert np.all(same.ratio == 1.0) and same.angle_difference == 0.0
+    with pytest.raises(
+        ValueError, match=r"hold = 0.003 s is invalid: expected a positive multiple of the timestep 0.002 s"
+    ):
+        compare_timesteps(model, hold=0.003)
+    with pytest.raises(ValueError, match=r"factor = 0 is invalid: expected an integer >= 1"):
+        compare_timesteps(model, factor=0)

@@ -39,6 +39,7 @@ _EXPORTS = {
     ),
     ".converter": ("Conversion", "ConversionError", "MuscleMapping", "conversion", "convert"),
     ".experiments": ("CoContraction", "default_rig_for", "run", "task_for"),
+    ".timestep": ("TimestepComparison", "compare_timesteps"),
     ".rigs": (
         "INTEGRATORS",
         "RIGS",
@@ -85,6 +86,7 @@ if TYPE_CHECKING:
         apparatus_for,
         make_rig,
     )
+    from .timestep import TimestepComparison, compare_timesteps
 
 
 def __getattr__(name: str):

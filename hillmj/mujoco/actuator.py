@@ -304,7 +304,9 @@ class SafeTimestep:
         mode: what moves this muscle most in that mode: ``"tendon-mass oscillation"`` (its tendon
             against the mass it moves, with SDE and CE), ``"CE relaxation"`` (its CE length settling
             through the SEE/SDE/CE force balance), ``"activation"``; or ``"none"`` (no limit below
-            10 s) or ``"slack tendon"`` (no rest state at this pose: the tendon carries nothing).
+            10 s), ``"slack tendon"`` (no rest state at this pose: the tendon carries nothing) or
+            ``"rigid tendon"`` (``Muscle.tendon == "rigid"``: no tendon or CE mode; its force-velocity
+            damping on the joints is MuJoCo's implicit integrators' to take, docs/mujoco.md).
         partners: the other muscles that take part in that mode (co-contracting muscles on the
             same joints add their stiffness to the joints' modes).
         sigma: the stimulation of the rest state that limits it [-].
@@ -354,6 +356,8 @@ class _Linearisation:
         self.basis = basis
         rows = []
         for i, muscle in enumerate(muscles):
+            if muscle.tendon == "rigid":  # no SEE or CE state of its own: none of these modes
+                continue
             rest = _rest_state(muscle, float(l_mtc[i]), sigma)
             if rest is None:
                 continue
@@ -581,7 +585,8 @@ def safe_timesteps(
                 best[i] = (h, mode, tuple(int(lin.present[q]) for q in partners if q != p), float(sigma))
     out = []
     for i, name in enumerate(names):
-        stable, mode, partners, sigma = best.get(i, (math.inf, "none" if i in rested else "slack tendon", (), math.nan))
+        none = "rigid tendon" if order[i].tendon == "rigid" else "none" if i in rested else "slack tendon"
+        stable, mode, partners, sigma = best.get(i, (math.inf, none, (), math.nan))
         out.append(
             SafeTimestep(
                 muscle=name, safe=SAFETY * stable, stable=stable, mode=mode,
