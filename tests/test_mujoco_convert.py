@@ -234,7 +234,7 @@ def test_cli_writes_the_model_and_its_table_and_never_overwrites(tmp_path, arm_p
     out = tmp_path / "out" / "arm_hill.xml"
     code, cap = cli(["convert", str(arm_path), "--out", str(out), "--activation", "zajac"])
     assert code == 0, cap.err
-    assert "converted 2 muscles (zajac activation)" in cap.out
+    assert "converted 2 muscles (zajac activation, 0 rigid tendons)" in cap.out
     model = mujoco.MjModel.from_xml_path(str(out))  # loads from its own directory
     assert HillMuscles(model).muscle("flexor").activation_kind == "zajac"
     with open(out.with_name("arm_hill.muscles.csv"), newline="") as fh:
@@ -384,7 +384,7 @@ def test_the_cli_warns_for_the_muscles_whose_safe_timestep_the_model_exceeds(tmp
     # at its own 0.5 ms under RK4, past none
     slow = tmp_path / "arm_20ms.xml"
     slow.write_text(ARM.replace('timestep="5e-4" integrator="RK4"', 'timestep="0.02" integrator="Euler"'))
-    code, cap = cli(["convert", str(slow), "--out", str(tmp_path / "slow_hill.xml")])
+    code, cap = cli(["convert", str(slow), "--out", str(tmp_path / "slow_hill.xml"), "--tendon", "elastic"])
     assert code == 0, cap.err
     model = mujoco.MjModel.from_xml_path(str(tmp_path / "slow_hill.xml"))
     checks = HillMuscles(model).safe_timesteps(mujoco.MjData(model))

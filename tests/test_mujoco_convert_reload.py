@@ -157,8 +157,11 @@ def test_the_written_file_is_the_converted_model_in_a_fresh_process(tmp_path, cl
     for i, (source, out, conv) in enumerate(zip(sources, written, made)):
         memory = conv.spec.compile()
         hill = [memory.actuator(m.actuator).id for m in conv.muscles]
-        # detached from the muscle class: MuJoCo's fixed gain and no bias, the plugin's force
-        assert np.all(found[f"gaintype{i}"][hill] == mujoco.mjtGain.mjGAIN_FIXED), source.name
+        # detached from the muscle class: MuJoCo's fixed gain and no bias, the plugin's force; a rigid
+        # tendon's affine gain, through which implicit integrators read its damping state
+        rigid = np.array([m.muscle.tendon == "rigid" for m in conv.muscles])
+        gain = np.where(rigid, mujoco.mjtGain.mjGAIN_AFFINE, mujoco.mjtGain.mjGAIN_FIXED)
+        assert np.array_equal(found[f"gaintype{i}"][hill], gain), source.name
         assert np.all(found[f"biastype{i}"][hill] == mujoco.mjtBias.mjBIAS_NONE), source.name
         # the whole compiled model, every array and option, as MuJoCo saves it
         if str(found[f"digest{i}"]) != stepper["digest"](memory):

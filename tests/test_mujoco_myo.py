@@ -15,7 +15,7 @@ myo_sim = pytest.importorskip("myo_sim")
 LEGACY = Path(myo_sim.__file__).parent / "models" / "legacy"
 
 # every standalone legacy model with muscles: (path, muscles, muscles whose native data imply no
-# tendon, muscles whose tendon is too stiff for the model's timestep)
+# tendon, muscles the converter gives a rigid tendon at the model's timestep)
 MODELS = [
     ("elbow/myoelbow_1dof6muscles.xml", 6, 0, 0),
     ("elbow/myoelbow_1dof6muscles_1dofexo.xml", 6, 0, 0),
@@ -23,7 +23,7 @@ MODELS = [
     ("elbow/myoelbow_1dof6muscles_1dofSoftexo_sim2.xml", 6, 0, 0),
     ("elbow/myoelbow_2dof6muscles.xml", 6, 0, 0),
     ("finger/myofinger_v0.xml", 5, 4, 5),
-    ("osl/myolegs_osl.xml", 54, 0, 4),  # its tendons state their slack lengths (springlength)
+    ("osl/myolegs_osl.xml", 54, 0, 0),  # its tendons state their slack lengths (springlength)
 ]
 
 
@@ -58,44 +58,40 @@ def _episodes(model, hill, seed, episodes=2, seconds=2.0, hold=0.1):
     return report
 
 
-@pytest.mark.parametrize("rel,n_muscles,n_fallback,n_stiff", MODELS, ids=[m[0].split("/")[1][:-4] for m in MODELS])
-def test_a_converted_myosuite_model_runs_under_random_stimulation_with_resets(rel, n_muscles, n_fallback, n_stiff):
+@pytest.mark.parametrize("rel,n_muscles,n_fallback,n_rigid", MODELS, ids=[m[0].split("/")[1][:-4] for m in MODELS])
+def test_a_converted_myosuite_model_runs_under_random_stimulation_with_resets(rel, n_muscles, n_fallback, n_rigid):
     conv = conversion(LEGACY / rel)
     assert len(conv.muscles) == n_muscles
     assert sum("imply a tendon" in w for w in conv.warnings) == n_fallback
-    assert sum("oscillates at" in w for w in conv.warnings) == n_stiff
+    assert sum(m.muscle.tendon == "rigid" for m in conv.muscles) == n_rigid
+    assert sum("rigid tendon (auto: rigid" in w for w in conv.warnings) == n_rigid
     model = conv.spec.compile()
     hill = HillMuscles(model)
     report = _episodes(model, hill, seed=0)
     assert report["nan"] == 0 and report["warnings"] == 0
     assert report["bad"] == [] and report["still"] == [], report
-    # the CE no longer than its path but for what a step leaves: the finger chatters at its 2 ms
-    # step (the warning above; test below), where a step's path motion is large
-    assert report["too_long"] < (1.0 if n_stiff == n_muscles else 1e-3) and report["l_ce_min"] > 0.0
+    # the CE no longer than its path but for what a step leaves (a rigid tendon's CE is on the path)
+    assert report["too_long"] < 1e-3 and report["l_ce_min"] > 0.0
 
 
-def test_the_stiff_tendon_warning_is_where_the_step_chatters():
-    """The finger's kN muscles on mm tendons: the converter warns, and at the model's 2 ms the
-    forces chatter (total variation 18-82x that of a 0.1 ms run); at 0.1 ms they do not."""
+def test_the_finger_at_its_own_step_varies_as_at_a_twentieth_of_it():
+    """The finger's kN muscles on mm tendons at its 2 ms: elastic, the tendons chatter (the force varies
+    tens of times as much as at 0.1 ms); with the rigid tendons and implicitfast the converter gives
+    them, within 1.5 times (median) and 3 times (largest), finite, without MuJoCo warnings."""
+    from hillmj.mujoco import compare_timesteps
+
     conv = conversion(LEGACY / "finger/myofinger_v0.xml")
-    assert sum("oscillates at" in w for w in conv.warnings) == 5
-    variation = {}
-    for timestep in (2e-3, 1e-4):
-        model = conv.spec.compile()
-        model.opt.timestep = timestep
-        data = mujoco.MjData(model)
-        hill = HillMuscles(model)
-        f_max = np.array([hill.muscle(n).ce.f_max for n in hill.names])
-        every = int(round(2e-3 / timestep))
-        data.ctrl[:] = 0.5
-        forces = []
-        for k in range(int(round(0.5 / timestep))):
-            mujoco.mj_step(model, data)
-            if (k + 1) % every == 0:
-                forces.append(-data.actuator_force[hill.actuator_ids] / f_max)
-        variation[timestep] = np.abs(np.diff(np.array(forces), axis=0)).sum(axis=0)
-    assert np.all(variation[2e-3] > 10 * variation[1e-4]), variation
-    assert np.all(variation[1e-4] < 5.0)
+    assert all(m.muscle.tendon == "rigid" for m in conv.muscles)
+    assert any("the converted model uses implicitfast" in w for w in conv.model_warnings)
+    model = conv.spec.compile()
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST and model.opt.timestep == 2e-3
+    rigid = compare_timesteps(model, seconds=0.6)
+    assert rigid.median_ratio <= 1.5 and rigid.worst_ratio <= 3.0, rigid.ratio
+    assert rigid.finite and rigid.warnings == 0 and rigid.invalid == ()
+    elastic = compare_timesteps(
+        conversion(LEGACY / "finger/myofinger_v0.xml", tendon="elastic").spec.compile(), seconds=0.6
+    )
+    assert elastic.median_ratio > 10.0 and elastic.angle_difference > 5 * rigid.angle_difference
 
 
 def test_compare_timesteps_sees_mujocos_own_finger_chatter_under_euler_and_not_under_implicitfast():

@@ -1,6 +1,7 @@
 """The rigid-tendon form in the plugin: its C force law, the config key, the damping state MuJoCo's
 implicit integrators read, and a rigid muscle against the elastic one it replaces."""
 
+import re
 from dataclasses import replace
 
 import mujoco
@@ -9,6 +10,7 @@ import pytest
 from test_mujoco_plugin import BASE, config_xml, model_of
 
 import hillmj
+import hillmj.mujoco
 from hillmj import kernels as K
 from hillmj.equilibrium import steady_activation
 from hillmj.mujoco import HillMuscles, plugin_config
@@ -208,3 +210,82 @@ def test_at_a_fine_step_the_rigid_muscle_is_the_elastic_one_but_for_the_tendon_s
         worst = max(worst, abs(f_r - f_e) / RIGID.ce.f_max)
     assert worst > 1e-4  # the compliance shows
     assert np.abs(r[:, 0] - e[:, 0]).max() < l_see - RIGID.see.l_see0
+
+
+# ------------------------------------------------------------------------------------------
+# the converter's choice
+
+
+@pytest.fixture()
+def slow_arm(tmp_path):
+    """test_mujoco_convert's two-muscle arm at 20 ms under Euler: the flexor (l_SEE,0 = 0.51 l_CE,opt)
+    and the extensor (a 4 mm fibre on a 65 times longer tendon) are both beyond their safe steps."""
+    from test_mujoco_convert import ARM
+
+    path = tmp_path / "arm_20ms.xml"
+    path.write_text(ARM.replace('timestep="5e-4" integrator="RK4"', 'timestep="0.02" integrator="Euler"'))
+    return path
+
+
+def _rows(csv_path):
+    import csv
+
+    with open(csv_path, newline="") as fh:
+        return {r["actuator"]: r for r in csv.DictReader(fh) if r["parameter"] == "tendon"}
+
+
+def test_convert_makes_a_short_tendon_beyond_the_step_rigid_and_says_why(slow_arm, tmp_path, cli):
+    out = tmp_path / "arm_hill.xml"
+    code, cap = cli(["convert", slow_arm, "--out", out])
+    assert code == 0, cap.err
+    assert "converted 2 muscles (hatze activation, 1 rigid tendons)" in cap.out
+    rows = _rows(tmp_path / "arm_hill.muscles.csv")
+    assert rows["flexor"]["value"] == "rigid" and rows["extensor"]["value"] == "elastic"
+    assert re.search(r"auto: rigid: its safe step \S+ s \(tendon-mass oscillation\) with an elastic tendon is "
+                     r"0\.\d\d times the model's timestep 0.02 s, below 1.11, and the tendon short, l_SEE,0 = 0.51 "
+                     r"l_CE,opt: the rigid form leaves out its stretch up to F_max, 3.50% of l_CE,opt",
+                     rows["flexor"]["source"]), rows["flexor"]["source"]  # fmt: skip
+    assert "but the tendon is long, l_SEE,0 = 64.6 l_CE,opt" in rows["extensor"]["source"]
+    assert "warning: muscle 'flexor': rigid tendon (auto: rigid" in cap.out
+    assert "warning: muscle 'extensor': its tendon-mass oscillation" in cap.out  # the long one: the warning
+    assert "the converted model uses implicitfast" in cap.out
+    model = mujoco.MjModel.from_xml_path(str(out))
+    hill = HillMuscles(model)
+    assert hill.muscle("flexor").tendon == "rigid" and hill.muscle("extensor").tendon == "elastic"
+    flexor = model.actuator("flexor").id
+    assert model.actuator_actnum[flexor] == 3 and model.actuator_gaintype[flexor] == mujoco.mjtGain.mjGAIN_AFFINE
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST and model.opt.timestep == 0.02
+    # the written table reads back as --params: the same choice, now given
+    code, cap = cli(
+        ["convert", slow_arm, "--out", tmp_path / "again.xml", "--params", tmp_path / "arm_hill.muscles.csv"]
+    )
+    assert code == 0, cap.err
+    again = _rows(tmp_path / "again.muscles.csv")
+    assert again["flexor"]["value"] == "rigid" and again["flexor"]["source"] == "--params arm_hill.muscles.csv"
+
+
+def test_the_user_chooses_the_form_per_model_or_per_muscle(slow_arm, tmp_path, cli):
+    code, cap = cli(["convert", slow_arm, "--out", tmp_path / "e.xml", "--tendon", "elastic"])
+    assert code == 0, cap.err
+    assert {r["value"] for r in _rows(tmp_path / "e.muscles.csv").values()} == {"elastic"}
+    assert mujoco.MjModel.from_xml_path(str(tmp_path / "e.xml")).opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+    code, cap = cli(["convert", slow_arm, "--out", tmp_path / "k.xml", "--integrator", "keep"])
+    assert code == 0, cap.err
+    assert "expect chatter; the implicitfast integrator integrates it implicitly" in cap.out
+    assert mujoco.MjModel.from_xml_path(str(tmp_path / "k.xml")).opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+    params = tmp_path / "p.json"
+    params.write_text('{"flexor": {"tendon": "elastic"}, "extensor": {"tendon": "rigid"}}')
+    code, cap = cli(["convert", slow_arm, "--out", tmp_path / "p.xml", "--params", params])
+    assert code == 0, cap.err
+    rows = _rows(tmp_path / "p.muscles.csv")
+    assert rows["flexor"]["value"] == "elastic" and rows["extensor"]["value"] == "rigid"
+    assert rows["extensor"]["source"] == "--params p.json"
+    params.write_text('{"flexor": {"tendon": "stiff"}}')
+    code, cap = cli(["convert", slow_arm, "--out", tmp_path / "q.xml", "--params", params])
+    assert (
+        code == 2 and "muscle 'flexor': override tendon = 'stiff' is invalid: expected 'elastic' or 'rigid'" in cap.err
+    )
+    with pytest.raises(
+        hillmj.mujoco.ConversionError, match=r"tendon 'frog' is invalid: expected one of auto, elastic, rigid"
+    ):
+        hillmj.mujoco.conversion(slow_arm, tendon="frog")

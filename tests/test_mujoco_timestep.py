@@ -46,7 +46,7 @@ SLIDER = """
 
 def _slider(mass, force=1000.0, integrator="Euler", timestep=2e-3):
     text = SLIDER.format(mass=mass, force=force, integrator=integrator, timestep=timestep)
-    conv = conversion(mujoco.MjSpec.from_string(text))
+    conv = conversion(mujoco.MjSpec.from_string(text), tendon="elastic")  # the elastic tendon's check
     model = conv.spec.compile()
     return conv, model, HillMuscles(model)
 
@@ -173,7 +173,7 @@ KNEECAP = """
 
 
 def test_an_equality_constraint_lends_the_tendon_the_mass_it_ties_on():
-    model = conversion(mujoco.MjSpec.from_string(KNEECAP)).spec.compile()
+    model = conversion(mujoco.MjSpec.from_string(KNEECAP), tendon="elastic").spec.compile()
     hill = HillMuscles(model)
     (check,) = hill.safe_timesteps(mujoco.MjData(model))
     # the cap's inverse inertia once MuJoCo's solver has imposed the constraint with its regularisation
@@ -239,7 +239,7 @@ def _legacy() -> Path:
 
 
 def test_the_finger_is_flagged_and_its_safe_step_ends_the_chatter():
-    conv = conversion(_legacy() / "finger/myofinger_v0.xml")
+    conv = conversion(_legacy() / "finger/myofinger_v0.xml", tendon="elastic")  # auto makes them rigid
     model = conv.spec.compile()
     hill = HillMuscles(model)
     checks = hill.safe_timesteps(mujoco.MjData(model))

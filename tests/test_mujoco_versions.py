@@ -203,3 +203,58 @@ def test_the_converted_file_is_the_converted_model_under_each_mujoco_4(mujocos, 
         result = json.loads(proc.stdout)
         assert result["version"] == version
         assert result["differences"] == {"myoelbow_1dof6muscles.xml": {}, "myofinger_v0.xml": {}}, version
+
+
+# a rigid muscle pulling 50 g on a slide (J = 1) at 2 ms under implicitfast, in MJCF: its damping state
+# act[2] and the affine gain "0 0 -1" through which MuJoCo's implicit step reads it, from a class
+RIGID = r"""
+import json
+import mujoco
+import numpy as np
+from hillmj.mujoco import HillMuscles
+from hillmj.mujoco import plugin as P
+from hillmj import kernels as K
+xml = '''
+<mujoco>
+  <option timestep="2e-3" integrator="implicitfast" gravity="0 0 0"/>
+  <default><default class="rigid"><general gaintype="affine" gainprm="0 0 -1"/></default></default>
+  <extension><plugin plugin="hillmj.muscle"/></extension>
+  <worldbody>
+    <site name="a"/>
+    <body name="b" pos="0.0615 0 0"><joint name="x" type="slide" axis="1 0 0"/><geom size="0.005" mass="0.05"/><site name="s"/></body>
+  </worldbody>
+  <tendon><spatial name="t"><site site="a"/><site site="s"/></spatial></tendon>
+  <actuator>
+    <plugin name="m" class="rigid" plugin="hillmj.muscle" tendon="t" actdim="3" dyntype="user"><config key="tendon" value="rigid"/></plugin>
+  </actuator>
+</mujoco>'''
+m = mujoco.MjModel.from_xml_string(xml)
+d = mujoco.MjData(m)
+d.ctrl[0] = 0.5
+d.qvel[0] = 0.01
+mujoco.mj_step(m, d)
+hill = HillMuscles(m)
+p, _, _ = K.pack(hill.muscle(), rigid=True)
+mujoco.mj_forward(m, d)
+st = hill.state(d)
+law = P.force_law_rigid(st.l_mtc, st.v_mtc, st.q, p)
+force = float(-d.actuator_force[0])
+mujoco.mj_step(m, d)  # its implicit part from the state just evaluated, act[2] included
+print(json.dumps({"version": mujoco.__version__, "force": force, "law_force": float(law[0]),
+                  "law_slope": float(law[8]), "act2": float(d.act[2]), "qderiv": float(d.qDeriv[0]),
+                  "gaintype": int(m.actuator_gaintype[0])}))
+"""
+
+
+def test_every_mujoco_4_takes_a_rigid_muscle_s_damping_from_its_third_state(mujocos, plain_runs, tmp_path):
+    """Under each MuJoCo 4, implicitfast's velocity derivative of a rigid muscle's force is the damping
+    the plugin writes into act[2] (read through the class's affine gain), and the force stays the
+    plugin's: the derivative a plugin actuator's gain gives, which the force skips."""
+    for version, path in mujocos.items():
+        proc = subprocess.run([sys.executable, "-c", RIGID], capture_output=True, text=True, cwd=tmp_path,
+                              env=_env(path, plain_runs[version][0]), timeout=600, check=False)  # fmt: skip
+        assert proc.returncode == 0, f"MuJoCo {version}:\n{proc.stderr}"
+        out = json.loads(proc.stdout)
+        assert out["version"] == version and out["gaintype"] == int(mujoco.mjtGain.mjGAIN_AFFINE)
+        assert out["force"] == out["law_force"] and out["act2"] == out["law_slope"] > 0.0, (version, out)
+        assert out["qderiv"] == pytest.approx(-out["act2"], rel=1e-12), (version, out)

@@ -26,11 +26,25 @@ def register(sub) -> None:
         "--activation", choices=("hatze", "zajac"), default="hatze", help="activation dynamics (default %(default)s)"
     )
     p.add_argument(
+        "--tendon",
+        choices=("auto", "elastic", "rigid"),
+        default="auto",
+        help="tendon form of every muscle: auto (default) makes it rigid where the elastic one is beyond the model's "
+        "timestep and says why in the table's tendon row; elastic or rigid for all (a --params tendon row wins)",
+    )
+    p.add_argument(
+        "--integrator",
+        choices=("auto", "keep"),
+        default="auto",
+        help="auto (default): implicitfast for a model integrated by Euler where a rigid muscle's force-velocity "
+        "damping is beyond explicit Euler; keep: the model's own integrator",
+    )
+    p.add_argument(
         "--params", metavar="FILE", default=None,
         help="per-muscle values that replace mapped ones: CSV (actuator,parameter,value - the table this command "
         "writes reads back - or an actuator column and one column per parameter) or JSON {actuator: {parameter: "
-        "value}}; flat parameter names, l_mtc_ref, OpenSim's max_isometric_force, optimal_fiber_length, "
-        "tendon_slack_length, pennation_angle_at_optimal [rad]",
+        "value}}; flat parameter names, l_mtc_ref, tendon (elastic or rigid), OpenSim's max_isometric_force, "
+        "optimal_fiber_length, tendon_slack_length, pennation_angle_at_optimal [rad]",
     )  # fmt: skip
     p.add_argument("--force", action="store_true", help="overwrite OUT.xml and its table")
     p.set_defaults(func=run)
@@ -57,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
                     f"{args.activation!r}: expected the same (or no activation row)"
                 )
             overrides[name] = values
-    result = conversion(args.model, activation=args.activation, overrides=overrides,
+    result = conversion(args.model, activation=args.activation, tendon=args.tendon, integrator=args.integrator,
+                        overrides=overrides,
                         overrides_origin=f"--params {Path(args.params).name}" if args.params else "override")  # fmt: skip
     xml = result.to_xml(out.parent)
     rows = result.table()
@@ -69,7 +84,9 @@ def run(args: argparse.Namespace) -> int:
     reloaded = _reload_warning(result, written)
     if reloaded:
         print(f"warning: {reloaded}")
-    print(f"converted {len(result.muscles)} muscles ({args.activation} activation): {out}, {out.with_name(table_name)}")
+    rigid = sum(m.muscle.tendon == "rigid" for m in result.muscles)
+    print(f"converted {len(result.muscles)} muscles ({args.activation} activation, {rigid} rigid tendons): {out}, "
+          f"{out.with_name(table_name)}")  # fmt: skip
     return 0
 
 

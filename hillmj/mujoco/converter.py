@@ -31,6 +31,8 @@ SEE shape              the human elbow set mus01 (Haeufle 2014): ΔU_nll 0.0425,
                        and ``lmax``; F_isom is 0.5 there too (ν_asc 3, ν_des 1.5 of mus01)
 PEE                    onset at L = 1 and MuJoCo's passive force at ``lmax`` (1.5 ``fpmax`` F_max),
                        with ν_PEE 2.5
+tendon                 elastic; rigid where the elastic one is beyond the model's timestep and short
+                       (:func:`tendon_choice`, ``tendon="auto"``)
 a_rel,0, b_rel,0       a_rel,0 0.25 (mus01: the curvature MuJoCo's parabola does not have);
                        b_rel,0 = ``vmax`` a_rel,0, so the unloaded shortening velocity is
                        ``vmax`` L0 per second as in MuJoCo
@@ -79,10 +81,14 @@ from .plugin import PLUGIN_NAME
 
 __all__ = [
     "ConversionError", "MuscleMapping", "Conversion", "map_muscle", "apply_overrides", "conversion", "convert",
-    "ACTIVATIONS", "OPENSIM_NAMES",
+    "ACTIVATIONS", "TENDONS", "INTEGRATORS", "OPENSIM_NAMES", "tendon_choice",
 ]  # fmt: skip
 
 ACTIVATIONS = ("hatze", "zajac")
+TENDONS = ("auto", "elastic", "rigid")
+"""``tendon`` of :func:`conversion`: per muscle by the criterion of :func:`tendon_choice` (``auto``), or one form for all."""
+INTEGRATORS = ("auto", "keep")
+"""``integrator`` of :func:`conversion`: implicitfast where a rigid muscle's damping needs it (``auto``), or the source's."""
 
 # the shape parameters of a human muscle: Haeufle et al. 2014's elbow extensor mus01
 _HUMAN = load_muscle("mus01", activation="haeufle")
@@ -115,7 +121,9 @@ class MuscleMapping:
         values = {name: self.muscle.get(name) for name in self.muscle.parameter_names}
         values["l_mtc_ref"] = self.muscle.l_mtc_ref
         out = [{"actuator": self.actuator, "parameter": "activation", "value": self.muscle.activation_kind,
-                "source": self.sources.get("activation", "")}]  # fmt: skip
+                "source": self.sources.get("activation", "")},
+               {"actuator": self.actuator, "parameter": "tendon", "value": self.muscle.tendon,
+                "source": self.sources.get("tendon", "")}]  # fmt: skip
         for name, value in values.items():
             out.append({"actuator": self.actuator, "parameter": name, "value": repr(float(value)),
                         "source": self.sources.get(name, "")})  # fmt: skip
@@ -130,14 +138,16 @@ class Conversion:
         spec: the converted :class:`mujoco.MjSpec` (compile it; :meth:`to_xml` writes it as MJCF that
             compiles to the same model, which ``spec.to_xml()`` does not).
         muscles: the mappings, in actuator order.
+        model_warnings: what the conversion changed or found in the model as a whole (its integrator).
     """
 
     spec: mujoco.MjSpec
     muscles: tuple[MuscleMapping, ...] = field(default_factory=tuple)
+    model_warnings: tuple[str, ...] = ()
 
     @property
     def warnings(self) -> tuple[str, ...]:
-        return tuple(w for m in self.muscles for w in m.warnings)
+        return (*self.model_warnings, *(w for m in self.muscles for w in m.warnings))
 
     def table(self) -> list[dict[str, str]]:
         """The per-muscle parameter table (long format: one row per muscle and parameter)."""
@@ -298,13 +308,6 @@ def _exact_numbers():
         put(before)
 
 
-def _strain_at(see: SerialElastic, force: float) -> float:
-    """The SEE strain (l_SEE - l_SEE,0)/l_SEE,0 at which it carries ``force`` (Eq 7.11 inverted)."""
-    if force >= see.delta_f_see0:
-        return see.delta_u_nll + (force / see.delta_f_see0 - 1.0) * see.delta_u_l
-    return see.delta_u_nll * (force / see.delta_f_see0) ** (see.delta_u_l / see.delta_u_nll)
-
-
 def _native_parameters(model: mujoco.MjModel, i: int, spec: mujoco.MjSpec, length0: float) -> dict[str, float]:
     g = model.actuator_gainprm[i]
     tendon = spec.tendon(model.tendon(int(model.actuator_trnid[i, 0])).name)
@@ -355,7 +358,7 @@ def map_muscle(name: str, native: Mapping[str, float], activation: str = "hatze"
     src["f_max"] = "force" if n["force_given"] else "scale / acc0 (force = -1)"
 
     h = _HUMAN
-    strain = _strain_at(replace(h.see, delta_f_see0=_SEE_FORCE_RATIO * f_max), f_max)  # mus01's 6.8 %
+    strain = replace(h.see, delta_f_see0=_SEE_FORCE_RATIO * f_max).strain_at(f_max)  # mus01's 6.8 %
     l0 = span / width  # MuJoCo's optimal fibre length
     tendon = n["lr0"] - n["range0"] * l0  # MuJoCo's rigid tendon
     given = n.get("springlength", math.nan)
@@ -484,7 +487,9 @@ def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin:
     """The mapping with parameters replaced by given values (e.g. OpenSim's).
 
     ``values`` are flat parameter names of :class:`hillmj.Muscle` (and ``l_mtc_ref``), OpenSim's
-    names (:data:`OPENSIM_NAMES`), or ``pennation`` [rad]. Two rules keep the muscle consistent:
+    names (:data:`OPENSIM_NAMES`), ``pennation`` [rad], or ``tendon`` (``"elastic"`` or ``"rigid"``:
+    the form of :attr:`hillmj.Muscle.tendon`, which :func:`conversion` then takes as given). Two rules
+    keep the muscle consistent:
     a new F_max scales ΔF_SEE,0 with it (the tendon's stiffness relative to its muscle stays
     mus01's) unless ``delta_f_see0`` is given too, and a new l_CE,opt or l_SEE,0 moves
     ``l_mtc_ref`` (the MTC at its optimum) unless it is given. A pennation angle α0 at the
@@ -497,7 +502,15 @@ def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin:
     """
     muscle = mapping.muscle
     given: dict[str, float] = {}
+    tendon = None
     for key, value in values.items():
+        if key == "tendon":
+            tendon = str(value).strip()
+            if tendon not in ("elastic", "rigid"):
+                raise ConversionError(
+                    f"muscle {mapping.actuator!r}: override tendon = {value!r} is invalid: expected 'elastic' or 'rigid'"
+                )
+            continue
         name = OPENSIM_NAMES.get(key, key)
         try:
             number = float(value)
@@ -508,7 +521,7 @@ def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin:
                 f"muscle {mapping.actuator!r}: override {key} = {value!r} is invalid: expected a finite number"
             )
         if name != "pennation" and name != "l_mtc_ref" and name not in muscle.parameter_names:
-            known = ", ".join((*muscle.parameter_names, "l_mtc_ref", *OPENSIM_NAMES))
+            known = ", ".join((*muscle.parameter_names, "l_mtc_ref", "tendon", *OPENSIM_NAMES))
             raise ConversionError(
                 f"muscle {mapping.actuator!r}: override {key!r} is not a parameter: expected one of {known}"
             )
@@ -531,7 +544,7 @@ def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin:
         src["delta_f_see0"] = f"{_SEE_FORCE_RATIO:g} F_max of the override (the SEE stiffness scales with F_max)"
     if ({"l_ce_opt", "l_see0"} & set(changes)) and "l_mtc_ref" not in changes:
         see = replace(muscle.see, **{k: changes[k] for k in ("l_see0", "delta_f_see0") if k in changes})
-        strain = _strain_at(see, changes.get("f_max", muscle.ce.f_max))
+        strain = see.strain_at(changes.get("f_max", muscle.ce.f_max))
         l_see0 = see.l_see0
         changes["l_mtc_ref"] = l_see0 * (1.0 + strain) + changes.get("l_ce_opt", muscle.ce.l_ce_opt)
     for name in given:
@@ -539,6 +552,9 @@ def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin:
             src[name] = origin
     try:
         muscle = muscle.with_parameters(**changes)
+        if tendon is not None:
+            muscle = replace(muscle, tendon=tendon)
+            src["tendon"] = origin
     except (ValueError, KeyError) as exc:
         raise ConversionError(f"muscle {mapping.actuator!r}: the overrides are invalid: {exc}") from None
     return MuscleMapping(mapping.actuator, muscle, src, mapping.warnings)
@@ -563,7 +579,90 @@ def _tendon_inverse_masses(model: mujoco.MjModel, data: mujoco.MjData) -> np.nda
     return np.diag(_tendon_inverse_mass(model, data)).copy()
 
 
+# the modes of the elastic tendon that a rigid one does not have (safe_timesteps' names)
+_TENDON_MODES = ("tendon-mass oscillation", "CE relaxation")
+# rigid from this share of the elastic muscle's safe step: the margin covers what a linearisation at
+# rest at one pose leaves out (the eccentric branch, other poses); measured at MyoSuite's 2 ms (the
+# hand's thumb EPB at 1.00 of its safe step varies 5.7 times the fine run's force, its RI2-RI4 at
+# 0.64-0.71 up to 1.9 times; no converted myo-sim muscle lies between 0.78 and 0.99)
+_RIGID_FROM = 0.9
+# and only for a tendon shorter than this many l_CE,opt: OpenSim's rule for where a rigid tendon is
+# accurate (Millard et al. 2013); with mus01's 6.8 % strain at F_max the rigid form then leaves out
+# less than 6.8 % of l_CE,opt of CE length
+_SHORT_TENDON = 1.0
+
+
+def tendon_choice(
+    muscles: Mapping[str, Muscle], l_mtc, inverse_mass, timestep: float, *, integrator: str = "euler"
+) -> list[tuple[bool, str]]:
+    """Whether the converter makes each muscle's tendon rigid (``tendon="auto"``), and why.
+
+    Rigid where the timestep check of the elastic muscle (:func:`hillmj.mujoco.actuator.safe_timesteps`,
+    the check behind the converter's timestep warning: linearised at its rest states at σ = 0 and
+    σ = 1, here each muscle alone on the mass its tendon moves) puts its safe step below
+    the model's step (with a margin, :data:`_RIGID_FROM`) in a mode of its elastic tendon: the tendon
+    against the mass it moves, or the CE's relaxation through the tendon. Alone, because the coupled
+    check, in which every muscle on a joint pulls at full stimulation at once, finds 59 of the 63
+    muscles of MyoSuite's arm beyond its 2 ms, where nine rigid tendons take the chatter away
+    (benchmarks/bench_myo_timestep.py); the warning keeps the coupled check. A rigid tendon has neither; what it adds to the joints is its
+    force-velocity damping, which implicitfast integrates implicitly (:func:`conversion`'s
+    ``integrator``). A step limited by the activation dynamics is no reason, and a long tendon
+    (l_SEE,0 >= l_CE,opt) stays elastic whatever the step: OpenSim takes a rigid tendon only for a
+    shorter one, where it leaves out little, the tendon's stretch up to F_max, l_SEE(F_max) -
+    l_SEE,0, which the reason states relative to l_CE,opt (the timestep warning then says what step
+    the long one needs).
+
+    Args:
+        muscles: the muscles by actuator name (taken as elastic), in the order of ``l_mtc``.
+        l_mtc: their tendon lengths at the reference pose [m].
+        inverse_mass: J M⁻¹ Jᵀ of their tendons there, equality constraints imposed [1/kg].
+        timestep: the model's timestep [s].
+        integrator: the model's integrator (``"euler"``, ``"implicit"``, ``"implicitfast"``, ``"rk4"``).
+
+    Returns:
+        Per muscle ``(rigid, reason)``.
+    """
+    elastic = {name: replace(m, tendon="elastic") for name, m in muscles.items()}
+    l_mtc, inverse_mass = np.asarray(l_mtc, dtype=float), np.asarray(inverse_mass, dtype=float)
+    checks = [
+        safe_timesteps(
+            {name: m}, l_mtc[k : k + 1], inverse_mass[k : k + 1, k : k + 1], timestep, integrator=integrator
+        )[0]
+        for k, (name, m) in enumerate(elastic.items())
+    ]
+    out = []
+    for check, muscle in zip(checks, elastic.values()):
+        step = f"its safe step {check.safe:.2g} s ({check.mode})"
+        stretch = (muscle.l_see_loaded - muscle.see.l_see0) / muscle.ce.l_ce_opt
+        length = muscle.see.l_see0 / muscle.ce.l_ce_opt
+        beyond = check.factor > _RIGID_FROM and check.mode in _TENDON_MODES
+        if beyond and length >= _SHORT_TENDON:
+            out.append((False, (
+                f"auto: elastic: {step} is {1 / check.factor:.2f} times the model's timestep {timestep:g} s, but the "
+                f"tendon is long, l_SEE,0 = {length:.3g} l_CE,opt (OpenSim takes a rigid one below {_SHORT_TENDON:g}): "
+                f"a rigid tendon would leave out a stretch of {stretch:.0%} of l_CE,opt"
+            )))  # fmt: skip
+        elif beyond:
+            out.append((True, (
+                f"auto: rigid: {step} with an elastic tendon is {1 / check.factor:.2f} times the model's timestep "
+                f"{timestep:g} s, below {1 / _RIGID_FROM:.2f}, and the tendon short, l_SEE,0 = {length:.2g} l_CE,opt: "
+                f"the rigid form leaves out its stretch up to F_max, {stretch:.2%} of l_CE,opt"
+            )))  # fmt: skip
+        else:
+            out.append((False, f"auto: elastic: {step} is {1 / check.factor:.2f} times the model's timestep {timestep:g} s"
+                               if check.mode in _TENDON_MODES or check.mode == "none"
+                               else f"auto: elastic: {step} is the activation's, not the tendon's"))  # fmt: skip
+    return out
+
+
+def _explicit_damping(muscle: Muscle, inverse_mass: float, timestep: float) -> float:
+    """h d/m of a rigid muscle: its largest force-velocity damping d = S_e d_CE(1) on the mass it moves
+    (explicit Euler on a damper needs h d/m < 2; monotone below 1)."""
+    return timestep * muscle.ce.s_e * muscle.ce_damping(1.0) * max(inverse_mass, 0.0)
+
+
 _PLUGIN_CLASS = "hillmj_muscle"
+_RIGID_CLASS = "hillmj_muscle_rigid"
 
 
 def _set_plugin_actuator(act) -> None:
@@ -586,6 +685,25 @@ def _plugin_class(spec: mujoco.MjSpec) -> mujoco.MjsDefault:
         name = f"{name}_"
     cls = spec.add_default(name, spec.default)
     _set_plugin_actuator(cls.actuator)
+    return cls
+
+
+def _set_rigid_actuator(act) -> None:
+    """A rigid muscle's third state and gain: act[2] holds its damping dF_MTC/dv_MTC, which MuJoCo's
+    implicit integrators read through an affine gain "0 0 -1" (hill_muscle.c, check_damping_state)."""
+    act.actdim = 3
+    act.gaintype = mujoco.mjtGain.mjGAIN_AFFINE
+    act.gainprm = [0.0, 0.0, -1.0] + [0.0] * 7
+
+
+def _rigid_class(spec: mujoco.MjSpec, parent: mujoco.MjsDefault) -> mujoco.MjsDefault:
+    """The class of rigid converted muscles, under the Hill class (``hillmj_muscle_rigid``, or with a suffix)."""
+    name = _RIGID_CLASS
+    while spec.find_default(name) is not None:
+        name = f"{name}_"
+    cls = spec.add_default(name, parent)
+    _set_plugin_actuator(cls.actuator)
+    _set_rigid_actuator(cls.actuator)
     return cls
 
 
@@ -613,6 +731,8 @@ def conversion(
     source: str | Path | mujoco.MjSpec,
     *,
     activation: str = "hatze",
+    tendon: str = "auto",
+    integrator: str = "auto",
     muscles: Mapping[str, Muscle] | None = None,
     overrides: Mapping[str, Mapping[str, float]] | None = None,
     overrides_origin: str = "override",
@@ -622,9 +742,18 @@ def conversion(
     Args:
         source: an MJCF file or an :class:`mujoco.MjSpec` (not modified).
         activation: ``"hatze"`` (default) or ``"zajac"`` for every converted muscle.
+        tendon: ``"auto"`` (default): a rigid tendon where the elastic one is beyond the model's
+            timestep (:func:`tendon_choice`), elastic elsewhere; ``"elastic"`` or ``"rigid"`` for
+            every muscle. A muscle given in ``muscles`` or with a ``tendon`` override keeps its own.
+            The table's ``tendon`` row says which form each muscle has and why.
+        integrator: ``"auto"`` (default): a model integrated by Euler gets implicitfast where a
+            rigid muscle's force-velocity damping on the mass it moves is beyond explicit Euler
+            (h d/m > 1), so that MuJoCo integrates it implicitly, as its own muscles need there;
+            ``"keep"``: the source's integrator, with a warning where it is explicit and such a
+            muscle exists.
         muscles: Hill muscles that replace the mapped ones, by actuator name; their sources say so.
         overrides: per actuator name, parameter values that replace mapped ones
-            (:func:`apply_overrides`: flat names, OpenSim's names, ``pennation``).
+            (:func:`apply_overrides`: flat names, OpenSim's names, ``pennation``, ``tendon``).
         overrides_origin: the source the table gives for overridden values (e.g. the file).
 
     Returns:
@@ -635,6 +764,10 @@ def conversion(
             does not act on a tendon, unmappable native values, or ``muscles`` naming an
             actuator that is not a converted muscle.
     """
+    if tendon not in TENDONS:
+        raise ConversionError(f"tendon {tendon!r} is invalid: expected one of {', '.join(TENDONS)}")
+    if integrator not in INTEGRATORS:
+        raise ConversionError(f"integrator {integrator!r} is invalid: expected one of {', '.join(INTEGRATORS)}")
     spec = _load(source)
     try:
         model = spec.compile()
@@ -662,20 +795,47 @@ def conversion(
             )
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)  # the reference pose qpos0: tendon lengths, mass matrix
-    taken = {p.name for p in spec.plugins}
+    timestep = float(model.opt.timestep)
     mappings = []
-    spec.activate_plugin(PLUGIN_NAME)
-    hill_class = _plugin_class(spec)
     for name in names:
         i = model.actuator(name).id
         length0 = float(data.ten_length[model.actuator_trnid[i, 0]])
         mapping = map_muscle(name, _native_parameters(model, i, spec, length0), activation)
         if muscles and name in muscles:
             given = muscles[name]
-            mapping = MuscleMapping(name, given, dict.fromkeys(list(mapping.sources) + ["activation"], "given"))
+            mapping = MuscleMapping(
+                name, given, dict.fromkeys(list(mapping.sources) + ["activation", "tendon"], "given")
+            )
         if overrides and name in overrides:
             mapping = apply_overrides(mapping, overrides[name], overrides_origin)
         mappings.append(mapping)
+    # the timestep check on the source model: the converted one has the same joints, tendons and pose
+    tendons = model.actuator_trnid[[model.actuator(name).id for name in names], 0]
+    l_mtc, inverse_mass = data.ten_length[tendons], _tendon_inverse_mass(model, data)[np.ix_(tendons, tendons)]
+    free = [
+        k
+        for k, name in enumerate(names)
+        if not ((muscles and name in muscles) or "tendon" in (overrides or {}).get(name, {}))
+    ]
+    mappings = _with_tendons(mappings, free, tendon, l_mtc, inverse_mass, model)
+    elastic = [k for k, m in enumerate(mappings) if m.muscle.tendon == "elastic"]
+    checks = safe_timesteps(
+        {mappings[k].actuator: mappings[k].muscle for k in elastic}, l_mtc[elastic],
+        inverse_mass[np.ix_(elastic, elastic)], timestep, integrator=_integrator_name(model),
+    ) if elastic else ()  # fmt: skip
+    for k, check in zip(elastic, checks):
+        too_long = _timestep_warning(check)
+        if too_long:
+            mappings[k] = replace(mappings[k], warnings=(*mappings[k].warnings, too_long))
+    damping = {m.actuator: _explicit_damping(m.muscle, float(inverse_mass[k, k]), timestep)
+               for k, m in enumerate(mappings) if m.muscle.tendon == "rigid"}  # fmt: skip
+    notes = _integrator_for_damping(spec, damping, timestep, integrator)
+    taken = {p.name for p in spec.plugins}
+    spec.activate_plugin(PLUGIN_NAME)
+    hill_class = _plugin_class(spec)
+    rigid_class = None
+    for name, mapping in zip(names, mappings):
+        i = model.actuator(name).id
         instance = name
         while instance in taken:  # instances have their own namespace, shared with other plugins
             instance = f"{instance}_hill"
@@ -692,25 +852,74 @@ def conversion(
         # it takes them from its class, which must not be the muscle class it came from
         act.classname = hill_class
         _set_plugin_actuator(act)
+        if mapping.muscle.tendon == "rigid":
+            rigid_class = rigid_class or _rigid_class(spec, hill_class)
+            act.classname = rigid_class
+            _set_rigid_actuator(act)
         # the source's (maybe computed) length range, kept: MuJoCo would compute none for a
         # plugin actuator, and one that reloads as a muscle would be computed as one
         act.lengthrange = model.actuator_lengthrange[i].tolist()
-    # the timestep check on the source model: the converted one has the same joints, tendons and pose
-    tendons = model.actuator_trnid[[model.actuator(name).id for name in names], 0]
-    checks = safe_timesteps(
-        {m.actuator: m.muscle for m in mappings}, data.ten_length[tendons],
-        _tendon_inverse_mass(model, data)[np.ix_(tendons, tendons)], float(model.opt.timestep),
-        integrator=_integrator_name(model),
-    )  # fmt: skip
-    for k, check in enumerate(checks):
-        too_long = _timestep_warning(check)
-        if too_long:
-            mappings[k] = replace(mappings[k], warnings=(*mappings[k].warnings, too_long))
-    return Conversion(spec=spec, muscles=tuple(mappings))
+    return Conversion(spec=spec, muscles=tuple(mappings), model_warnings=notes)
+
+
+def _with_tendons(mappings, free, tendon, l_mtc, inverse_mass, model) -> list[MuscleMapping]:
+    """The mappings with the tendon form of ``tendon`` for the muscles ``free`` (indices; the others
+    keep their given form): auto decides by :func:`tendon_choice`. The form's source says why, and a
+    rigid one gets a warning that does."""
+    out = list(mappings)
+    if tendon == "auto" and free:
+        decided = tendon_choice(
+            {out[k].actuator: out[k].muscle for k in free}, l_mtc[free], inverse_mass[np.ix_(free, free)],
+            float(model.opt.timestep), integrator=_integrator_name(model),
+        )  # fmt: skip
+    else:
+        decided = [(tendon == "rigid", f"tendon = '{tendon}' for every muscle")] * len(free)
+    for k, (rigid, why) in zip(free, decided):
+        mapping = out[k]
+        warnings = (
+            (*mapping.warnings, f"muscle {mapping.actuator!r}: rigid tendon ({why})") if rigid else mapping.warnings
+        )
+        muscle = replace(mapping.muscle, tendon="rigid" if rigid else "elastic")
+        out[k] = MuscleMapping(mapping.actuator, muscle, {**mapping.sources, "tendon": why}, warnings)
+    return out
+
+
+_EXPLICIT = {mujoco.mjtIntegrator.mjINT_EULER: "Euler", mujoco.mjtIntegrator.mjINT_RK4: "RK4"}
+
+
+def _integrator_for_damping(spec: mujoco.MjSpec, damping: Mapping[str, float], timestep: float, integrator: str):
+    """implicitfast for a model integrated by Euler whose rigid muscles' damping is beyond explicit
+    Euler (``auto``), and what was done or is left, as model warnings."""
+    if not damping:
+        return ()
+    worst = max(damping, key=damping.get)
+    kind = _EXPLICIT.get(spec.option.integrator)
+    if kind is None or damping[worst] <= 1.0:
+        return ()
+    beyond = sum(1 for v in damping.values() if v > 1.0)
+    found = (
+        f"{beyond} rigid muscle(s) put force-velocity damping on what they move that {kind} at h = {timestep:g} s "
+        f"integrates explicitly beyond its reach (h d/m up to {damping[worst]:.3g}, muscle {worst!r}; explicit needs "
+        "h d/m < 2)"
+    )
+    if integrator == "auto" and kind == "Euler":
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        return (
+            f"model: {found}: the converted model uses implicitfast, which integrates it implicitly (MuJoCo's own "
+            "muscles need it there too); integrator='keep' (--integrator keep) leaves Euler",
+        )
+    return (f"model: {found}: expect chatter; the implicitfast integrator integrates it implicitly",)
 
 
 def convert(
-    source: str | Path | mujoco.MjSpec, *, activation: str = "hatze", muscles=None, overrides=None
+    source: str | Path | mujoco.MjSpec,
+    *,
+    activation: str = "hatze",
+    tendon: str = "auto",
+    integrator: str = "auto",
+    muscles=None,
+    overrides=None,
 ) -> mujoco.MjSpec:
     """The converted :class:`mujoco.MjSpec` of :func:`conversion`."""
-    return conversion(source, activation=activation, muscles=muscles, overrides=overrides).spec
+    return conversion(source, activation=activation, tendon=tendon, integrator=integrator, muscles=muscles,
+                      overrides=overrides).spec  # fmt: skip
