@@ -67,7 +67,7 @@ def run() -> list[str]:
         "|---|---|---|---|---|---|---|",
     ]  # fmt: skip
     for rel in MODELS:
-        model = conversion(legacy / rel).spec.compile()
+        model = conversion(legacy / rel, tendon="elastic").spec.compile()  # the elastic muscles' check
         step = float(model.opt.timestep)
         checks = HillMuscles(model).safe_timesteps(mujoco.MjData(model))
         names = [c.muscle for c in checks]

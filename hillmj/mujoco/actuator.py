@@ -16,7 +16,9 @@ A Hill muscle is an actuator of the engine plugin ``hillmj.muscle`` on a tendon 
 ``ctrl``              the stimulation σ, clipped to ``ctrlrange`` (if limited) and to [0, 1]
 ``act[0]``            the activation variable: q (Zajac), u = (q - q0)^(1/ν) (Hatze compact form)
                       or γ (Hatze gamma form), see :mod:`hillmj.kernels`
-``act[1]``            the contractile-element length l_CE [m]
+``act[1]``            the contractile-element length l_CE [m] (a rigid tendon's: l_MTC - l_SEE(F_max))
+``act[2]``            a rigid tendon's damping dF_MTC/dv_MTC [N s/m] for MuJoCo's implicit
+                      integrators (``actdim="3"`` with an affine gain ``0 0 -1``; docs/mujoco.md)
 ``actuator_force``    -F_MTC [N] along the tendon (the MTC pulls)
 tendon length, vel.   l_MTC [m], v_MTC [m/s]
 ====================  ===========================================================================

@@ -14,7 +14,9 @@
  *   ctrl    = stimulation sigma, clipped to ctrlrange (if limited) and to [0, 1]
  *   act[0]  = the integrated activation variable: q (Zajac), u = (q - q0)^(1/nu) (Hatze, compact
  *             form) or gamma (Hatze, gamma form)
- *   act[1]  = the contractile-element length l_CE [m]
+ *   act[1]  = the contractile-element length l_CE [m] (tendon = rigid: l_MTC - l_SEE(F_max), followed)
+ *   act[2]  = with actdim="3" (tendon = rigid only): dF_MTC/dv_MTC [N s/m], written at each evaluation
+ *             for MuJoCo's implicit integrators, which read it through an affine gain "0 0 -1"
  *   force   = -F_MTC along the tendon (the MTC pulls); l_MTC and v_MTC are the tendon's length
  *             and velocity.
  *
