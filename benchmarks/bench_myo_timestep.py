@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import os
+import re
 import tempfile
 import warnings
 from pathlib import Path
@@ -62,6 +63,20 @@ def _cells(r) -> str:
     return f"{r.median_ratio:.2f} / {r.worst_ratio:.2f} ({r.worst_muscle}) | {r.angle_difference:.1f} ({r.angle_joint}) | {health}"
 
 
+def _why(mapping) -> str:
+    """A rigid muscle's reason in short: its elastic safe step over the model's step and mode, its
+    tendon's length and the stretch the rigid form leaves out (the full text is the CSV's)."""
+    m = mapping.muscle
+    found = re.search(r"safe step (\S+) s \(([^)]+)\) with an elastic tendon is (\S+) times", mapping.sources["tendon"])
+    safe = (
+        f"safe step {float(found.group(1)) * 1e3:.2g} ms ({found.group(2)}), {found.group(3)} h" if found else "given"
+    )
+    stretch = (m.l_see_loaded - m.see.l_see0) / m.ce.l_ce_opt
+    return (
+        f"{mapping.actuator} ({safe}; l_SEE,0 = {m.see.l_see0 / m.ce.l_ce_opt:.2g} l_CE,opt, leaves out {stretch:.1%})"
+    )
+
+
 def run() -> list[str]:
     try:
         import myo_sim  # noqa: F401
@@ -90,10 +105,8 @@ def run() -> list[str]:
             runs.append((f"{what}, {_INTEGRATORS[int(model.opt.integrator)]}", f"{len(conv.muscles)} ({len(rigid)})",
                          compare_timesteps(model)))  # fmt: skip
             if not kw:
-                step = float(model.opt.timestep)
-                why = {m.actuator: m.sources["tendon"] for m in conv.muscles if m.muscle.tendon == "rigid"}
-                listed = "; ".join(f"{n}: {why[n].split('auto: rigid: ', 1)[-1].split(';', 1)[0]}" for n in rigid)
-                rigid_rows.append(f"- {label} ({step * 1e3:g} ms): {listed or 'none'}")
+                listed = [_why(m) for m in conv.muscles if m.muscle.tendon == "rigid"]
+                rigid_rows.append(f"- {label} ({float(model.opt.timestep) * 1e3:g} ms): {'; '.join(listed) or 'none'}")
         native = _native(src)
         integrator = _INTEGRATORS[int(native.opt.integrator)]
         runs.append((f"MuJoCo's muscles, {integrator}", str(sum(native.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE)),
