@@ -60,7 +60,10 @@ __all__ = [
     "STATUS_TEXT",
     "actuator_config",
     "instance_config",
+    "instance_tendon",
+    "actuator_tendon",
     "force_law",
+    "force_law_rigid",
     "force_law_pairs",
     "cbrt",
     "activation_rate",
@@ -83,7 +86,7 @@ class ConfigKey:
         key: the key (a flat parameter name of :class:`hillmj.Muscle` or a plugin option).
         doc: symbol and unit, or the accepted words.
         default: the value when the key is missing (None for the word keys, whose defaults are
-            ``hatze``, ``compact`` and ``true``).
+            ``hatze``, ``compact``, ``true`` and ``elastic``).
     """
 
     key: str
@@ -128,6 +131,12 @@ _SIGNATURES = {
             ctypes.c_int,
         ],
     ),  # fmt: skip
+    "hillmj_actuator_rigid": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]),
+    "hillmj_instance_rigid": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]),
+    "hillmj_force_law_rigid": (
+        None,
+        [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p],
+    ),
     "hillmj_force_law": (
         None,
         [ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p],
@@ -259,6 +268,43 @@ def instance_config(model: mujoco.MjModel, instance: int) -> tuple[np.ndarray, i
             :func:`actuator_config`).
     """
     return _read_config(load().hillmj_instance_config, model, instance)
+
+
+def _read_tendon(fn, model: mujoco.MjModel, index: int) -> str:
+    err = ctypes.create_string_buffer(1024)
+    rc = fn(model._address, int(index), err, 1024)
+    if rc < 0:
+        raise ValueError(err.value.decode())
+    return "rigid" if rc else "elastic"
+
+
+def actuator_tendon(model: mujoco.MjModel, actuator: int) -> str:
+    """The tendon form of actuator ``actuator`` (its id) of ``model`` as the plugin reads it: ``"elastic"`` or
+    ``"rigid"`` (config key ``tendon``, per actuator like every key).
+
+    Raises:
+        ValueError: with the plugin's message, as :func:`actuator_config`.
+    """
+    return _read_tendon(load().hillmj_actuator_rigid, model, actuator)
+
+
+def instance_tendon(model: mujoco.MjModel, instance: int) -> str:
+    """The tendon form of instance ``instance`` of ``model``, whose actuators share it: ``"elastic"`` or ``"rigid"``.
+
+    Raises:
+        ValueError: with the plugin's message for an invalid config, or for an instance whose actuators
+            differ in tendon form (read those with :func:`actuator_tendon`).
+    """
+    return _read_tendon(load().hillmj_instance_rigid, model, instance)
+
+
+def force_law_rigid(l_mtc: float, v_mtc: float, q: float, p: np.ndarray) -> np.ndarray:
+    """The C rigid-tendon force law: ``(F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch, dF_MTC/dv_MTC)``,
+    the last the damping [N s/m] the plugin hands MuJoCo's implicit integrators (act[2])."""
+    p = np.ascontiguousarray(p, dtype=float)
+    out = np.empty(9)
+    load().hillmj_force_law_rigid(float(l_mtc), float(v_mtc), float(q), p.ctypes.data, out.ctypes.data)
+    return out
 
 
 def force_law(l_ce: float, l_mtc: float, v_mtc: float, q: float, p: np.ndarray) -> np.ndarray:
