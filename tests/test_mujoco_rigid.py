@@ -289,3 +289,67 @@ def test_the_user_chooses_the_form_per_model_or_per_muscle(slow_arm, tmp_path, c
         hillmj.mujoco.ConversionError, match=r"tendon 'frog' is invalid: expected one of auto, elastic, rigid"
     ):
         hillmj.mujoco.conversion(slow_arm, tendon="frog")
+
+
+@pytest.mark.parametrize("integrator", ["RK4", "implicitfast"])
+def test_one_instance_of_elastic_and_rigid_muscles_steps_bit_identically_to_one_instance_each(integrator):
+    """The tendon key per actuator like every key: one instance whose pairs mix the forms (elastic with
+    rigid, rigid with rigid, elastic with elastic, one alone), the rigid ones with their damping state,
+    steps to the last bit as one instance per muscle; the two-lane law takes only the elastic pairs."""
+    from test_mujoco_plugin import _bank_control, _bank_of, _bank_trajectory, _per_actuator_muscles
+
+    base = _per_actuator_muscles(False, exponents=(3.0, 1.5))  # mus01's kinds: a compiled variant
+    forms = ["elastic", "rigid", "rigid", "rigid", "elastic", "elastic", "rigid"]
+    muscles = [replace(m, tendon=t) for m, t in zip(base, forms)]
+    runs = []
+    for shared in (True, False):
+        spec = mujoco.MjSpec.from_string(_bank_of(muscles, shared))
+        spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+        for act, form in zip(spec.actuators, forms):
+            if form == "rigid":
+                act.actdim = 3
+                _damping_gain(act)
+        model = spec.compile()
+        assert model.nplugin == (1 if shared else model.nu)
+        hill = HillMuscles(model)
+        assert [hill.muscle(n).tendon for n in hill.names] == forms
+        assert [P.actuator_tendon(model, i) for i in range(model.nu)] == forms
+        data = mujoco.MjData(model)
+        traj = _bank_trajectory(model, data, _bank_control(model.nu)[:3000])
+        runs.append((traj, [hill.status(data, n) for n in hill.names], hill.parameter_table()))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    assert [s.code for s in runs[0][1]] == [s.code for s in runs[1][1]] == [0] * len(forms)
+    assert all(s.evaluations > 0 for s in runs[0][1])
+    np.testing.assert_array_equal(runs[0][2][0], runs[1][2][0])
+    # a rigid muscle's damping state is written (the elastic ones have none)
+    rigid_adr = [int(a) + 2 for a, f in zip(hill.act_adr, forms) if f == "rigid"]
+    assert np.all(runs[0][0][-1, 2 * len(forms) + np.array(rigid_adr)] >= 0.0)
+    with pytest.raises(ValueError, match=r"its tendon form is not that of the instance's first actuator"):
+        P.instance_tendon(mujoco.MjSpec.from_string(_bank_of(muscles[:1] + muscles[1:2], True)).compile(), 0)
+
+
+def test_the_converter_writes_one_instance_for_elastic_and_rigid_muscles_with_the_rigid_ones_class():
+    """A rigid muscle among elastic ones (a --params tendon row): the one converted instance gives the
+    tendon form per actuator, the rigid muscle its class (affine gain 0 0 -1) and actdim 3."""
+    from pathlib import Path
+
+    from hillmj.mujoco import conversion
+
+    myo_sim = pytest.importorskip("myo_sim")
+    path = Path(myo_sim.__file__).parent / "models" / "legacy" / "elbow/myoelbow_2dof6muscles.xml"
+    conv = conversion(path, overrides={"TRIlong": {"tendon": "rigid"}})
+    model = conv.spec.compile()
+    forms = ["rigid" if m.actuator == "TRIlong" else "elastic" for m in conv.muscles]
+    assert model.nplugin == 1 and "rigid" in forms
+    assert [P.actuator_tendon(model, model.actuator(m.actuator).id) for m in conv.muscles] == forms
+    for m, form in zip(conv.muscles, forms):
+        i = model.actuator(m.actuator).id
+        assert model.actuator_actnum[i] == (3 if form == "rigid" else 2)
+        assert (model.actuator_gaintype[i] == mujoco.mjtGain.mjGAIN_AFFINE) == (form == "rigid")
+    hill = HillMuscles(model)
+    assert [hill.muscle(m.actuator).tendon for m in conv.muscles] == forms
+    data = mujoco.MjData(model)
+    data.ctrl[:] = 0.5
+    for _ in range(500):
+        mujoco.mj_step(model, data)
+    assert all(hill.status(data, n).ok for n in hill.names) and np.isfinite(data.act).all()
