@@ -16,7 +16,9 @@ A Hill muscle is an actuator of the engine plugin ``hillmj.muscle`` on a tendon 
 ``ctrl``              the stimulation σ, clipped to ``ctrlrange`` (if limited) and to [0, 1]
 ``act[0]``            the activation variable: q (Zajac), u = (q - q0)^(1/ν) (Hatze compact form)
                       or γ (Hatze gamma form), see :mod:`hillmj.kernels`
-``act[1]``            the contractile-element length l_CE [m]
+``act[1]``            the contractile-element length l_CE [m] (a rigid tendon's: l_MTC - l_SEE(F_max))
+``act[2]``            a rigid tendon's damping dF_MTC/dv_MTC [N s/m] for MuJoCo's implicit
+                      integrators (``actdim="3"`` with an affine gain ``0 0 -1``; docs/mujoco.md)
 ``actuator_force``    -F_MTC [N] along the tendon (the MTC pulls)
 tendon length, vel.   l_MTC [m], v_MTC [m/s]
 ====================  ===========================================================================
@@ -42,7 +44,7 @@ from .. import kernels as K
 from ..dynamics import INERTIAL
 from ..dynamics import Model as _KernelModel
 from ..equilibrium import NoEquilibriumError, find_equilibrium, steady_activation
-from ..forces import MTCForces, mtc_forces
+from ..forces import MTCForces, mtc_forces, rigid_tendon_forces
 from ..params import (
     ContractileElement,
     HatzeActivation,
@@ -189,6 +191,7 @@ def plugin_config(
     if isinstance(act, HatzeActivation):
         cfg["hatze_form"] = act.form
     cfg["eccentric"] = "true" if muscle.ce.eccentric else "false"
+    cfg["tendon"] = muscle.tendon
     # repr of a float is its shortest round-trip text: strtod reads back the same double
     cfg.update({name: repr(muscle.get(name)) for name in muscle.parameter_names})
     cfg["l_mtc_ref"] = repr(float(muscle.l_mtc_ref))
@@ -233,7 +236,9 @@ def _actuator_words(config: Mapping[str, str], rank: int, n: int, instance: str)
     return out
 
 
-def _muscle_from_plugin(p: np.ndarray, kind: int, a: np.ndarray, l_mtc_ref: float, name: str) -> Muscle:
+def _muscle_from_plugin(
+    p: np.ndarray, kind: int, a: np.ndarray, l_mtc_ref: float, name: str, tendon: str = "elastic"
+) -> Muscle:
     """The :class:`~hillmj.params.Muscle` of a packed plugin parameter set (inverse of kernels.pack)."""
     ce = ContractileElement(
         f_max=p[K.F_MAX], l_ce_opt=p[K.L_OPT], delta_w_asc=p[K.DW_ASC], delta_w_des=p[K.DW_DES],
@@ -251,8 +256,9 @@ def _muscle_from_plugin(p: np.ndarray, kind: int, a: np.ndarray, l_mtc_ref: floa
             form="compact" if kind == K.HATZE_COMPACT else "gamma",
         )  # fmt: skip
     return Muscle(
-        ce=ce, pee=pee, see=see, sde=sde, activation=act, l_mtc_ref=float(l_mtc_ref), name=name, variant="mjcf"
-    )
+        ce=ce, pee=pee, see=see, sde=sde, activation=act, l_mtc_ref=float(l_mtc_ref), name=name, variant="mjcf",
+        tendon=tendon,
+    )  # fmt: skip
 
 
 def _same_physics(a: Muscle, b: Muscle) -> bool:
@@ -260,6 +266,7 @@ def _same_physics(a: Muscle, b: Muscle) -> bool:
         type(a.activation) is type(b.activation)
         and getattr(a.activation, "form", None) == getattr(b.activation, "form", None)
         and a.ce.eccentric == b.ce.eccentric
+        and a.tendon == b.tendon
         and a.l_mtc_ref == b.l_mtc_ref
         and np.array_equal(a.to_array(), b.to_array())
     )
@@ -350,7 +357,9 @@ class SafeTimestep:
         mode: what moves this muscle most in that mode: ``"tendon-mass oscillation"`` (its tendon
             against the mass it moves, with SDE and CE), ``"CE relaxation"`` (its CE length settling
             through the SEE/SDE/CE force balance), ``"activation"``; or ``"none"`` (no limit below
-            10 s) or ``"slack tendon"`` (no rest state at this pose: the tendon carries nothing).
+            10 s), ``"slack tendon"`` (no rest state at this pose: the tendon carries nothing) or
+            ``"rigid tendon"`` (``Muscle.tendon == "rigid"``: no tendon or CE mode; its force-velocity
+            damping on the joints is MuJoCo's implicit integrators' to take, docs/mujoco.md).
         partners: the other muscles that take part in that mode (co-contracting muscles on the
             same joints add their stiffness to the joints' modes).
         sigma: the stimulation of the rest state that limits it [-].
@@ -400,6 +409,8 @@ class _Linearisation:
         self.basis = basis
         rows = []
         for i, muscle in enumerate(muscles):
+            if muscle.tendon == "rigid":  # no SEE or CE state of its own: none of these modes
+                continue
             rest = _rest_state(muscle, float(l_mtc[i]), sigma)
             if rest is None:
                 continue
@@ -627,7 +638,8 @@ def safe_timesteps(
                 best[i] = (h, mode, tuple(int(lin.present[q]) for q in partners if q != p), float(sigma))
     out = []
     for i, name in enumerate(names):
-        stable, mode, partners, sigma = best.get(i, (math.inf, "none" if i in rested else "slack tendon", (), math.nan))
+        none = "rigid tendon" if order[i].tendon == "rigid" else "none" if i in rested else "slack tendon"
+        stable, mode, partners, sigma = best.get(i, (math.inf, none, (), math.nan))
         out.append(
             SafeTimestep(
                 muscle=name, safe=SAFETY * stable, stable=stable, mode=mode,
@@ -757,19 +769,23 @@ class HillMuscles:
                 f"{', '.join(self.names)})"
             )
         configs = [P.actuator_config(model, int(i)) for i in ids]
+        # the tendon form per actuator too (config key tendon: an instance may mix elastic and rigid)
+        tendons = [P.actuator_tendon(model, int(i)) for i in ids]
         rows = [np.concatenate([p, a, extra]) for p, _, a, extra in configs]
         self._table = (np.array(rows), np.array([kind for _, kind, _, _ in configs], dtype=np.int64))
         # an instance whose actuators share one parameter set names it (e.g. "mus01" of two muscles)
         sets: dict[int, list] = {}
-        for inst, row, kind in zip(self.instance_ids.tolist(), rows, self._table[1].tolist()):
-            sets.setdefault(inst, []).append((kind, row))
+        for inst, row, kind, tendon in zip(self.instance_ids.tolist(), rows, self._table[1].tolist(), tendons):
+            sets.setdefault(inst, []).append((kind, tendon, row))
         one_set = {
-            inst: all(kind == group[0][0] and np.array_equal(row, group[0][1]) for kind, row in group)
+            inst: all(k == group[0][0] and t == group[0][1] and np.array_equal(r, group[0][2]) for k, t, r in group)
             for inst, group in sets.items()
         }
-        for name, inst, (p, kind, a, (l_mtc_ref, initial_sigma)) in zip(self.names, self.instance_ids, configs):
+        for name, inst, (p, kind, a, (l_mtc_ref, initial_sigma)), tendon in zip(
+            self.names, self.instance_ids, configs, tendons
+        ):
             label = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_PLUGIN, int(inst)) if one_set[int(inst)] else None
-            read = _muscle_from_plugin(p, kind, a, l_mtc_ref, label or name)
+            read = _muscle_from_plugin(p, kind, a, l_mtc_ref, label or name, tendon)
             m = given.get(name, read)
             if not _same_physics(m, read):
                 raise HillDeclarationError(
@@ -832,26 +848,37 @@ class HillMuscles:
         return min(max(sigma, 0.0), 1.0)
 
     def state(self, data: mujoco.MjData, name: str | None = None) -> MuscleState:
-        """State of muscle ``name`` as stored in ``data`` (lengths as of the last forward pass)."""
+        """State of muscle ``name`` as stored in ``data`` (lengths as of the last forward pass).
+
+        A rigid tendon's l_CE is where the path puts it, l_MTC - l_SEE(F_max), as the plugin
+        evaluates it (act[1] follows it to within a step).
+        """
         s = self.index(name)
         p, kind, a = self._packed[self.names[s]]
         adr = int(self.act_adr[s])
-        state, l_ce = float(data.act[adr]), float(data.act[adr + 1])
-        q = float(K.activity(state, l_ce, p[K.L_OPT], kind, a))
         o = int(self.out_adr[s])
+        muscle = self.muscle(name)
+        l_mtc = float(data.actuator_length[o])
+        state = float(data.act[adr])
+        l_ce = l_mtc - muscle.l_see_loaded if muscle.tendon == "rigid" else float(data.act[adr + 1])
+        q = float(K.activity(state, l_ce, p[K.L_OPT], kind, a))
         return MuscleState(
             activation_state=state,
             q=q,
             l_ce=l_ce,
-            l_mtc=float(data.actuator_length[o]),
+            l_mtc=l_mtc,
             v_mtc=float(data.actuator_velocity[o]),
             sigma=self._sigma(data, s),
         )
 
     def forces(self, data: mujoco.MjData, name: str | None = None) -> MTCForces:
-        """Element forces of muscle ``name`` at its state in ``data`` (the core force law)."""
+        """Element forces of muscle ``name`` at its state in ``data`` (the core force law, or
+        :func:`hillmj.forces.rigid_tendon_forces` for a rigid tendon)."""
         st = self.state(data, name)
-        return mtc_forces(self.muscle(name), st.l_ce, st.l_mtc, st.v_mtc, st.q)
+        muscle = self.muscle(name)
+        if muscle.tendon == "rigid":
+            return rigid_tendon_forces(muscle, st.l_mtc, st.v_mtc, st.q)
+        return mtc_forces(muscle, st.l_ce, st.l_mtc, st.v_mtc, st.q)
 
     def set_state(self, data: mujoco.MjData, name: str | None, q: float, l_ce: float) -> None:
         """Set muscle ``name`` to activity ``q`` and CE length ``l_ce`` [m]."""
@@ -878,7 +905,9 @@ class HillMuscles:
 
         The electro-mechanical equilibrium (:func:`hillmj.find_equilibrium`) holds the CE at
         rest at constant l_MTC: a muscle's internal start state in a rig held still. (The
-        plugin does the same by itself, at ``initial_sigma``, for a muscle with l_CE = 0.)
+        plugin does the same by itself, at ``initial_sigma``, for a muscle with l_CE = 0.) A
+        rigid tendon's CE has no length of its own (l_MTC - l_SEE(F_max)): its equilibrium is
+        the steady activation there.
         """
         self.update_lengths(data)
         for s, name in enumerate(self.names):
@@ -889,11 +918,17 @@ class HillMuscles:
             else:
                 sg = float(sigma)
             l_mtc = float(data.actuator_length[self.out_adr[s]])
+            adr = int(self.act_adr[s])
+            muscle = self._muscles[name]
+            if muscle.tendon == "rigid":
+                l_ce = l_mtc - muscle.l_see_loaded
+                data.act[adr] = steady_activation(muscle, sg, l_ce)[0]
+                data.act[adr + 1] = l_ce
+                continue
             try:
-                eq = find_equilibrium(self._muscles[name], l_mtc, sg)
+                eq = find_equilibrium(muscle, l_mtc, sg)
             except ValueError as exc:
                 raise ValueError(f"Hill muscle {name!r} at l_MTC = {l_mtc:.6g} m, sigma = {sg:g}: {exc}") from exc
-            adr = int(self.act_adr[s])
             data.act[adr] = eq.activation_state
             data.act[adr + 1] = eq.l_ce
 

@@ -14,16 +14,19 @@
  *   ctrl    = stimulation sigma, clipped to ctrlrange (if limited) and to [0, 1]
  *   act[0]  = the integrated activation variable: q (Zajac), u = (q - q0)^(1/nu) (Hatze, compact
  *             form) or gamma (Hatze, gamma form)
- *   act[1]  = the contractile-element length l_CE [m]
+ *   act[1]  = the contractile-element length l_CE [m] (tendon = rigid: l_MTC - l_SEE(F_max), followed)
+ *   act[2]  = with actdim="3" (tendon = rigid only): dF_MTC/dv_MTC [N s/m], written at each evaluation
+ *             for MuJoCo's implicit integrators, which read it through an affine gain "0 0 -1"
  *   force   = -F_MTC along the tendon (the MTC pulls); l_MTC and v_MTC are the tendon's length
  *             and velocity.
  *
  * One instance may serve several actuators; the config keys are the flat parameter names of
- * hillmj.Muscle plus activation, hatze_form, eccentric, l_mtc_ref and initial_sigma (docs/mujoco.md
- * has the table), each a value for all of the instance's actuators or one word per actuator (see
- * config_values), so muscles with parameters of their own can share one instance. Everything is
- * checked when the model is compiled (unknown keys by MuJoCo's compiler, values and the actuators'
- * shape here), so a running model never meets a bad parameter.
+ * hillmj.Muscle plus activation, hatze_form, eccentric, tendon, l_mtc_ref and initial_sigma
+ * (docs/mujoco.md has the table), each a value for all of the instance's actuators or one word per
+ * actuator (see config_values), so muscles with parameters of their own (an elastic or a rigid
+ * tendon among them) can share one instance. Everything is checked when the model is compiled
+ * (unknown keys by MuJoCo's compiler, values and the actuators' shape here), so a running model
+ * never meets a bad parameter.
  *
  * Per mjData and instance (plugin_data) the plugin keeps the parsed parameters of each actuator, the
  * pairs of them lane-packed for the two-lane force law, and the force of the last act_dot
@@ -85,12 +88,13 @@ typedef struct {
   const char* what;   /* symbol and unit, for messages and docs */
 } hm_key;
 
-/* word keys (activation, hatze_form, eccentric) come first; the rest are numbers. The defaults are
+/* word keys (activation, hatze_form, eccentric, tendon) come first; the rest are numbers. The defaults are
  * the piglet soleus of thesis Ch 7 with Hatze activation Lambda_start (hillmj.load_muscle()). */
 static const hm_key KEYS[] = {
   {"activation", T_WORD, 0, 0, 0, "activation dynamics: hatze or zajac"},
   {"hatze_form", T_WORD, 1, 0, 0, "Hatze form: compact (Eq 3.5) or gamma (Eq 3.2-3.4)"},
   {"eccentric", T_WORD, 2, 0, 0, "eccentric force-velocity branch: true or false"},
+  {"tendon", T_WORD, 3, 0, 0, "tendon: elastic (Eq 7.11) or rigid (l_SEE held at its length at F_max)"},
   {"l_see0", T_MTC, HM_L_SEE0, 0.045, C_POSITIVE, "SEE slack length l_SEE,0, m"},
   {"delta_u_nll", T_MTC, HM_DU_NLL, 0.1825, C_POSITIVE, "relative SEE toe-zone stretch dU_SEE,nll, -"},
   {"delta_f_see0", T_MTC, HM_DF_SEE0, 60.0, C_POSITIVE, "SEE force at the toe-zone end dF_SEE,0, N"},
@@ -126,6 +130,7 @@ static const char* ATTRIBUTES[NKEYS];  /* KEYS[i].key, filled at registration */
 typedef struct {
   double p[HM_N_MTC + 1];
   int kind;
+  int rigid;          /* tendon = rigid: hm_force_law_rigid_inline, l_CE = l_MTC - l_SEE(F_max) */
   double a[HM_N_ACT];
   double extra[HM_NEXTRA];
   hm_derived dv;      /* the force law's parameter-only subexpressions */
@@ -383,6 +388,17 @@ static int parse_config(const mjModel* m, int instance, int rank, const hm_value
       return fail_at(err, len, m, instance, rank,
                      "config key 'eccentric' = '%s' is invalid: expected 'true' or 'false'", v);
   }
+  if ((v = config_value(vals, "tendon", buf))) {
+    if (word_is(v, "rigid")) c->rigid = 1;
+    else if (!word_is(v, "elastic"))
+      return fail_at(err, len, m, instance, rank,
+                     "config key 'tendon' = '%s' is invalid: expected 'elastic' or 'rigid'", v);
+    if (c->rigid && !(c->p[HM_ECC_FLAG] > 0.5))
+      return fail_at(err, len, m, instance, rank,
+                  "config key 'tendon' = 'rigid' is invalid with eccentric = 'false': a rigid tendon gives the CE "
+                  "the path's velocity, which reaches the pole of the concentric hyperbola at v = b_rel l_CE,opt; "
+                  "use the eccentric branch (eccentric = 'true')");
+  }
   for (int k = 0; k < NKEYS; k++) {
     const hm_key* key = &KEYS[k];
     if (key->target == T_WORD) continue;
@@ -431,10 +447,11 @@ static int check_actuators(const mjModel* m, int instance, char* err, int len) {
       return fail(err, len, m, instance,
                   "%s acts on a transmission of type %d instead of a tendon (the MTC is a tendon: l_MTC is its "
                   "length); %s", who, m->actuator_trntype[i], shape);
-    if (m->actuator_actnum[i] != 2)
+    if (m->actuator_actnum[i] != 2 && m->actuator_actnum[i] != 3)
       return fail(err, len, m, instance,
-                  "%s has actdim=\"%d\", expected 2 (the activation variable and l_CE); %s", who,
-                  m->actuator_actnum[i], shape);
+                  "%s has actdim=\"%d\", expected 2 (the activation variable and l_CE; 3 for a rigid tendon with its "
+                  "damping for MuJoCo's implicit integrators, see check_instance); %s", who, m->actuator_actnum[i],
+                  shape);
     if (m->actuator_dyntype[i] != mjDYN_USER && m->actuator_dyntype[i] != mjDYN_NONE)
       return fail(err, len, m, instance,
                   "%s has a MuJoCo dyntype (%d) that would integrate its states itself; use dyntype=\"user\"; %s",
@@ -458,14 +475,43 @@ static int check_actuators(const mjModel* m, int instance, char* err, int len) {
   return 0;
 }
 
-/* the parameters of each of the instance's actuators into c[rank] (c = NULL: only checked); -1 with a
- * message naming instance, actuator and key */
-static int parse_configs(const mjModel* m, int instance, hm_config* c, char* err, int len) {
+/* A third state act[2] holds a rigid muscle's damping dF_MTC/dv_MTC [N s/m], which the plugin writes at
+ * each evaluation. MuJoCo's implicit and implicitfast integrators take an actuator's velocity
+ * derivative from its gain (gainprm[2] times its last state for an affine gain; a plugin actuator's
+ * force is the plugin's alone), so with gain "0 0 -1" they integrate the rigid tendon's force-velocity
+ * damping implicitly, as they do a native muscle's. The shape is checked here so that a third state
+ * never holds a number MuJoCo would take for something else. Per actuator: i has parameters c. */
+static int check_damping_state(const mjModel* m, int instance, int rank, int i, const hm_config* c, char* err,
+                               int len) {
+  if (m->actuator_actnum[i] != 3) return 0;
+  const char* name = mj_id2name(m, mjOBJ_ACTUATOR, i);
+  const mjtNum* g = m->actuator_gainprm + mjNGAIN * i;
+  int gain_ok = m->actuator_gaintype[i] == mjGAIN_AFFINE && g[0] == 0 && g[1] == 0 && g[2] == -1;
+  for (int k = 3; k < mjNGAIN; k++) gain_ok = gain_ok && g[k] == 0;
+  if (!c->rigid)
+    return fail_at(err, len, m, instance, rank,
+                   "actuator '%s' has actdim=\"3\", which is for a rigid tendon (config key tendon = 'rigid'): an "
+                   "elastic Hill muscle has actdim=\"2\"", name ? name : "");
+  if (!gain_ok)
+    return fail_at(err, len, m, instance, rank,
+                   "actuator '%s' has actdim=\"3\" (a rigid tendon's damping in act[2]) but not gaintype=\"affine\" "
+                   "gainprm=\"0 0 -1\", through which MuJoCo's implicit integrators read that damping",
+                   name ? name : "");
+  return 0;
+}
+
+/* the parameters of each of the instance's actuators into c[rank] (c = NULL: only checked); with
+ * shape (the actuators are copied into m), also each actuator's third state against its tendon form
+ * (check_damping_state); -1 with a message naming instance, actuator and key */
+static int parse_configs(const mjModel* m, int instance, hm_config* c, int shape, char* err, int len) {
   hm_values vals;
   hm_config scratch;
   if (config_values(m, instance, &vals, err, len)) return -1;
-  for (int r = 0; r < vals.n; r++, config_next(&vals)) {
-    if (parse_config(m, instance, r, &vals, c ? &c[r] : &scratch, err, len)) return -1;
+  for (int r = 0, i = 0; r < vals.n; r++, i++, config_next(&vals)) {
+    hm_config* cr = c ? &c[r] : &scratch;
+    if (parse_config(m, instance, r, &vals, cr, err, len)) return -1;
+    while (m->actuator_plugin[i] != instance) i++;
+    if (shape && check_damping_state(m, instance, r, i, cr, err, len)) return -1;
   }
   return 0;
 }
@@ -473,7 +519,7 @@ static int parse_configs(const mjModel* m, int instance, hm_config* c, char* err
 /* the actuators' shape, then each actuator's parameters into c[rank] (as parse_configs) */
 static int check_instance(const mjModel* m, int instance, hm_config* c, char* err, int len) {
   if (check_actuators(m, instance, err, len)) return -1;
-  return parse_configs(m, instance, c, err, len);
+  return parse_configs(m, instance, c, 1, err, len);
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -521,8 +567,11 @@ static int variant_of(const hm_config* c) {
   return V_GENERAL;
 }
 
-/* whether two actuators' force laws can run in the two lanes of one evaluation */
-static int pairable(const hm_config* a, const hm_config* b) { return hm_pairable(&a->dv, &b->dv); }
+/* whether two actuators' force laws can run in the two lanes of one evaluation: the two-lane law is
+ * the elastic tendon's, so a rigid actuator is evaluated alone (with its own law, evaluate) */
+static int pairable(const hm_config* a, const hm_config* b) {
+  return !a->rigid && !b->rigid && hm_pairable(&a->dv, &b->dv);
+}
 
 static void instance_free(hm_instance* h) {
   if (!h) return;
@@ -554,7 +603,7 @@ static hm_instance* instance_new(const mjModel* m, int instance, char* err, int 
     snprintf(err, len, "%s: out of memory", PLUGIN_NAME);
     return NULL;
   }
-  if (parse_configs(m, instance, h->c, err, len)) {
+  if (parse_configs(m, instance, h->c, 1, err, len)) {
     instance_free(h);
     return NULL;
   }
@@ -569,8 +618,9 @@ static hm_instance* instance_new(const mjModel* m, int instance, char* err, int 
   for (int k = 0; k + 1 < n; k += 2) {
     h->paired[k / 2] = pairable(&h->c[k], &h->c[k + 1]);
     if (h->paired[k / 2]) hm_pack_pair(h->c[k].p, &h->c[k].dv, h->c[k + 1].p, &h->c[k + 1].dv, &h->pair[k / 2]);
-    /* the compiled variants pair every pair (act_dot_all); only the general one has the other path */
-    else h->variant = V_GENERAL;
+    /* a pair of two kinds cannot share a variant's constants; a pair unpaired for its tendon form
+     * (rigid) keeps the variant: act_dot_all evaluates it one at a time with the variant's kinds */
+    else if (!h->c[k].rigid && !h->c[k + 1].rigid) h->variant = V_GENERAL;
   }
   return h;
 }
@@ -636,6 +686,7 @@ static void record(mjtNum* status, int code, const mjData* d, double state, doub
 typedef struct {
   int i, adr;
   double l_mtc, v_mtc, sigma, state, l_ce, l_rel, un, q;
+  double df_dv;  /* a rigid tendon's dF_MTC/dv_MTC, from its force law (0 until evaluated) */
   int code;  /* ST_OK: the force law is to be evaluated */
   int done;  /* the rest start failed: rates and force are zero, nothing else to do */
 } hm_lane;
@@ -648,12 +699,21 @@ HM_INLINE void prepare(const mjModel* m, mjData* d, const hm_config* c, const hm
   ln->i = i;
   ln->adr = adr;
   ln->done = 0;
+  ln->df_dv = 0.0;
   ln->l_mtc = d->actuator_length[out];
   ln->v_mtc = d->actuator_velocity[out];
   ln->sigma = stimulation(m, d, i, rates ? status : NULL);
   if (rates && d->act[adr + 1] == 0.0) {
     double l_ce, state, q;
-    int rest = hm_rest_state(ln->l_mtc, c->extra[X_INITIAL_SIGMA], c->p, c->kind, c->a, &l_ce, &state, &q);
+    int rest;
+    if (c->rigid) {
+      /* the rigid tendon leaves the CE no length of its own: at rest is its activation */
+      l_ce = ln->l_mtc - c->dv.l_see_rigid;
+      hm_steady_activation(c->extra[X_INITIAL_SIGMA], l_ce, c->p[HM_L_OPT], c->kind, c->a, &state, &q);
+      rest = HM_REST_TAUT;
+    } else {
+      rest = hm_rest_state(ln->l_mtc, c->extra[X_INITIAL_SIGMA], c->p, c->kind, c->a, &l_ce, &state, &q);
+    }
     if (rest >= 0) {
       d->act[adr] = state;
       d->act[adr + 1] = l_ce;
@@ -667,7 +727,8 @@ HM_INLINE void prepare(const mjModel* m, mjData* d, const hm_config* c, const hm
       return;
     }
   }
-  double state = d->act[adr], l_ce = d->act[adr + 1];
+  /* a rigid tendon's CE is where the path puts it; act[1] only follows it (finish) */
+  double state = d->act[adr], l_ce = c->rigid ? ln->l_mtc - c->dv.l_see_rigid : d->act[adr + 1];
   ln->state = state;
   ln->l_ce = l_ce;
   /* l_CE / l_CE,opt for the force law, rho(l_rel) and the pole test; u^nu for q and the rate */
@@ -691,7 +752,24 @@ HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const h
   int code = ln->code;
   double l_ce = ln->l_ce, l_mtc = ln->l_mtc, v_mtc = ln->v_mtc;
   double f_mtc = 0.0, rate = 0.0, v_ce = 0.0;
-  if (code == ST_OK) {
+  if (code == ST_OK && c->rigid) {
+    f_mtc = law_f_mtc;
+    v_ce = law_v_ce;
+    rate = hm_activation_rate_inline(ln->state, ln->sigma, ln->l_rel, ln->un, c->a, ad);
+    if (any_nonfinite3(f_mtc, v_ce, rate)) {
+      code = ST_NONFINITE_OUTPUT;
+      f_mtc = rate = v_ce = 0.0;
+    } else if (rates) {
+      status[S_EVALUATIONS] += 1.0;
+      if (branch == HM_ECCENTRIC) status[S_ECCENTRIC] += 1.0;
+      /* F_CE = 0 of a path faster than the CE can shorten: where an elastic tendon would go slack */
+      if (!(f_mtc > 0.0)) status[S_SLACK] += 1.0;
+      /* act[1] = l_CE rate: v_CE = v_MTC and what the last step left between act[1] and the path's
+       * l_CE (the step moves the path with the new velocity, act[1] with the old), so that act[1]
+       * is the CE length, as for an elastic tendon, instead of drifting off it */
+      v_ce += (l_ce - d->act[ln->adr + 1]) / m->opt.timestep;
+    }
+  } else if (code == ST_OK) {
     f_mtc = law_f_mtc;
     v_ce = law_v_ce;
     /* A CE as long as the whole path has a tendon of zero length: it cannot lengthen faster than
@@ -741,6 +819,12 @@ HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const h
     d->act_dot[ln->adr] = rate;
     d->act_dot[ln->adr + 1] = v_ce;
   }
+  if (rates && c->rigid && m->actuator_actnum[ln->i] == 3) {
+    /* act[2] = this state's damping, read by MuJoCo's implicit integrators in the step that follows
+     * (check_damping_state); written, not integrated: it is a function of the other states */
+    d->act[ln->adr + 2] = code == ST_OK ? ln->df_dv : 0.0;
+    d->act_dot[ln->adr + 2] = 0.0;
+  }
   return f_mtc;
 }
 
@@ -750,7 +834,9 @@ HM_INLINE double evaluate(const mjModel* m, mjData* d, const hm_config* c, const
   hm_lane ln;
   hm_forces f = {.f_mtc = 0.0};
   prepare(m, d, c, ad, i, status, rates, &ln);
-  if (ln.code == ST_OK) hm_force_law_inline(ln.l_rel, ln.l_ce, ln.l_mtc, ln.v_mtc, ln.q, c->p, dv, &f);
+  if (ln.code == ST_OK && c->rigid)
+    hm_force_law_rigid_inline(ln.l_rel, ln.l_ce, ln.v_mtc, ln.q, c->p, dv, &f, &ln.df_dv);
+  else if (ln.code == ST_OK) hm_force_law_inline(ln.l_rel, ln.l_ce, ln.l_mtc, ln.v_mtc, ln.q, c->p, dv, &f);
   return finish(m, d, c, ad, &ln, f.f_mtc, f.v_ce, f.branch, status, rates);
 }
 
@@ -818,8 +904,10 @@ static int cb_nstate(const mjModel* m, int instance) {
    * The count of per-actuator values is checked in both calls too: actuator_plugin, which gives
    * the instance's actuators, is there in the first. */
   char err[1024];
-  if (parse_configs(m, instance, NULL, err, sizeof(err))) mju_error("%s", err);
-  if (actuators_copied(m, instance) && check_actuators(m, instance, err, sizeof(err))) mju_error("%s", err);
+  if (parse_configs(m, instance, NULL, 0, err, sizeof(err))) mju_error("%s", err);
+  if (actuators_copied(m, instance) &&
+      (check_actuators(m, instance, err, sizeof(err)) || parse_configs(m, instance, NULL, 1, err, sizeof(err))))
+    mju_error("%s", err);
   return HM_NSTATUS * nactuators(m, instance);
 }
 
@@ -866,8 +954,8 @@ HM_INLINE void constant_activation(int variant, hm_act_derived* ad) {
   if (ad->kind != HM_ZAJAC) ad->pow_nu = VARIANT_KINDS[variant].nu, ad->pow_w = VARIANT_KINDS[variant].w;
 }
 
-/* every actuator of the instance with rates, two at a time where their force laws pair (always in
- * the constant variants, whose actuators share the kinds) */
+/* every actuator of the instance with rates, two at a time where their force laws pair (in the
+ * constant variants, whose actuators share the kinds, every pair without a rigid tendon) */
 HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h, mjtNum* status, int variant) {
   int k = 0;
   for (; k + 1 < h->n; k += 2) {
@@ -876,13 +964,17 @@ HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h, mjtNum* 
     constant_activation(variant, &ai);
     constant_activation(variant, &aj);
     mjtNum *status_i = status + HM_NSTATUS * k, *status_j = status_i + HM_NSTATUS;
-    if (variant != V_GENERAL || h->paired[k / 2]) {
+    if (h->paired[k / 2]) {
       const hm_pair* pair = &h->pair[k / 2];
       evaluate_pair(m, d, ci, cj, &ai, &aj, pair, variant_powers(variant, pair->pw), h->id[k], h->id[k + 1],
                     status_i, status_j, &h->f_mtc[k], &h->f_mtc[k + 1]);
     } else {
-      h->f_mtc[k] = evaluate(m, d, ci, &ci->dv, &ai, h->id[k], status_i, 1);
-      h->f_mtc[k + 1] = evaluate(m, d, cj, &cj->dv, &aj, h->id[k + 1], status_j, 1);
+      /* a pair the two-lane law cannot take (a rigid tendon, or kinds of their own): one at a time */
+      hm_derived di = ci->dv, dj = cj->dv;
+      constant_powers(variant, &di);
+      constant_powers(variant, &dj);
+      h->f_mtc[k] = evaluate(m, d, ci, &di, &ai, h->id[k], status_i, 1);
+      h->f_mtc[k + 1] = evaluate(m, d, cj, &dj, &aj, h->id[k + 1], status_j, 1);
     }
     h->fresh[k] = h->fresh[k + 1] = 1;
   }
@@ -981,7 +1073,7 @@ HM_EXPORT int hillmj_plugin_slot(void) { return plugin_slot; }
 HM_EXPORT int hillmj_nkey(void) { return NKEYS; }
 HM_EXPORT const char* hillmj_key(int k) { return k >= 0 && k < NKEYS ? KEYS[k].key : NULL; }
 HM_EXPORT const char* hillmj_key_doc(int k) { return k >= 0 && k < NKEYS ? KEYS[k].what : NULL; }
-/* the default of a numeric key (NaN for the word keys activation, hatze_form, eccentric) */
+/* the default of a numeric key (NaN for the word keys activation, hatze_form, eccentric, tendon) */
 HM_EXPORT double hillmj_key_default(int k) {
   return k >= 0 && k < NKEYS && KEYS[k].target != T_WORD ? KEYS[k].value : NAN;
 }
@@ -1004,25 +1096,33 @@ static int same_config(const hm_config* x, const hm_config* y) {
          !memcmp(x->extra, y->extra, sizeof(x->extra));
 }
 
+/* the instance of actuator `actuator` and its rank there; -1 with the message in err for no actuator
+ * or one of another kind */
+static int actuator_values(const mjModel* m, int actuator, int* instance, int* rank, char* err, int len) {
+  if (actuator < 0 || actuator >= m->nu) {
+    snprintf(err, len, "%s: no actuator %d (the model has %d)", PLUGIN_NAME, actuator, (int)m->nu);
+    return -1;
+  }
+  *instance = m->actuator_plugin[actuator];
+  if (*instance < 0 || m->plugin[*instance] != plugin_slot) {
+    const char* name = mj_id2name(m, mjOBJ_ACTUATOR, actuator);
+    snprintf(err, len, "%s: actuator '%s' (%d) is not a %s actuator", PLUGIN_NAME, name ? name : "", actuator,
+             PLUGIN_NAME);
+    return -1;
+  }
+  *rank = 0;
+  for (int i = 0; i < actuator; i++) *rank += m->actuator_plugin[i] == *instance;
+  return 0;
+}
+
 /* The parameters of actuator `actuator` of a compiled model, as the plugin reads them: p[HM_N_MTC + 1]
  * (hillmj.kernels.pack's layout), kind, a[HM_N_ACT], extra[2] = (l_mtc_ref, initial_sigma). Returns 0,
  * or -1 with the message in err. This is the per-actuator layout of a model's Hill muscles for any
  * host, also one that does not run the plugin (a batched engine reads these rows). */
 HM_EXPORT int hillmj_actuator_config(const mjModel* m, int actuator, double* p, int* kind, double* a,
                                      double* extra, char* err, int len) {
-  if (actuator < 0 || actuator >= m->nu) {
-    snprintf(err, len, "%s: no actuator %d (the model has %d)", PLUGIN_NAME, actuator, (int)m->nu);
-    return -1;
-  }
-  int instance = m->actuator_plugin[actuator];
-  if (instance < 0 || m->plugin[instance] != plugin_slot) {
-    const char* name = mj_id2name(m, mjOBJ_ACTUATOR, actuator);
-    snprintf(err, len, "%s: actuator '%s' (%d) is not a %s actuator", PLUGIN_NAME, name ? name : "", actuator,
-             PLUGIN_NAME);
-    return -1;
-  }
-  int rank = 0;
-  for (int i = 0; i < actuator; i++) rank += m->actuator_plugin[i] == instance;
+  int instance, rank;
+  if (actuator_values(m, actuator, &instance, &rank, err, len)) return -1;
   hm_values vals;
   hm_config c;
   if (check_actuators(m, instance, err, len) || config_values(m, instance, &vals, err, len)) return -1;
@@ -1059,6 +1159,45 @@ HM_EXPORT int hillmj_instance_config(const mjModel* m, int instance, double* p, 
   return rc;
 }
 
+/* 1 if actuator `actuator` of a compiled model has a rigid tendon (config key tendon), 0 if elastic,
+ * -1 with the message in err (as hillmj_actuator_config) */
+HM_EXPORT int hillmj_actuator_rigid(const mjModel* m, int actuator, char* err, int len) {
+  hm_config c;
+  int instance, rank;
+  if (actuator_values(m, actuator, &instance, &rank, err, len)) return -1;
+  hm_values vals;
+  if (check_actuators(m, instance, err, len) || config_values(m, instance, &vals, err, len)) return -1;
+  config_seek(&vals, rank);
+  if (parse_config(m, instance, rank, &vals, &c, err, len)) return -1;
+  return c.rigid;
+}
+
+/* 1 if instance `instance` of a compiled model has a rigid tendon (config key tendon), 0 if elastic,
+ * -1 with the message in err for an invalid config or for an instance whose actuators differ in
+ * tendon form (read it per actuator: hillmj_actuator_rigid) */
+HM_EXPORT int hillmj_instance_rigid(const mjModel* m, int instance, char* err, int len) {
+  if (instance < 0 || instance >= m->nplugin) {
+    snprintf(err, len, "%s: no plugin instance %d (the model has %d)", PLUGIN_NAME, instance, (int)m->nplugin);
+    return -1;
+  }
+  int n = nactuators(m, instance);
+  hm_config* c = (hm_config*)calloc(n > 0 ? n : 1, sizeof(hm_config));
+  if (!c) {
+    snprintf(err, len, "%s: out of memory", PLUGIN_NAME);
+    return -1;
+  }
+  int rc = check_instance(m, instance, c, err, len);
+  for (int r = 1; r < n && !rc; r++) {
+    if (c[r].rigid != c[0].rigid)
+      rc = fail_at(err, len, m, instance, r,
+                   "its tendon form is not that of the instance's first actuator (the config gives values per "
+                   "actuator): read it per actuator (hillmj_actuator_rigid)");
+  }
+  if (!rc) rc = c[0].rigid;
+  free(c);
+  return rc;
+}
+
 /* a force law result as the row (F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch) */
 static void forces_row(const hm_forces* f, double* o) {
   o[0] = f->f_mtc; o[1] = f->v_ce; o[2] = f->f_see; o[3] = f->f_pee;
@@ -1069,6 +1208,13 @@ static void forces_row(const hm_forces* f, double* o) {
 HM_EXPORT void hillmj_force_law(double l_ce, double l_mtc, double v_mtc, double q, const double* p, double* out) {
   hm_forces f;
   hm_force_law(l_ce, l_mtc, v_mtc, q, p, &f);
+  forces_row(&f, out);
+}
+
+/* the rigid-tendon force law: out = its row (forces_row) and dF_MTC/dv_MTC (out[8]) */
+HM_EXPORT void hillmj_force_law_rigid(double l_mtc, double v_mtc, double q, const double* p, double* out) {
+  hm_forces f;
+  hm_force_law_rigid(l_mtc, v_mtc, q, p, &f, out + 8);
   forces_row(&f, out);
 }
 
