@@ -26,16 +26,36 @@ each (:func:`native_bank_xml`), turned into Hill muscles by ``hillmj convert``
 (:func:`hillmj.mujoco.conversion`), against that native bank. The MyoSuite rows are
 ``hillmj convert``'s models against their sources, at the model's own timestep.
 
-The cost per simulated second at equal accuracy (the Hill model at the timestep its accuracy
-needs against the native one at its own) is a measure of the timestep study, not of this
-benchmark; its column is left for it.
+The cost per simulated second at equal accuracy (the last column, MyoSuite rows; the rows
+without a MuJoCo model of their own to match have "-") is the wall time one simulated second
+costs, (1 / step) / (steps/s at that step), of the converted model at the step its accuracy
+needs over that of the source with MuJoCo's muscles at the model's own step h
+(:func:`equal_accuracy`). Accuracy is :func:`hillmj.mujoco.compare_timesteps`'s (1 s of seeded
+random piecewise-constant σ, a run at the step against one at a twentieth of it): the force
+variation ratio, its median over the muscles and its largest, and the largest hinge-angle
+difference. The rule: MuJoCo's muscles are measured at h against h/20; the Hill step h_H is the
+largest of h, h/2, h/4, ... h/2**HALVINGS at which the converted model (``hillmj convert``'s
+default choices, its integrator included), against its own run at h_H/20, has
+median ratio <= max(MuJoCo's median, 1.5), largest ratio <= max(MuJoCo's largest, 3) (the
+issue's bars), largest angle difference <= MuJoCo's, every state finite, no MuJoCo warning and
+no invalid plugin state. The steps/s of both at their steps are measured by the paired slices
+above (the Hill model set to h_H), so the cost ratio is (h / h_H) / (the pairs' median ratio of
+steps/s Hill/native). If no step down to h/2**HALVINGS passes, the cost is given at the finest
+with ">=". A fresh-process check (:func:`fresh_process_check`) writes the finger with the
+``hillmj convert`` command, loads the file with plain MuJoCo in a subprocess and measures its
+variation there, beside the in-memory conversion's figures.
 
 Run with ``python benchmarks/run.py bench_mujoco`` on an idle machine.
 """
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -92,10 +112,10 @@ def _rates(hill_model, hill: HillMuscles, native_model) -> dict:
     return out
 
 
-def _row(label: str, how: str, r: dict) -> str:
+def _row(label: str, how: str, r: dict, cost: str = "-") -> str:
     return (
         f"| {label} | {how} | {r['hill']:,.0f} | {r['native']:,.0f} | {r['ratio']:.2f} "
-        f"({r['q25']:.2f}-{r['q75']:.2f}) | - |"
+        f"({r['q25']:.2f}-{r['q75']:.2f}) | {cost} |"
     )
 
 
@@ -160,15 +180,20 @@ def converted_bank(n: int) -> tuple[mujoco.MjModel, mujoco.MjModel]:
     return conversion(mujoco.MjSpec.from_string(native_bank_xml(n))).spec.compile(), native
 
 
-MYO_MODELS = ("elbow/myoelbow_1dof6muscles.xml", "osl/myolegs_osl.xml")
+MYO_MODELS = ("elbow/myoelbow_1dof6muscles.xml", "finger/myofinger_v0.xml", "osl/myolegs_osl.xml")
+HALVINGS = 4  # the Hill step is sought down to h / 2**HALVINGS
+BARS = (1.5, 3.0)  # the issue's bars on the median and the largest force variation ratio
 
 
-def _myo_rates(path) -> dict:
-    """:func:`_paired` for a MyoSuite model converted by hillmj convert and the model itself, σ = 0.3."""
+def _myo_rates(path, timestep: float | None = None) -> dict:
+    """:func:`_paired` for a MyoSuite model converted by hillmj convert (at ``timestep``, default its
+    own) and the model itself at its own step, σ = 0.3."""
     from hillmj.mujoco import conversion
 
     native = mujoco.MjModel.from_xml_path(str(path))
     hill = conversion(path).spec.compile()
+    if timestep is not None:
+        hill.opt.timestep = timestep
     datas = {}
     for key, model in (("hill", hill), ("native", native)):
         data = mujoco.MjData(model)  # the plugin's rest start puts the Hill muscles at rest
@@ -177,6 +202,85 @@ def _myo_rates(path) -> dict:
     out = _paired(hill, datas["hill"], native, datas["native"])
     HillMuscles(hill).check(datas["hill"])
     return out
+
+
+def _healthy(r) -> bool:
+    return r.finite and not r.warnings and not r.invalid
+
+
+def _accuracy_cells(r) -> str:
+    return f"{r.median_ratio:.2f} / {r.worst_ratio:.2f} | {r.angle_difference:.1f}"
+
+
+def equal_accuracy(path) -> dict:
+    """The step at which the converted model is as accurate as MuJoCo's muscles at the model's own
+    step h, by the rule of the module's docstring: MuJoCo's comparison at h (``native``), the Hill
+    step ``h_hill`` (None if none down to h / 2**HALVINGS passes), the comparison at it (or at the
+    finest tried) and the steps tried."""
+    from hillmj.mujoco import compare_timesteps, conversion
+
+    native_model = mujoco.MjModel.from_xml_path(str(path))
+    h = float(native_model.opt.timestep)
+    native = compare_timesteps(native_model)
+    bar_median, bar_worst = max(native.median_ratio, BARS[0]), max(native.worst_ratio, BARS[1])
+    hill_model = conversion(path).spec.compile()
+    tried = []
+    for k in range(HALVINGS + 1):
+        r = compare_timesteps(hill_model, timestep=h / 2**k)
+        tried.append(r)
+        if (_healthy(r) and r.median_ratio <= bar_median and r.worst_ratio <= bar_worst
+                and r.angle_difference <= native.angle_difference):  # fmt: skip
+            return {"native": native, "hill": r, "h_hill": r.timestep, "tried": tried, "hill_model": hill_model}
+    return {"native": native, "hill": tried[-1], "h_hill": None, "tried": tried, "hill_model": hill_model}
+
+
+_FRESH = """
+import json, sys
+import mujoco
+model = mujoco.MjModel.from_xml_path(sys.argv[1])  # plain MuJoCo: the file as a user gets it
+from hillmj.mujoco import compare_timesteps
+r = compare_timesteps(model)
+print(json.dumps({"median": r.median_ratio, "worst": r.worst_ratio, "angle": r.angle_difference,
+                  "healthy": bool(r.finite and not r.warnings and not r.invalid)}))
+"""
+
+
+def fresh_process_check(path) -> dict:
+    """``hillmj convert`` ``path`` into a temporary directory, load the file with plain MuJoCo in a
+    fresh process and run :func:`hillmj.mujoco.compare_timesteps` on it at the model's step there."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "converted.xml"
+        subprocess.run([sys.executable, "-m", "hillmj", "convert", str(path), "--out", str(out)],
+                       check=True, capture_output=True, text=True, cwd=tmp)  # fmt: skip
+        done = subprocess.run([sys.executable, "-c", _FRESH, str(out)], check=True, capture_output=True,
+                              text=True, cwd=tmp)  # fmt: skip
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _cost_rows(found: dict) -> list[str]:
+    rows = [
+        "",
+        "Cost per simulated second at equal accuracy (rule: the module's docstring; variation ratio median / largest, "
+        "largest angle difference [deg], each against the run's own step / 20):",
+        "",
+        "| model | MuJoCo's muscles at h: integrator, h | variation | angle | Hill: integrator, h_H | variation | angle "
+        "| Hill [steps/s] at h_H | native [steps/s] at h | cost [ms wall per s simulated] Hill / native | ratio |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]  # fmt: skip
+    for rel, (acc, rates, cost) in found.items():
+        n, hm = acc["native"], acc["hill_model"]
+        ni = mujoco.mjtIntegrator(int(mujoco.MjModel.from_xml_path(str(acc["path"])).opt.integrator)).name
+        hi = mujoco.mjtIntegrator(int(hm.opt.integrator)).name
+        h_h = acc["hill"].timestep
+        ge = "" if acc["h_hill"] is not None else ">= "
+        rows.append(
+            f"| {rel} | {ni.removeprefix('mjINT_').lower()}, {n.timestep * 1e3:g} ms | {_accuracy_cells(n)} "
+            f"| {hi.removeprefix('mjINT_').lower()}, {ge}{h_h * 1e3:g} ms"
+            f"{'' if acc['h_hill'] is not None else ' (none passed)'} | {_accuracy_cells(acc['hill'])} "
+            f"| {rates['hill']:,.0f} | {rates['native']:,.0f} | {1e3 / h_h / rates['hill']:.3g} / "
+            f"{1e3 / n.timestep / rates['native']:.3g} | {ge}{cost:.2f} |"
+        )
+    return rows
 
 
 def run() -> list[str]:
@@ -223,17 +327,25 @@ def run() -> list[str]:
     except ImportError:
         myo_sim = None
     if myo_sim is not None:
-        from pathlib import Path
-
         legacy = Path(myo_sim.__file__).parent / "models" / "legacy"
+        found = {}
         for rel in MYO_MODELS:
             model = mujoco.MjModel.from_xml_path(str(legacy / rel))
             integrator = mujoco.mjtIntegrator(int(model.opt.integrator)).name.removeprefix("mjINT_").lower()
+            acc = equal_accuracy(legacy / rel)
+            acc["path"] = legacy / rel
+            h, h_h = float(model.opt.timestep), acc["hill"].timestep
+            at_own = _myo_rates(legacy / rel)
+            at_hill = at_own if h_h == h else _myo_rates(legacy / rel, h_h)
+            cost = (h / h_h) / at_hill["ratio"]
+            found[rel] = (acc, at_hill, cost)
+            ge = "" if acc["h_hill"] is not None else ">= "
             rows.append(
                 _row(
                     f"MyoSuite {rel} converted ({model.nu} actuators)",
                     f"{integrator}, {model.opt.timestep:g} s",
-                    _myo_rates(legacy / rel),
+                    at_own,
+                    f"{ge}{cost:.2f} (Hill at {'h' if h_h == h else f'h/{round(h / h_h)}'})",
                 )
             )
     one, fifty = per_muscle[1], per_muscle[50]
@@ -244,6 +356,18 @@ def run() -> list[str]:
         f"Cost of one more muscle unit per step (RK4: 4 evaluations of the model; shared instance): Hill {extra_hill:.2f} µs, "
         f"native {extra_native:.2f} µs. Smallest rig ratio: {min(ratios):.2f}."
     )
+    if myo_sim is not None:
+        rows += _cost_rows(found)
+        finger = "finger/myofinger_v0.xml"
+        fresh = fresh_process_check(legacy / finger)
+        mem = found[finger][0]["tried"][0]
+        rows += [
+            "",
+            f"Fresh process, {finger} as `hillmj convert` writes it, loaded by plain MuJoCo in a subprocess, at the "
+            f"model's step against a twentieth of it: variation ratio {fresh['median']:.2f} / {fresh['worst']:.2f}, "
+            f"angle {fresh['angle']:.1f} deg, healthy {fresh['healthy']}; in memory (`conversion(path).spec.compile()`): "
+            f"{mem.median_ratio:.2f} / {mem.worst_ratio:.2f}, angle {mem.angle_difference:.1f} deg.",
+        ]
     return rows
 
 
