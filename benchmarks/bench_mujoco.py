@@ -24,7 +24,8 @@ instance, which its actuation loops pay once per instance and model evaluation. 
 bank is the path a converted model takes: 50 native MuJoCo muscles with different parameters
 each (:func:`native_bank_xml`), turned into Hill muscles by ``hillmj convert``
 (:func:`hillmj.mujoco.conversion`), against that native bank. The MyoSuite rows are
-``hillmj convert``'s models against their sources, at the model's own timestep.
+``hillmj convert``'s models against their sources, at the model's own timestep (the legacy
+elbow, finger and myolegs_osl, and the hand myo-sim composes, ``myohand_r``).
 
 The cost per simulated second at equal accuracy (the last column, MyoSuite rows; the rows
 without a MuJoCo model of their own to match have "-") is the wall time one simulated second
@@ -180,18 +181,34 @@ def converted_bank(n: int) -> tuple[mujoco.MjModel, mujoco.MjModel]:
     return conversion(mujoco.MjSpec.from_string(native_bank_xml(n))).spec.compile(), native
 
 
-MYO_MODELS = ("elbow/myoelbow_1dof6muscles.xml", "finger/myofinger_v0.xml", "osl/myolegs_osl.xml")
+MYO_MODELS = ("elbow/myoelbow_1dof6muscles.xml", "finger/myofinger_v0.xml", "osl/myolegs_osl.xml", "myohand_r")
 HALVINGS = 4  # the Hill step is sought down to h / 2**HALVINGS
 BARS = (1.5, 3.0)  # the issue's bars on the median and the largest force variation ratio
+
+
+def _source(name: str):
+    """A MyoSuite model: a legacy model's path, or the MjSpec myo-sim composes (``"myohand_r"``)."""
+    from bench_myo_timestep import source
+
+    return source(name)
+
+
+def _compile_native(src) -> mujoco.MjModel:
+    return src.copy().compile() if isinstance(src, mujoco.MjSpec) else mujoco.MjModel.from_xml_path(str(src))
+
+
+def _convert(src) -> mujoco.MjModel:
+    from hillmj.mujoco import conversion
+
+    return conversion(src.copy() if isinstance(src, mujoco.MjSpec) else src).spec.compile()
 
 
 def _myo_rates(path, timestep: float | None = None) -> dict:
     """:func:`_paired` for a MyoSuite model converted by hillmj convert (at ``timestep``, default its
     own) and the model itself at its own step, σ = 0.3."""
-    from hillmj.mujoco import conversion
 
-    native = mujoco.MjModel.from_xml_path(str(path))
-    hill = conversion(path).spec.compile()
+    native = _compile_native(path)
+    hill = _convert(path)
     if timestep is not None:
         hill.opt.timestep = timestep
     datas = {}
@@ -217,13 +234,13 @@ def equal_accuracy(path) -> dict:
     step h, by the rule of the module's docstring: MuJoCo's comparison at h (``native``), the Hill
     step ``h_hill`` (None if none down to h / 2**HALVINGS passes), the comparison at it (or at the
     finest tried) and the steps tried."""
-    from hillmj.mujoco import compare_timesteps, conversion
+    from hillmj.mujoco import compare_timesteps
 
-    native_model = mujoco.MjModel.from_xml_path(str(path))
+    native_model = _compile_native(path)
     h = float(native_model.opt.timestep)
     native = compare_timesteps(native_model)
     bar_median, bar_worst = max(native.median_ratio, BARS[0]), max(native.worst_ratio, BARS[1])
-    hill_model = conversion(path).spec.compile()
+    hill_model = _convert(path)
     tried = []
     for k in range(HALVINGS + 1):
         r = compare_timesteps(hill_model, timestep=h / 2**k)
@@ -269,7 +286,7 @@ def _cost_rows(found: dict) -> list[str]:
     ]  # fmt: skip
     for rel, (acc, rates, cost) in found.items():
         n, hm = acc["native"], acc["hill_model"]
-        ni = mujoco.mjtIntegrator(int(mujoco.MjModel.from_xml_path(str(acc["path"])).opt.integrator)).name
+        ni = mujoco.mjtIntegrator(int(acc["native_model"].opt.integrator)).name
         hi = mujoco.mjtIntegrator(int(hm.opt.integrator)).name
         h_h = acc["hill"].timestep
         ge = "" if acc["h_hill"] is not None else ">= "
@@ -330,13 +347,14 @@ def run() -> list[str]:
         legacy = Path(myo_sim.__file__).parent / "models" / "legacy"
         found = {}
         for rel in MYO_MODELS:
-            model = mujoco.MjModel.from_xml_path(str(legacy / rel))
+            src = _source(rel)
+            model = _compile_native(src)
             integrator = mujoco.mjtIntegrator(int(model.opt.integrator)).name.removeprefix("mjINT_").lower()
-            acc = equal_accuracy(legacy / rel)
-            acc["path"] = legacy / rel
+            acc = equal_accuracy(src)
+            acc["native_model"] = model
             h, h_h = float(model.opt.timestep), acc["hill"].timestep
-            at_own = _myo_rates(legacy / rel)
-            at_hill = at_own if h_h == h else _myo_rates(legacy / rel, h_h)
+            at_own = _myo_rates(src)
+            at_hill = at_own if h_h == h else _myo_rates(src, h_h)
             cost = (h / h_h) / at_hill["ratio"]
             found[rel] = (acc, at_hill, cost)
             ge = "" if acc["h_hill"] is not None else ">= "
