@@ -693,7 +693,7 @@ typedef struct {
 
 /* dv and ad are c->dv and c->ad or copies of them whose power kinds are constants (cb_act_dot) */
 HM_INLINE void prepare(const mjModel* m, mjData* d, const hm_config* c, const hm_act_derived* ad, int i,
-                       mjtNum* status, int rates, hm_lane* ln) {
+                       mjtNum* status, int rates, int rigid, hm_lane* ln) {
   int adr = m->actuator_actadr[i];
   int out = m->actuator_outadr[i];
   ln->i = i;
@@ -706,7 +706,7 @@ HM_INLINE void prepare(const mjModel* m, mjData* d, const hm_config* c, const hm
   if (rates && d->act[adr + 1] == 0.0) {
     double l_ce, state, q;
     int rest;
-    if (c->rigid) {
+    if (rigid) {
       /* the rigid tendon leaves the CE no length of its own: at rest is its activation */
       l_ce = ln->l_mtc - c->dv.l_see_rigid;
       hm_steady_activation(c->extra[X_INITIAL_SIGMA], l_ce, c->p[HM_L_OPT], c->kind, c->a, &state, &q);
@@ -728,7 +728,7 @@ HM_INLINE void prepare(const mjModel* m, mjData* d, const hm_config* c, const hm
     }
   }
   /* a rigid tendon's CE is where the path puts it; act[1] only follows it (finish) */
-  double state = d->act[adr], l_ce = c->rigid ? ln->l_mtc - c->dv.l_see_rigid : d->act[adr + 1];
+  double state = d->act[adr], l_ce = rigid ? ln->l_mtc - c->dv.l_see_rigid : d->act[adr + 1];
   ln->state = state;
   ln->l_ce = l_ce;
   /* l_CE / l_CE,opt for the force law, rho(l_rel) and the pole test; u^nu for q and the rate */
@@ -747,12 +747,12 @@ HM_INLINE void prepare(const mjModel* m, mjData* d, const hm_config* c, const hm
  * writes act_dot. An invalid state is recorded and frozen: zero rates and force. */
 HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const hm_act_derived* ad,
                         const hm_lane* ln, double law_f_mtc, double law_v_ce, int branch, mjtNum* status,
-                        int rates) {
+                        int rates, int rigid) {
   if (ln->done) return 0.0;
   int code = ln->code;
   double l_ce = ln->l_ce, l_mtc = ln->l_mtc, v_mtc = ln->v_mtc;
   double f_mtc = 0.0, rate = 0.0, v_ce = 0.0;
-  if (code == ST_OK && c->rigid) {
+  if (code == ST_OK && rigid) {
     f_mtc = law_f_mtc;
     v_ce = law_v_ce;
     rate = hm_activation_rate_inline(ln->state, ln->sigma, ln->l_rel, ln->un, c->a, ad);
@@ -819,7 +819,7 @@ HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const h
     d->act_dot[ln->adr] = rate;
     d->act_dot[ln->adr + 1] = v_ce;
   }
-  if (rates && c->rigid && m->actuator_actnum[ln->i] == 3) {
+  if (rates && rigid && m->actuator_actnum[ln->i] == 3) {
     /* act[2] = this state's damping, read by MuJoCo's implicit integrators in the step that follows
      * (check_damping_state); written, not integrated: it is a function of the other states */
     d->act[ln->adr + 2] = code == ST_OK ? ln->df_dv : 0.0;
@@ -829,15 +829,24 @@ HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const h
 }
 
 /* F_MTC of actuator i; with rates, also writes act_dot (and does the rest start) */
+/* rigid: c->rigid, passed apart so that each call site's evaluation is compiled for one tendon
+ * form (a constant there, folded like the presets' power kinds): the elastic muscles' evaluation
+ * carries no test of the form */
 HM_INLINE double evaluate(const mjModel* m, mjData* d, const hm_config* c, const hm_derived* dv,
-                          const hm_act_derived* ad, int i, mjtNum* status, int rates) {
+                          const hm_act_derived* ad, int i, mjtNum* status, int rates, int rigid) {
   hm_lane ln;
   hm_forces f = {.f_mtc = 0.0};
-  prepare(m, d, c, ad, i, status, rates, &ln);
-  if (ln.code == ST_OK && c->rigid)
+  prepare(m, d, c, ad, i, status, rates, rigid, &ln);
+  if (ln.code == ST_OK && rigid)
     hm_force_law_rigid_inline(ln.l_rel, ln.l_ce, ln.v_mtc, ln.q, c->p, dv, &f, &ln.df_dv);
   else if (ln.code == ST_OK) hm_force_law_inline(ln.l_rel, ln.l_ce, ln.l_mtc, ln.v_mtc, ln.q, c->p, dv, &f);
-  return finish(m, d, c, ad, &ln, f.f_mtc, f.v_ce, f.branch, status, rates);
+  return finish(m, d, c, ad, &ln, f.f_mtc, f.v_ce, f.branch, status, rates, rigid);
+}
+
+/* evaluate with the tendon form of c, each form's evaluation compiled apart */
+HM_INLINE double evaluate_either(const mjModel* m, mjData* d, const hm_config* c, const hm_derived* dv,
+                                 const hm_act_derived* ad, int i, mjtNum* status, int rates) {
+  return c->rigid ? evaluate(m, d, c, dv, ad, i, status, rates, 1) : evaluate(m, d, c, dv, ad, i, status, rates, 0);
 }
 
 /* the force law of one lane whose pair partner's state is invalid: rare, so out of line and with
@@ -853,22 +862,22 @@ HM_INLINE void evaluate_pair(const mjModel* m, mjData* d, const hm_config* ci, c
                              const hm_act_derived* ai, const hm_act_derived* aj, const hm_pair* pair, hm_powers pw,
                              int i, int j, mjtNum* status_i, mjtNum* status_j, double* f_i, double* f_j) {
   hm_lane ln[2];
-  prepare(m, d, ci, ai, i, status_i, 1, &ln[0]);
-  prepare(m, d, cj, aj, j, status_j, 1, &ln[1]);
+  prepare(m, d, ci, ai, i, status_i, 1, 0, &ln[0]);
+  prepare(m, d, cj, aj, j, status_j, 1, 0, &ln[1]);
   if (ln[0].code == ST_OK && ln[1].code == ST_OK) {
     hm_forces_v2 fv;
     hm_force_law_x2((hm_v2){ln[0].l_rel, ln[1].l_rel}, (hm_v2){ln[0].l_ce, ln[1].l_ce},
                     (hm_v2){ln[0].l_mtc, ln[1].l_mtc}, (hm_v2){ln[0].v_mtc, ln[1].v_mtc},
                     (hm_v2){ln[0].q, ln[1].q}, pair->p, &pair->dv, pw, &fv);
-    *f_i = finish(m, d, ci, ai, &ln[0], fv.f_mtc[0], fv.v_ce[0], (int)fv.branch[0], status_i, 1);
-    *f_j = finish(m, d, cj, aj, &ln[1], fv.f_mtc[1], fv.v_ce[1], (int)fv.branch[1], status_j, 1);
+    *f_i = finish(m, d, ci, ai, &ln[0], fv.f_mtc[0], fv.v_ce[0], (int)fv.branch[0], status_i, 1, 0);
+    *f_j = finish(m, d, cj, aj, &ln[1], fv.f_mtc[1], fv.v_ce[1], (int)fv.branch[1], status_j, 1, 0);
     return;
   }
   hm_forces f[2] = {{.f_mtc = 0.0}, {.f_mtc = 0.0}};
   if (ln[0].code == ST_OK) force_law_alone(&ln[0], ci, &f[0]);
   if (ln[1].code == ST_OK) force_law_alone(&ln[1], cj, &f[1]);
-  *f_i = finish(m, d, ci, ai, &ln[0], f[0].f_mtc, f[0].v_ce, f[0].branch, status_i, 1);
-  *f_j = finish(m, d, cj, aj, &ln[1], f[1].f_mtc, f[1].v_ce, f[1].branch, status_j, 1);
+  *f_i = finish(m, d, ci, ai, &ln[0], f[0].f_mtc, f[0].v_ce, f[0].branch, status_i, 1, 0);
+  *f_j = finish(m, d, cj, aj, &ln[1], f[1].f_mtc, f[1].v_ce, f[1].branch, status_j, 1, 0);
 }
 
 static int actuator_disabled(const mjModel* m, int i) {
@@ -973,8 +982,8 @@ HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h, mjtNum* 
       hm_derived di = ci->dv, dj = cj->dv;
       constant_powers(variant, &di);
       constant_powers(variant, &dj);
-      h->f_mtc[k] = evaluate(m, d, ci, &di, &ai, h->id[k], status_i, 1);
-      h->f_mtc[k + 1] = evaluate(m, d, cj, &dj, &aj, h->id[k + 1], status_j, 1);
+      h->f_mtc[k] = evaluate_either(m, d, ci, &di, &ai, h->id[k], status_i, 1);
+      h->f_mtc[k + 1] = evaluate_either(m, d, cj, &dj, &aj, h->id[k + 1], status_j, 1);
     }
     h->fresh[k] = h->fresh[k + 1] = 1;
   }
@@ -983,7 +992,7 @@ HM_INLINE void act_dot_all(const mjModel* m, mjData* d, hm_instance* h, mjtNum* 
     hm_act_derived ad = h->c[k].ad;
     constant_powers(variant, &dv);
     constant_activation(variant, &ad);
-    h->f_mtc[k] = evaluate(m, d, &h->c[k], &dv, &ad, h->id[k], status + HM_NSTATUS * k, 1);
+    h->f_mtc[k] = evaluate_either(m, d, &h->c[k], &dv, &ad, h->id[k], status + HM_NSTATUS * k, 1);
     h->fresh[k] = 1;
   }
 }
@@ -1023,7 +1032,7 @@ HM_AVX_CLONES static void cb_act_dot(const mjModel* m, mjData* d, int instance) 
 /* evaluate without rates, for cb_compute's rare fallback: out of line, so that cb_compute stays small */
 static __attribute__((noinline)) double force_only(const mjModel* m, mjData* d, const hm_config* c, int i,
                                                    mjtNum* status) {
-  return evaluate(m, d, c, &c->dv, &c->ad, i, status, 0);
+  return evaluate_either(m, d, c, &c->dv, &c->ad, i, status, 0);
 }
 
 static void cb_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
