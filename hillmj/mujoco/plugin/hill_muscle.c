@@ -1141,22 +1141,34 @@ HM_EXPORT int hillmj_actuator_config(const mjModel* m, int actuator, double* p, 
   return 0;
 }
 
+/* the checked configs of every actuator of instance `instance` (n of them; the caller frees them),
+ * or NULL with the message in err */
+static hm_config* instance_configs(const mjModel* m, int instance, int* n, char* err, int len) {
+  if (instance < 0 || instance >= m->nplugin) {
+    snprintf(err, len, "%s: no plugin instance %d (the model has %d)", PLUGIN_NAME, instance, (int)m->nplugin);
+    return NULL;
+  }
+  *n = nactuators(m, instance);
+  hm_config* c = (hm_config*)calloc(*n > 0 ? *n : 1, sizeof(hm_config));
+  if (!c) {
+    snprintf(err, len, "%s: out of memory", PLUGIN_NAME);
+    return NULL;
+  }
+  if (check_instance(m, instance, c, err, len)) {
+    free(c);
+    return NULL;
+  }
+  return c;
+}
+
 /* the parameters of plugin instance `instance` of a compiled model, as hillmj_actuator_config, for an
  * instance whose actuators share them; -1 with the message in err (also for one whose actuators
  * have parameters of their own: read those per actuator) */
 HM_EXPORT int hillmj_instance_config(const mjModel* m, int instance, double* p, int* kind, double* a,
                                      double* extra, char* err, int len) {
-  if (instance < 0 || instance >= m->nplugin) {
-    snprintf(err, len, "%s: no plugin instance %d (the model has %d)", PLUGIN_NAME, instance, (int)m->nplugin);
-    return -1;
-  }
-  int n = nactuators(m, instance);
-  hm_config* c = (hm_config*)calloc(n > 0 ? n : 1, sizeof(hm_config));
-  if (!c) {
-    snprintf(err, len, "%s: out of memory", PLUGIN_NAME);
-    return -1;
-  }
-  int rc = check_instance(m, instance, c, err, len);
+  int n, rc = 0;
+  hm_config* c = instance_configs(m, instance, &n, err, len);
+  if (!c) return -1;
   for (int r = 1; r < n && !rc; r++) {
     if (!same_config(&c[0], &c[r]))
       rc = fail_at(err, len, m, instance, r,
@@ -1185,17 +1197,9 @@ HM_EXPORT int hillmj_actuator_rigid(const mjModel* m, int actuator, char* err, i
  * -1 with the message in err for an invalid config or for an instance whose actuators differ in
  * tendon form (read it per actuator: hillmj_actuator_rigid) */
 HM_EXPORT int hillmj_instance_rigid(const mjModel* m, int instance, char* err, int len) {
-  if (instance < 0 || instance >= m->nplugin) {
-    snprintf(err, len, "%s: no plugin instance %d (the model has %d)", PLUGIN_NAME, instance, (int)m->nplugin);
-    return -1;
-  }
-  int n = nactuators(m, instance);
-  hm_config* c = (hm_config*)calloc(n > 0 ? n : 1, sizeof(hm_config));
-  if (!c) {
-    snprintf(err, len, "%s: out of memory", PLUGIN_NAME);
-    return -1;
-  }
-  int rc = check_instance(m, instance, c, err, len);
+  int n, rc = 0;
+  hm_config* c = instance_configs(m, instance, &n, err, len);
+  if (!c) return -1;
   for (int r = 1; r < n && !rc; r++) {
     if (c[r].rigid != c[0].rigid)
       rc = fail_at(err, len, m, instance, r,
