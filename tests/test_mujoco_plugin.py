@@ -1065,15 +1065,10 @@ def test_load_is_idempotent_and_the_library_is_where_mujoco_s_bindings_take_it()
     assert proc.stdout.strip() == PLUGIN_LIBRARY
 
 
-PLAIN = r"""
-import json, sys
-sys.modules["hillmj"] = None  # this process must not use hillmj: mujoco's entry point for it fails
-import warnings
-warnings.simplefilter("ignore")  # mujoco says so ("Failed to load mujoco plugin entry point hillmj")
-import mujoco
-assert "hillmj.mujoco" not in sys.modules
-mujoco.mj_loadPluginLibrary(sys.argv[1])
-m = mujoco.MjModel.from_xml_path(sys.argv[2])
+# plain MuJoCo steps the shipped isometric rig at model_path with sigma = 1 on [0.1, 1.1) s for 1.6 s,
+# the force sampled every 10 steps into out (the samples of _reference_isometric)
+STEP_ISOMETRIC = r"""
+m = mujoco.MjModel.from_xml_path(model_path)
 d = mujoco.MjData(m)
 out = []
 for n in range(16001):
@@ -1084,8 +1079,24 @@ for n in range(16001):
         out.append(-float(d.actuator_force[0]))
     if n < 16000:
         mujoco.mj_step(m, d)
+"""
+
+PLAIN = (
+    r"""
+import json, sys
+sys.modules["hillmj"] = None  # this process must not use hillmj: mujoco's entry point for it fails
+import warnings
+warnings.simplefilter("ignore")  # mujoco says so ("Failed to load mujoco plugin entry point hillmj")
+import mujoco
+assert "hillmj.mujoco" not in sys.modules
+mujoco.mj_loadPluginLibrary(sys.argv[1])
+model_path = sys.argv[2]
+"""
+    + STEP_ISOMETRIC
+    + r"""
 print(json.dumps({"force": out, "warnings": int(sum(w.number for w in d.warning))}))
 """
+)
 
 
 def _reference_isometric():

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 import pytest
 from packaging.requirements import Requirement
-from test_mujoco_plugin import _reference_isometric
+from test_mujoco_plugin import STEP_ISOMETRIC, _reference_isometric
 
 import hillmj.models
 from hillmj.mujoco import plugin as P
@@ -27,25 +27,20 @@ ROOT = Path(__file__).resolve().parents[1]
 OTHERS = ("4.0.1", "4.2.0")  # beside the suite's own MuJoCo (pyproject's dev extra)
 
 # plain MuJoCo: nothing of hillmj's but what `import mujoco` loads through the entry point
-PLAIN = r"""
+PLAIN = (
+    r"""
 import json, sys
 import mujoco
 assert "hillmj.mujoco" in sys.modules  # the entry point loaded the plugin
-m = mujoco.MjModel.from_xml_path(sys.argv[1])
-d = mujoco.MjData(m)
-out = []
-for n in range(16001):
-    t = n * m.opt.timestep
-    d.ctrl[0] = 1.0 if 0.1 - 1e-12 <= t < 1.1 - 1e-12 else 0.0
-    if n % 10 == 0:
-        mujoco.mj_forward(m, d)
-        out.append(-float(d.actuator_force[0]))
-    if n < 16000:
-        mujoco.mj_step(m, d)
+model_path = sys.argv[1]
+"""
+    + STEP_ISOMETRIC
+    + r"""
 import hillmj.mujoco
 print(json.dumps({"version": mujoco.__version__, "library": hillmj.mujoco.PLUGIN_LIBRARY, "force": out,
                   "warnings": int(sum(w.number for w in d.warning))}))
 """
+)
 
 
 @pytest.fixture(scope="module")
