@@ -94,6 +94,14 @@ class ConfigKey:
     default: float | None
 
 
+# hillmj_instance_config and hillmj_actuator_config: (model, instance or actuator id, p, &kind, a,
+# extra, err, len) -> 0 or -1
+_CONFIG_SIGNATURE = (
+    ctypes.c_int,
+    [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_int), ctypes.c_void_p, ctypes.c_void_p,
+     ctypes.c_char_p, ctypes.c_int],
+)  # fmt: skip
+
 _SIGNATURES = {
     "hillmj_built_mujoco_version": (ctypes.c_int, []),
     "hillmj_plugin_slot": (ctypes.c_int, []),
@@ -105,32 +113,8 @@ _SIGNATURES = {
     "hillmj_status_field": (ctypes.c_char_p, [ctypes.c_int]),
     "hillmj_ncodes": (ctypes.c_int, []),
     "hillmj_status_text": (ctypes.c_char_p, [ctypes.c_int]),
-    "hillmj_instance_config": (
-        ctypes.c_int,
-        [
-            ctypes.c_void_p,
-            ctypes.c_int,
-            ctypes.c_void_p,
-            ctypes.POINTER(ctypes.c_int),
-            ctypes.c_void_p,
-            ctypes.c_void_p,
-            ctypes.c_char_p,
-            ctypes.c_int,
-        ],
-    ),  # fmt: skip
-    "hillmj_actuator_config": (
-        ctypes.c_int,
-        [
-            ctypes.c_void_p,
-            ctypes.c_int,
-            ctypes.c_void_p,
-            ctypes.POINTER(ctypes.c_int),
-            ctypes.c_void_p,
-            ctypes.c_void_p,
-            ctypes.c_char_p,
-            ctypes.c_int,
-        ],
-    ),  # fmt: skip
+    "hillmj_instance_config": _CONFIG_SIGNATURE,
+    "hillmj_actuator_config": _CONFIG_SIGNATURE,
     "hillmj_actuator_rigid": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]),
     "hillmj_instance_rigid": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]),
     "hillmj_force_law_rigid": (
