@@ -171,3 +171,23 @@ def test_the_written_file_is_the_converted_model_in_a_fresh_process(tmp_path, cl
         got = found[f"trajectory{i}"]
         assert np.all(np.isfinite(expected)), source.name
         assert np.array_equal(got, expected), f"{source.name}: largest difference {np.max(np.abs(got - expected))}"
+
+
+def test_a_relative_out_path_is_the_same_model_and_another_mesh_file_is_not(tmp_path, cli, monkeypatch):
+    # MuJoCo keeps asset paths as they were reached (through the written meshdir, from the working
+    # directory), so the comparison is by the file named; a file that names another mesh differs
+    source = _sources(tmp_path)[0]
+    monkeypatch.chdir(tmp_path)
+    code, cap = cli(["convert", str(source.relative_to(tmp_path)), "--out", "sub/arm.xml"])
+    assert code == 0, cap.err
+    assert "compiles to another model" not in cap.out, cap.out
+    conv = converter.conversion(str(source))
+    written = tmp_path / "sub" / "arm.xml"
+    assert conv.differences(mujoco.MjModel.from_xml_path("sub/arm.xml")) == {}
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "tet.obj").write_text(TETRAHEDRON)
+    text = written.read_text()
+    meshdir = text.split('meshdir="', 1)[1].split('"', 1)[0]
+    (tmp_path / "sub" / "moved.xml").write_text(text.replace(f'meshdir="{meshdir}"', 'meshdir="../other"'))
+    differences = conv.differences(mujoco.MjModel.from_xml_path("sub/moved.xml"))
+    assert list(differences) == ["mesh_file"], differences

@@ -46,7 +46,8 @@ l_MTC,ref              the MTC length at MuJoCo's fibre optimum, ``l_SEE(F_max) 
 
 Where the native data cannot determine a value the mapping says so: a tendon length that is
 not positive (MuJoCo's ``range`` and ``lengthrange`` leave no room for a tendon beside a fibre
-of length L0: 2 of the 54 muscles of MyoSuite's myolegs_osl, 4 of the 5 of its finger) falls back to a tendon of
+of length L0: 4 of the 5 muscles of MyoSuite's finger; none of myolegs_osl's, whose tendons state their slack
+lengths) falls back to a tendon of
 10 % of ``lengthrange[0]`` at F_max and an l_CE,opt that puts the middle of the length range at
 the middle of ``range``, where MuJoCo's fibre works; an ``fvmax`` not above 1 falls back to
 mus01's 1.5. Each fallback is a warning naming the muscle.
@@ -157,8 +158,10 @@ class Conversion:
         """Where a compiled model is not the compiled :attr:`spec`: field -> largest difference.
 
         Every array, size, option, visual and statistic of ``mjModel`` is compared; a field of
-        another shape or kind differs by ``inf``. Empty for the file :meth:`to_xml` writes,
-        loaded by MuJoCo from where it was written.
+        another shape or kind differs by ``inf``. Asset files are compared as the files they
+        name, not as the path text (MuJoCo keeps the path as it was reached: through the
+        written file's ``meshdir`` and relative to the working directory). Empty for the file
+        :meth:`to_xml` writes, loaded by MuJoCo from where it was written.
         """
         ours, theirs = _model_fields(self.spec.compile()), _model_fields(model)
         out = {}
@@ -221,7 +224,24 @@ def _model_fields(model: mujoco.MjModel) -> dict[str, np.ndarray]:
                 walk(value, f"{prefix}{name}.")
 
     walk(model, "")
+    # the path text (and the buffer it is part of) depends on how the file was reached; the
+    # files it names are what the model is
+    for name in ("paths", "npaths", "nbuffer"):
+        out.pop(name, None)
+    for kind in ("mesh", "hfield", "skin", "tex"):
+        adr = out.pop(f"{kind}_pathadr", None)
+        if adr is not None:
+            files = [os.path.realpath(_path_at(model.paths, int(a))) if a >= 0 else "" for a in adr]
+            out[f"{kind}_file"] = np.frombuffer("\0".join(files).encode(), dtype=np.uint8)
     return out
+
+
+def _path_at(paths: np.ndarray, adr: int) -> str:
+    """The NUL-terminated path at ``adr`` of ``mjModel.paths``."""
+    end = adr
+    while end < len(paths) and paths[end] != 0:
+        end += 1
+    return bytes(paths[adr:end]).decode()
 
 
 def _numbers(values) -> str:
