@@ -1,7 +1,8 @@
 # Bootstraps a local virtual environment from nothing and runs the two jobs of the README.
 #   make demo   the main job on the bundled default data
 #   make test   the test suite (what CI runs, see .ci/run)
-#   make bench  the speed benchmarks (results go to docs/benchmarks.md by hand)
+#   make bench  the benchmarks: each writes benchmarks/results/<name>.md
+#   make docs   copies the results tables into README.md and docs/ (after make demo: its table too)
 
 PYTHON ?= python3
 VENV   ?= .venv
@@ -10,7 +11,7 @@ STAMP   = $(VENV)/.hillmj-installed
 OUT    ?= out/demo
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test test-all bench lint clean clean-numba-cache plugin
+.PHONY: demo test test-all bench docs docs-check lint clean clean-numba-cache plugin
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -36,6 +37,14 @@ test-all: $(STAMP) plugin
 
 bench: $(STAMP) plugin
 	$(PY) benchmarks/run.py
+
+# every <!-- results: PATH --> block of the pages from its file; a demo run's table first, when
+# there is one in $(OUT) (docs/results/ keeps the committed copies)
+docs: $(STAMP)
+	$(PY) scripts/update_docs.py $(if $(wildcard $(OUT)/demo.md),--from $(OUT))
+
+docs-check: $(STAMP)
+	$(PY) scripts/update_docs.py --check
 
 lint: $(STAMP)
 	$(PY) -m ruff check hillmj models envs scripts tests benchmarks

@@ -19,7 +19,7 @@ SETS = ("clean", "pattern", "concentric")
 
 def run() -> list[str]:
     rows = [
-        "### ASM (default) against OCP on the 14 clean, pattern and concentric recordings (issue 15's bar)",
+        "### ASM (default) against OCP on the 14 clean, pattern and concentric recordings (bar: ≤ 1.5 × noise, σ RMSE within 0.05 of OCP's, wall time ≤ OCP's)",
         "",
         "| recording | σ RMSE ocp / asm | output RMSE / estimated noise ocp / asm | / true noise asm | "
         "estimated / true noise | Broyden steps | levels: grid (fine misfit / estimated noise) | "

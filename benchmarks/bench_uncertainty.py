@@ -147,6 +147,10 @@ def window_widths(stems=("iso_clean_0.94", "iso_clean_1.08"), windows=(0.0, 0.00
     return out
 
 
+# the section docs/benchmarks.md shows (run.py); the band widths by window stay in the results file
+HEADLINE = "σ band calibration"
+
+
 def run() -> list[str]:
     return window_widths() + [""] + report(measure(N_RECORDINGS))
 

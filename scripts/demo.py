@@ -10,7 +10,9 @@
    with Hatze's: Zajac recovers a reduced σ at short lengths.
 
 Writes into --out (default out/demo) and prints where the reports and the video are; refuses
-to overwrite earlier results without --force.
+to overwrite earlier results without --force. ``demo.md`` is the main table of the README (a
+label line naming machine and date, then one row per recording and method); ``make docs`` copies
+it to docs/results/demo.md and into the README.
 
     python scripts/demo.py [--out out/demo] [--force]
 """
@@ -18,8 +20,10 @@ to overwrite earlier results without --force.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
+from pathlib import Path
 
 from hillmj.cli import main as hillmj
 from hillmj.io import OutputDir, OutputExistsError
@@ -28,7 +32,36 @@ from hillmj.reconstruction.job import prepare_jobs, recording_files, run_job
 from hillmj.reconstruction.methods.rl import FINE_TUNE_BUDGET
 from hillmj.reconstruction.report import activation_comparison, write_job
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from run import label  # noqa: E402  (the benchmarks' machine-and-date line, so both read alike)
+
 ACTIVATIONS = {"zajac": "ch7_zajac", "hatze": "model5b"}
+# the methods' names in the table; rl is the shipped policy fine-tuned on each recording
+METHOD_NAMES = {"rl": f"rl, fine-tuned ({FINE_TUNE_BUDGET:,} steps)".replace(",", " ")}
+
+
+def _fmt(x, spec: str) -> str:
+    return "–" if x is None else format(x, spec)
+
+
+def results_table(summary: dict) -> str:
+    """The README's table of a ``hillmj reconstruct`` summary: per recording α and J(σ̄), per method
+    J, σ RMSE, output RMSE over the true noise, iterations, wall time and status."""
+    lines = [
+        label(),
+        "",
+        "| recording | α | J(σ̄) | method | J | σ RMSE | output RMSE / noise | iterations | wall time | status |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for stem, s in summary["recordings"].items():
+        head = [stem, _fmt(s.get("alpha"), ".3g"), _fmt((s.get("truth_objective") or {}).get("total"), ".3g")]
+        for method, r in s["methods"].items():
+            lines.append("| " + " | ".join(head + [
+                METHOD_NAMES.get(method, method), _fmt(r["objective"].get("total"), ".3g"),
+                _fmt(r.get("sigma_rmse"), ".3f"), _fmt(r.get("output_rmse_over_noise"), ".2f"),
+                str(r["iterations"]), f"{r['wall_time_s']:.1f} s", r["status"].replace("_", " ")]) + " |")  # fmt: skip
+            head = ["", "", ""]
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
@@ -38,7 +71,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     out = OutputDir(args.out, force=args.force)
     try:
-        out.check(["reconstruct/summary.json", "reconstruct/video.mp4", "activation_comparison.md",
+        out.check(["demo.md", "reconstruct/summary.json", "reconstruct/video.mp4", "activation_comparison.md",
                    "activation_comparison.png"] + [f"{k}_artefact/summary.json" for k in ACTIVATIONS])  # fmt: skip
     except OutputExistsError as exc:
         print(f"demo: {exc} (make demo FORCE=1)", file=sys.stderr)
@@ -46,8 +79,8 @@ def main(argv=None) -> int:
     force = ["--force"] if args.force else []
     t0 = time.perf_counter()
     # progress bars on a terminal; in a pipe or CI they stay silent by themselves
-    # RL fine-tuned on each recording within issue 15's budget: the shipped policy alone is not
-    # precise to the noise (README); that costs about 2.5 minutes
+    # RL fine-tuned on each recording within FINE_TUNE_BUDGET: the shipped policy alone is not
+    # precise to the noise (docs/control.md); that costs about 2.5 minutes
     code = hillmj(["reconstruct", "--bundled", "default", "--method", "all", "--video",
                    "--rl-fine-tune-steps", str(FINE_TUNE_BUDGET),
                    "--out", str(out.root / "reconstruct")] + force)  # fmt: skip
@@ -65,11 +98,15 @@ def main(argv=None) -> int:
         with OutputDir(out.root / f"{key}_artefact", force=args.force) as target:
             summaries[key], _ = write_job(target, jobs, ["ocp"], engine="reference", alpha="auto", progress=False)
     table, fig = activation_comparison(summaries, ACTIVATIONS)
+    with (out.root / "reconstruct" / "summary.json").open(encoding="utf-8") as fh:
+        main_summary = json.load(fh)
     with out:
+        out.write_text("demo.md", results_table(main_summary))
         out.write_text("activation_comparison.md", table)
         out.write_figure("activation_comparison.png", fig)
     t2 = time.perf_counter()
     print(f"demo: reconstruction {t1 - t0:.0f} s, activation comparison {t2 - t1:.0f} s")
+    print(f"demo: table   {(out.root / 'demo.md').resolve()} (make docs copies it into the README)")
     print(f"demo: report  {(out.root / 'reconstruct' / 'report.md').resolve()}")
     print(f"demo: figure  {(out.root / 'reconstruct' / 'report.png').resolve()}")
     print(f"demo: video   {(out.root / 'reconstruct' / 'video.mp4').resolve()}")
