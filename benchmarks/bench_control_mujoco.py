@@ -134,6 +134,10 @@ def _asm(rows: list[str], cases) -> None:
     rows.append("")
 
 
+# the section docs/benchmarks.md shows (run.py); the replays and ASM stay in the results file
+HEADLINE = "Adjoint OCP through the rig"
+
+
 def run() -> list[str]:
     rows: list[str] = []
     cases = _cases()

@@ -72,7 +72,7 @@ def agreement_rows() -> list[str]:
         "| mode (rig) | case | Hatze `start` | Zajac `ch7_zajac` | limit |",
         "|---|---|---|---|---|",
     ]
-    worst = {}
+    worst, settings = {}, {}
     for mode, rig_name in RIG_OF.items():
         rigs = {a: make_rig(rig_name, m) for a, m in muscles.items()}
         limit = 0.5 if mode == "isometric" else 1.0
@@ -93,12 +93,27 @@ def agreement_rows() -> list[str]:
                 else:
                     cells.append(f"{err:.4f} %")
             setting = f"{rigs['start'].integrator}, {rigs['start'].timestep:g} s"
+            settings[mode] = (rig_name, setting)
             rows.append(
                 f"| {mode} ({rig_name}; {setting}) | {CASE_LABEL[mode](p)} | {' | '.join(cells)} | {limit:g} % |"
             )
-    rows.append("")
-    rows.append("Worst case per mode: " + ", ".join(f"{k} {v:.3f} %" for k, v in worst.items()) + ".")
+    rows += [
+        "",
+        "### MuJoCo vs reference: the worst case per mode over the thesis protocol sets, both activations",
+        "",
+        "| mode (rig; integrator, timestep) | protocols | worst RMS of F_MTC difference | limit |",
+        "|---|---|---|---|",
+    ]
+    for mode, err in worst.items():
+        rig_name, setting = settings[mode]
+        limit = 0.5 if mode == "isometric" else 1.0
+        rows.append(f"| {mode} ({rig_name}; {setting}) | {len(hillmj.thesis_protocols(mode))} | {err:.4f} % F_max "
+                    f"| {limit:g} % |")  # fmt: skip
     return rows
+
+
+# the section docs/benchmarks.md shows (run.py); the per-case table is in mujoco.md
+HEADLINE = "MuJoCo vs reference: the worst case"
 
 
 def run() -> list[str]:

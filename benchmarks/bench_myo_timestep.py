@@ -82,16 +82,18 @@ def run() -> list[str]:
         import myo_sim  # noqa: F401
     except ImportError:
         return ["### MyoSuite models at their own timestep", "", "(myo-sim not installed)"]
-    rows = [
-        "### MyoSuite models at their own timestep: force variation and angles against a run at a twentieth of it",
-        "",
+    header = [
         "| model | step | run | muscles (rigid) | force variation ratio: median / largest (muscle) | largest angle "
         "difference [deg] (joint) | finite, no warnings, no invalid state |",
         "|---|---|---|---|---|---|---|",
     ]  # fmt: skip
+    # the headline: the models as hillmj convert writes them; then what they are compared with
+    rows = ["### MyoSuite models converted, at their own timestep: force variation and angles against a run at "
+            "a twentieth of it", "", *header]  # fmt: skip
+    others = ["", "### The same models with every tendon elastic, and with MuJoCo's own muscles", "", *header]
     rigid_rows = [
         "",
-        "Rigid tendons of the converted models (`hillmj convert`'s choice, the `tendon` row of OUT.muscles.csv):",
+        "### Rigid tendons of the converted models (`hillmj convert`'s choice, the `tendon` row of OUT.muscles.csv)",
         "",
     ]
     for name in (*LEGACY, *COMPOSED):
@@ -115,9 +117,11 @@ def run() -> list[str]:
             implicit = copy.copy(native)
             implicit.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
             runs.append(("MuJoCo's muscles, implicitfast", runs[-1][1], compare_timesteps(implicit)))
-        for what, count, r in runs:
-            rows.append(f"| {label} | {r.timestep * 1e3:g} ms | {what} | {count} | {_cells(r)} |")
-    return rows + rigid_rows
+        for i, (what, count, r) in enumerate(runs):
+            (rows if i == 0 else others).append(
+                f"| {label} | {r.timestep * 1e3:g} ms | {what} | {count} | {_cells(r)} |"
+            )
+    return rows + others + rigid_rows
 
 
 if __name__ == "__main__":
