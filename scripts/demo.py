@@ -20,6 +20,7 @@ it to docs/results/demo.md and into the README.
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import sys
 import time
@@ -33,22 +34,23 @@ from hillmj.reconstruction.methods.rl import FINE_TUNE_BUDGET
 from hillmj.reconstruction.report import activation_comparison, write_job
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from run import label  # noqa: E402  (the benchmarks' machine-and-date line, so both read alike)
+from run import label, load_average  # noqa: E402  (the benchmarks' machine-and-date line, so both read alike)
 
 ACTIVATIONS = {"zajac": "ch7_zajac", "hatze": "model5b"}
 # the methods' names in the table; rl is the shipped policy fine-tuned on each recording
-METHOD_NAMES = {"rl": f"rl, fine-tuned ({FINE_TUNE_BUDGET:,} steps)".replace(",", " ")}
+METHOD_NAMES = {"rl": f"rl, fine-tuned ({FINE_TUNE_BUDGET:_} steps)".replace("_", " ")}
 
 
 def _fmt(x, spec: str) -> str:
     return "–" if x is None else format(x, spec)
 
 
-def results_table(summary: dict) -> str:
-    """The README's table of a ``hillmj reconstruct`` summary: per recording α and J(σ̄), per method
-    J, σ RMSE, output RMSE over the true noise, iterations, wall time and status."""
+def results_table(summary: dict, head: str) -> str:
+    """The README's table of a ``hillmj reconstruct`` summary under the label line ``head``: per
+    recording α and J(σ̄), per method J, σ RMSE, output RMSE over the true noise, iterations, wall
+    time and status (a method that did not run, such as direct on a lift, has dashes)."""
     lines = [
-        label(),
+        head,
         "",
         "| recording | α | J(σ̄) | method | J | σ RMSE | output RMSE / noise | iterations | wall time | status |",
         "|---|---|---|---|---|---|---|---|---|---|",
@@ -56,10 +58,13 @@ def results_table(summary: dict) -> str:
     for stem, s in summary["recordings"].items():
         head = [stem, _fmt(s.get("alpha"), ".3g"), _fmt((s.get("truth_objective") or {}).get("total"), ".3g")]
         for method, r in s["methods"].items():
+            objective = r.get("objective") or {}
+            ran = objective.get("total") is not None
             lines.append("| " + " | ".join(head + [
-                METHOD_NAMES.get(method, method), _fmt(r["objective"].get("total"), ".3g"),
+                METHOD_NAMES.get(method, method), _fmt(objective.get("total"), ".3g"),
                 _fmt(r.get("sigma_rmse"), ".3f"), _fmt(r.get("output_rmse_over_noise"), ".2f"),
-                str(r["iterations"]), f"{r['wall_time_s']:.1f} s", r["status"].replace("_", " ")]) + " |")  # fmt: skip
+                str(r["iterations"]) if ran else "–", f"{r['wall_time_s']:.1f} s" if ran else "–",
+                r["status"].replace("_", " ")]) + " |")  # fmt: skip
             head = ["", "", ""]
     return "\n".join(lines) + "\n"
 
@@ -77,6 +82,7 @@ def main(argv=None) -> int:
         print(f"demo: {exc} (make demo FORCE=1)", file=sys.stderr)
         return 2
     force = ["--force"] if args.force else []
+    started, load_start = datetime.datetime.now(datetime.UTC), load_average()
     t0 = time.perf_counter()
     # progress bars on a terminal; in a pipe or CI they stay silent by themselves
     # RL fine-tuned on each recording within FINE_TUNE_BUDGET: the shipped policy alone is not
@@ -101,7 +107,7 @@ def main(argv=None) -> int:
     with (out.root / "reconstruct" / "summary.json").open(encoding="utf-8") as fh:
         main_summary = json.load(fh)
     with out:
-        out.write_text("demo.md", results_table(main_summary))
+        out.write_text("demo.md", results_table(main_summary, label(started, load_start)))
         out.write_text("activation_comparison.md", table)
         out.write_figure("activation_comparison.png", fig)
     t2 = time.perf_counter()
