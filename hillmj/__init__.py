@@ -40,7 +40,7 @@ _EXPORTS = {
         "ZajacActivation",
     ),
     ".presets": ("list_presets", "load_muscle"),
-    ".protocols": ("Concentric", "Isometric", "Isotonic", "QuickRelease", "thesis_protocols"),
+    ".protocols": ("Concentric", "Isometric", "Isotonic", "Prescribed", "QuickRelease", "thesis_protocols"),
     ".simulate": ("SimulationError", "SimulationResult", "SolverStatus", "simulate"),
     ".stimulation": ("Stimulation",),
 }
@@ -60,7 +60,7 @@ if TYPE_CHECKING:
         ZajacActivation,
     )
     from .presets import list_presets, load_muscle
-    from .protocols import Concentric, Isometric, Isotonic, QuickRelease, thesis_protocols
+    from .protocols import Concentric, Isometric, Isotonic, Prescribed, QuickRelease, thesis_protocols
     from .simulate import SimulationError, SimulationResult, SolverStatus, simulate
     from .stimulation import Stimulation
 
@@ -128,6 +128,7 @@ __all__ = [
     "Isotonic",
     "QuickRelease",
     "Concentric",
+    "Prescribed",
     "thesis_protocols",
     "simulate",
     "SimulationResult",

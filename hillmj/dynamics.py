@@ -10,11 +10,14 @@ phase              MTC equations
 =================  ==========================================================================
 ``CLAMPED``        dl_MTC/dt = 0, v_MTC = 0 (isometric; stop or table engaged)
 ``PRESCRIBED``     dl_MTC/dt = v_p (servo ramp at constant velocity)
+``PATH``           dl_MTC/dt = v(t) of a given length trajectory l_MTC(t) (a recorded length)
 ``ISOTONIC``       F_MTC = F_ext; dl_MTC/dt from the inverted Hill law (index-1 form, MODEL.md §1.10)
 ``INERTIAL``       dl_MTC/dt = v_MTC, dv_MTC/dt = g - F_MTC/mass (hanging or lifted mass)
 =================  ==========================================================================
 
-``aux = (F_ext, mass, g, v_p)`` carries the phase constants.
+``aux = (F_ext, mass, g, v_p)`` carries the phase constants; for ``PATH`` it continues with
+the trajectory as piecewise cubic Hermite pieces (:func:`pack_path`, :func:`path_at`). Every
+right-hand side takes the time t, which only ``PATH`` uses.
 
 The Jacobian kernel returns derivatives with respect to the combined vector
 ``w = (a, l_CE, l_MTC, v_MTC, σ, MTC parameters (19), activation parameters (5))``; the
@@ -35,6 +38,7 @@ from .params import Muscle
 __all__ = [
     "CLAMPED",
     "PRESCRIBED",
+    "PATH",
     "ISOTONIC",
     "INERTIAL",
     "PHASE_NAMES",
@@ -43,13 +47,56 @@ __all__ = [
     "phase_rhs",
     "phase_jacobian",
     "isotonic_velocities",
+    "pack_path",
+    "path_at",
 ]
 
-CLAMPED, PRESCRIBED, ISOTONIC, INERTIAL = 0, 1, 2, 3
-PHASE_NAMES = ("clamped", "prescribed", "isotonic", "inertial")
+CLAMPED, PRESCRIBED, ISOTONIC, INERTIAL, PATH = 0, 1, 2, 3, 4
+PHASE_NAMES = ("clamped", "prescribed", "isotonic", "inertial", "path")
 
 AUX_F_EXT, AUX_MASS, AUX_G, AUX_V_P = 0, 1, 2, 3
 N_AUX = 4
+AUX_PATH_N = N_AUX  # number of Hermite pieces of a PATH trajectory; the knots and pieces follow
+
+
+def pack_path(aux: np.ndarray, t: np.ndarray, l_mtc: np.ndarray, v_mtc: np.ndarray) -> np.ndarray:
+    """``aux`` followed by the cubic Hermite interpolant of (t_k, l_k, v_k): n pieces, the n+1
+    knots, then per piece (l_k, v_k, c2_k, c3_k) with l(t) = l_k + v_k s + c2_k s² + c3_k s³,
+    s = t - t_k. It is C1: l and dl/dt are the given samples at every knot."""
+    t = np.asarray(t, dtype=float)
+    l_mtc = np.asarray(l_mtc, dtype=float)
+    v_mtc = np.asarray(v_mtc, dtype=float)
+    h = np.diff(t)
+    dl = np.diff(l_mtc)
+    c2 = (3.0 * dl / h - 2.0 * v_mtc[:-1] - v_mtc[1:]) / h
+    c3 = (v_mtc[:-1] + v_mtc[1:] - 2.0 * dl / h) / (h * h)
+    pieces = np.column_stack([l_mtc[:-1], v_mtc[:-1], c2, c3]).ravel()
+    return np.concatenate([np.asarray(aux, dtype=float)[:N_AUX], [float(h.size)], t, pieces])
+
+
+@njit(cache=True, error_model="numpy")
+def path_at(t, aux):
+    """(l_MTC, dl_MTC/dt) of the packed trajectory at time t (constant velocity continuation
+    outside its knots)."""
+    n = int(aux[AUX_PATH_N])
+    knots = aux[AUX_PATH_N + 1 : AUX_PATH_N + 2 + n]
+    base = AUX_PATH_N + 2 + n
+    if t >= knots[n]:
+        # the end of the last piece
+        k = n - 1
+        s = knots[n] - knots[k]
+        c = base + 4 * k
+        l_end = aux[c] + s * (aux[c + 1] + s * (aux[c + 2] + s * aux[c + 3]))
+        v_end = aux[c + 1] + s * (2.0 * aux[c + 2] + 3.0 * s * aux[c + 3])
+        return l_end + v_end * (t - knots[n]), v_end
+    k = np.searchsorted(knots, t, side="right") - 1
+    if k < 0:
+        return aux[base] + aux[base + 1] * (t - knots[0]), aux[base + 1]
+    s = t - knots[k]
+    c = base + 4 * k
+    return (aux[c] + s * (aux[c + 1] + s * (aux[c + 2] + s * aux[c + 3])),
+            aux[c + 1] + s * (2.0 * aux[c + 2] + 3.0 * s * aux[c + 3]))  # fmt: skip
+
 
 # status codes of the right-hand side (branch codes 0..2 come from the force law)
 ST_OK = 0
@@ -103,12 +150,14 @@ def isotonic_velocities(l_ce, l_mtc, q, p, f_ext):
 
 
 @njit(cache=True, error_model="numpy")
-def mtc_velocity(phase, y, q, p, aux):
-    """(v_MTC, ok): the MTC velocity the phase imposes at state y."""
+def mtc_velocity(phase, t, y, q, p, aux):
+    """(v_MTC, ok): the MTC velocity the phase imposes at time t and state y."""
     if phase == CLAMPED:
         return 0.0, True
     if phase == PRESCRIBED:
         return aux[AUX_V_P], True
+    if phase == PATH:
+        return path_at(t, aux)[1], True
     if phase == INERTIAL:
         return y[3], True
     v, v_mtc, ok = isotonic_velocities(y[1], y[2], q, p, aux[AUX_F_EXT])
@@ -116,8 +165,8 @@ def mtc_velocity(phase, y, q, p, aux):
 
 
 @njit(cache=True, error_model="numpy")
-def phase_rhs(phase, y, sigma, p, kind, a, aux, dy):
-    """Fill dy = dy/dt for the phase; return a status (0 ok, force-law branch, or error >= 10).
+def phase_rhs(phase, t, y, sigma, p, kind, a, aux, dy):
+    """Fill dy = dy/dt at time t for the phase; return a status (0 ok, force-law branch, or error >= 10).
 
     The return value is the force-law branch code (0, 1, 2) when all is well.
     """
@@ -136,7 +185,7 @@ def phase_rhs(phase, y, sigma, p, kind, a, aux, dy):
         dy[3] = 0.0
         branch = K.BRANCH_ECCENTRIC if v > 0.0 else K.BRANCH_CONCENTRIC
     else:
-        v_mtc, _ = mtc_velocity(phase, y, q, p, aux)
+        v_mtc, _ = mtc_velocity(phase, t, y, q, p, aux)
         r = K.force_law(l_ce, y[2], v_mtc, q, p)
         dy[1] = r[1]
         branch = r[7]
@@ -153,11 +202,11 @@ def phase_rhs(phase, y, sigma, p, kind, a, aux, dy):
 
 
 @njit(cache=True, error_model="numpy")
-def phase_jacobian(phase, y, sigma, p, kind, a, aux, dy, jac, out):
+def phase_jacobian(phase, t, y, sigma, p, kind, a, aux, dy, jac, out):
     """Right-hand side, its Jacobian and the force-law outputs with their gradients.
 
     Args:
-        phase, y, sigma, p, kind, a, aux: as :func:`phase_rhs`.
+        phase, t, y, sigma, p, kind, a, aux: as :func:`phase_rhs`.
         dy: (4,) receives dy/dt.
         jac: (4, N_W) receives d(dy/dt)/dw.
         out: (K.N_FORCE_OUT + 1, N_W + 1): row i < 7 holds the force-law output i in column 0
@@ -166,7 +215,7 @@ def phase_jacobian(phase, y, sigma, p, kind, a, aux, dy, jac, out):
     Returns:
         status as :func:`phase_rhs`.
     """
-    status = phase_rhs(phase, y, sigma, p, kind, a, aux, dy)
+    status = phase_rhs(phase, t, y, sigma, p, kind, a, aux, dy)
     if status >= 10:
         return status
     l_opt = p[K.L_OPT]
@@ -178,7 +227,7 @@ def phase_jacobian(phase, y, sigma, p, kind, a, aux, dy, jac, out):
     dq = _act_to_w(g_q)
     drate = _act_to_w(g_rate)
     # force law at the phase's v_MTC
-    v_mtc, _ = mtc_velocity(phase, y, q, p, aux)
+    v_mtc, _ = mtc_velocity(phase, t, y, q, p, aux)
     vals = np.empty(K.N_FORCE_OUT)
     gf = np.empty((K.N_FORCE_OUT, K.N_FORCE_IN))
     K.force_law_gradient(l_ce, y[2], v_mtc, q, p, vals, gf)
@@ -277,21 +326,23 @@ class Model:
         """The phase constants array (F_ext [N], mass [kg], g [m/s^2], v_p [m/s])."""
         return np.array([f_ext, mass, g, v_p], dtype=float)
 
-    def rhs(self, y, sigma: float, phase: int = CLAMPED, aux: np.ndarray | None = None) -> np.ndarray:
-        """dy/dt at state y for stimulation sigma."""
+    def rhs(self, y, sigma: float, phase: int = CLAMPED, aux: np.ndarray | None = None, t: float = 0.0) -> np.ndarray:
+        """dy/dt at state y for stimulation sigma (at time t, which only the PATH phase uses)."""
         dy = np.empty(N_STATE)
-        status = phase_rhs(phase, np.asarray(y, float), float(sigma), self.p, self.kind, self.a,
+        status = phase_rhs(phase, float(t), np.asarray(y, float), float(sigma), self.p, self.kind, self.a,
                            self.aux() if aux is None else aux, dy)  # fmt: skip
         if status >= 10:
             raise FloatingPointError(STATUS_MESSAGES[status] + f" at y = {list(y)}")
         return dy
 
-    def jacobian(self, y, sigma: float, phase: int = CLAMPED, aux: np.ndarray | None = None) -> Jacobian:
-        """Analytic Jacobian of the right-hand side and F_MTC at state y."""
+    def jacobian(
+        self, y, sigma: float, phase: int = CLAMPED, aux: np.ndarray | None = None, t: float = 0.0
+    ) -> Jacobian:
+        """Analytic Jacobian of the right-hand side and F_MTC at state y (and time t, for PATH)."""
         dy = np.empty(N_STATE)
         jac = np.empty((N_STATE, N_W))
         out = np.empty((K.N_FORCE_OUT + 1, N_W + 1))
-        status = phase_jacobian(phase, np.asarray(y, float), float(sigma), self.p, self.kind, self.a,
+        status = phase_jacobian(phase, float(t), np.asarray(y, float), float(sigma), self.p, self.kind, self.a,
                                 self.aux() if aux is None else aux, dy, jac, out)  # fmt: skip
         if status >= 10:
             raise FloatingPointError(STATUS_MESSAGES[status] + f" at y = {list(y)}")

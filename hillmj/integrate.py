@@ -94,10 +94,10 @@ def piece_of(t, st):
 
 
 @njit(cache=True, error_model="numpy")
-def event_value(ev_kind, ev_level, phase, y, p, kind, a, aux):
+def event_value(ev_kind, ev_level, phase, t, y, p, kind, a, aux):
     if ev_kind == EV_FORCE_ABOVE:
         q = K.activity(y[0], y[1], p[K.L_OPT], kind, a)
-        v_mtc, _ = mtc_velocity(phase, y, q, p, aux)
+        v_mtc, _ = mtc_velocity(phase, t, y, q, p, aux)
         return K.force_law(y[1], y[2], v_mtc, q, p)[0] - ev_level
     if ev_kind == EV_LENGTH_ABOVE:
         return y[2] - ev_level
@@ -141,7 +141,8 @@ def _kink_fraction(y, h, k, t, piece, sig_kind, sig_t, sig_v, phase, p, kind, a,
         if not (lo < th < hi):
             th = 0.5 * (lo + hi)
         _dense(y, h, k, th, probe)
-        phase_rhs(phase, probe, stimulation_value(t + th * h, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy)
+        ts = t + th * h
+        phase_rhs(phase, ts, probe, stimulation_value(ts, piece, sig_kind, sig_t, sig_v), p, kind, a, aux, dy)
         g_m = dy[1]
         if (g_m > 0.0) == (v1 > 0.0):
             hi, g_hi = th, g_m
@@ -155,7 +156,7 @@ def _kink_fraction(y, h, k, t, piece, sig_kind, sig_t, sig_v, phase, p, kind, a,
 
 
 @njit(inline="always")
-def _event_fraction(y, h, k, phase, p, kind, a, aux, ev_kind, ev_level, g_old, g_new):
+def _event_fraction(y, t, h, k, phase, p, kind, a, aux, ev_kind, ev_level, g_old, g_new):
     """Where in a step (as a fraction of h) the event function rises through 0: the far end of
     the bracket found by Illinois regula falsi on the continuous extension, to ~1e-13 s."""
     lo, hi = 0.0, 1.0
@@ -166,7 +167,7 @@ def _event_fraction(y, h, k, phase, p, kind, a, aux, ev_kind, ev_level, g_old, g
         if not (lo < th < hi):
             th = 0.5 * (lo + hi)
         _dense(y, h, k, th, probe)
-        g_m = event_value(ev_kind, ev_level, phase, probe, p, kind, a, aux)
+        g_m = event_value(ev_kind, ev_level, phase, t + th * h, probe, p, kind, a, aux)
         if g_m >= 0.0:
             hi, g_hi = th, g_m
             g_lo *= 0.5
@@ -185,7 +186,7 @@ def dopri5_segment(
 ):  # fmt: skip
     """The one adaptive Dormand-Prince 5(4) core: advance y from t0 towards t1 in one phase.
 
-    ``rhs(phase, y, sigma, p, kind, a, rhs_aux, dy) -> status`` is the right-hand side
+    ``rhs(phase, t, y, sigma, p, kind, a, rhs_aux, dy) -> status`` is the right-hand side
     integrated: the phase dynamics themselves (:func:`hillmj.dynamics.phase_rhs` with
     ``rhs_aux = aux``, ``y`` the 4 states) or the states with their forward sensitivities
     (:mod:`hillmj.sensitivity.local`, ``y`` the augmented state, ``rhs_aux`` what that needs
@@ -220,7 +221,7 @@ def dopri5_segment(
     nb = sig_t.shape[0]
     piece = piece_of(t, sig_t)
     need_k1 = True
-    g_old = event_value(ev_kind, ev_level, phase, y, p, kind, a, aux)
+    g_old = event_value(ev_kind, ev_level, phase, t, y, p, kind, a, aux)
     span = t1 - t0
     h_min = 1e-14 * max(abs(t0), abs(t1), 1.0)
     if h <= 0.0:
@@ -246,7 +247,7 @@ def dopri5_segment(
         # σ for this step: constant pieces use the piece value, linear pieces interpolate
         if need_k1:
             s1 = stimulation_value(t, piece, sig_kind, sig_t, sig_v)
-            st = rhs(phase, y, s1, p, kind, a, rhs_aux, dy)
+            st = rhs(phase, t, y, s1, p, kind, a, rhs_aux, dy)
             stats[S_RHS] += 1
             if st >= 10:
                 return RHS_ERROR, t, y, i_out, h, st
@@ -255,32 +256,72 @@ def dopri5_segment(
         # stages 2..7
         for j in range(n):
             ytmp[j] = y[j] + h * A21 * k[0, j]
-        st = rhs(phase, ytmp, stimulation_value(t + C2 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
+        st = rhs(
+            phase,
+            t + C2 * h,
+            ytmp,
+            stimulation_value(t + C2 * h, piece, sig_kind, sig_t, sig_v),
+            p,
+            kind,
+            a,
+            rhs_aux,
+            dy,
+        )
         k[1, :] = dy
         bad = st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A31 * k[0, j] + A32 * k[1, j])
-        st = rhs(phase, ytmp, stimulation_value(t + C3 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
+        st = rhs(
+            phase,
+            t + C3 * h,
+            ytmp,
+            stimulation_value(t + C3 * h, piece, sig_kind, sig_t, sig_v),
+            p,
+            kind,
+            a,
+            rhs_aux,
+            dy,
+        )
         k[2, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A41 * k[0, j] + A42 * k[1, j] + A43 * k[2, j])
-        st = rhs(phase, ytmp, stimulation_value(t + C4 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
+        st = rhs(
+            phase,
+            t + C4 * h,
+            ytmp,
+            stimulation_value(t + C4 * h, piece, sig_kind, sig_t, sig_v),
+            p,
+            kind,
+            a,
+            rhs_aux,
+            dy,
+        )
         k[3, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A51 * k[0, j] + A52 * k[1, j] + A53 * k[2, j] + A54 * k[3, j])
-        st = rhs(phase, ytmp, stimulation_value(t + C5 * h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
+        st = rhs(
+            phase,
+            t + C5 * h,
+            ytmp,
+            stimulation_value(t + C5 * h, piece, sig_kind, sig_t, sig_v),
+            p,
+            kind,
+            a,
+            rhs_aux,
+            dy,
+        )
         k[4, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ytmp[j] = y[j] + h * (A61 * k[0, j] + A62 * k[1, j] + A63 * k[2, j] + A64 * k[3, j] + A65 * k[4, j])
-        st = rhs(phase, ytmp, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
+        st = rhs(phase, t + h, ytmp, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
         k[5, :] = dy
         bad = bad or st >= 10
         for j in range(n):
             ynew[j] = y[j] + h * (B1 * k[0, j] + B3 * k[2, j] + B4 * k[3, j] + B5 * k[4, j] + B6 * k[5, j])
-        st7 = rhs(phase, ynew, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
+        st7 = rhs(phase, t + h, ynew, stimulation_value(t + h, piece, sig_kind, sig_t, sig_v), p, kind, a, rhs_aux, dy)
         k[6, :] = dy
         stats[S_RHS] += 6
         bad = bad or st7 >= 10
@@ -322,9 +363,9 @@ def dopri5_segment(
         if t_lim - t_new <= h_min:
             t_new = t_lim
         # event detection on the accepted step
-        g_new = event_value(ev_kind, ev_level, phase, ynew, p, kind, a, aux)
+        g_new = event_value(ev_kind, ev_level, phase, t + h, ynew, p, kind, a, aux)
         if ev_kind != EV_NONE and g_old < 0.0 and g_new >= 0.0:
-            hi = _event_fraction(y, h, k, phase, p, kind, a, aux, ev_kind, ev_level, g_old, g_new)
+            hi = _event_fraction(y, t, h, k, phase, p, kind, a, aux, ev_kind, ev_level, g_old, g_new)
             t_ev = t + hi * h
             while i_out < n_out and t_out[i_out] < t_ev:
                 _dense(y, h, k, (t_out[i_out] - t) / h, ytmp)
@@ -364,15 +405,15 @@ def integrate_segment(
 
 
 @njit(cache=True, error_model="numpy")
-def evaluate_outputs(phase, y_out, p, kind, a, aux, out):
-    """Force-law outputs along stored states of one phase.
+def evaluate_outputs(phase, t_out, y_out, p, kind, a, aux, out):
+    """Force-law outputs along stored states of one phase at the times ``t_out``.
 
     out columns: q, v_MTC, F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch.
     """
     for i in range(y_out.shape[0]):
         y = y_out[i]
         q = K.activity(y[0], y[1], p[K.L_OPT], kind, a)
-        v_mtc, ok = mtc_velocity(phase, y, q, p, aux)
+        v_mtc, ok = mtc_velocity(phase, t_out[i], y, q, p, aux)
         r = K.force_law(y[1], y[2], v_mtc, q, p)
         out[i, 0] = q
         out[i, 1] = v_mtc

@@ -11,13 +11,14 @@ Defaults follow the thesis; where it is silent the choice is documented on the f
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
 from numba import njit
 
-from .dynamics import CLAMPED, INERTIAL, ISOTONIC, PRESCRIBED
+from .dynamics import CLAMPED, INERTIAL, ISOTONIC, PATH, PRESCRIBED, pack_path, path_at
 from .integrate import EV_FORCE_ABOVE, EV_LENGTH_ABOVE, EV_NONE
 from .params import Muscle
 from .stimulation import Stimulation
@@ -28,6 +29,7 @@ __all__ = [
     "Isotonic",
     "QuickRelease",
     "Concentric",
+    "Prescribed",
     "Protocol",
     "ISOMETRIC_LENGTHS",
     "ISOTONIC_LOADS",
@@ -326,19 +328,194 @@ def table_phase(l_mtc: float, v_mtc: float, f_mtc: float, l_mtc0: float, weight:
     return CLAMPED
 
 
-Protocol = Isometric | Isotonic | QuickRelease | Concentric
+VELOCITY_NOISE = 1e-3
+"""Velocity noise [m/s] the smoothing of a :class:`Prescribed` length aims at: the SD of dl_MTC/dt
+that white length noise leaves after the Savitzky-Golay derivative (through the piglet's serial
+damping d_SE,max = 60 N s/m about 0.06 N of force, the bundled recordings' force noise)."""
 
-_BY_MODE = {cls.mode: cls for cls in (Isometric, Isotonic, QuickRelease, Concentric)}
+MAX_WINDOW = 51
+"""Widest Savitzky-Golay window [samples] the noise may choose (at 500 Hz, 0.1 s)."""
+
+
+def _savgol(y: np.ndarray, window: int, deriv: int, dt: float) -> np.ndarray:
+    from scipy.signal import savgol_filter
+
+    return savgol_filter(y, window, 2, deriv=deriv, delta=dt, mode="interp")
+
+
+def length_noise_std(l_mtc: np.ndarray) -> float:
+    """White-noise SD [m] of a sampled length: the robust SD (MAD) of its residual from a local
+    quadratic fit over 7 samples (Savitzky-Golay), divided by √(1 - 1/3), the residual's share of
+    the noise variance for that fit (its central weight is 1/3). A smooth trajectory's curvature
+    is fitted, so only its third and higher derivatives leak in."""
+    y = np.asarray(l_mtc, dtype=float)
+    if y.size < 7:
+        return 0.0
+    res = y - _savgol(y, 7, 0, 1.0)
+    return float(np.median(np.abs(res - np.median(res))) / 0.6745 / math.sqrt(2.0 / 3.0))
+
+
+def velocity_gain(window: int) -> float:
+    """SD of the Savitzky-Golay (order 2) derivative of unit white noise sampled every unit
+    time: the derivative weights are k/Σk², k = -(W-1)/2..(W-1)/2, so the gain is
+    √(12/(W(W²-1))) (1/√2 for W = 3, the central difference)."""
+    return math.sqrt(12.0 / (window * (window * window - 1.0)))
+
+
+def length_gain(window: int) -> float:
+    """SD of the Savitzky-Golay (order 2) smoothed value of unit white noise: the square root of
+    its central weight (3(3W² - 7))/(4W(W² - 4)) (a projection's weights squared sum to it)."""
+    return math.sqrt(3.0 * (3.0 * window * window - 7.0) / (4.0 * window * (window * window - 4.0)))
+
+
+def smoothing_window(noise_std: float, dt: float, velocity_noise: float = VELOCITY_NOISE) -> int:
+    """The narrowest odd window W >= 3 (at most :data:`MAX_WINDOW`) whose derivative leaves white
+    length noise ``noise_std`` [m] sampled every ``dt`` [s] below ``velocity_noise`` [m/s]:
+    noise_std/dt·:func:`velocity_gain` (W) <= velocity_noise."""
+    w = 3
+    while w < MAX_WINDOW and noise_std / dt * velocity_gain(w) > velocity_noise:
+        w += 2
+    return w
+
+
+@dataclass(frozen=True, eq=False)
+class Prescribed:
+    """The MTC follows a given length trajectory l_MTC(t): a servo motor's ramp, stretch-hold or
+    work loop, or the length column of a recording (``hillmj simulate/reconstruct/estimate --mode
+    prescribed``).
+
+    The samples are smoothed and differentiated by one Savitzky-Golay filter (quadratic, window
+    ``window`` samples) so that digitisation noise does not drive the model through the serial
+    damper: the window is the narrowest that leaves the length noise (estimated by
+    :func:`length_noise_std`) below :data:`VELOCITY_NOISE` in dl_MTC/dt (:func:`smoothing_window`),
+    3 samples for a noise-free trajectory (the central difference). The model then follows the C1
+    cubic Hermite interpolant of the smoothed lengths and velocities; outside the samples the last
+    velocity continues. ``window=3`` takes the samples as they are (central differences).
+
+    Attributes:
+        time: sample times [s], uniformly spaced, strictly increasing.
+        l_mtc: MTC lengths [m] at those times.
+        stimulation: σ(t) (default: σ = 1 on [0.1, 1.1) s, as :class:`Isometric`).
+        t_span: the window (default: the samples' span).
+        window: Savitzky-Golay window [samples], odd; None chooses it from the noise.
+        velocity_noise: the velocity noise [m/s] the chosen window aims at.
+        noise_std: the estimated length noise [m] (computed).
+        smoothing: the window used [samples] (computed).
+    """
+
+    time: np.ndarray
+    l_mtc: np.ndarray
+    stimulation: Stimulation | None = None
+    t_span: tuple[float, float] | None = None
+    window: int | None = None
+    velocity_noise: float = VELOCITY_NOISE
+    noise_std: float = field(init=False, default=0.0)
+    smoothing: int = field(init=False, default=1)
+
+    mode: ClassVar[str] = "prescribed"
+    initial_phase: ClassVar[int] = PATH
+
+    def __post_init__(self) -> None:
+        t = np.array(self.time, dtype=float)
+        l_mtc = np.array(self.l_mtc, dtype=float)
+        if t.ndim != 1 or l_mtc.shape != t.shape or t.size < 4:
+            raise ValueError(
+                f"Prescribed.time and l_mtc are invalid: expected two 1-D arrays of the same length >= 4, got shapes "
+                f"{t.shape} and {l_mtc.shape}"
+            )
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(l_mtc))):
+            raise ValueError("Prescribed.time and l_mtc are invalid: expected finite numbers")
+        if np.any(l_mtc <= 0):
+            i = int(np.flatnonzero(l_mtc <= 0)[0])
+            raise ValueError(f"Prescribed.l_mtc[{i}] = {float(l_mtc[i])!r} is invalid: expected a positive length in m")
+        d = np.diff(t)
+        dt = float(np.mean(d))
+        if np.any(d <= 0) or np.max(np.abs(d - dt)) > 1e-3 * dt:
+            raise ValueError(
+                f"Prescribed.time is invalid: expected uniformly spaced, increasing samples (intervals "
+                f"{float(np.min(d)):.6g}..{float(np.max(d)):.6g} s); resample the length first"
+            )
+        positive("Prescribed", "velocity_noise", self.velocity_noise, "velocity noise, m/s")
+        noise = length_noise_std(l_mtc)
+        if self.window is None:
+            w = smoothing_window(noise, dt, self.velocity_noise)
+        else:
+            w = self.window
+            if isinstance(w, bool) or not isinstance(w, (int, np.integer)) or w < 3 or w % 2 == 0:
+                raise ValueError(
+                    f"Prescribed.window = {w!r} is invalid: expected an odd number of samples >= 3 (3: the samples as "
+                    "they are, with central differences), or None to choose it from the length noise"
+                )
+        w = int(min(w, t.size - (1 - t.size % 2)))
+        if w == 3:
+            # a quadratic through 3 points passes through them: the samples and their central differences
+            smooth, vel = l_mtc, np.gradient(l_mtc, dt)
+        else:
+            smooth, vel = _savgol(l_mtc, w, 0, dt), _savgol(l_mtc, w, 1, dt)
+        span = (float(t[0]), float(t[-1])) if self.t_span is None else tuple(map(float, self.t_span))
+        if not (np.isfinite(span[0]) and np.isfinite(span[1]) and span[1] > span[0]):
+            raise ValueError(f"Prescribed.t_span = {self.t_span!r} is invalid: expected (t0, t1) with t1 > t0, in s")
+        t.setflags(write=False)
+        l_mtc.setflags(write=False)
+        object.__setattr__(self, "time", t)
+        object.__setattr__(self, "l_mtc", l_mtc)
+        object.__setattr__(self, "t_span", span)
+        object.__setattr__(self, "noise_std", noise)
+        object.__setattr__(self, "smoothing", w)
+        object.__setattr__(self, "_path", pack_path(np.array([0.0, 1.0, 9.81, 0.0]), t, smooth, vel))
+        stim = self.stimulation
+        if stim is not None and not isinstance(stim, Stimulation):
+            object.__setattr__(self, "stimulation", _coerce_stimulation("Prescribed", stim, span))
+
+    def length(self, t) -> np.ndarray:
+        """The smoothed l_MTC(t) the model follows [m]."""
+        return np.array([path_at(float(x), self._path)[0] for x in np.atleast_1d(t)])
+
+    def velocity(self, t) -> np.ndarray:
+        """Its dl_MTC/dt [m/s]."""
+        return np.array([path_at(float(x), self._path)[1] for x in np.atleast_1d(t)])
+
+    def initial_length(self, muscle: Muscle) -> float:
+        """MTC length at the start of the window [m]."""
+        return float(path_at(self.t_span[0], self._path)[0])
+
+    def get_stimulation(self) -> Stimulation:
+        return self.stimulation if self.stimulation is not None else Stimulation.pulse(0.1, 1.1)
+
+    def aux(self, muscle: Muscle) -> np.ndarray:
+        return self._path
+
+    def switch_times(self) -> tuple[float, ...]:
+        # the path's second derivative jumps at every knot: the integrator steps knot to knot,
+        # as it does across a stimulation's breakpoints, rather than over them
+        return tuple(self.time.tolist())
+
+    def at_time(self, t, phase, y, l_mtc0):
+        return phase, y, ""
+
+    def event(self, phase, t, l_mtc0):
+        return EV_NONE, 0.0
+
+    def on_event(self, phase, y, l_mtc0):
+        raise AssertionError("no events in this protocol")
+
+    def check_start(self, muscle: Muscle, f_mtc0: float) -> None:
+        """Any start is possible: the path moves the MTC from wherever it is."""
+
+
+Protocol = Isometric | Isotonic | QuickRelease | Concentric | Prescribed
+
+_BY_MODE = {cls.mode: cls for cls in (Isometric, Isotonic, QuickRelease, Concentric, Prescribed)}
 
 
 def make_protocol(mode: str, **options) -> Protocol:
     """A protocol from its mode name (``isometric``, ``isotonic``, ``quick_release``,
-    ``concentric``) and keyword options (the dataclass fields)."""
+    ``concentric``, ``prescribed``) and keyword options (the dataclass fields)."""
     key = mode.replace("-", "_")
     if key not in _BY_MODE:
         raise ValueError(f"unknown contraction mode {mode!r}: expected one of {', '.join(_BY_MODE)}")
     cls = _BY_MODE[key]
-    names = {f for f in cls.__dataclass_fields__}
+    names = {name for name, f in cls.__dataclass_fields__.items() if f.init}
     unknown = sorted(set(options) - names)
     if unknown:
         raise ValueError(f"unknown option(s) {unknown} for mode {key!r}: expected some of {sorted(names)}")

@@ -10,6 +10,7 @@ failure raises :class:`SimulationError` naming the time and cause instead of han
 
 from __future__ import annotations
 
+import bisect
 import enum
 import time
 from dataclasses import dataclass, field
@@ -277,6 +278,8 @@ class ProtocolRun:
         self.status = SolverStatus.SUCCESS
         self.message = "integration reached the end of the window"
         self._switches = sorted(ts for ts in protocol.switch_times() if t0 < ts < self.t_end)
+        # a recorded length has a switch at every sample: look them up by bisection
+        self._switch_set = frozenset(self._switches)
         self._h = 0.0
         self._no_out = np.empty(0)
         self._no_y = np.empty((0, N_STATE))
@@ -315,9 +318,13 @@ class ProtocolRun:
         protocol = self.protocol
         while self.t < t_target:
             t = self.t
-            t_next = min(next((ts for ts in self._switches if ts > t + 1e-15), self.t_end), t_target)
+            k = bisect.bisect_right(self._switches, t + 1e-15)
+            t_next = min(self._switches[k] if k < len(self._switches) else self.t_end, t_target)
             ev_kind, ev_level = protocol.event(self.phase, t, l_mtc0)
-            if ev_kind == EV_FORCE_ABOVE and event_value(ev_kind, ev_level, self.phase, self.y, p, kind, a, aux) >= 0.0:
+            if (
+                ev_kind == EV_FORCE_ABOVE
+                and event_value(ev_kind, ev_level, self.phase, t, self.y, p, kind, a, aux) >= 0.0
+            ):
                 # already past the threshold when the phase starts: switch at once
                 self._on_event(ev_kind, located=False)
                 if self.failed:
@@ -348,7 +355,7 @@ class ProtocolRun:
                     + f" (state a = {y[0]:.6g}, l_CE = {y[1]:.6g} m, l_MTC = {y[2]:.6g} m, v_MTC = {y[3]:.6g} m/s)"
                 )
                 return i_out
-            if self.t in self._switches:
+            if self.t in self._switch_set:
                 self._on_switch()
                 self._h = 0.0
         return i_out
@@ -394,9 +401,8 @@ class ProtocolRun:
         """(q, v_MTC, F_MTC, v_CE, F_SEE, F_PEE, F_isom, F_CE, F_SDE, branch) at the current state."""
         out = np.empty((1, 10))
         yy = (self.y if y is None else y).reshape(1, N_STATE)
-        evaluate_outputs(
-            self.phase if phase is None else phase, np.ascontiguousarray(yy), self.p, self.kind, self.a, self.aux, out
-        )
+        evaluate_outputs(self.phase if phase is None else phase, np.array([self.t]), np.ascontiguousarray(yy), self.p,
+                         self.kind, self.a, self.aux, out)  # fmt: skip
         return out[0]
 
 
@@ -420,10 +426,12 @@ def simulate(
 
     Args:
         muscle: the muscle (e.g. from :func:`hillmj.load_muscle`).
-        mode: a protocol object (:class:`~hillmj.protocols.Isometric`, ...) or a mode name
-            ``"isometric"``, ``"isotonic"``, ``"quick_release"``, ``"concentric"``; with a
-            name, ``options`` are the protocol's fields (``l_mtc_rel=0.9``, ``load=8.0``,
-            ``mass=0.4``, ``stimulation=Stimulation.pulse(...)``, ``t_span=(0, 1.6)``, ...).
+        mode: a protocol object (:class:`~hillmj.protocols.Isometric`, ...,
+            :class:`~hillmj.protocols.Prescribed` for a given length trajectory) or a mode name
+            ``"isometric"``, ``"isotonic"``, ``"quick_release"``, ``"concentric"``,
+            ``"prescribed"``; with a name, ``options`` are the protocol's fields
+            (``l_mtc_rel=0.9``, ``load=8.0``, ``mass=0.4``, ``time=t, l_mtc=l`` for prescribed,
+            ``stimulation=Stimulation.pulse(...)``, ``t_span=(0, 1.6)``, ...).
         t_eval: sample times inside the protocol window (default: every ``dt``).
         dt: output interval if ``t_eval`` is None [s].
         rtol: relative tolerance of the adaptive integrator.
@@ -462,7 +470,8 @@ def simulate(
     for ph_code in np.unique(ph):
         mask = ph == ph_code
         tmp = np.empty((int(mask.sum()), 10))
-        evaluate_outputs(int(ph_code), np.ascontiguousarray(y_res[mask]), run.p, run.kind, run.a, run.aux, tmp)
+        evaluate_outputs(int(ph_code), np.ascontiguousarray(t_res[mask]), np.ascontiguousarray(y_res[mask]), run.p,
+                         run.kind, run.a, run.aux, tmp)  # fmt: skip
         out[mask] = tmp
     stats = run.stats
     result = SimulationResult(

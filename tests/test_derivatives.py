@@ -126,10 +126,10 @@ def test_phase_jacobian(phase, aux_kw, variant, form):
             mm = m.from_array(x[5:])
             mod = D.Model(mm)
             dy = np.empty(4)
-            st = D.phase_rhs(phase, x[:4], x[4], mod.p, mod.kind, mod.a, aux, dy)
+            st = D.phase_rhs(phase, 0.0, x[:4], x[4], mod.p, mod.kind, mod.a, aux, dy)
             jj = mod.jacobian(x[:4], x[4], phase, aux)
             q = K.activity(x[0], x[1], mod.p[K.L_OPT], mod.kind, mod.a)
-            vm, _ = D.mtc_velocity(phase, x[:4], q, mod.p, aux)
+            vm, _ = D.mtc_velocity(phase, 0.0, x[:4], q, mod.p, aux)
             r = K.force_law_full(x[1], x[2], vm, q, mod.p)
             regime = (st, r[K.FL_BRANCH], r[K.FL_DESC], r[K.FL_PEE_ON], r[K.FL_SEE_REGIME])
             return np.concatenate([dy, [jj.f_mtc]]), regime

@@ -12,7 +12,12 @@ The state is x = (a, l_CE, l_MTC, v_MTC); while the mass rests on the table (l_M
 and F_MTC <= m g the MTC is clamped, otherwise d²l_MTC/dt² = g - F_MTC/m (the core's INERTIAL
 phase), and a step that ends below the table (l_MTC > l_MTC,0) is projected back onto it
 (inelastic landing). The phase is chosen per step at its start node: at lift-off F_MTC = m g,
-so the switch is continuous. The objective uses (l_MTC - l̄_MTC)/ℓ_scale with ℓ_scale = 0.1 mm by
+so the switch is continuous.
+
+Prescribed (a recorded length, :class:`~hillmj.protocols.Prescribed`): the output is F_MTC as
+in the isometric case, the state x = (a, l_CE), and the MTC follows the protocol's smoothed
+trajectory: l_MTC(t) and v_MTC(t) are evaluated at every RK4 stage time (the core's PATH
+phase), whatever the grid. The objective uses (l_MTC - l̄_MTC)/ℓ_scale with ℓ_scale = 0.1 mm by
 default (a length transducer's resolution), so that α = 0.1 weighs 0.1 mm of length error as it
 weighs 1 N of force error.
 
@@ -32,34 +37,41 @@ from .. import kernels as K
 from ..control.ocp import InvalidStateError, adjoint_sweep, rk4_sweep, tangent_sweep
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
-from ..protocols import Concentric, Isometric, table_phase
+from ..protocols import Concentric, Isometric, Prescribed, table_phase
 from .errors import EngineError
 
 __all__ = [
     "MuscleSystem",
     "ISOMETRIC",
     "CONCENTRIC",
+    "PRESCRIBED",
+    "MODE_NAMES",
     "DEFAULT_LENGTH_SCALE",
     "default_output_scale",
     "experiment_mode",
     "muscle_sweep",
 ]
 
-ISOMETRIC, CONCENTRIC = 0, 1
+ISOMETRIC, CONCENTRIC, PRESCRIBED = 0, 1, 2
+MODE_NAMES = ("isometric", "concentric", "prescribed")
+OUTPUT_NAMES = ("force_N", "l_mtc_m", "force_N")
+"""The tracked recording column per mode: the force, except for a concentric lift's length."""
 DEFAULT_LENGTH_SCALE = 1e-4
 """ℓ_scale [m] of the concentric tracking term ½∫((l_MTC - l̄_MTC)/ℓ_scale)² dt."""
 
 
 def experiment_mode(protocol) -> int:
-    """ISOMETRIC or CONCENTRIC for a reconstruction's experiment; other protocols raise
-    :class:`~hillmj.reconstruction.errors.EngineError` (no forward model runs them)."""
+    """ISOMETRIC, CONCENTRIC or PRESCRIBED for a reconstruction's experiment; other protocols
+    raise :class:`~hillmj.reconstruction.errors.EngineError` (no forward model runs them)."""
     if isinstance(protocol, Isometric):
         return ISOMETRIC
     if isinstance(protocol, Concentric):
         return CONCENTRIC
+    if isinstance(protocol, Prescribed):
+        return PRESCRIBED
     raise EngineError(
-        f"experiment {type(protocol).__name__} is not supported: expected hillmj.Isometric (force recording) "
-        "or hillmj.Concentric (MTC length recording)"
+        f"experiment {type(protocol).__name__} is not supported: expected hillmj.Isometric (force recording), "
+        "hillmj.Concentric (MTC length recording) or hillmj.Prescribed (force recording along a recorded length)"
     )
 
 
@@ -68,24 +80,28 @@ _COLS_CON = np.array([D.W_A, D.W_L_CE, D.W_L_MTC, D.W_V_MTC], dtype=np.int64)
 
 
 @njit(cache=True, error_model="numpy")
-def _stage(mode, phase, x, sigma, p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx, A, B, with_jac):
-    """One right-hand-side evaluation in the reduced state x; with Jacobians if ``with_jac``.
+def _stage(mode, phase, t, x, sigma, p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx, A, B, with_jac):
+    """One right-hand-side evaluation at time t in the reduced state x; with Jacobians if
+    ``with_jac``.
 
     ``out[OUT_F_MTC, 0]`` receives F_MTC either way (its gradient only with Jacobians).
     """
     n = x.shape[0]
     if mode == ISOMETRIC:
         y4[0], y4[1], y4[2], y4[3] = x[0], x[1], l_mtc, 0.0
+    elif mode == PRESCRIBED:
+        l_path, v_path = D.path_at(t, aux)
+        y4[0], y4[1], y4[2], y4[3] = x[0], x[1], l_path, v_path
     else:
         for j in range(4):
             y4[j] = x[j]
     if with_jac:
-        st = D.phase_jacobian(phase, y4, sigma, p, kind, a, aux, dy4, jac, out)
+        st = D.phase_jacobian(phase, t, y4, sigma, p, kind, a, aux, dy4, jac, out)
     else:
-        st = D.phase_rhs(phase, y4, sigma, p, kind, a, aux, dy4)
+        st = D.phase_rhs(phase, t, y4, sigma, p, kind, a, aux, dy4)
         if st < 10:
             q = K.activity(y4[0], y4[1], p[K.L_OPT], kind, a)
-            v_mtc = y4[3] if phase == D.INERTIAL else 0.0
+            v_mtc = y4[3] if phase == D.INERTIAL or phase == D.PATH else 0.0
             out[K.OUT_F_MTC, 0] = K.force_law(y4[1], y4[2], v_mtc, q, p)[0]
     if st >= 10:
         return st
@@ -100,10 +116,11 @@ def _stage(mode, phase, x, sigma, p, kind, a, aux, l_mtc, cols, y4, dy4, jac, ou
 
 @njit(cache=True, error_model="numpy")
 def _output(mode, x, out, cols, y, C, D_, with_jac):
-    """Output at a node from a stage-1 evaluation: F_MTC (isometric) or l_MTC (concentric)."""
+    """Output at a node from a stage-1 evaluation: F_MTC (isometric, prescribed) or l_MTC
+    (concentric)."""
     n = x.shape[0]
     D_[0, 0] = 0.0
-    if mode == ISOMETRIC:
+    if mode != CONCENTRIC:
         y[0] = out[K.OUT_F_MTC, 0]
         for c in range(n):
             C[0, c] = out[K.OUT_F_MTC, 1 + cols[c]] if with_jac else 0.0
@@ -124,14 +141,14 @@ def _node(t, x, u, theta, y, C, D_):
     mode, node, p, kind, a, aux, l_mtc, cols, with_jac, y4, dy4, jac, out, dx0, A0, B0, F = theta
     i = node[0]
     node[0] += 1
-    phase = D.CLAMPED
-    st = _stage(mode, phase, x, u[0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx0, A0, B0, with_jac)
+    phase = D.PATH if mode == PRESCRIBED else D.CLAMPED
+    st = _stage(mode, phase, t, x, u[0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx0, A0, B0, with_jac)
     if st >= 10:
         return st
     if mode == CONCENTRIC:
         phase = table_phase(x[2], x[3], out[K.OUT_F_MTC, 0], l_mtc, aux[D.AUX_MASS] * aux[D.AUX_G])
         if phase == D.INERTIAL:
-            st = _stage(mode, phase, x, u[0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx0, A0, B0, with_jac)
+            st = _stage(mode, phase, t, x, u[0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx0, A0, B0, with_jac)
             if st >= 10:
                 return st
     node[1] = phase
@@ -154,7 +171,7 @@ def _first_stage(t, x, u, theta, dx, A, B):
 def _later_stage(t, x, u, theta, dx, A, B):
     """Stages 2-4 of a step, in the phase chosen at its start node."""
     mode, node, p, kind, a, aux, l_mtc, cols, with_jac, y4, dy4, jac, out = theta[:13]
-    return _stage(mode, node[1], x, u[0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx, A, B, with_jac)
+    return _stage(mode, node[1], t, x, u[0], p, kind, a, aux, l_mtc, cols, y4, dy4, jac, out, dx, A, B, with_jac)
 
 
 @njit(inline="always")
@@ -184,7 +201,7 @@ def muscle_sweep(mode, p, kind, a, aux, l_mtc, t, x0, U, X, Y, F, PHI, GA, GB, O
     step's result, and x0 is ignored.
     """
     n = x0.shape[0]
-    cols = _COLS_ISO if mode == ISOMETRIC else _COLS_CON
+    cols = _COLS_CON if mode == CONCENTRIC else _COLS_ISO
     node = np.zeros(2, dtype=np.int64)  # the next node's index, the current step's phase
     work = (np.empty(4), np.empty(4), np.empty((4, D.N_W)), np.empty((K.N_FORCE_OUT + 1, D.N_W + 1)))
     first = (np.empty(n), np.empty((n, n)), np.empty((n, 1)))
@@ -202,13 +219,14 @@ class MuscleSystem:
 
     Args:
         muscle: the muscle.
-        protocol: :class:`~hillmj.protocols.Isometric` (output F_MTC [N]) or
-            :class:`~hillmj.protocols.Concentric` (output l_MTC [m]); only its MTC length
-            (and mass, g) are used, the stimulation is the control.
+        protocol: :class:`~hillmj.protocols.Isometric` (output F_MTC [N]),
+            :class:`~hillmj.protocols.Concentric` (output l_MTC [m]) or
+            :class:`~hillmj.protocols.Prescribed` (output F_MTC [N]); only its MTC length (and
+            mass, g, or length trajectory) are used, the stimulation is the control.
         t: the time grid [s] (the recording's), strictly increasing.
     """
 
-    def __init__(self, muscle: Muscle, protocol: Isometric | Concentric, t):
+    def __init__(self, muscle: Muscle, protocol: Isometric | Concentric | Prescribed, t):
         self.muscle = muscle
         self.protocol = protocol
         self.t = np.ascontiguousarray(t, dtype=float)
@@ -222,11 +240,13 @@ class MuscleSystem:
         protocol.check_start(muscle, eq.f_mtc)
         self.equilibrium = eq
         y = eq.state
-        self.x0 = np.ascontiguousarray(y[:2] if self.mode == ISOMETRIC else y, dtype=float)
+        self.x0 = np.ascontiguousarray(y if self.mode == CONCENTRIC else y[:2], dtype=float)
         self.n_controls = 1
         self.n_outputs = 1
-        self.output_name = "force_N" if self.mode == ISOMETRIC else "l_mtc_m"
-        self.state_names = ("activation_state", "l_ce_m") + (("l_mtc_m", "v_mtc_m_per_s") if self.mode else ())
+        self.output_name = OUTPUT_NAMES[self.mode]
+        self.state_names = ("activation_state", "l_ce_m") + (
+            ("l_mtc_m", "v_mtc_m_per_s") if self.mode == CONCENTRIC else ()
+        )
 
     @property
     def n_states(self) -> int:
@@ -307,10 +327,10 @@ class MuscleSystem:
         return np.array([K.activity(float(x[0]), float(x[1]), l_opt, self.kind, self.a) for x in X])
 
     def __repr__(self) -> str:
-        mode = "isometric" if self.mode == ISOMETRIC else "concentric"
+        mode = MODE_NAMES[self.mode]
         return f"MuscleSystem({mode}, l_mtc={self.l_mtc:.6g} m, {self.t.shape[0]} nodes)"
 
 
 def default_output_scale(mode: int) -> float:
     """Scale of the tracked output: 1 N for forces, ℓ_scale = 0.1 mm for lengths."""
-    return 1.0 if mode == ISOMETRIC else DEFAULT_LENGTH_SCALE
+    return DEFAULT_LENGTH_SCALE if mode == CONCENTRIC else 1.0

@@ -82,9 +82,9 @@ _NO_COLUMN = -1
 
 
 @njit(cache=True, error_model="numpy")
-def _augmented_rhs(phase, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out):
+def _augmented_rhs(phase, t, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out):
     """dz/dt of z = (y, S) with S[k, j] = dy_k/dλ_j stored row-major after the 4 states."""
-    status = D.phase_jacobian(phase, z, sigma, p, kind, a, aux, dy, jac, out)
+    status = D.phase_jacobian(phase, t, z, sigma, p, kind, a, aux, dy, jac, out)
     if status >= 10:
         return status
     n_s = cols.shape[0]
@@ -100,9 +100,9 @@ def _augmented_rhs(phase, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out):
 
 
 @njit(inline="always")
-def _sensitivity_rhs(phase, z, sigma, p, kind, a, work, dz):
+def _sensitivity_rhs(phase, t, z, sigma, p, kind, a, work, dz):
     aux, cols, dy, jac, out = work
-    return _augmented_rhs(phase, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out)
+    return _augmented_rhs(phase, t, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out)
 
 
 @njit(cache=True, error_model="numpy")
@@ -125,17 +125,17 @@ def _sensitivity_segment(
 
 
 @njit(cache=True, error_model="numpy")
-def _point(phase, z, sigma, p, kind, a, aux, cols, dz):
-    """dz/dt and the output rows (values and d/dw) at one augmented state."""
+def _point(phase, t, z, sigma, p, kind, a, aux, cols, dz):
+    """dz/dt and the output rows (values and d/dw) at one augmented state at time t."""
     dy = np.empty(4)
     jac = np.empty((4, D.N_W))
     out = np.empty((K.N_FORCE_OUT + 1, D.N_W + 1))
-    st = _augmented_rhs(phase, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out)
+    st = _augmented_rhs(phase, t, z, sigma, p, kind, a, aux, cols, dz, dy, jac, out)
     return st, jac, out
 
 
 @njit(cache=True, error_model="numpy")
-def _outputs_along(phase, sigma, z_out, p, kind, a, aux, cols, values, sens):
+def _outputs_along(phase, t, sigma, z_out, p, kind, a, aux, cols, values, sens):
     """Values (n_t, 10) and sensitivities (n_t, 10, n_s) of :data:`OUTPUT_NAMES` at stored states.
 
     Returns the number of samples at which the right-hand side was invalid (left as NaN).
@@ -145,7 +145,7 @@ def _outputs_along(phase, sigma, z_out, p, kind, a, aux, cols, values, sens):
     bad = 0
     for i in range(z_out.shape[0]):
         z = z_out[i]
-        st, jac, out = _point(phase[i], z, sigma[i], p, kind, a, aux, cols, dz)
+        st, jac, out = _point(phase[i], t[i], z, sigma[i], p, kind, a, aux, cols, dz)
         if st >= 10:
             values[i, :] = np.nan
             sens[i, :, :] = np.nan
@@ -331,9 +331,9 @@ class _SensitivityRun(ProtocolRun):
         # the initial state's sensitivity
         sigma0 = float(self.stimulation(self.t))
         if initial == "equilibrium":
-            s0 = _equilibrium_sensitivity(phase, y0, sigma0, p, kind, a, aux, cols)
+            s0 = _equilibrium_sensitivity(phase, self.t, y0, sigma0, p, kind, a, aux, cols)
         else:
-            s0 = _fixed_state_sensitivity(phase, y0, sigma0, p, kind, a, aux, cols)
+            s0 = _fixed_state_sensitivity(phase, self.t, y0, sigma0, p, kind, a, aux, cols)
         for j, n in enumerate(names):
             if n == "l_ce_init":
                 s0[1, j] = 1.0
@@ -367,7 +367,7 @@ class _SensitivityRun(ProtocolRun):
         # phase starts coincides with the previous event and inherits its dt_e/dλ
         sigma = float(self.stimulation(self.t))
         args = (self.p, self.kind, self.a, self.aux, self.cols)
-        dt_dl = _event_time_sensitivity(ev_kind, self.phase, self.y, sigma, *args) if located else self._last_dt
+        dt_dl = _event_time_sensitivity(ev_kind, self.phase, self.t, self.y, sigma, *args) if located else self._last_dt
         z, phase, desc = _apply_event(self.protocol, self.phase, self.y, self.t, sigma, *args, self.l_mtc0, dt_dl)
         if located:
             self._last_dt = dt_dl
@@ -468,7 +468,7 @@ def forward_sensitivities(
     sig = np.asarray(stim(t_res), dtype=float)
     vals = np.empty((n_ok, len(OUTPUT_NAMES)))
     sens = np.empty((n_ok, len(OUTPUT_NAMES), n_s))
-    _outputs_along(phase_out[:n_ok], sig, np.ascontiguousarray(z_out[:n_ok]), p, kind, a, aux, cols, vals, sens)
+    _outputs_along(phase_out[:n_ok], t_res, sig, np.ascontiguousarray(z_out[:n_ok]), p, kind, a, aux, cols, vals, sens)
     trajectory = _trajectory(
         t_res, sig, z_out[:n_ok, :4], phase_out[:n_ok], vals, p, kind, a, aux, events, status, message,
         stats, time.perf_counter() - wall0, muscle, protocol,
@@ -507,12 +507,12 @@ def _dq_dstate(y, p, kind, a) -> float:
     return float(g_q[K.IN_ACT_STATE])
 
 
-def _equilibrium_sensitivity(phase, y0, sigma, p, kind, a, aux, cols) -> np.ndarray:
+def _equilibrium_sensitivity(phase, t, y0, sigma, p, kind, a, aux, cols) -> np.ndarray:
     """dy0/dλ of the rest state: [∂(da/dt, dl_CE/dt)/∂(a, l_CE)]·S0 = -∂(da/dt, dl_CE/dt)/∂λ."""
     n_s = cols.shape[0]
     dz = np.empty(4 + 4 * n_s)
     z = np.concatenate([y0, np.zeros(4 * n_s)])
-    st, jac, _ = _point(phase, z, sigma, p, kind, a, aux, cols, dz)
+    st, jac, _ = _point(phase, t, z, sigma, p, kind, a, aux, cols, dz)
     if st >= 10:
         raise FloatingPointError(D.STATUS_MESSAGES[st] + f" at the initial state {list(y0)}")
     block = jac[:2, :2]
@@ -525,7 +525,7 @@ def _equilibrium_sensitivity(phase, y0, sigma, p, kind, a, aux, cols) -> np.ndar
     return s0
 
 
-def _fixed_state_sensitivity(phase, y0, sigma, p, kind, a, aux, cols) -> np.ndarray:
+def _fixed_state_sensitivity(phase, t, y0, sigma, p, kind, a, aux, cols) -> np.ndarray:
     """S(0) of a fixed physical initial state: l_CE, l_MTC, v_MTC and the activity q held.
 
     The integrated activation variable a depends on parameters through q = q(a, λ) (Hatze:
@@ -540,7 +540,7 @@ def _fixed_state_sensitivity(phase, y0, sigma, p, kind, a, aux, cols) -> np.ndar
     n_s = cols.shape[0]
     dz = np.empty(4 + 4 * n_s)
     z = np.concatenate([y0, np.zeros(4 * n_s)])
-    st, _, out = _point(phase, z, sigma, p, kind, a, aux, cols, dz)
+    st, _, out = _point(phase, t, z, sigma, p, kind, a, aux, cols, dz)
     if st >= 10:
         raise FloatingPointError(D.STATUS_MESSAGES[st] + f" at the initial state {list(y0)}")
     s0 = np.zeros((4, n_s))
@@ -554,11 +554,11 @@ def _fixed_state_sensitivity(phase, y0, sigma, p, kind, a, aux, cols) -> np.ndar
     return s0
 
 
-def _event_time_sensitivity(ev_kind, phase, z, sigma, p, kind, a, aux, cols) -> np.ndarray:
-    """dt_e/dλ = -(g_y S + g_λ)/(g_y f) at a state event."""
+def _event_time_sensitivity(ev_kind, phase, t, z, sigma, p, kind, a, aux, cols) -> np.ndarray:
+    """dt_e/dλ = -(g_y S + g_λ)/(g_y f) at a state event at time t."""
     n_s = cols.shape[0]
     dz = np.empty(z.shape[0])
-    st, jac, out = _point(phase, z, sigma, p, kind, a, aux, cols, dz)
+    st, jac, out = _point(phase, t, z, sigma, p, kind, a, aux, cols, dz)
     s = z[4:].reshape(4, n_s)
     if ev_kind == I.EV_FORCE_ABOVE:
         g_y = out[K.OUT_F_MTC, 1:5]
@@ -596,10 +596,10 @@ def _apply_event(protocol, phase, z, t, sigma, p, kind, a, aux, cols, l_mtc0, dt
     new_phase, y_new, desc = protocol.on_event(phase, y.copy(), l_mtc0)
     reset = _reset_jacobian(lambda yy: protocol.on_event(phase, yy, l_mtc0)[1], y)
     f_before = np.empty(z.shape[0])
-    _point(phase, z, sigma, p, kind, a, aux, cols, f_before)
+    _point(phase, t, z, sigma, p, kind, a, aux, cols, f_before)
     z_new = np.concatenate([np.asarray(y_new, float), np.zeros(4 * n_s)])
     f_after = np.empty(z.shape[0])
-    _point(new_phase, z_new, sigma, p, kind, a, aux, cols, f_after)
+    _point(new_phase, t, z_new, sigma, p, kind, a, aux, cols, f_after)
     jump = reset @ f_before[:4] - f_after[:4]
     s_new = reset @ z[4:].reshape(4, n_s) + np.outer(jump, np.nan_to_num(dt_dl))
     z_new[4:] = s_new.ravel()
