@@ -33,6 +33,7 @@ __all__ = [
     "write_csv",
     "read_csv_columns",
     "read_parameter_table",
+    "read_muscle_parameters",
     "remember_interrupts",
     "interrupted",
 ]
@@ -568,6 +569,20 @@ def read_csv_columns(path: str | os.PathLike) -> dict[str, np.ndarray]:
     return {n: np.atleast_1d(arr[n]) for n in arr.dtype.names}
 
 
+def _parameter_text(path: Path) -> tuple[str, Any]:
+    """The text of a parameter file and, for a ``.json`` one, its decoded document."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read the parameter table ({exc})") from None
+    if path.suffix.lower() != ".json":
+        return text, None
+    try:
+        return text, json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+
+
 def read_parameter_table(path: str | os.PathLike) -> dict[str, dict[str, str]]:
     """Per-name parameter values from a JSON or CSV file: ``{name: {parameter: value text}}``.
 
@@ -583,15 +598,8 @@ def read_parameter_table(path: str | os.PathLike) -> dict[str, dict[str, str]]:
     import csv
 
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: cannot read the parameter table ({exc})") from None
-    if path.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{path}: not valid JSON ({exc})") from None
+    text, data = _parameter_text(path)
+    if data is not None:
         if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
             raise ValueError(f'{path}: expected a JSON object {{"actuator": {{"parameter": value}}}}')
         return {str(k): {str(p): str(v) for p, v in row.items()} for k, row in data.items()}
@@ -610,4 +618,50 @@ def read_parameter_table(path: str | os.PathLike) -> dict[str, dict[str, str]]:
             out.setdefault(row["actuator"], {}).update(
                 {k: v for k, v in row.items() if k != "actuator" and v not in ("", None)}
             )
+    return out
+
+
+def read_muscle_parameters(path: str | os.PathLike) -> dict[str, Any]:
+    """One muscle's parameter file: ``{name: value}`` as written, for the caller to check.
+
+    Accepted layouts (``--params FILE`` of every command that takes a muscle): JSON
+    ``{"name": value, ...}`` with numbers and the texts ``preset``, ``activation``,
+    ``hatze_form``; or a CSV with the columns ``name, value`` (``parameter, value`` as
+    ``hillmj convert`` writes them is read too; further columns such as ``unit`` or ``source``
+    are ignored), whose values stay text. What the names mean is
+    :func:`hillmj.presets.apply_parameters`'.
+
+    Raises:
+        ValueError: naming the file, for a file that is missing, unreadable, in neither layout,
+            or that names a parameter twice.
+    """
+    import csv
+
+    path = Path(path)
+    text, data = _parameter_text(path)
+    if data is not None:
+        if not isinstance(data, dict) or any(isinstance(v, (dict, list)) for v in data.values()):
+            raise ValueError(f'{path}: expected a JSON object {{"name": value, ...}} of one muscle\'s parameters')
+        return {str(k): v for k, v in data.items()}
+    rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
+    header = [h.strip() for h in rows[0]] if rows else []
+    if "actuator" in header:
+        raise ValueError(
+            f"{path}: a per-actuator table (an 'actuator' column, as hillmj convert reads): expected one muscle's "
+            "name,value rows"
+        )
+    key = "name" if "name" in header else "parameter"
+    if key not in header or "value" not in header:
+        raise ValueError(
+            f"{path}: expected a CSV with the columns name,value (header is {', '.join(header) or 'empty'})"
+        )
+    i_name, i_value = header.index(key), header.index("value")
+    out: dict[str, Any] = {}
+    for lineno, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ValueError(f"{path}: line {lineno} has {len(row)} fields, the header has {len(header)}")
+        name = row[i_name].strip()
+        if name in out:
+            raise ValueError(f"{path}: line {lineno} names {name!r} a second time")
+        out[name] = row[i_value].strip()
     return out

@@ -36,6 +36,8 @@ __all__ = [
     "ZAJAC_PARAMETER_NAMES",
     "HATZE_PARAMETER_NAMES",
     "PARAMETER_GROUPS",
+    "OPENSIM_NAMES",
+    "fold_pennation",
 ]
 
 
@@ -306,6 +308,30 @@ PARAMETER_GROUPS: dict[str, tuple[str, ...]] = {
     "Hatze": HATZE_PARAMETER_NAMES,
 }
 """Parameter groups of thesis Ch 5 (Λ_SEE, Λ_PEE, Λ_isom, Λ_Hill, Λ_damp, Λ_ECC, Λ_Hatze)."""
+
+OPENSIM_NAMES: dict[str, str] = {
+    "max_isometric_force": "f_max",
+    "optimal_fiber_length": "l_ce_opt",
+    "tendon_slack_length": "l_see0",
+    "pennation_angle_at_optimal": "pennation",
+}
+"""OpenSim's names of the four values an .osim file gives per muscle (Millard2012/Thelen2003),
+and the flat names (or ``pennation``) they stand for."""
+
+
+def fold_pennation(alpha: float, f_max: float, l_ce_opt: float) -> tuple[float, float]:
+    """(F_max cos α0, l_CE,opt cos α0): a pennation angle α0 [rad] at the optimum folded into the
+    line of action, as a rigid-pennation model does at the optimum (the Hill model here has no
+    pennation of its own).
+
+    Raises:
+        ValueError: for an angle outside [0, π/2).
+    """
+    if not 0.0 <= alpha < math.pi / 2:
+        raise ValueError(f"pennation {alpha!r} rad is invalid: expected an angle in [0, pi/2)")
+    c = math.cos(alpha)
+    return f_max * c, l_ce_opt * c
+
 
 _ELEMENT_OF: dict[str, str] = {
     **{n: "see" for n in PARAMETER_GROUPS["SEE"]},

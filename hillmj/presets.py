@@ -18,11 +18,13 @@ dynamic CE parameters. Their sources are in :data:`VARIANT_SOURCES`.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from .params import (
+    OPENSIM_NAMES,
     Activation,
     ContractileElement,
     HatzeActivation,
@@ -31,9 +33,21 @@ from .params import (
     SerialDamping,
     SerialElastic,
     ZajacActivation,
+    fold_pennation,
 )
 
-__all__ = ["load_muscle", "MUSCLES", "VARIANTS", "VARIANT_SOURCES", "Variant", "list_presets"]
+__all__ = [
+    "load_muscle",
+    "MUSCLES",
+    "VARIANTS",
+    "VARIANT_SOURCES",
+    "Variant",
+    "list_presets",
+    "PARAMETER_FILE_CHOICES",
+    "split_parameters",
+    "apply_parameters",
+    "parameter_values",
+]
 
 
 @dataclass(frozen=True)
@@ -170,3 +184,86 @@ def load_muscle(name: str = "piglet_soleus", activation: str | None = None, **ov
         act = dataclasses.replace(act, form=form)
     muscle = dataclasses.replace(base, ce=ce, activation=act, variant=key)
     return muscle.with_parameters(**overrides) if overrides else muscle
+
+
+# ------------------------------------------------------------------------------------------
+# parameter files (``--params FILE``; read in hillmj.io.read_muscle_parameters)
+
+PARAMETER_FILE_CHOICES = ("preset", "activation", "hatze_form")
+"""The entries of a parameter file that choose the base muscle rather than set a value."""
+
+
+def split_parameters(values: Mapping[str, object], origin: str) -> tuple[dict[str, str], dict[str, float]]:
+    """A parameter file's entries as (base choices, numbers): ``preset``, ``activation`` and
+    ``hatze_form`` (texts, :data:`PARAMETER_FILE_CHOICES`) apart from the values (numbers, or
+    texts of numbers as a CSV has them). Which names the values may have is checked against the
+    muscle by :func:`apply_parameters`.
+
+    Raises:
+        ValueError: naming ``origin`` and the entry, for a choice that is not a text or a value
+            that is not a finite number.
+    """
+    base: dict[str, str] = {}
+    numbers: dict[str, float] = {}
+    for name, value in values.items():
+        if name in PARAMETER_FILE_CHOICES:
+            if not isinstance(value, str) or not value.strip():
+                raise ValueError(f"{origin}: {name} = {value!r} is invalid: expected a name (text)")
+            base[name] = value.strip()
+            continue
+        number = math.nan
+        if not isinstance(value, bool):
+            try:
+                number = float(value)  # type: ignore[arg-type]
+            except (TypeError, ValueError, OverflowError):
+                pass
+        if not math.isfinite(number):
+            raise ValueError(f"{origin}: {name} = {value!r} is invalid: expected a finite number")
+        numbers[name] = number
+    return base, numbers
+
+
+def apply_parameters(muscle: Muscle, values: Mapping[str, float], origin: str = "parameters") -> Muscle:
+    """``muscle`` with the values of a parameter file: flat names of
+    :attr:`~hillmj.params.Muscle.parameter_names` (the activation's included), ``l_mtc_ref``,
+    OpenSim's names (:data:`~hillmj.params.OPENSIM_NAMES`) and ``pennation`` [rad], which is folded
+    into F_max and l_CE,opt as ``hillmj convert --params`` folds it
+    (:func:`~hillmj.params.fold_pennation`, applied to the F_max and l_CE,opt given beside it,
+    else the muscle's).
+
+    Raises:
+        ValueError: naming ``origin``, for a name the muscle does not have (listing those it
+            accepts) or a value the muscle rejects.
+    """
+    given: dict[str, float] = {}
+    for key, value in values.items():
+        name = OPENSIM_NAMES.get(key, key)
+        if name not in muscle.parameter_names and name not in ("l_mtc_ref", "pennation"):
+            accepted = ", ".join((*muscle.parameter_names, "l_mtc_ref", "pennation", *OPENSIM_NAMES,
+                                  *PARAMETER_FILE_CHOICES))  # fmt: skip
+            raise ValueError(
+                f"{origin}: unknown parameter {key!r} for a muscle with {muscle.activation_kind} activation; "
+                f"expected one of {accepted}"
+            )
+        given[name] = float(value)
+    alpha = given.pop("pennation", None)
+    try:
+        if alpha is not None:
+            given["f_max"], given["l_ce_opt"] = fold_pennation(
+                alpha, given.get("f_max", muscle.ce.f_max), given.get("l_ce_opt", muscle.ce.l_ce_opt)
+            )
+        return muscle.with_parameters(**given)
+    except (ValueError, KeyError) as exc:
+        raise ValueError(f"{origin}: {exc.args[0] if exc.args else exc}") from None
+
+
+def parameter_values(muscle: Muscle) -> dict[str, object]:
+    """What a parameter file holds for ``muscle``: its preset and activation variant (and Hatze
+    form), every continuous parameter and ``l_mtc_ref``; :func:`load_muscle` with the choices
+    and :func:`apply_parameters` with the values give the same muscle back, field for field."""
+    doc: dict[str, object] = {"preset": muscle.name, "activation": muscle.variant}
+    if isinstance(muscle.activation, HatzeActivation):
+        doc["hatze_form"] = muscle.activation.form
+    doc.update({name: muscle.get(name) for name in muscle.parameter_names})
+    doc["l_mtc_ref"] = muscle.l_mtc_ref
+    return doc

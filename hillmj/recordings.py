@@ -6,8 +6,10 @@ File format (CSV with a header row, comma separated):
 column         unit    meaning
 =============  ======  =====================================================================
 ``time_s``     s       sample times, strictly increasing
-``force_N``    N       MTC force at the transducer (isometric recordings)
-``l_mtc_m``    m       MTC length (concentric lifts); at least one of force_N / l_mtc_m
+``force_N``    N       MTC force at the transducer (isometric and prescribed recordings)
+``l_mtc_m``    m       MTC length (concentric lifts: the tracked output; prescribed recordings:
+                       the length the servo imposed, which the model follows); at least one of
+                       force_N / l_mtc_m
 ``sigma``      -       optional: the true stimulation, used only for scoring
 =============  ======  =====================================================================
 
@@ -16,8 +18,13 @@ Metadata sits in a JSON sidecar with the same stem (``rec.csv`` -> ``rec.json``)
     {"mode": "isometric", "l_mtc_rel": 1.0, "preset": "piglet_soleus", "activation": "model5b",
      "truth": {...}}
 
-with ``mode`` ("isometric" or "concentric"), the MTC length (``l_mtc`` [m] or ``l_mtc_rel``)
-or the lifted ``mass`` [kg], and the muscle (``preset``, ``activation``). ``truth`` (the
+with ``mode`` ("isometric", "concentric" or "prescribed"), the MTC length (``l_mtc`` [m] or
+``l_mtc_rel``) or the lifted ``mass`` [kg], and the muscle (``preset``, ``activation``).
+
+Mode ``prescribed`` (ramps, stretch-hold, sinusoids and work loops of a length servo): the
+recording has both force_N and l_mtc_m; the model's MTC follows l_mtc_m, smoothed and
+differentiated so that its digitisation noise does not drive the serial damper
+(:class:`hillmj.Prescribed`), and the force is what a reconstruction tracks or a fit fits. ``truth`` (the
 generating stimulation, parameters and noise) is for scoring only and never used to
 reconstruct. Command-line options override the sidecar.
 
@@ -116,11 +123,11 @@ class Recording:
 
     def output(self, mode: str | None = None) -> np.ndarray:
         """The tracked output of a ``mode`` experiment (default: the recording's own mode):
-        the force for isometric, the MTC length for concentric recordings."""
+        the MTC length for concentric recordings, else (isometric, prescribed) the force."""
         mode = mode or self.mode
-        out = self.force if mode == "isometric" else self.l_mtc
+        out = self.l_mtc if mode == "concentric" else self.force
         if out is None:
-            col = "force_N" if mode == "isometric" else "l_mtc_m"
+            col = "l_mtc_m" if mode == "concentric" else "force_N"
             raise RecordingError(f"{self.source or 'recording'}: a {mode} reconstruction needs the {col} column")
         return out
 
@@ -255,7 +262,7 @@ def read_recording(path: str | Path, **meta_overrides: Any) -> Recording:
     )
 
 
-_META_TEXT = {"mode": ("isometric", "concentric"), "preset": None, "activation": None, "family": None}
+_META_TEXT = {"mode": ("isometric", "concentric", "prescribed"), "preset": None, "activation": None, "family": None}
 _META_NUMBERS = ("l_mtc", "l_mtc_rel", "mass")
 
 

@@ -141,7 +141,7 @@ JOBS = (
     Job(
         "fit",
         "Estimation and design (Ch 4)",
-        "hillmj estimate fit --recording iso_clean_0.94.csv --recording iso_clean_1.00.csv --params a_rel0,b_rel0",
+        "hillmj estimate fit --recording iso_clean_0.94.csv --recording iso_clean_1.00.csv --fit a_rel0,b_rel0",
         _hillmj(
             "estimate",
             "fit",
@@ -149,7 +149,7 @@ JOBS = (
             str(REC / "iso_clean_0.94.csv"),
             "--recording",
             str(REC / "iso_clean_1.00.csv"),
-            "--params",
+            "--fit",
             "a_rel0,b_rel0",
             "--max-nfev",
             "20",

@@ -103,7 +103,10 @@ def test_bad_recordings_exit_2_with_one_line(tmp_path, cli, content, match):
         (["ocp", "--synthetic", "--alpha", "0"], "alpha = 0.0 is invalid"),
         (["ocp"], "give either a RECORDING.csv or --synthetic"),
         (["ocp", "missing.csv"], "does not exist"),
-        (["ocp", "--synthetic", "--mode", "concentric", "--direct"], "isometric recordings only"),
+        (
+            ["ocp", "--synthetic", "--mode", "concentric", "--direct"],
+            "force recordings (isometric or along a prescribed length) only",
+        ),
     ],
 )
 def test_bad_options_exit_2_with_one_line(tmp_path, cli, argv, match):

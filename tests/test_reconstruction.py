@@ -192,7 +192,10 @@ def test_every_method_is_scored_alike_and_unsupported_ones_are_reported():
     assert {r.objective.alpha for r in run.results} == {0.01}
     assert ocp.output_name == "l_mtc_m" and ocp.output_rmse < 2 * rec.truth["noise"]["l_mtc_m_sd"]
     assert asm.status in ("converged", "max_iterations") and np.isfinite(asm.objective.total)
-    assert direct.status == "unsupported" and "isometric recordings only" in direct.message
+    assert (
+        direct.status == "unsupported"
+        and "force recordings (isometric or along a prescribed length) only" in direct.message
+    )
     assert np.isnan(direct.objective.total)
     # J is recomputed from the replayed output: check it independently
     w = np.diff(rec.t)

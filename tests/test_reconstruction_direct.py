@@ -84,7 +84,7 @@ def test_direct_method_refuses_concentric_recordings():
     m = hillmj.load_muscle("piglet_soleus")
     proto = hillmj.Concentric(mass=0.1, l_mtc_rel=0.97, t_stim=0.034, t_span=(0.0, 0.5))
     rec = synthesize(m, proto)
-    with pytest.raises(NotImplementedError, match="isometric recordings only"):
+    with pytest.raises(NotImplementedError, match="force recordings .isometric or along a prescribed length. only"):
         reconstruct_direct(m, proto, rec)
 
 

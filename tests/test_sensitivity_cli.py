@@ -16,7 +16,7 @@ def test_help_lists_the_new_subcommands(capsys):
 
 def test_local_writes_and_refuses_overwrite(tmp_path, capsys):
     out = tmp_path / "local"
-    argv = ["sensitivity", "local", "--mode", "isometric", "--l-mtc-rel", "0.94", "--params", "Hatze,l_see0",
+    argv = ["sensitivity", "local", "--mode", "isometric", "--l-mtc-rel", "0.94", "--names", "Hatze,l_see0",
             "--out", str(out)]  # fmt: skip
     assert main(argv) == 0
     cols = read_csv_columns(out / "local_sensitivity.csv")
@@ -45,8 +45,10 @@ def test_tables_write_the_thesis_comparison(tmp_path):
 @pytest.mark.parametrize(
     "argv,match",
     [
-        (["sensitivity", "local", "--params", "bogus"], "unknown parameter name 'bogus'"),
-        (["sensitivity", "local", "--params", " , "], "empty parameter subset"),
+        (["sensitivity", "local", "--names", "bogus"], "unknown parameter name 'bogus'"),
+        (["sensitivity", "local", "--names", " , "], "empty parameter subset"),
+        (["sensitivity", "local", "--params", "Hatze,l_see0"], "use --names Hatze,l_see0"),
+        (["estimate", "fit", "--params", "a_rel0,b_rel0"], "use --fit a_rel0,b_rel0"),
         (["sensitivity", "tables", "--modes", "sideways"], "--modes 'sideways' is invalid"),
         (["estimate", "fit"], "no recordings given"),
         (["estimate", "switching", "--recording", "missing.csv"], "missing.csv"),
@@ -66,7 +68,7 @@ def test_twin_then_fit_its_recordings(tmp_path, capsys):
     rec = out / "recordings" / "recording_1.00.csv"
     assert (out / "recordings" / "recording_1.00.json").exists()  # the project's sidecar format
     fit_out = tmp_path / "fit"
-    argv = ["estimate", "fit", "--recording", str(rec), "--params", "m", "--stimulation", "truth",
+    argv = ["estimate", "fit", "--recording", str(rec), "--fit", "m", "--stimulation", "truth",
             "--activation", "model5b", "--set", "m=18", "--out", str(fit_out)]  # fmt: skip
     assert main(argv) == 0
     fit = read_csv_columns(fit_out / "fit_parameters.csv")

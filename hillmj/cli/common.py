@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from pathlib import Path
 
+from ..io import read_muscle_parameters
 from ..params import Muscle
-from ..presets import list_presets, load_muscle
-from ..protocols import Concentric, Isometric, make_protocol
+from ..presets import list_presets, split_parameters
+from ..protocols import Concentric, Isometric, Prescribed, make_protocol
 from ..reconstruction.engines import ENGINES, forward_model
 from ..reconstruction.experiment import muscle_for, setup_for
 from ..recordings import read_recording
@@ -30,16 +32,25 @@ def number_or(keyword: str):
     return parse
 
 
+PARAMETER_FILE_HELP = (
+    "one muscle's parameters: JSON {name: value} or CSV name,value, by the flat names --set takes (activation ones "
+    "included), l_mtc_ref, OpenSim's names and pennation [rad] (folded into f_max and l_ce_opt), and preset, "
+    "activation, hatze_form; hillmj estimate fit writes one (params.json). Precedence: preset < sidecar < --params "
+    "< --set (--preset/--activation/--hatze-form win over the file's)"
+)
+
+
 def add_muscle_options(p: argparse.ArgumentParser, from_recording: bool = False) -> None:
-    """``--preset``, ``--activation``, ``--hatze-form``, ``--set``. With ``from_recording``, the
-    preset and activation default to the recording's sidecar (see :func:`muscle_from_args`)."""
+    """``--preset``, ``--activation``, ``--hatze-form``, ``--params``, ``--set``. With
+    ``from_recording``, the preset and activation default to the recording's sidecar (see
+    :func:`muscle_from_args`)."""
     g = p.add_argument_group("muscle")
-    default = "the recording's sidecar, else piglet_soleus" if from_recording else "%(default)s"
+    default = "the recording's sidecar, else piglet_soleus" if from_recording else "piglet_soleus"
     g.add_argument(
         "--preset",
-        default=None if from_recording else "piglet_soleus",
+        default=None,
         choices=sorted(list_presets()),
-        help=f"base muscle (default: {default})",
+        help=f"base muscle (default: a --params file's, else {default})",
     )
     g.add_argument(
         "--activation",
@@ -50,6 +61,7 @@ def add_muscle_options(p: argparse.ArgumentParser, from_recording: bool = False)
     g.add_argument(
         "--hatze-form", choices=("compact", "gamma"), default=None, help="Hatze ODE form (default compact, Eq 3.5)"
     )
+    g.add_argument("--params", metavar="FILE", default=None, help=PARAMETER_FILE_HELP)
     g.add_argument(
         "--set",
         action="append",
@@ -75,13 +87,53 @@ def muscle_overrides(args: argparse.Namespace) -> dict[str, float | str]:
     return overrides
 
 
-def muscle_from_args(args: argparse.Namespace, recording=None) -> Muscle:
-    """The muscle of the options; with a ``recording``, a missing ``--preset`` is taken from its
-    sidecar (:func:`hillmj.reconstruction.experiment.muscle_for`), else piglet_soleus."""
+def check_params_option(args: argparse.Namespace) -> None:
+    """Refuse ``--params NAMES`` where a command's ``--params`` used to name the parameters to fit
+    or analyse (``params_renamed_to``: the option that does now), before any work."""
+    path, renamed = getattr(args, "params", None), getattr(args, "params_renamed_to", None)
+    if path and renamed and not Path(path).is_file() and Path(path).suffix.lower() not in (".json", ".csv"):
+        raise ValueError(
+            f"--params {path!r} looks like parameter names, but --params now reads a parameter file (JSON or CSV): "
+            f"use {renamed} {path}"
+        )
+
+
+def parameter_file(args: argparse.Namespace) -> tuple[dict[str, str], dict[str, float], str]:
+    """(base choices, values, origin) of ``--params FILE`` (:func:`hillmj.presets.split_parameters`);
+    nothing without the option."""
+    check_params_option(args)
+    path = getattr(args, "params", None)
+    if path is None:
+        return {}, {}, ""
+    origin = f"--params {path}"
+    base, values = split_parameters(read_muscle_parameters(path), origin)
+    return base, values, origin
+
+
+def muscle_choices(args: argparse.Namespace) -> dict:
+    """The muscle options as keyword arguments of :func:`hillmj.reconstruction.experiment.muscle_for`
+    (``preset``, ``activation``, ``parameters``, ``origin`` and the ``--set`` overrides): the
+    command line's choices win over the parameter file's, ``--set`` over its values."""
+    base, values, origin = parameter_file(args)
     overrides = muscle_overrides(args)
-    if recording is not None:
-        return muscle_for(recording, args.preset, args.activation, **overrides)
-    return load_muscle(args.preset or "piglet_soleus", activation=args.activation, **overrides)
+    if "hatze_form" not in overrides and "hatze_form" in base:
+        overrides["hatze_form"] = base["hatze_form"]
+    return {"preset": args.preset or base.get("preset"), "activation": args.activation or base.get("activation"),
+            "parameters": values, "origin": origin, **overrides}  # fmt: skip
+
+
+def muscle_from_args(args: argparse.Namespace, recording=None) -> Muscle:
+    """The muscle of the options: the preset (``--preset``, else the ``--params`` file's, else
+    with a ``recording`` its sidecar's, else piglet_soleus) and activation, then the file's values
+    (:func:`hillmj.presets.apply_parameters`), then ``--set``."""
+    return muscle_for(recording, **muscle_choices(args))
+
+
+def add_mass_option(group, help_text: str) -> None:
+    """``--mass`` in kg, one spelling on every command (``--mass-kg``, the old spelling of
+    reconstruct, ocp and asm, still parses, unlisted)."""
+    group.add_argument("--mass", type=float, default=None, help=help_text)
+    group.add_argument("--mass-kg", dest="mass", type=float, default=None, help=argparse.SUPPRESS)
 
 
 def add_protocol_options(p: argparse.ArgumentParser) -> None:
@@ -90,7 +142,7 @@ def add_protocol_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--l-mtc-rel", type=float, default=None, help="initial MTC length / l_mtc_ref")
     g.add_argument("--l-mtc", type=float, default=None, help="initial MTC length [m] (overrides --l-mtc-rel)")
     g.add_argument("--load", type=float, default=None, help="isotonic load F_ext [N]")
-    g.add_argument("--mass", type=float, default=None, help="quick-release / concentric mass [kg]")
+    add_mass_option(g, "quick-release / concentric mass [kg]")
     g.add_argument(
         "--t-on", type=float, default=None, help="stimulation onset [s] (isometric: 0.1; isotonic 0.1; concentric 0.5)"
     )
@@ -100,10 +152,31 @@ def add_protocol_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--t-ramp", type=float, default=None, help="isotonic: end of stimulation and ramp start [s] (1.1)")
     g.add_argument("--v-ramp", type=float, default=None, help="isotonic ramp velocity [m/s] (0.05)")
     g.add_argument("--t-end", type=float, default=None, help="end of the window [s]")
+    g.add_argument("--length", metavar="FILE", default=None,
+                   help="prescribed: the MTC length trajectory, a CSV with time_s and l_mtc_m (a recording's), "
+                        "uniformly sampled; stimulation σ on [--t-on, --t-off) (default 0.1, 1.1 s)")  # fmt: skip
+    g.add_argument(
+        "--smoothing",
+        type=int,
+        default=None,
+        metavar="SAMPLES",
+        help="prescribed: Savitzky-Golay window of the length (odd; default: chosen from its noise)",
+    )
 
 
 def protocol_from_args(args: argparse.Namespace):
     """The protocol object the options describe (shared with the MuJoCo engine)."""
+    if (args.mode == "prescribed") != (args.length is not None):
+        raise ValueError("--mode prescribed and --length FILE go together: the length trajectory the MTC follows")
+    if args.mode == "prescribed":
+        rec = read_recording(args.length)
+        if rec.l_mtc is None:
+            raise ValueError(f"--length {args.length}: the file has no l_mtc_m column")
+        t_end = args.t_end if args.t_end is not None else float(rec.t[-1])
+        t_on = 0.1 if args.t_on is None else args.t_on
+        t_off = 1.1 if args.t_off is None else args.t_off
+        return Prescribed(rec.t, rec.l_mtc, stimulation=Stimulation.pulse(t_on, t_off, amplitude=args.sigma),
+                          t_span=(float(rec.t[0]), t_end), window=args.smoothing)  # fmt: skip
     opts: dict = {}
     if args.l_mtc is not None:
         opts["l_mtc"] = args.l_mtc
@@ -199,13 +272,15 @@ def add_recording_options(p: argparse.ArgumentParser) -> None:
         "recording", nargs="?", help="CSV with time_s and force_N (isometric) or l_mtc_m (concentric); optional sigma"
     )
     g = p.add_argument_group("experiment (default for a recording: its sidecar)")
-    g.add_argument("--mode", default=None, choices=("isometric", "concentric"), help="default isometric")
+    g.add_argument("--mode", default=None, choices=("isometric", "concentric", "prescribed"),
+                   help="default: the sidecar's, else isometric; prescribed: the MTC follows the recording's l_mtc_m "
+                        "and its force is tracked")  # fmt: skip
     g.add_argument(
         "--l-mtc", type=float, default=None, help="MTC length [m] (isometric) or initial length (concentric)"
     )
     g.add_argument("--l-mtc-rel", type=float, default=None,
                    help="the same in units of l_mtc_ref (synthetic default 1.0 isometric, 0.97 concentric)")  # fmt: skip
-    g.add_argument("--mass-kg", type=float, default=None, help="lifted mass for --mode concentric (synthetic: 0.1)")
+    add_mass_option(g, "lifted mass [kg] for --mode concentric (synthetic: 0.1)")
     g.add_argument("--engine", default="reference", choices=ENGINES,
                    help="forward model for the replay (default: %(default)s)")  # fmt: skip
     g.add_argument("--timestep", type=float, default=None, help="MuJoCo timestep [s] for --engine mujoco")
@@ -221,11 +296,16 @@ def add_recording_options(p: argparse.ArgumentParser) -> None:
 
 def experiment_from_args(args: argparse.Namespace, muscle):
     """The Isometric/Concentric protocol of a synthetic recording (with its true stimulation)."""
+    if args.mode == "prescribed":
+        raise ValueError(
+            "--synthetic makes isometric or concentric recordings: a prescribed one needs a RECORDING.csv "
+            "with its l_mtc_m column (hillmj simulate --mode prescribed --length FILE makes one)"
+        )
     if args.mode in (None, "isometric"):
         opts = {"l_mtc": args.l_mtc} if args.l_mtc is not None else {"l_mtc_rel": args.l_mtc_rel or 1.0}
         return Isometric(**opts)
     opts = {"l_mtc": args.l_mtc} if args.l_mtc is not None else {"l_mtc_rel": args.l_mtc_rel or 0.97}
-    mass = 0.1 if args.mass_kg is None else args.mass_kg
+    mass = 0.1 if args.mass is None else args.mass
     return Concentric(mass=mass, t_stim=0.034, t_span=(0.0, 0.5), **opts)
 
 
@@ -259,7 +339,7 @@ def recording_from_args(args: argparse.Namespace):
         if args.l_mtc is not None
         else (None if args.l_mtc_rel is None else args.l_mtc_rel * muscle.l_mtc_ref)
     )
-    setup = setup_for(rec, muscle, mode=args.mode, l_mtc=l_mtc, mass=args.mass_kg)
+    setup = setup_for(rec, muscle, mode=args.mode, l_mtc=l_mtc, mass=args.mass)
     return muscle, setup.protocol, rec
 
 

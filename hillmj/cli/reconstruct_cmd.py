@@ -14,7 +14,7 @@ from ..reconstruction.job import ASM_DEFAULTS, DEFAULT_ALPHA, prepare_jobs, reco
 from ..reconstruction.registry import DEFAULT_METHODS, method_available
 from ..reconstruction.report import output_names, write_job
 from ..reconstruction.video import preflight_video
-from .common import add_muscle_options, engine_options, muscle_overrides, number_or
+from .common import add_mass_option, add_muscle_options, engine_options, muscle_choices, number_or
 
 
 def register(sub) -> None:
@@ -35,9 +35,11 @@ def register(sub) -> None:
         "--bundled", metavar="SET", help="a bundled set: default, clean, artefact, pattern, concentric, mismatch"
     )
     g = p.add_argument_group("experiment (default: the sidecar)")
-    g.add_argument("--mode", choices=("isometric", "concentric"), default=None)
+    g.add_argument("--mode", choices=("isometric", "concentric", "prescribed"), default=None,
+                   help="prescribed: the MTC follows the recording's l_mtc_m (a length servo's ramp, stretch-hold or "
+                        "work loop) and its force is tracked")  # fmt: skip
     g.add_argument("--l-mtc", type=float, default=None, help="MTC length [m] (isometric) or initial length")
-    g.add_argument("--mass-kg", type=float, default=None, help="lifted mass [kg] (concentric)")
+    add_mass_option(g, "lifted mass [kg] (concentric)")
     add_muscle_options(p, from_recording=True)
     m = p.add_argument_group("reconstruction")
     m.add_argument(
@@ -87,8 +89,12 @@ def run(args: argparse.Namespace) -> int:
     if (args.engine == "mujoco" or args.video) and importlib.util.find_spec("mujoco") is None:
         raise ImportError("--engine mujoco and --video need mujoco: pip install mujoco")
     # everything is read, resolved and checked against the model before anything is written
-    jobs = prepare_jobs(files, preset=args.preset, activation=args.activation, overrides=muscle_overrides(args),
-                        mode=args.mode, l_mtc=args.l_mtc, mass=args.mass_kg, alpha=args.alpha)  # fmt: skip
+    choices = muscle_choices(args)
+    preset, activation = choices.pop("preset"), choices.pop("activation")
+    parameters, origin = choices.pop("parameters"), choices.pop("origin")
+    jobs = prepare_jobs(files, preset=preset, activation=activation, overrides=choices, parameters=parameters,
+                        parameters_origin=origin, mode=args.mode, l_mtc=args.l_mtc, mass=args.mass,
+                        alpha=args.alpha)  # fmt: skip
     engine_opts = engine_options(args)
     if args.video:
         video_job(jobs, args.video_of)  # an unknown --video-of fails before any work

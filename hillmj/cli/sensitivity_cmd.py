@@ -16,10 +16,11 @@ from __future__ import annotations
 import argparse
 
 from ..io import OutputDir
+from ..reconstruction.experiment import muscle_for
 from ..sensitivity import report as R
 from ..sensitivity.tables import MODES
 from ..simulate import ENGINES
-from .common import add_muscle_options, add_protocol_options, muscle_from_args, protocol_from_args
+from .common import add_muscle_options, add_protocol_options, check_params_option, muscle_choices, protocol_from_args
 
 ANALYSES = ("local", "tables", "portraits", "activation", "global")
 
@@ -37,7 +38,9 @@ def register(sub) -> None:
                    help="experiment of local and global (muscle) analyses")  # fmt: skip
     add_protocol_options(p)
     s = p.add_argument_group("analysis")
-    s.add_argument("--params", default="all", help="comma-separated parameter names or groups (default: all)")
+    s.add_argument(
+        "--names", default="all", help="parameters to analyse: comma-separated names or groups (default: all)"
+    )
     s.add_argument("--initial", default="equilibrium", choices=("equilibrium", "fixed"),
                    help="initial state recomputed with the parameters (default) or fixed")  # fmt: skip
     s.add_argument("--output", default="F_MTC", help="output to normalise (local; default F_MTC)")
@@ -60,23 +63,25 @@ def register(sub) -> None:
     o = p.add_argument_group("output")
     o.add_argument("--out", required=True, help="output directory")
     o.add_argument("--force", action="store_true", help="overwrite existing files")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, params_renamed_to="--names")
 
 
 def _names(args) -> list[str] | None:
-    items = [x.strip() for x in args.params.split(",") if x.strip()]
-    if args.params.strip() == "all":
+    items = [x.strip() for x in args.names.split(",") if x.strip()]
+    if args.names.strip() == "all":
         return None
     if not items:
-        raise ValueError(f"--params {args.params!r} is invalid: empty parameter subset")
+        raise ValueError(f"--names {args.names!r} is invalid: empty parameter subset")
     return items
 
 
 def _muscle(args):
-    """The muscle of the options; l_mtc_ref defaults to the Ch 2/5 value 0.06155 m."""
-    if not any(s.split("=", 1)[0].strip() == "l_mtc_ref" for s in args.set):
-        args.set = list(args.set) + ["l_mtc_ref=0.06155"]
-    return muscle_from_args(args)
+    """The muscle of the options; l_mtc_ref defaults to the Ch 2/5 value 0.06155 m unless --set or
+    the --params file gives one."""
+    choices = muscle_choices(args)
+    if "l_mtc_ref" not in choices and "l_mtc_ref" not in choices["parameters"]:
+        choices["l_mtc_ref"] = 0.06155
+    return muscle_for(None, **choices)
 
 
 def _modes(args) -> list[str]:
@@ -87,6 +92,7 @@ def _modes(args) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_params_option(args)
     with OutputDir(args.out, force=args.force) as out:
         return _run(args, out)
 

@@ -20,10 +20,12 @@ from .common import (
 def register(sub) -> None:
     p = sub.add_parser(
         "simulate",
-        help="simulate a contraction experiment (isometric, isotonic, quick_release, concentric)",
+        help="simulate a contraction experiment (isometric, isotonic, quick_release, concentric, prescribed)",
         description="Simulate one thesis contraction experiment and write <name>.csv, <name>.json and <name>.png.",
     )
-    p.add_argument("--mode", default="isometric", choices=("isometric", "isotonic", "quick_release", "concentric"))
+    p.add_argument("--mode", default="isometric",
+                   choices=("isometric", "isotonic", "quick_release", "concentric", "prescribed"),
+                   help="prescribed: the MTC follows the length trajectory of --length FILE")  # fmt: skip
     p.add_argument("--engine", default="reference", choices=ENGINES, help="simulation engine (default: %(default)s)")
     add_muscle_options(p)
     add_mujoco_options(p)
@@ -40,6 +42,8 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.engine not in ENGINES:
         raise ValueError(f"--engine {args.engine!r} is not available: expected one of {', '.join(ENGINES)}")
+    if args.engine == "mujoco" and args.mode == "prescribed":
+        raise ValueError("--mode prescribed runs on --engine reference: the MuJoCo rigs have no length servo")
     if args.engine != "mujoco" and (args.rig or args.timestep or args.integrator or args.apparatus != "ideal"):
         raise ValueError("--rig, --apparatus, --timestep and --integrator need --engine mujoco")
     with OutputDir(args.out, force=args.force) as out:

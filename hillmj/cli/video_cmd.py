@@ -71,7 +71,7 @@ def _run(args: argparse.Namespace, out: OutputDir) -> int:
     if args.mode == "co_contraction" or args.rig == "antagonist":
         if args.mode != "co_contraction" or args.rig not in (None, "antagonist"):
             raise ValueError("the antagonist rig runs --mode co_contraction, and only it does")
-        muscle = muscle_from_args(args) if args.activation or args.set or args.preset != "piglet_soleus" else None
+        muscle = muscle_from_args(args) if args.activation or args.set or args.preset or args.params else None
         rig = AntagonistRig(
             muscle,
             apparatus_for("antagonist", args.apparatus),

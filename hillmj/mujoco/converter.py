@@ -68,12 +68,14 @@ import mujoco
 import numpy as np
 
 from ..params import (
+    OPENSIM_NAMES,
     ContractileElement,
     Muscle,
     ParallelElastic,
     SerialDamping,
     SerialElastic,
     ZajacActivation,
+    fold_pennation,
 )
 from ..presets import load_muscle
 from .actuator import SafeTimestep, _integrator_name, _tendon_inverse_mass, plugin_config, safe_timesteps
@@ -474,15 +476,6 @@ def map_muscle(name: str, native: Mapping[str, float], activation: str = "hatze"
     return MuscleMapping(actuator=name, muscle=muscle, sources=src, warnings=tuple(warnings))
 
 
-# OpenSim's names of the four values an .osim file gives per muscle (Millard2012/Thelen2003)
-OPENSIM_NAMES = {
-    "max_isometric_force": "f_max",
-    "optimal_fiber_length": "l_ce_opt",
-    "tendon_slack_length": "l_see0",
-    "pennation_angle_at_optimal": "pennation",
-}
-
-
 def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin: str = "override") -> MuscleMapping:
     """The mapping with parameters replaced by given values (e.g. OpenSim's).
 
@@ -530,12 +523,13 @@ def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin:
     changes = {k: v for k, v in given.items() if k != "pennation"}
     if "pennation" in given:
         alpha = given["pennation"]
-        if not 0.0 <= alpha < math.pi / 2:
-            raise ConversionError(
-                f"muscle {mapping.actuator!r}: pennation {alpha!r} rad is invalid: expected an angle in [0, pi/2)"
+        try:
+            changes["f_max"], changes["l_ce_opt"] = fold_pennation(
+                alpha, changes.get("f_max", muscle.ce.f_max), changes.get("l_ce_opt", muscle.ce.l_ce_opt)
             )
+        except ValueError as exc:
+            raise ConversionError(f"muscle {mapping.actuator!r}: {exc}") from None
         for name in ("f_max", "l_ce_opt"):
-            changes[name] = changes.get(name, muscle.get(name)) * math.cos(alpha)
             src[name] = (
                 f"{origin} x cos(pennation {alpha:.4g} rad)" if name in given else f"{src[name]} x cos(pennation)"
             )

@@ -27,7 +27,7 @@ import numpy as np
 from ..control.ocp import TrackingProblem, solve_tracking, trapezoid_weights
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
-from ..protocols import Isometric
+from ..protocols import Isometric, Prescribed
 from .muscle_ocp import MuscleSystem
 from .problem import Prepared
 
@@ -181,14 +181,15 @@ def coarse_sigma(
     optimisers that already has the stimulation's timing and level.
 
     Isometric: the static equilibrium curve with the 20 ms EMD shift; concentric: the linear
-    Hill model, shifted likewise. Why not the thesis' σ0 = 0.5: with Hatze activation the
+    Hill model, shifted likewise; prescribed: the static curve at the initial length (a start
+    only: a stretch's eccentric force reads as a higher σ̂, a shortening's as a lower one). Why not the thesis' σ0 = 0.5: with Hatze activation the
     sensitivity of q to σ vanishes at rest (dq/du = ν u^(ν-1) = 0 at u = 0), so a first
     Gauss-Newton step that overshoots a weak target to σ ≡ 0 lands on a stationary point with
     zero gradient (measured on the bundled ramp and doublet recordings: F RMSE 10 N after one
     step). ``floor`` keeps the start off that point.
     """
     t = np.asarray(t, dtype=float)
-    if isinstance(protocol, Isometric):
+    if isinstance(protocol, (Isometric, Prescribed)):
         model = IsometricCoarseModel.for_muscle(muscle, protocol.initial_length(muscle), t, EMD_DELAY, "static")
     else:
         model = ConcentricCoarseModel.for_muscle(muscle, protocol, t, EMD_DELAY)

@@ -16,7 +16,7 @@ from ..equilibrium import find_equilibrium
 from ..params import Muscle
 from ..simulate import ENGINES, SimulationResult, simulate
 from ..stimulation import Stimulation
-from .muscle_ocp import ISOMETRIC, experiment_mode
+from .muscle_ocp import CONCENTRIC, experiment_mode
 
 __all__ = ["ForwardModel", "ReferenceForwardModel", "ENGINES", "forward_model"]
 
@@ -39,7 +39,7 @@ class ReferenceForwardModel:
 
     Args:
         muscle: the muscle.
-        protocol: Isometric or Concentric experiment.
+        protocol: Isometric, Concentric or Prescribed experiment.
         t: the recording grid [s].
         rtol: integrator tolerance.
     """
@@ -66,7 +66,7 @@ class ReferenceForwardModel:
 
     def __call__(self, sigma: np.ndarray) -> np.ndarray:
         r = self.simulate(sigma)
-        return r.F_MTC if self.mode == ISOMETRIC else r.l_MTC
+        return r.l_MTC if self.mode == CONCENTRIC else r.F_MTC
 
     def replay(self, stimulation: Stimulation) -> np.ndarray:
         """The output on the grid for an exact stimulation (e.g. a recording's known truth)
@@ -74,7 +74,7 @@ class ReferenceForwardModel:
         span = (float(self.t[0]), float(self.t[-1]))
         protocol = dataclasses.replace(self.protocol, stimulation=stimulation, t_span=span)
         r = simulate(self.muscle, protocol, t_eval=self.t, rtol=self.rtol, initial_state=self.initial_state)
-        return r.F_MTC if self.mode == ISOMETRIC else r.l_MTC
+        return r.l_MTC if self.mode == CONCENTRIC else r.F_MTC
 
 
 def forward_model(name: str, muscle: Muscle, protocol, t, **options) -> ForwardModel:

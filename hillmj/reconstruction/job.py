@@ -39,6 +39,7 @@ from .engines import ForwardModel, forward_model
 from .errors import reach_warnings
 from .experiment import ReconstructionSetup, muscle_for, setup_for
 from .methods.ocp import AlphaChoice, discrepancy_alpha
+from .muscle_ocp import MODE_NAMES
 from .problem import ObjectiveTerms, Prepared, ReconstructionResult, evaluate_truth, prepare
 from .registry import DEFAULT_METHODS, RECONSTRUCTORS, method_available
 
@@ -200,7 +201,7 @@ def _failed(
     nan = np.full(prep.t.shape, np.nan)
     return ReconstructionResult(
         method=method,
-        mode="isometric" if prep.output_name == "force_N" else "concentric",
+        mode=MODE_NAMES[prep.mode],
         t=prep.t,
         sigma=nan,
         output_name=prep.output_name,
@@ -270,6 +271,8 @@ def prepare_jobs(
     preset: str | None = None,
     activation: str | None = None,
     overrides: dict[str, Any] | None = None,
+    parameters: dict[str, float] | None = None,
+    parameters_origin: str = "parameters",
     mode: str | None = None,
     l_mtc: float | None = None,
     mass: float | None = None,
@@ -277,11 +280,12 @@ def prepare_jobs(
 ) -> list[RecordingJob]:
     """Read every recording, resolve its experiment (the arguments, else its sidecar:
     :func:`muscle_for`, :func:`setup_for`) and check it against the model (:func:`check_inputs`),
-    so that a bad input anywhere raises before any reconstruction runs."""
+    so that a bad input anywhere raises before any reconstruction runs. ``parameters`` are a
+    parameter file's values (named ``parameters_origin`` in errors), applied before ``overrides``."""
     jobs = []
     for f in files:
         rec = read_recording(f)
-        muscle = muscle_for(rec, preset, activation, **(overrides or {}))
+        muscle = muscle_for(rec, preset, activation, parameters, parameters_origin, **(overrides or {}))
         setup = setup_for(rec, muscle, mode=mode, l_mtc=l_mtc, mass=mass)
         _, texts = reach_warnings(check_inputs, setup, rec, alpha=alpha)
         jobs.append(RecordingJob(Path(f).stem, rec, setup, rec.warnings + tuple(texts)))

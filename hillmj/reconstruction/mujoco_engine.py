@@ -63,7 +63,7 @@ from ..protocols import Concentric, Isometric
 from ..simulate import SimulationResult
 from ..stimulation import Stimulation
 from .errors import EngineError
-from .muscle_ocp import CONCENTRIC, ISOMETRIC, MuscleSystem, experiment_mode
+from .muscle_ocp import CONCENTRIC, ISOMETRIC, PRESCRIBED, MuscleSystem, experiment_mode
 
 __all__ = ["MujocoForwardModel", "MujocoSystem", "HOLDS", "LINEARISATIONS"]
 
@@ -173,6 +173,11 @@ class MujocoForwardModel:
         hold: str = "step_mean",
     ):
         self.mode = experiment_mode(protocol)
+        if self.mode == PRESCRIBED:
+            raise EngineError(
+                "the MuJoCo rigs have no servo that drives the MTC along a recorded length: replay a prescribed "
+                "experiment on the reference engine"
+            )
         self.muscle = muscle
         self.protocol = protocol
         self.t = _grid(t)

@@ -41,7 +41,7 @@ from ..simulate import simulate
 from ..stimulation import Stimulation
 from .engines import ForwardModel, ReferenceForwardModel
 from .errors import InvalidRegularisationError, RecordingTooShortError, TargetOutOfReachError, TargetOutOfReachWarning
-from .muscle_ocp import ISOMETRIC, MuscleSystem, default_output_scale, experiment_mode
+from .muscle_ocp import CONCENTRIC, MODE_NAMES, OUTPUT_NAMES, MuscleSystem, default_output_scale, experiment_mode
 from .uncertainty import SigmaBand
 
 __all__ = [
@@ -344,8 +344,8 @@ def prepare(
             f"alpha = {alpha!r} is invalid: expected a regularisation weight α > 0 (Eq 7.18); "
             "without it the reconstruction is unbounded"
         )
-    output_name = "force_N" if mode == ISOMETRIC else "l_mtc_m"
-    target = recording.output("isometric" if mode == ISOMETRIC else "concentric")
+    output_name = OUTPUT_NAMES[mode]
+    target = recording.output(MODE_NAMES[mode])
     t = recording.t
     where = recording.source or "recording"
     try:
@@ -362,7 +362,7 @@ def prepare(
         raise ValueError(f"output_scale = {output_scale!r} is invalid: expected a positive scale")
     noise = estimate_noise_std(target)
     reach = achievable_range(muscle, protocol, t, target, noise)
-    unit = "N" if mode == ISOMETRIC else "m"
+    unit = "m" if mode == CONCENTRIC else "N"
     band = (
         f"achievable band {float(np.min(reach.lower)):.4g}..{float(np.max(reach.upper)):.4g} {unit}, "
         f"recorded {float(np.min(target)):.4g}..{float(np.max(target)):.4g} {unit}"
@@ -407,7 +407,7 @@ def finish(
     sig_rmse = None if recording.sigma is None else float(np.sqrt(np.mean((sigma - recording.sigma) ** 2)))
     return ReconstructionResult(
         method=method,
-        mode="isometric" if prep.mode == ISOMETRIC else "concentric",
+        mode=MODE_NAMES[prep.mode],
         t=prep.t,
         sigma=sigma,
         output_name=prep.output_name,

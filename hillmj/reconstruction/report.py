@@ -149,7 +149,7 @@ def markdown(summary: dict, multi: bool) -> str:
             if summary["alpha"] == "auto"
             else f"α = {summary['alpha']:g}"
         )
-        + ". Output RMSE in N (isometric) or mm (concentric); σ RMSE against the true stimulation of the sidecar "
+        + ". Output RMSE in N (isometric, prescribed) or mm (concentric); σ RMSE against the true stimulation of the sidecar "
         "(synthetic recordings only)"
         + ("; J(σ̄) is the true stimulation replayed and scored the same way" if with_truth else "")
         + ".",
@@ -198,7 +198,7 @@ def markdown(summary: dict, multi: bool) -> str:
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for stem, s in recs.items():
-        scale, unit = (1.0, "N") if s["mode"] == "isometric" else (1e3, "mm")
+        scale, unit = (1e3, "mm") if s["mode"] == "concentric" else (1.0, "N")
         for m, r in s["methods"].items():
             o = r["objective"]
             rmse = r["output_rmse"]
@@ -208,7 +208,7 @@ def markdown(summary: dict, multi: bool) -> str:
                 f"| {_fmt(r['sigma_rmse'], '.3f')} | {r['iterations']} | {r['n_model_evaluations']} "
                 f"| {r['wall_time_s']:.2f} s | {r['status']} |"
             )
-    lines += _quality_rows(recs) + _identifiability(recs) + _features(recs)
+    lines += _history(recs) + _quality_rows(recs) + _identifiability(recs) + _features(recs)
     notes = [f"- {stem}: {w}" for stem, s in recs.items() for w in s["warnings"]]
     notes += [f"- {stem}: α = {s['alpha']:.3g} is the end of the searched range: the discrepancy principle was not "
               "met inside it" for stem, s in recs.items() if (s.get("alpha_choice") or {}).get("at_bound")]  # fmt: skip
@@ -217,6 +217,51 @@ def markdown(summary: dict, multi: bool) -> str:
     if notes:
         lines += ["", "## Warnings and non-converged methods", ""] + notes
     return "\n".join(lines) + "\n"
+
+
+def _history(recs: dict) -> list[str]:
+    """Per recording that stretches the active muscle: the history effects the model lacks, and
+    the residual over the hold after the stretch against the noise, per method."""
+    rows, stems = [], []
+    for stem, s in recs.items():
+        if "history_effects" not in s:
+            continue
+        stems.append(stem)
+        for m, r in s["methods"].items():
+            c = r.get("after_stretch")
+            if c is None:
+                continue
+            hold = "–" if c["hold_start"] is None else f"{c['hold_start']:.3f}-{c['hold_end']:.3f} s"
+            verdict = (
+                ("**exceeds the noise**" if c["exceeds_noise"] else "within the noise")
+                if c["hold_start"] is not None
+                else "no hold"
+            )
+            rows.append(
+                f"| {stem} | {m} | {c['stretch_start']:.3f}-{c['stretch_end']:.3f} s | {1e3 * c['stretch_m']:.2f} mm "
+                f"| {hold} | {_fmt(c['mean_residual'], '+.3g')} N | {_fmt(c['residual_over_noise'], '+.1f')} | {verdict} |"
+            )  # fmt: skip
+    if not stems:
+        return []
+    effects = next(iter(recs[stems[0]]["history_effects"]["not_modelled"]))
+    others = recs[stems[0]]["history_effects"]["not_modelled"][1:]
+    flagged = [k for k in stems if recs[k]["history_effects"]["exceeds_noise"]]
+    return [
+        "",
+        "## What the model cannot do: history effects after an active stretch",
+        "",
+        f"{', '.join(stems)} stretch{'es' if len(stems) == 1 else ''} the muscle while it is stimulated. This Hill model "
+        f"has no {effects} and no {', '.join(others)}: its force after the stretch settles to the isometric force at the "
+        "final length, where a muscle's stays above it while stimulated (and its passive force after the stimulation). "
+        "Below, the residual (recorded - model) over the hold after the stretch in units of the recording's noise SD; "
+        + (f"in {', '.join(flagged)} it exceeds the noise: the recording shows a force the model cannot produce, and σ "
+           "there is what the model needs, not what the muscle received." if flagged
+           else "it is within the noise: no history effect shows beyond what the model explains."),
+        "",
+        "| recording | method | stretch | by | hold | mean residual | / noise SD | |",
+        "|---|---|---|---|---|---|---|---|",
+        *rows,
+    ]  # fmt: skip
 
 
 def _quality_rows(recs: dict) -> list[str]:

@@ -12,6 +12,8 @@ import numpy as np
 
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
+from ..protocols import Prescribed
+from .history import HISTORY_EFFECTS, stretch_check
 from .job import RecordingJob
 from .uncertainty import band_coverage
 
@@ -140,6 +142,9 @@ def _experiment_fields(protocol) -> dict:
     reconstructed), and ``l_mtc_rel`` when an explicit ``l_mtc`` overrides it; their defaults
     would otherwise be reported as if used."""
     fields = {k: v for k, v in dataclasses.asdict(protocol).items() if k not in ("stimulation", "t_stim")}
+    if isinstance(protocol, Prescribed):  # the length trajectory is the recording's column: its extent only
+        fields = {"l_mtc_min_m": float(np.min(protocol.l_mtc)), "l_mtc_max_m": float(np.max(protocol.l_mtc)),
+                  **{k: v for k, v in fields.items() if k not in ("time", "l_mtc")}}  # fmt: skip
     if fields.get("l_mtc") is not None:
         fields.pop("l_mtc_rel", None)
     return fields
@@ -211,7 +216,16 @@ def job_summary(jobs: Sequence[RecordingJob], *, engine: str, alpha: float | str
                 s["band"]["truth_coverage"] = band_coverage(r.band, rec.sigma)
             if np.all(np.isfinite(r.output)):
                 s["residuals"] = residual_diagnostics(r.t, r.output - r.target, r.noise_std)
+                check = stretch_check(setup.protocol, r.t, r.sigma, r.target - r.output, r.noise_std,
+                                      setup.muscle.ce.l_ce_opt)  # fmt: skip
+                if check is not None:
+                    s["after_stretch"] = check.summary()
             entry["methods"][r.method] = s
+        checks = [s["after_stretch"] for s in entry["methods"].values() if "after_stretch" in s]
+        if checks:
+            # what the model lacks is said whatever the residual; whether the data show it, per method
+            entry["history_effects"] = {"not_modelled": list(HISTORY_EFFECTS),
+                                        "exceeds_noise": any(c["exceeds_noise"] for c in checks)}  # fmt: skip
         recs[j.stem] = entry
     return {
         "engine": engine,

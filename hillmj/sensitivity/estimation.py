@@ -32,7 +32,7 @@ import numpy as np
 
 from ..params import PARAMETER_GROUPS, Muscle
 from ..presets import load_muscle
-from ..protocols import ISOMETRIC_LENGTHS, Isometric, Protocol
+from ..protocols import ISOMETRIC_LENGTHS, Isometric, Prescribed, Protocol
 from ..recordings import Recording, RecordingError, stimulation_from_truth
 from ..simulate import SimulationError, simulate
 from ..stimulation import Stimulation
@@ -227,19 +227,23 @@ def experiment_from_recording(
     label: str = "",
 ) -> Experiment:
     """An isometric :class:`Experiment` from a recording and its metadata (``l_mtc`` [m] or
-    ``l_mtc_rel``).
+    ``l_mtc_rel``), or, for a recording of mode ``prescribed``, one in which the MTC follows its
+    l_mtc_m column (:class:`~hillmj.protocols.Prescribed`).
 
     ``stimulation``: ``"curvature"`` (a pulse between the curvature-method switching times),
     ``"truth"`` (the generating stimulation of a synthetic recording's sidecar), ``"nominal"``
     (σ = 1 on [0.1, 1.1) s, the thesis' stated times) or a :class:`~hillmj.Stimulation`.
     """
     meta = recording.meta
-    if recording.mode != "isometric":
+    if recording.mode not in ("isometric", "prescribed"):
         raise RecordingError(
-            f"{recording.source or 'recording'}: an isometric experiment is needed, got {recording.mode}"
+            f"{recording.source or 'recording'}: an isometric or prescribed experiment is needed, got {recording.mode}"
         )
+    prescribed = recording.mode == "prescribed"
+    if prescribed and recording.l_mtc is None:
+        raise RecordingError(f"{recording.source or 'recording'}: a prescribed experiment needs the l_mtc_m column")
     length = {"l_mtc": float(meta["l_mtc"])} if "l_mtc" in meta else {}
-    if not length:
+    if not length and not prescribed:
         if "l_mtc_rel" not in meta:
             raise RecordingError(f"{recording.source or 'recording'}: its MTC length is unknown (give l_mtc_rel)")
         length = {"l_mtc_rel": float(meta["l_mtc_rel"])}
@@ -259,6 +263,8 @@ def experiment_from_recording(
             f"stimulation = {stimulation!r} is invalid: expected 'curvature', 'truth', 'nominal' or a Stimulation"
         )
     span = (min(0.0, float(recording.t[0])), float(recording.t[-1]))
+    if prescribed:
+        return Experiment(recording, Prescribed(recording.t, recording.l_mtc, stimulation=stim, t_span=span), label)
     return Experiment(recording, Isometric(**length, stimulation=stim, t_span=span), label)
 
 

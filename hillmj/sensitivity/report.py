@@ -14,6 +14,7 @@ import numpy as np
 from ..equilibrium import find_equilibrium
 from ..io import OutputDir
 from ..params import Muscle
+from ..presets import parameter_values
 from ..protocols import Isometric
 from ..recordings import Recording, write_recording
 from ..simulate import simulate
@@ -342,7 +343,7 @@ def write_fit(
     residuals before and after, and the fitted traces."""
     if not recordings:
         raise ValueError("no recordings given: pass --recording FILE[@L_MTC_REL]")
-    names = ["fit_parameters.csv", "fit_residuals.csv", "fit.json", "fit.png"]
+    names = ["fit_parameters.csv", "fit_residuals.csv", "fit.json", "fit.png", "params.json"]
     out.check(names)
     recs = [experiment_from_recording(rec, stimulation=stimulation, f_max=f_max, smooth=smooth) for rec in recordings]
     from ..progress import progress_bar
@@ -351,6 +352,7 @@ def write_fit(
         fit = fit_parameters(muscle, recs, list(parameters), bounds=dict(bounds or {}), max_nfev=max_nfev,
                              progress=lambda k, cost: (bar.update(1), bar.set_postfix(cost=f"{cost:.4g}")))  # fmt: skip
     out.write_csv("fit_parameters.csv", fit.as_columns())
+    out.write_json("params.json", parameter_values(fit.muscle))  # what --params reads back
     labels = [r.label for r in recs]
     out.write_csv("fit_residuals.csv", {
         "recording": labels, "start_N": np.array([fit.start_residual_norms[k] for k in labels]),

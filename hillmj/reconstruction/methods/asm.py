@@ -24,7 +24,7 @@ from ..coarse import (
     coarse_sigma,
 )
 from ..engines import ForwardModel
-from ..muscle_ocp import ISOMETRIC
+from ..muscle_ocp import CONCENTRIC, ISOMETRIC, PRESCRIBED
 from ..problem import ReconstructionResult, finish, prepare
 
 __all__ = ["reconstruct_asm", "FINE_TOL_NOISE", "COARSE_MODELS", "STALL_STEPS"]
@@ -108,6 +108,11 @@ def reconstruct_asm(
     if coarse == "model":
         return _asm_on_grid(prep, recording, fine_model, tol=tol, max_iterations=max_iterations, keep=keep,
                             fine_eps=fine_eps, factor=grid_factor, coarse_alpha=coarse_alpha)  # fmt: skip
+    if prep.mode == PRESCRIBED:
+        raise NotImplementedError(
+            f"ASM's coarse model {coarse!r} (thesis Ch 9) is for an isometric force or a lift; along a recorded "
+            "length use coarse='model' (hillmj reconstruct's default; hillmj asm --coarse model)"
+        )
     if prep.mode == ISOMETRIC:
         model = IsometricCoarseModel.for_muscle(muscle, protocol.initial_length(muscle), t, delay, coarse)
         noise_sigma = prep.noise_std / abs(model.f_act - model.f_pas)
@@ -233,7 +238,7 @@ def _asm_on_grid(prep, recording, fine_model, *, tol, max_iterations, keep, fine
     wall0 = time.perf_counter()
     start_fine = coarse_sigma(muscle, protocol, t, prep.target)
     if factor is None:
-        factor = 2 if prep.mode == ISOMETRIC else 1
+        factor = 1 if prep.mode == CONCENTRIC else 2
     levels, best = [], None
     for f in range(int(factor), 0, -1):
         model = GridCoarseModel.for_muscle(muscle, protocol, t, factor=f, output_scale=prep.output_scale)

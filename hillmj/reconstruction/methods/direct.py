@@ -1,6 +1,7 @@
 """The direct comparator (first discretise, then optimise): trapezoidal collocation of the
 isometric muscle OCP (Eq 7.18/7.19) solved by IPOPT through CasADi, standing in for the
-thesis' PROPT (Ch 7.5).
+thesis' PROPT (Ch 7.5); along a prescribed MTC length (:class:`hillmj.Prescribed`) the same with
+l_MTC(t_i) and v_MTC(t_i) of the protocol's trajectory at each node, in F_SEE and F_SDE.
 
 Formulation. On the recording grid t_0..t_N (the *documented grid*: every sample is a
 collocation node, 801 nodes for 1.6 s at 500 Hz; ``n_nodes`` selects a coarser uniform grid,
@@ -45,11 +46,11 @@ import numpy as np
 
 from ... import kernels as K
 from ...params import Muscle
-from ...protocols import Isometric
+from ...protocols import Isometric, Prescribed
 from ...recordings import Recording
 from ..coarse import checked_sigma0, initial_sigma
 from ..errors import MissingDependencyError
-from ..muscle_ocp import ISOMETRIC, MuscleSystem
+from ..muscle_ocp import CONCENTRIC, PRESCRIBED, MuscleSystem
 from ..problem import ReconstructionResult, finish, prepare
 from .ocp import band_for
 
@@ -69,12 +70,13 @@ def _casadi():
     return ca
 
 
-def smoothed_model(muscle: Muscle, l_mtc: float, k: float = SMOOTHING_K):
+def smoothed_model(muscle: Muscle, l_mtc: float | None, k: float = SMOOTHING_K):
     """CasADi function (a, l_CE, v, σ) -> (da/dt, force-balance residual [N], F_MTC [N], q).
 
-    The isometric (v_MTC = 0) model with the Θ_k smoothing of the module docstring; the
-    activation is Zajac (state q), Hatze compact (state u = (q-q0)^(1/ν)) or Hatze gamma (γ),
-    as in the core.
+    The isometric (v_MTC = 0) model at the MTC length ``l_mtc`` with the Θ_k smoothing of the
+    module docstring; with ``l_mtc=None`` the MTC length and velocity are inputs too, (a, l_CE,
+    v, σ, l_MTC, v_MTC) (a prescribed length). The activation is Zajac (state q), Hatze compact
+    (state u = (q-q0)^(1/ν)) or Hatze gamma (γ), as in the core.
     """
     ca = _casadi()
     p, kind, a = K.pack(muscle)
@@ -82,6 +84,11 @@ def smoothed_model(muscle: Muscle, l_mtc: float, k: float = SMOOTHING_K):
     l_ce = ca.SX.sym("l_ce")
     v = ca.SX.sym("v")
     sigma = ca.SX.sym("sigma")
+    path = l_mtc is None
+    if path:
+        l_mtc, v_mtc = ca.SX.sym("l_mtc"), ca.SX.sym("v_mtc")
+    else:
+        v_mtc = 0.0
 
     def theta(x):
         return 0.5 * (1.0 + ca.tanh(k * x))  # = 1/(1 + e^(-2kx)), without overflow
@@ -135,13 +142,14 @@ def smoothed_model(muscle: Muscle, l_mtc: float, k: float = SMOOTHING_K):
     inv_b = (1.0 - th_ecc) / b_rel + th_ecc / b_e
     f_ce = f_max * ((qf + a_sw) / (1.0 - v * inv_b / l_opt) - a_sw)  # Eq 7.5
     d_se_max = p[K.D_SE] * f_max * p[K.A_REL0] / (l_opt * p[K.B_REL0])
-    f_sde = d_se_max * ((1.0 - p[K.R_SE]) * (f_ce + f_pee) / f_max + p[K.R_SE]) * (0.0 - v)  # Eq 7.12
+    f_sde = d_se_max * ((1.0 - p[K.R_SE]) * (f_ce + f_pee) / f_max + p[K.R_SE]) * (v_mtc - v)  # Eq 7.12
     residual = f_ce + f_pee - f_see - f_sde  # Eq 7.3
     f_mtc = f_see + f_sde
-    return ca.Function(
-        "hill_mtc_smoothed", [a_st, l_ce, v, sigma], [rate, residual, f_mtc, q], ["a", "l_ce", "v", "sigma"],
-        ["rate", "residual", "f_mtc", "q"],
-    )  # fmt: skip
+    inputs, names = [a_st, l_ce, v, sigma], ["a", "l_ce", "v", "sigma"]
+    if path:
+        inputs, names = inputs + [l_mtc, v_mtc], names + ["l_mtc", "v_mtc"]
+    return ca.Function("hill_mtc_smoothed", inputs, [rate, residual, f_mtc, q], names,
+                       ["rate", "residual", "f_mtc", "q"])  # fmt: skip
 
 
 @contextlib.contextmanager
@@ -236,7 +244,7 @@ def _activation_bounds(muscle: Muscle) -> tuple[float, float]:
 
 def solve_direct(
     muscle: Muscle,
-    protocol: Isometric,
+    protocol: Isometric | Prescribed,
     t: np.ndarray,
     target: np.ndarray,
     *,
@@ -266,9 +274,18 @@ def solve_direct(
     w[:-1] += 0.5 * h
     w[1:] += 0.5 * h
     system = MuscleSystem(muscle, protocol, t)  # passive equilibrium and a feasible initial guess
-    l_mtc = system.l_mtc
-    node = smoothed_model(muscle, l_mtc, k)
-    nodes = node.map(N1)
+    prescribed = system.mode == PRESCRIBED
+    if prescribed:  # the MTC's length and velocity at the nodes, from the protocol's trajectory
+        l_nodes, v_nodes = protocol.length(t), protocol.velocity(t)
+    else:
+        l_nodes, v_nodes = np.full(N1, system.l_mtc), np.zeros(N1)
+    node = smoothed_model(muscle, None if prescribed else system.l_mtc, k)
+    mapped = node.map(N1)
+    path_in = (ca.DM(l_nodes).T, ca.DM(v_nodes).T) if prescribed else ()
+
+    def nodes(*args):
+        return mapped(*args, *path_in)
+
     # scaled unknowns: l_CE/l_CE,opt, v/(l_CE,opt b_rel,0), and constraints in units of the
     # state scales and F_max, so that IPOPT sees quantities of order one
     l_opt = muscle.ce.l_ce_opt
@@ -310,7 +327,7 @@ def solve_direct(
     )
     # bounds: x_0 fixed at the passive equilibrium, σ in [0, 1], states in their physical ranges
     a_lo, a_hi = _activation_bounds(muscle)
-    l_hi = (l_mtc - 0.5 * muscle.see.l_see0) / l_opt
+    l_hi = (float(np.max(l_nodes)) - 0.5 * muscle.see.l_see0) / l_opt
     lbx = np.concatenate([np.full(N1, a_lo), np.full(N1, 0.1), np.full(N1, -np.inf), np.zeros(N1)])
     ubx = np.concatenate([np.full(N1, a_hi), np.full(N1, l_hi), np.full(N1, np.inf), np.ones(N1)])
     x0 = system.x0
@@ -319,8 +336,8 @@ def solve_direct(
     # initial guess: the model's response to σ0 (a feasible start, like the adjoint method's)
     U0 = checked_sigma0(np.broadcast_to(np.asarray(sigma0, dtype=float).ravel(), (N1,)).astype(float))
     X0, _ = system.simulate(U0)
-    V0 = np.array([K.force_law(xx[1], l_mtc, 0.0, K.activity(xx[0], xx[1], l_opt, system.kind, system.a),
-                               system.p)[1] for xx in X0])  # fmt: skip
+    V0 = np.array([K.force_law(xx[1], lm, vm, K.activity(xx[0], xx[1], l_opt, system.kind, system.a), system.p)[1]
+                   for xx, lm, vm in zip(X0, l_nodes, v_nodes)])  # fmt: skip
     guess = np.concatenate([X0[:, 0], X0[:, 1] / l_opt, V0 / v_scale, U0])
     ng = 3 * N1 - 2
     build = time.perf_counter() - wall0
@@ -367,11 +384,12 @@ def reconstruct_direct(
     engine=None,
     uncertainty: bool = True,
 ) -> ReconstructionResult:
-    """σ*(t) by direct trapezoidal collocation and IPOPT (isometric recordings).
+    """σ*(t) by direct trapezoidal collocation and IPOPT (isometric and prescribed-length recordings).
 
     Args:
         muscle, protocol, recording, alpha, sigma0, output_scale, engine: as
-            :func:`~hillmj.reconstruction.methods.ocp.reconstruct_ocp` (``protocol`` must be Isometric).
+            :func:`~hillmj.reconstruction.methods.ocp.reconstruct_ocp` (``protocol`` Isometric or
+            Prescribed; the MTC's length and velocity enter at every collocation node).
         n_nodes: collocation nodes; default every sample of the recording, otherwise a
             uniform grid of ``n_nodes`` points on the recording's window (the thesis used 120),
             with the target interpolated linearly and σ interpolated back onto the samples.
@@ -387,9 +405,10 @@ def reconstruct_direct(
             complementarity constraint this collocation does not model).
     """
     prep = prepare(muscle, protocol, recording, alpha=alpha, output_scale=output_scale, engine=engine)
-    if prep.mode != ISOMETRIC:
+    if prep.mode == CONCENTRIC:
         raise NotImplementedError(
-            "the direct method models isometric recordings only; use method 'ocp' or 'asm' for a concentric lift"
+            "the direct method models force recordings (isometric or along a prescribed length) only; use method "
+            "'ocp' or 'asm' for a concentric lift"
         )
     _casadi()
     t = prep.t

@@ -31,7 +31,7 @@ from ...rl import (
     policy_stimulation,
 )
 from ..engines import ForwardModel
-from ..muscle_ocp import ISOMETRIC
+from ..muscle_ocp import ISOMETRIC, PRESCRIBED
 from ..problem import ReconstructionResult, finish, prepare
 
 __all__ = [
@@ -111,6 +111,11 @@ def reconstruct_rl(
         environment steps, fine-tuning included.
     """
     prep = prepare(muscle, protocol, recording, alpha=alpha, output_scale=output_scale, engine=engine)
+    if prep.mode == PRESCRIBED:
+        raise NotImplementedError(
+            "the RL policies were trained on an isometric and a lifting environment; no environment moves the MTC "
+            "along a recorded length, so a prescribed recording has no policy (use ocp, direct or asm)"
+        )
     mode = "isometric" if prep.mode == ISOMETRIC else "concentric"
     wall0 = time.perf_counter()
     model = load_policy(policy) if policy is not None else bundled_policy(BUNDLED_POLICIES[mode])
