@@ -198,3 +198,17 @@ def test_no_stretch_check_without_an_active_stretch():
     tiny = Prescribed(T, L0 + 0.08 * (STRETCH - L0))
     assert stretch_check(tiny, T, sigma, np.zeros(T.size), 0.05, MUSCLE.ce.l_ce_opt) is None
     assert stretch_check(Isometric(l_mtc=L0), T, sigma, np.zeros(T.size), 0.05, MUSCLE.ce.l_ce_opt) is None
+
+
+def test_asm_and_ocp_commands_take_a_prescribed_recording(tmp_path, capsys):
+    path, _ = _stretch_recording(tmp_path)
+    out = tmp_path / "asm"
+    assert main(["asm", str(path), "--max-iterations", "3", "--out", str(out)]) == 0  # coarse model by default
+    s = json.loads((out / "summary.json").read_text())
+    assert "asm" in json.dumps(s) and (out / "asm.csv").exists()
+    capsys.readouterr()
+    assert main(["asm", str(path), "--coarse", "linear", "--out", str(tmp_path / "lin")]) == 2
+    err = capsys.readouterr().err
+    assert "use coarse='model'" in err and err.count("\n") == 1
+    assert main(["ocp", str(path), "--mode", "prescribed", "--l-mtc", "0.06", "--out", str(tmp_path / "o")]) == 2
+    assert "takes its MTC length from the l_mtc_m column" in capsys.readouterr().err

@@ -17,6 +17,7 @@ from ..reconstruction.errors import reach_warnings
 from ..reconstruction.methods import reconstruct_asm, reconstruct_ocp
 from ..reconstruction.methods.asm import COARSE_MODELS
 from ..reconstruction.report import write_method_comparison
+from . import UsageError
 from .common import add_recording_options, engine_from_args, number_or, recording_from_args
 
 
@@ -36,9 +37,10 @@ def register(sub) -> None:
     a.add_argument("--tol", type=float, default=None,
                    help="ε on the RMS of P(σ) - σ̂* (default: 1.5× the noise in σ̂ units)")  # fmt: skip
     a.add_argument("--delay-ms", type=float, default=20.0, help="EMD delay δ of the isometric coarse model (20 ms)")
-    a.add_argument("--coarse", default="linear", choices=COARSE_MODELS,
+    a.add_argument("--coarse", default=None, choices=COARSE_MODELS,
                    help="coarse model: the thesis' linear scalings, the static equilibrium curve (isometric), or "
-                        "the reference model on a coarser grid (model)")  # fmt: skip
+                        "the reference model on a coarser grid (model); default linear, model for --mode prescribed "
+                        "(the thesis' coarse models have no moving length)")  # fmt: skip
     a.add_argument("--fine-tol", type=number_or("noise"), default=None,
                    help="stop when the fine output's RMS misfit is below this (N or m), or noise: 1.5× the estimated "
                         "noise (default: noise with --coarse model, else the thesis' test on the coarse residual)")  # fmt: skip
@@ -68,14 +70,19 @@ def _run(args: argparse.Namespace, out: OutputDir) -> int:
     out.check([f"{m}.csv" for m in methods] + ["summary.json", "reconstruction.png", "report.md"])
     muscle, protocol, recording = recording_from_args(args)
     engine = engine_from_args(args, muscle, protocol, recording.t)
-    fine_tol = args.fine_tol if args.fine_tol is not None else ("noise" if args.coarse == "model" else None)
+    coarse = args.coarse or ("model" if protocol.mode == "prescribed" else "linear")
+    fine_tol = args.fine_tol if args.fine_tol is not None else ("noise" if coarse == "model" else None)
     runs = [(reconstruct_asm, {"tol": args.tol, "max_iterations": args.max_iterations, "delay": args.delay_ms * 1e-3,
-                               "coarse": args.coarse, "fine_tol": fine_tol})]  # fmt: skip
+                               "coarse": coarse, "fine_tol": fine_tol})]  # fmt: skip
     if args.compare_ocp:
         runs.append((reconstruct_ocp, {}))
     results = []
     for method, options in runs:
-        result, texts = reach_warnings(method, muscle, protocol, recording, alpha=args.alpha, engine=engine, **options)
+        try:
+            result, texts = reach_warnings(method, muscle, protocol, recording, alpha=args.alpha, engine=engine,
+                                           **options)  # fmt: skip
+        except NotImplementedError as exc:  # a coarse model this experiment does not have
+            raise UsageError(str(exc)) from None
         for text in texts:
             print(f"hillmj: warning: {text}", file=sys.stderr)
         results.append(result)
