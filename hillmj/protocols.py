@@ -11,6 +11,7 @@ Defaults follow the thesis; where it is silent the choice is documented on the f
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -37,6 +38,7 @@ __all__ = [
     "CONCENTRIC_MASSES",
     "thesis_protocols",
     "make_protocol",
+    "protocol_fields",
     "table_phase",
 ]
 
@@ -520,6 +522,17 @@ def make_protocol(mode: str, **options) -> Protocol:
     if unknown:
         raise ValueError(f"unknown option(s) {unknown} for mode {key!r}: expected some of {sorted(names)}")
     return cls(**options)
+
+
+def protocol_fields(protocol: Protocol) -> dict:
+    """A protocol's fields for a JSON summary, without its stimulation (reported apart) and with
+    a prescribed trajectory as its extent (the samples are the recording's or the CSV's)."""
+    fields = {k: v for k, v in dataclasses.asdict(protocol).items() if k != "stimulation"}
+    if isinstance(protocol, Prescribed):
+        del fields["time"], fields["l_mtc"]
+        fields.update(samples=int(protocol.time.size), l_mtc_min_m=float(np.min(protocol.l_mtc)),
+                      l_mtc_max_m=float(np.max(protocol.l_mtc)))  # fmt: skip
+    return fields
 
 
 def thesis_protocols(mode: str) -> list[Protocol]:

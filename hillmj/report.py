@@ -12,6 +12,7 @@ from . import stability as S
 from .io import OutputDir
 from .params import Muscle
 from .plots import plot_equilibrium_map, plot_phi_curves, plot_simulation, plot_slope_fields
+from .protocols import protocol_fields
 from .simulate import SimulationResult
 
 __all__ = ["write_simulation", "STABILITY_FIGURES", "STABILITY_TABLES", "write_stability"]
@@ -27,7 +28,7 @@ def write_simulation(out: OutputDir, name: str, result: SimulationResult) -> lis
         {
             "engine": result.engine,
             "mode": result.protocol.mode,
-            "protocol": {k: v for k, v in dataclasses.asdict(result.protocol).items() if k != "stimulation"},
+            "protocol": protocol_fields(result.protocol),
             "stimulation": repr(result.protocol.get_stimulation()),
             "muscle": {
                 "name": result.muscle.name,

@@ -120,6 +120,9 @@ def test_simulate_cli_follows_a_length_file(tmp_path):
     # at the samples the velocity is the central difference: the ramp's 30 mm/s
     assert np.max(cols["v_mtc_m_per_s"]) == pytest.approx(0.03, rel=1e-6)
     assert np.max(np.abs(cols["l_mtc_m"] - STRETCH)) < 1e-12
+    protocol = json.loads((out / "simulation.json").read_text())["protocol"]
+    assert protocol["samples"] == T.size and protocol["l_mtc_max_m"] == pytest.approx(L0 + 0.003)
+    assert protocol["smoothing"] == 3 and protocol["noise_std"] < 1e-9  # a noise-free file: central differences
 
 
 def test_reconstruct_along_a_recorded_length(tmp_path, capsys):

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
-from ..protocols import Prescribed
+from ..protocols import protocol_fields
 from .history import HISTORY_EFFECTS, stretch_check
 from .job import RecordingJob
 from .uncertainty import band_coverage
@@ -141,10 +141,7 @@ def _experiment_fields(protocol) -> dict:
     the stimulation and the onset ``t_stim`` that only builds its default (σ is what is
     reconstructed), and ``l_mtc_rel`` when an explicit ``l_mtc`` overrides it; their defaults
     would otherwise be reported as if used."""
-    fields = {k: v for k, v in dataclasses.asdict(protocol).items() if k not in ("stimulation", "t_stim")}
-    if isinstance(protocol, Prescribed):  # the length trajectory is the recording's column: its extent only
-        fields = {"l_mtc_min_m": float(np.min(protocol.l_mtc)), "l_mtc_max_m": float(np.max(protocol.l_mtc)),
-                  **{k: v for k, v in fields.items() if k not in ("time", "l_mtc")}}  # fmt: skip
+    fields = {k: v for k, v in protocol_fields(protocol).items() if k != "t_stim"}
     if fields.get("l_mtc") is not None:
         fields.pop("l_mtc_rel", None)
     return fields
