@@ -12,6 +12,8 @@ import numpy as np
 
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
+from ..protocols import protocol_fields
+from .history import HISTORY_EFFECTS, stretch_check
 from .job import RecordingJob
 from .uncertainty import band_coverage
 
@@ -139,7 +141,7 @@ def _experiment_fields(protocol) -> dict:
     the stimulation and the onset ``t_stim`` that only builds its default (σ is what is
     reconstructed), and ``l_mtc_rel`` when an explicit ``l_mtc`` overrides it; their defaults
     would otherwise be reported as if used."""
-    fields = {k: v for k, v in dataclasses.asdict(protocol).items() if k not in ("stimulation", "t_stim")}
+    fields = {k: v for k, v in protocol_fields(protocol).items() if k != "t_stim"}
     if fields.get("l_mtc") is not None:
         fields.pop("l_mtc_rel", None)
     return fields
@@ -211,7 +213,16 @@ def job_summary(jobs: Sequence[RecordingJob], *, engine: str, alpha: float | str
                 s["band"]["truth_coverage"] = band_coverage(r.band, rec.sigma)
             if np.all(np.isfinite(r.output)):
                 s["residuals"] = residual_diagnostics(r.t, r.output - r.target, r.noise_std)
+                check = stretch_check(setup.protocol, r.t, r.sigma, r.target - r.output, r.noise_std,
+                                      setup.muscle.ce.l_ce_opt)  # fmt: skip
+                if check is not None:
+                    s["after_stretch"] = check.summary()
             entry["methods"][r.method] = s
+        checks = [s["after_stretch"] for s in entry["methods"].values() if "after_stretch" in s]
+        if checks:
+            # what the model lacks is said whatever the residual; whether the data show it, per method
+            entry["history_effects"] = {"not_modelled": list(HISTORY_EFFECTS),
+                                        "exceeds_noise": any(c["exceeds_noise"] for c in checks)}  # fmt: skip
         recs[j.stem] = entry
     return {
         "engine": engine,
