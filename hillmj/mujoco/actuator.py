@@ -33,6 +33,7 @@ per-``MjData`` status), and the largest timestep each muscle's fast modes allow
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -627,15 +628,16 @@ def safe_timesteps(
     order = [muscles[name] for name in names]
     best: dict[int, tuple[float, str, tuple[int, ...], float]] = {}
     rested: set[int] = set()
-    for sigma in sigmas:
-        lin = _Linearisation(order, l_mtc, basis, float(sigma))
-        rested |= set(int(i) for i in lin.present)
-        # a scan past every muscle's best so far would find nothing smaller
-        cap = min(_LONGEST, max((best[i][0] if i in best else math.inf) for i in range(n)))
-        for p, (h, mode, partners) in _limits(lin, integrator, cap).items():
-            i = int(lin.present[p])
-            if i not in best or h < best[i][0]:
-                best[i] = (h, mode, tuple(int(lin.present[q]) for q in partners if q != p), float(sigma))
+    with _one_blas_thread():
+        for sigma in sigmas:
+            lin = _Linearisation(order, l_mtc, basis, float(sigma))
+            rested |= set(int(i) for i in lin.present)
+            # a scan past every muscle's best so far would find nothing smaller
+            cap = min(_LONGEST, max((best[i][0] if i in best else math.inf) for i in range(n)))
+            for p, (h, mode, partners) in _limits(lin, integrator, cap).items():
+                i = int(lin.present[p])
+                if i not in best or h < best[i][0]:
+                    best[i] = (h, mode, tuple(int(lin.present[q]) for q in partners if q != p), float(sigma))
     out = []
     for i, name in enumerate(names):
         none = "rigid tendon" if order[i].tendon == "rigid" else "none" if i in rested else "slack tendon"
@@ -648,6 +650,22 @@ def safe_timesteps(
             )
         )  # fmt: skip
     return tuple(out)
+
+
+def _one_blas_thread() -> contextlib.AbstractContextManager:
+    """BLAS on one thread while the check runs (with threadpoolctl, where it is installed).
+
+    The check is thousands of dense eigendecompositions of a few hundred rows: OpenBLAS's threads
+    gain little on them and, on a machine whose cores are busy, spin against each other (MyoSuite's
+    torso, 216 muscles, converted in 48 s with the default threads and 16 s with one, 2 loaded
+    cores; benchmarks/bench_convert_myosuite.py). Results do not change: LAPACK's eigensolvers
+    give the same numbers on any number of threads up to rounding, which the check's bisection
+    on a 2^(1/64) grid does not see."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - depends on the installation
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _tendon_inverse_mass(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
