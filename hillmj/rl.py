@@ -42,6 +42,12 @@ __all__ = [
     "policy_environment",
     "train",
     "evaluate",
+    "MyoSuiteEvaluation",
+    "evaluate_myosuite",
+    "is_myosuite_id",
+    "MYOSUITE_ELBOW_ID",
+    "MYOSUITE_ELBOW_POLICIES",
+    "myosuite_table",
     "load_policy",
     "bundled_policy",
     "policy_stimulation",
@@ -153,9 +159,24 @@ def _make_env(env_id: str, **kwargs):
     # this import a worker spawned from a notebook or `python -c` has no hillmj ids registered.
     import hillmj  # noqa: F401
 
-    # the environments end their episodes themselves, whatever their length (a recording's, or
-    # another duration); the registered TimeLimit would cut longer ones short
+    if is_myosuite_id(env_id):
+        # MyoSuite's episodes end by the registered TimeLimit alone: it stays
+        return gym.make(env_id, **kwargs)
+    # hillmj's environments end their episodes themselves, whatever their length (a recording's,
+    # or another duration); the registered TimeLimit would cut longer ones short
     return gym.make(env_id, max_episode_steps=-1, **kwargs)
+
+
+def is_myosuite_id(env_id: str) -> bool:
+    """Whether ``env_id`` is one of MyoSuite's environments, native or ``HillMyo/`` (registering
+    the latter: ``hillmj.myosuite`` needs the ``myosuite`` extra, so ``import hillmj`` does not)."""
+    if env_id.startswith("HillMyo/"):
+        import hillmj.myosuite  # noqa: F401
+
+        return True
+    import gymnasium as gym
+
+    return str(gym.spec(env_id).entry_point).startswith("myosuite.")
 
 
 def make_vec_env(
@@ -379,6 +400,116 @@ def evaluate(
         )
     env.close()
     return Evaluation(tuple(scores))
+
+
+@dataclass(frozen=True)
+class MyoSuiteEvaluation:
+    """A policy's held-out episodes on a MyoSuite task, scored by MyoSuite's ``solved`` flag
+    (its ``rwd_dict["solved"]``, in every step's ``info``).
+
+    Attributes:
+        solved: per episode, per step, whether the task was solved after that step.
+        returns: per episode, the sum of the rewards.
+        success_percent: MyoSuite's own score (``env.evaluate_success``, as its baselines and
+            ``examine_env`` report): the share of episodes solved on more than 5 steps [%].
+    """
+
+    solved: tuple[np.ndarray, ...]
+    returns: tuple[float, ...]
+    success_percent: float
+
+    @property
+    def solved_fraction(self) -> float:
+        """The share of all steps that end solved [-]."""
+        return float(np.mean(np.concatenate(self.solved)))
+
+    @property
+    def solved_at_end(self) -> float:
+        """The share of episodes solved at their last step [-]."""
+        return float(np.mean([s[-1] for s in self.solved]))
+
+    @property
+    def mean_return(self) -> float:
+        return float(np.mean(self.returns))
+
+    def scores(self) -> dict[str, float]:
+        """The scores a shipped policy's JSON records (``held_out``)."""
+        return {
+            "episodes": len(self.solved),
+            "success_percent": self.success_percent,
+            "solved_fraction": self.solved_fraction,
+            "solved_at_end": self.solved_at_end,
+            "mean_return": self.mean_return,
+        }
+
+
+MYOSUITE_ELBOW_ID = "myoElbowPose1D6MRandom-v0"
+MYOSUITE_ELBOW_POLICIES = {
+    f"{muscles}_s{seed}": (("HillMyo/" if muscles == "hill" else "") + MYOSUITE_ELBOW_ID, seed)
+    for seed in (0, 1)
+    for muscles in ("hill", "native")
+}
+"""The shipped PPO policies of MyoSuite's elbow pose task (``ppo_myosuite_elbow_<name>``, trained
+by scripts/train_myosuite.py): name -> (environment id, seed); the same budget for all."""
+
+
+def myosuite_table(records: dict[str, dict[str, Any]]) -> str:
+    """The Markdown table of the MyoSuite policies' JSON records (name -> record with
+    ``config``, ``timesteps``, ``wall_time_s`` and ``held_out`` scores)."""
+    lines = [
+        "| muscles | seed | PPO steps | wall time | success (MyoSuite) | steps solved | solved at the end | return |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in records.values():
+        h = r["held_out"]
+        muscles = "Hill (hatze)" if r["config"]["env_id"].startswith("HillMyo/") else "MuJoCo"
+        lines.append(
+            f"| {muscles} | {r['config']['seed']} | {r['timesteps']:,} | {r['wall_time_s']:.0f} s | "
+            f"{h['success_percent']:.0f} % | {100 * h['solved_fraction']:.1f} % | {100 * h['solved_at_end']:.0f} % | "
+            f"{h['mean_return']:.1f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def evaluate_myosuite(model, env_id: str, n_episodes: int = 20, seed: int = 10_000) -> MyoSuiteEvaluation:
+    """Deterministic episodes of a MyoSuite environment (native or ``HillMyo/``) with seeds
+    ``seed``, ``seed+1``, ..., as long as the registered TimeLimit lets them run; the action is
+    the policy's mean clipped to the action space (as stable-baselines3 clips it in training).
+    ``model`` is a stable-baselines3 policy or any ``obs -> action`` callable."""
+    import gymnasium as gym
+    import torch
+
+    if n_episodes < 1:
+        raise ValueError(f"n_episodes = {n_episodes!r} is invalid: expected at least one episode")
+    is_myosuite_id(env_id)  # registers the HillMyo/ ids
+    env = gym.make(env_id)
+    low, high = env.action_space.low, env.action_space.high
+    if callable(model):
+        act = model
+    else:
+        model.policy.set_training_mode(False)
+
+        def act(obs):
+            with torch.no_grad():
+                return model.policy._predict(torch.as_tensor(obs[None]), deterministic=True).numpy()[0]
+
+    solved, returns = [], []
+    try:
+        for i in range(n_episodes):
+            obs, _ = env.reset(seed=seed + i)
+            flags, total, done = [], 0.0, False
+            while not done:
+                obs, reward, terminated, truncated, info = env.step(np.clip(act(obs), low, high).astype(np.float32))
+                flags.append(bool(info["solved"]))
+                total += float(reward)
+                done = terminated or truncated
+            solved.append(np.array(flags))
+            returns.append(total)
+        paths = [{"env_infos": {"solved": s}} for s in solved]
+        success = float(env.unwrapped.evaluate_success(paths))
+    finally:
+        env.close()
+    return MyoSuiteEvaluation(tuple(solved), tuple(returns), success)
 
 
 OBSERVATION_KWARGS = ("lookahead", "error_history", "control_dt", "w_tracking", "w_effort", "w_smoothness")

@@ -73,13 +73,15 @@ def run_train(args: argparse.Namespace) -> int:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
-    from ..rl import bundled_policy, evaluate, load_policy, policy_environment
+    from ..rl import bundled_policy, evaluate, is_myosuite_id, load_policy, policy_environment
 
     with OutputDir(args.out, force=args.force) as out:
         out.check(["evaluation.csv", "evaluation.json"])
         is_bundled = args.policy.startswith("bundled:")
         model = bundled_policy(args.policy.split(":", 1)[1]) if is_bundled else load_policy(args.policy)
         env_id, env_kwargs = _evaluation_environment(args, policy_environment(model))
+        if is_myosuite_id(env_id):
+            return _evaluate_myosuite(args, out, model, env_id, env_kwargs)
         ev = evaluate(model, env_id, env_kwargs, n_episodes=args.episodes, seed=args.seed)
         out.write_csv("evaluation.csv", {
             "episode": list(range(len(ev.episodes))),
@@ -95,6 +97,29 @@ def run_evaluate(args: argparse.Namespace) -> int:
     sigma = "n/a (the target has no stimulation)" if ev.mean_sigma_rmse is None else f"{ev.mean_sigma_rmse:.4f}"
     print(f"{env_id} {json.dumps(env_kwargs)}: mean output RMSE {ev.mean_output_rmse:.4f} (normalised), "
           f"mean sigma RMSE {sigma}; wrote {out.root}")  # fmt: skip
+    return 0
+
+
+def _evaluate_myosuite(args: argparse.Namespace, out: OutputDir, model, env_id: str, env_kwargs: dict) -> int:
+    """A MyoSuite task has no tracked output: its score is MyoSuite's own ``solved`` flag."""
+    from ..rl import evaluate_myosuite
+
+    if env_kwargs:
+        raise ValueError(
+            f"--env-kw {env_kwargs!r} is invalid for {env_id}: a MyoSuite policy is scored on the registered task"
+        )
+    ev = evaluate_myosuite(model, env_id, n_episodes=args.episodes, seed=args.seed)
+    out.write_csv("evaluation.csv", {
+        "episode": list(range(len(ev.solved))),
+        "steps_solved": [int(s.sum()) for s in ev.solved],
+        "steps": [len(s) for s in ev.solved],
+        "solved_at_end": [int(s[-1]) for s in ev.solved],
+        "return": list(ev.returns),
+    })  # fmt: skip
+    out.write_json("evaluation.json", {"env": env_id, "policy": args.policy, "first_seed": args.seed, **ev.scores()})
+    print(f"{env_id}: success {ev.success_percent:.0f} % (MyoSuite's: solved on more than 5 steps), "
+          f"{100 * ev.solved_fraction:.1f} % of the steps solved, {100 * ev.solved_at_end:.0f} % solved at the end, "
+          f"over {len(ev.solved)} episodes; wrote {out.root}")  # fmt: skip
     return 0
 
 
