@@ -341,7 +341,13 @@ class HillSarcopeniaWrapper(_NativeSarcopeniaWrapper):
             # actuators that are not muscles scale as natively, on the model rebuilt below)
             super().__init__(env, force_scale=force_scale)
         host._hill_setup(host.hill_activation, force_scale=force_scale)
+        # MyoSuite scales gainprm[2] of every actuator; a Hill muscle's F_max is scaled above, and
+        # its gainprm is the plugin's (a rigid tendon's damping gain "0 0 -1", which the plugin
+        # checks at every new MjData), so only the other actuators are scaled here
+        hill = host.hill_muscles.actuator_ids
+        kept = host.model.actuator_gainprm[hill].copy()
         apply_sarcopenia_to_model(host.model, force_scale=force_scale)
+        host.model.actuator_gainprm[hill] = kept
 
 
 @contextlib.contextmanager
