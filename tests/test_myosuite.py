@@ -4,8 +4,11 @@ observations and rewards that read the activity q, the conditions, pickling, and
 from __future__ import annotations
 
 import copy
+import json
 import pickle
 import warnings
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -139,6 +142,27 @@ def test_sarcopenia_halves_hill_forces_as_it_does_mujocos():
     np.testing.assert_allclose(np.array(f_sarc) / f_base, 0.5, rtol=1e-12)
 
 
+@pytest.mark.slow
+def test_sarcopenia_leaves_the_plugins_gains_of_rigid_hill_muscles_as_they_are():
+    """MyoSuite scales gainprm[2] of every actuator; on a rigid Hill muscle that is the plugin's
+    damping gain, which the plugin checks whenever an MjData is made (the object tasks make one
+    at every reset)."""
+    import mujoco
+
+    env, base = hm.make("myoSarcHandPoseFixed-v0"), hm.make("myoHandPoseFixed-v0")
+    model = env.unwrapped.model
+    rigid = [m.actuator for m in env.unwrapped.hill_conversion.muscles if m.muscle.tendon == "rigid"]
+    assert rigid  # the hand converts some short tendons as rigid
+    # the gains as converted (halved forces may choose another tendon form for a muscle than the
+    # healthy conversion, so the sarcopenic conversion is the reference)
+    converted = env.unwrapped.hill_conversion.spec.compile()
+    np.testing.assert_array_equal(model.actuator_gainprm, converted.actuator_gainprm)
+    mujoco.MjData(model)  # the plugin's check of its config (FatalError if a gain was scaled)
+    f_sarc = [m.muscle.ce.f_max for m in env.unwrapped.hill_conversion.muscles]
+    f_base = [m.muscle.ce.f_max for m in base.unwrapped.hill_conversion.muscles]
+    np.testing.assert_allclose(np.array(f_sarc) / f_base, 0.5, rtol=1e-12)
+
+
 def test_sarcopenia_survives_pickling():
     env = pickle.loads(pickle.dumps(hm.make("myoSarc" + ELBOW[3:])))
     base = hm.make(ELBOW)
@@ -217,6 +241,34 @@ def _makes_and_steps(make, env_id):
         env.close()
 
 
+def _clones_like_native(env_id):
+    """Whether the Hill env pickles and deep-copies as the native one does: each clone the same
+    class with the converted model, resetting to the observation of the original (None where the
+    native env does not pickle, so there is nothing to match)."""
+    native = gym.make(env_id)
+    try:
+        pickle.loads(pickle.dumps(native)), copy.deepcopy(native)
+    except Exception:
+        return None
+    finally:
+        native.close()
+    env = hm.make(env_id)
+    first, _ = env.reset(seed=0)
+    for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
+        assert type(clone.unwrapped) is type(env.unwrapped)
+        assert clone.unwrapped.model.na == env.unwrapped.model.na
+        again, _ = clone.reset(seed=0)
+        np.testing.assert_array_equal(again, first)
+        clone.close()
+    env.close()
+    return True
+
+
+# pickling and copying rebuild the env from its constructor arguments: checked on the first
+# id of each environment class this worker sweeps, not on all 226 (each rebuild costs a make)
+_CLONED_CLASSES: set[str] = set()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("env_id", hm.myosuite_ids())
 def test_sweep_every_id_that_runs_natively_runs_with_hill_muscles(env_id):
@@ -226,15 +278,16 @@ def test_sweep_every_id_that_runs_natively_runs_with_hill_muscles(env_id):
         pytest.skip(f"does not make and step natively: {type(exc).__name__}: {exc}")
     try:
         hill = _makes_and_steps(hm.make, env_id)
-    except ValueError as exc:
-        if "not made with Hill muscles" in str(exc):
-            pytest.skip(str(exc))
-        raise
-    except ConversionError as exc:
-        if "no MuJoCo muscles" in str(exc):
+    except ValueError as exc:  # a ConversionError is one
+        refused = "not made with Hill muscles" in str(exc)
+        if refused or (isinstance(exc, ConversionError) and "no MuJoCo muscles" in str(exc)):
             pytest.skip(str(exc))
         raise
     assert hill == native
+    entry_point = gym.spec(env_id).entry_point
+    if entry_point not in _CLONED_CLASSES:
+        _CLONED_CLASSES.add(entry_point)
+        _clones_like_native(env_id)
 
 
 def test_the_models_timestep_is_kept_and_the_conversion_warns_where_it_is_too_large():
@@ -292,3 +345,55 @@ def test_taskconfig_act_reg_term_reads_the_activity():
     q = _q(hill)
     assert infos[-1]["rwd_dict"]["act_reg/act_reg"] == pytest.approx(-np.mean(q**2), rel=1e-12)
     assert -np.mean(q**2) < -0.5  # the plugin states (u and l_CE in m, two per muscle) average to about half
+
+
+# -- the shipped PPO baseline (scripts/train_myosuite.py) ----------------------------------------
+
+POLICIES = resources.files("hillmj") / "data" / "policies"
+
+
+def _shipped_records():
+    from hillmj.rl import MYOSUITE_ELBOW_POLICIES
+
+    records = {}
+    for name in MYOSUITE_ELBOW_POLICIES:
+        path = POLICIES / f"ppo_myosuite_elbow_{name}.json"
+        if path.is_file():
+            records[name] = json.loads(path.read_text(encoding="utf-8"))
+    return records
+
+
+def test_the_shipped_elbow_table_is_what_the_policies_json_say_and_docs_show_it():
+    from hillmj.rl import myosuite_table
+
+    records = _shipped_records()
+    assert {"hill_s0", "native_s0"} <= set(records)
+    table = (POLICIES / "myosuite_elbow_pose.md").read_text(encoding="utf-8")
+    assert table == myosuite_table(records)
+    docs = (Path(__file__).parents[1] / "docs" / "environments.md").read_text(encoding="utf-8")
+    begin = "<!-- results: hillmj/data/policies/myosuite_elbow_pose.md -->\n"
+    assert docs.split(begin, 1)[1].split("<!-- /results -->", 1)[0] == table
+    # the same budget and seeds for both muscle models
+    budgets = {(r["config"]["total_timesteps"], r["config"]["seed"]) for r in records.values()}
+    assert len(budgets) == len(records) // 2
+
+
+@pytest.mark.parametrize("name", ["hill_s0", "native_s0"])
+def test_a_shipped_elbow_policys_scores_are_recomputed_and_beat_random_actions(name):
+    pytest.importorskip("stable_baselines3")
+    from hillmj.rl import bundled_policy, evaluate_myosuite
+
+    record = _shipped_records()[name]
+    env_id = record["config"]["env_id"]
+    assert env_id == ("HillMyo/" if name.startswith("hill") else "") + ELBOW
+    first, last = record["held_out"]["seeds"]
+    ev = evaluate_myosuite(
+        bundled_policy(f"ppo_myosuite_elbow_{name}"), env_id, n_episodes=last - first + 1, seed=first
+    )
+    scores = ev.scores()
+    for key in ("episodes", "success_percent", "solved_fraction", "solved_at_end"):
+        assert scores[key] == pytest.approx(record["held_out"][key], abs=1e-9), key
+    assert scores["mean_return"] == pytest.approx(record["held_out"]["mean_return"], rel=1e-6)
+    rng = np.random.default_rng(0)
+    random = evaluate_myosuite(lambda obs: rng.uniform(-1, 1, 6), env_id, n_episodes=last - first + 1, seed=first)
+    assert ev.solved_fraction > random.solved_fraction + 0.2, (ev.scores(), random.scores())
