@@ -16,6 +16,7 @@ Requires the ``rl`` extra (``pip install torch==2.13.0`` first, then ``hillmj[rl
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import time
@@ -176,6 +177,10 @@ def is_myosuite_id(env_id: str) -> bool:
         return True
     import gymnasium as gym
 
+    if env_id not in gym.registry:
+        # MyoSuite registers its ids when imported; without it, gym.spec says the id is unknown
+        with contextlib.suppress(ImportError):
+            import myosuite  # noqa: F401
     return str(gym.spec(env_id).entry_point).startswith("myosuite.")
 
 

@@ -397,3 +397,20 @@ def test_a_shipped_elbow_policys_scores_are_recomputed_and_beat_random_actions(n
     rng = np.random.default_rng(0)
     random = evaluate_myosuite(lambda obs: rng.uniform(-1, 1, 6), env_id, n_episodes=last - first + 1, seed=first)
     assert ev.solved_fraction > random.solved_fraction + 0.2, (ev.scores(), random.scores())
+
+
+def test_hillmj_rl_evaluate_scores_a_shipped_myosuite_policy_by_its_solved_flag(cli, tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from hillmj.rl import bundled_policy, evaluate_myosuite
+
+    code, captured = cli(["rl", "evaluate", "--policy", "bundled:ppo_myosuite_elbow_native_s0", "--episodes", 3,
+                          "--out", tmp_path])  # fmt: skip
+    assert code == 0, captured.err
+    written = json.loads((tmp_path / "evaluation.json").read_text(encoding="utf-8"))
+    ev = evaluate_myosuite(bundled_policy("ppo_myosuite_elbow_native_s0"), ELBOW, n_episodes=3)
+    assert written["env"] == ELBOW and written["episodes"] == 3
+    assert written["solved_fraction"] == pytest.approx(ev.solved_fraction, abs=1e-12)
+    assert "success" in captured.out
+    code, captured = cli(["rl", "evaluate", "--policy", "bundled:ppo_myosuite_elbow_native_s0", "--env-kw",
+                          "frame_skip=5", "--out", tmp_path / "kw"])  # fmt: skip
+    assert code != 0 and "frame_skip" in captured.err and "registered task" in captured.err
