@@ -364,10 +364,10 @@ def _shipped_records():
 
 
 def test_the_shipped_elbow_table_is_what_the_policies_json_say_and_docs_show_it():
-    from hillmj.rl import myosuite_table
+    from hillmj.rl import MYOSUITE_ELBOW_POLICIES, myosuite_table
 
     records = _shipped_records()
-    assert {"hill_s0", "native_s0"} <= set(records)
+    assert set(records) == set(MYOSUITE_ELBOW_POLICIES)  # every one shipped
     table = (POLICIES / "myosuite_elbow_pose.md").read_text(encoding="utf-8")
     assert table == myosuite_table(records)
     docs = (Path(__file__).parents[1] / "docs" / "environments.md").read_text(encoding="utf-8")
@@ -378,7 +378,7 @@ def test_the_shipped_elbow_table_is_what_the_policies_json_say_and_docs_show_it(
     assert len(budgets) == len(records) // 2
 
 
-@pytest.mark.parametrize("name", ["hill_s0", "native_s0"])
+@pytest.mark.parametrize("name", ["hill_s0", "native_s0", "hill_s1", "native_s1"])
 def test_a_shipped_elbow_policys_scores_are_recomputed_and_beat_random_actions(name):
     pytest.importorskip("stable_baselines3")
     from hillmj.rl import bundled_policy, evaluate_myosuite
