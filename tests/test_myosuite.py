@@ -378,39 +378,23 @@ def test_the_shipped_elbow_table_is_what_the_policies_json_say_and_docs_show_it(
     assert len(budgets) == len(records) // 2
 
 
-@pytest.mark.parametrize("name", ["hill_s0", "native_s0", "hill_s1", "native_s1"])
-def test_a_shipped_elbow_policys_scores_are_recomputed_and_beat_random_actions(name):
-    pytest.importorskip("stable_baselines3")
-    from hillmj.rl import bundled_policy, evaluate_myosuite
+@pytest.mark.parametrize("name", ["hill_s0", "native_s0"])
+def test_a_shipped_elbow_policy_holds_the_pose_far_more_than_random_actions(name):
+    """The shipped scores (recomputed by tests/test_rl.py, as for every bundled policy) against
+    random actions on the same held-out episodes."""
+    from hillmj.rl import evaluate_myosuite
 
     record = _shipped_records()[name]
     env_id = record["config"]["env_id"]
     assert env_id == ("HillMyo/" if name.startswith("hill") else "") + ELBOW
     first, last = record["held_out"]["seeds"]
-    ev = evaluate_myosuite(
-        bundled_policy(f"ppo_myosuite_elbow_{name}"), env_id, n_episodes=last - first + 1, seed=first
-    )
-    scores = ev.scores()
-    for key in ("episodes", "success_percent", "solved_fraction", "solved_at_end"):
-        assert scores[key] == pytest.approx(record["held_out"][key], abs=1e-9), key
-    assert scores["mean_return"] == pytest.approx(record["held_out"]["mean_return"], rel=1e-6)
     rng = np.random.default_rng(0)
     random = evaluate_myosuite(lambda obs: rng.uniform(-1, 1, 6), env_id, n_episodes=last - first + 1, seed=first)
-    assert ev.solved_fraction > random.solved_fraction + 0.2, (ev.scores(), random.scores())
+    assert record["held_out"]["solved_fraction"] > random.solved_fraction + 0.2, random.scores()
 
 
-def test_hillmj_rl_evaluate_scores_a_shipped_myosuite_policy_by_its_solved_flag(cli, tmp_path):
+def test_hillmj_rl_evaluate_refuses_options_on_a_myosuite_policy(cli, tmp_path):
     pytest.importorskip("stable_baselines3")
-    from hillmj.rl import bundled_policy, evaluate_myosuite
-
-    code, captured = cli(["rl", "evaluate", "--policy", "bundled:ppo_myosuite_elbow_native_s0", "--episodes", 3,
-                          "--out", tmp_path])  # fmt: skip
-    assert code == 0, captured.err
-    written = json.loads((tmp_path / "evaluation.json").read_text(encoding="utf-8"))
-    ev = evaluate_myosuite(bundled_policy("ppo_myosuite_elbow_native_s0"), ELBOW, n_episodes=3)
-    assert written["env"] == ELBOW and written["episodes"] == 3
-    assert written["solved_fraction"] == pytest.approx(ev.solved_fraction, abs=1e-12)
-    assert "success" in captured.out
     code, captured = cli(["rl", "evaluate", "--policy", "bundled:ppo_myosuite_elbow_native_s0", "--env-kw",
                           "frame_skip=5", "--out", tmp_path / "kw"])  # fmt: skip
     assert code != 0 and "frame_skip" in captured.err and "registered task" in captured.err

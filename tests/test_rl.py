@@ -208,6 +208,21 @@ def test_rl_evaluate_scores_every_bundled_policy_as_its_record_says(name, tmp_pa
     record = json.loads((resources.files("hillmj") / "data" / "policies" / f"{name}.json").read_text())
     if record["config"]["env_id"] == "HillMyoElbow-v0":
         pytest.importorskip("myo_sim")
+    if record["config"]["env_id"].removeprefix("HillMyo/").startswith("myo"):
+        pytest.importorskip("myosuite")
+        # MyoSuite's tasks (scripts/train_myosuite.py): the held-out scores by MyoSuite's solved flag
+        held_out = record["held_out"]
+        first, last = held_out["seeds"]
+        code, captured = cli(["rl", "evaluate", "--policy", f"bundled:{name}", "--episodes", last - first + 1,
+                              "--seed", first, "--out", tmp_path])  # fmt: skip
+        assert code == 0, captured.err
+        result = json.loads((tmp_path / "evaluation.json").read_text())
+        assert result["env"] == record["config"]["env_id"]
+        for key in ("episodes", "success_percent", "solved_fraction", "solved_at_end"):
+            assert result[key] == pytest.approx(held_out[key], abs=1e-9), key
+        assert result["mean_return"] == pytest.approx(held_out["mean_return"], rel=1e-6)
+        assert f"success {held_out['success_percent']:.0f} %" in captured.out
+        return
     held_out = record.get("held_out", {}).get("PPO")
     episodes = 20 if held_out else 1
     code, captured = cli(["rl", "evaluate", "--policy", f"bundled:{name}", "--episodes", episodes, "--out", tmp_path])
