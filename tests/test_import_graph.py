@@ -26,7 +26,7 @@ SOURCES = {"hillmj": REPO / "hillmj", "hillmj.envs": REPO / "envs", "hillmj.mode
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("core", ("_deprecated", "validation", "io", "progress", "params", "kernels", "forces", "dynamics", "integrate", "stimulation",
               "protocols", "equilibrium", "simulate", "presets", "recordings", "targets")),
-    ("engines", ("mujoco", "_mujoco_entry", "envs", "models", "myosuite")),
+    ("engines", ("mujoco", "_mujoco_entry", "envs", "models", "myosuite", "warp")),
     ("analyses", ("stability", "sensitivity", "control", "examples", "rl", "plots", "plotting", "plotstyle")),
     ("reconstruction", ("reconstruction", "reconstruct")),
     ("report", ("report",)),

@@ -1,0 +1,170 @@
+"""hillmj.warp: every world of a Batch against the C plugin stepped by C MuJoCo, on Warp's CPU device.
+
+Needs the optional ``hillmj[warp]`` (in the dev extra). Warp compiles its kernels on first use into
+~/.cache/warp; a cold cache costs most of this file's time (docs/warp.md gives the figures).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+wp = pytest.importorskip("warp")
+pytest.importorskip("mujoco_warp")
+myo_sim = pytest.importorskip("myo_sim")
+
+from hillmj.mujoco import AntagonistRig, conversion  # noqa: E402
+from hillmj.warp import Batch  # noqa: E402
+from hillmj.warp import kernels as K  # noqa: E402
+
+wp.config.quiet = True
+LEGACY = Path(myo_sim.__file__).parent / "models" / "legacy"
+NWORLD = 3
+SECONDS = 0.5
+HOLD = 0.05  # s between the piecewise-constant random stimulations
+
+
+def _stimulation(model: mujoco.MjModel, seed: int) -> np.ndarray:
+    """(steps, nworld, nu) seeded random sigma, held for HOLD, one sequence per world."""
+    steps = int(round(SECONDS / model.opt.timestep))
+    every = int(round(HOLD / model.opt.timestep))
+    held = np.random.default_rng(seed).uniform(0.0, 1.0, (steps // every + 1, NWORLD, model.nu))
+    return np.repeat(held, every, axis=0)[:steps]
+
+
+def _c_reference(model: mujoco.MjModel, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """qpos and actuator_force per step and world, from the C plugin in C MuJoCo."""
+    qpos = np.empty((len(u), NWORLD, model.nq))
+    force = np.empty((len(u), NWORLD, model.nu))
+    for w in range(NWORLD):
+        data = mujoco.MjData(model)
+        for s in range(len(u)):
+            data.ctrl[:] = u[s, w]
+            mujoco.mj_step(model, data)
+            qpos[s, w], force[s, w] = data.qpos, data.actuator_force
+    return qpos, force
+
+
+# Trajectory bounds. The joints meet issue 29's 1e-3 rad; the forces, 1e-3 of the largest at most
+# steps, reach 1.4e-3 in the elbow's fastest transients: the engine's float32 tendon lengths (1e-7 m
+# off C MuJoCo's at every step, test_one_step_from_the_plugins_state_differs_by_float32s_rounding)
+# stretch its stiff tendons differently, and the stimulation's steps amplify that for a few steps
+JOINT_TOL = 1e-3
+FORCE_TOL = 2e-3
+
+
+def _agreement(model: mujoco.MjModel, seed: int = 0) -> tuple[float, float, Batch]:
+    """The largest joint difference [rad] and force difference relative to the largest force of the
+    world's run, over all steps, worlds and actuators."""
+    u = _stimulation(model, seed)
+    qpos, force = _c_reference(model, u)
+    batch = Batch(model, NWORLD, device="cpu")
+    dq = df = 0.0
+    scale = np.abs(force).max(axis=(0, 2))  # per world
+    for s in range(len(u)):
+        batch.ctrl = u[s]
+        batch.step()
+        dq = max(dq, float(np.abs(batch.qpos - qpos[s]).max()))
+        df = max(df, float((np.abs(batch.actuator_force - force[s]).max(axis=1) / scale).max()))
+    return dq, df, batch
+
+
+@pytest.fixture(scope="module")
+def elbow() -> mujoco.MjModel:
+    return conversion(LEGACY / "elbow/myoelbow_1dof6muscles.xml").spec.compile()
+
+
+def test_the_converted_elbow_agrees_with_the_plugin_in_every_world(elbow):
+    """Six elastic Hill muscles, Hatze activation, Euler at 2 ms."""
+    dq, df, batch = _agreement(elbow)
+    assert (batch.status == K.ST_OK).all()
+    assert dq <= JOINT_TOL and df <= FORCE_TOL, (dq, df)
+
+
+def test_the_converted_finger_with_rigid_tendons_agrees_with_the_plugin():
+    """Five rigid tendons (actdim 3, the damping read by implicitfast through the affine gain)."""
+    model = conversion(LEGACY / "finger/myofinger_v0.xml").spec.compile()
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    assert (model.actuator_actnum == 3).all()
+    dq, df, batch = _agreement(model, seed=1)
+    assert (batch.status == K.ST_OK).all()
+    assert dq <= JOINT_TOL and df <= FORCE_TOL, (dq, df)
+
+
+def test_the_antagonist_rig_with_zajac_activation_agrees_with_the_plugin():
+    import hillmj
+
+    rig = AntagonistRig(hillmj.load_muscle("piglet_soleus", activation="zajac"), integrator="euler")
+    dq, df, batch = _agreement(rig.model, seed=2)
+    assert (batch.status == K.ST_OK).all()
+    assert dq <= JOINT_TOL and df <= FORCE_TOL, (dq, df)
+
+
+def test_one_step_from_the_plugins_state_differs_by_float32s_rounding(elbow):
+    """From C MuJoCo's state at every step, one step of the Batch: the forces within 3e-4 of the
+    largest and the tendon lengths within float32's rounding of them."""
+    u = _stimulation(elbow, 3)[:100]
+    batch = Batch(elbow, 1, device="cpu")
+    data = mujoco.MjData(elbow)
+    worst_force = worst_length = 0.0
+    for s in range(len(u)):
+        data.ctrl[:] = batch.ctrl = u[s, 0]
+        if s:
+            batch.qpos, batch.qvel, batch.act = data.qpos, data.qvel, data.act
+        mujoco.mj_step(elbow, data)
+        batch.step()
+        worst_force = max(
+            worst_force, np.abs(batch.actuator_force[0] - data.actuator_force).max() / np.abs(data.actuator_force).max()
+        )
+        worst_length = max(worst_length, np.abs(batch._d.actuator_length.numpy()[0] - data.actuator_length).max())
+    assert worst_force <= 3e-4 and worst_length <= 4e-7, (worst_force, worst_length)
+
+
+def test_a_reset_world_takes_the_rest_start_again_and_the_others_run_on(elbow):
+    batch = Batch(elbow, 2, device="cpu")
+    batch.ctrl = np.full(elbow.nu, 0.7)
+    batch.step(20)
+    moved = batch.qpos.copy()
+    batch.reset([0])
+    assert np.array_equal(batch.act[0], np.zeros(elbow.na)) and np.array_equal(batch.qpos[1], moved[1])
+    batch.ctrl = np.zeros(elbow.nu)
+    batch.step()
+    # the rest start: the passive isometric equilibrium at qpos0, as the plugin's
+    data = mujoco.MjData(elbow)
+    mujoco.mj_step(elbow, data)
+    np.testing.assert_allclose(batch.actuator_force[0], data.actuator_force, rtol=1e-4, atol=1e-6)
+
+
+def test_an_invalid_state_freezes_that_muscle_of_that_world_as_the_plugin_does(elbow):
+    batch = Batch(elbow, 2, device="cpu")
+    batch.step()
+    act = batch.act
+    act[1, 3] = -0.01  # muscle 1's l_CE
+    batch.act = act
+    batch.step()
+    data = mujoco.MjData(elbow)
+    mujoco.mj_step(elbow, data)
+    data.act[3] = -0.01
+    mujoco.mj_step(elbow, data)
+    from hillmj.mujoco import HillMuscles
+
+    c_code = HillMuscles(elbow).status(data, HillMuscles(elbow).names[1]).code
+    assert batch.status[1, 1] == c_code == K.ST_CE_LENGTH
+    assert batch.actuator_force[1, 1] == 0.0 and np.isfinite(batch.qpos).all()
+    assert (batch.status[0] == K.ST_OK).all() and (np.delete(batch.status[1], 1) == K.ST_OK).all()
+
+
+def test_a_model_the_port_cannot_run_is_refused_with_the_reason(elbow):
+    rk4 = mujoco.MjModel.from_xml_string("<mujoco/>")  # a size check first, no Hill muscle needed
+    with pytest.raises(ValueError, match="nworld = 0"):
+        Batch(rk4, 0, device="cpu")
+    m = conversion(LEGACY / "elbow/myoelbow_1dof6muscles.xml")
+    m.spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    with pytest.raises(ValueError, match="mjINT_RK4.*expected mjINT_EULER or mjINT_IMPLICITFAST"):
+        Batch(m.spec.compile(), 2, device="cpu")
+    batch = Batch(elbow, 2, device="cpu")
+    with pytest.raises(ValueError, match=r"ctrl of shape \(5,\)"):
+        batch.ctrl = np.zeros(5)
