@@ -380,7 +380,7 @@ def lowest_stable_root(lo: real, hi: real, n: int, l_mtc: real, sigma: real, prm
     """The lowest falling sign change of Phi on linspace(lo, hi, n), refined (hill_model.c)."""
     x_prev = real(0.0)
     f_prev = real(0.0)
-    have_prev = False
+    have_prev = wp.bool(False)  # a dynamic variable (Warp)
     for i in range(n):
         x = grid_point(lo, hi, n, i)
         f = equilibrium_residual(x, l_mtc, sigma, prm, ids, k)
@@ -408,7 +408,7 @@ def equilibrium(l_mtc: real, sigma: real, prm: wp.array2d[real], ids: wp.array2d
     if not (prev > real(0.0)):
         return real(0.0), False
     # a strictly falling Phi on the coarse grid has its one root there; otherwise scan finely
-    n = 129
+    n = wp.int32(129)  # a dynamic variable (Warp)
     for i in range(1, 129):
         cur = equilibrium_residual(grid_point(lo, hi, 129, i), l_mtc, sigma, prm, ids, k)
         if not (cur < prev):
