@@ -55,7 +55,7 @@ from hillmj.validation import nonnegative, positive
 
 from .base import checked_action, warn_if_cut
 
-__all__ = ["HillMyoElbowEnv", "myo_model_path", "MUSCLES"]
+__all__ = ["HillMyoElbowEnv", "myo_model_path", "target_trajectory", "MUSCLES"]
 
 MUSCLES = ("hill", "native")
 _MODEL = "elbow/myoelbow_1dof6muscles.xml"
@@ -83,6 +83,29 @@ def _converted_xml(activation: str) -> tuple[str, tuple[float, ...]]:
 
     conv = conversion(myo_model_path(), activation=activation)
     return conv.to_xml(), tuple(m.muscle.ce.f_max for m in conv.muscles)
+
+
+def target_trajectory(
+    rng: np.random.Generator,
+    target_range: tuple[float, float],
+    duration: float,
+    waypoint_dt: float,
+    control_dt: float,
+    n_steps: int,
+    n_lookahead: int,
+) -> tuple[np.ndarray, str]:
+    """The episode's target angles [rad] at every control step and ``n_lookahead`` beyond, and its
+    description: a cosine-interpolated path through waypoints drawn from ``rng`` every ``waypoint_dt``."""
+    lo, hi = target_range
+    n_way = int(np.ceil(duration / waypoint_dt)) + 1
+    way = rng.uniform(lo, hi, n_way)
+    t = np.arange(n_steps + 1 + n_lookahead) * control_dt
+    t = np.minimum(t, duration)  # hold the last angle beyond the episode
+    seg = np.minimum((t / waypoint_dt).astype(int), n_way - 2)
+    s = t / waypoint_dt - seg
+    blend = 0.5 - 0.5 * np.cos(np.pi * s)
+    desc = f"waypoints {', '.join(f'{w:.2f}' for w in way)} rad every {waypoint_dt:g} s"
+    return way[seg] + (way[seg + 1] - way[seg]) * blend, desc
 
 
 class HillMyoElbowEnv(gym.Env):
@@ -182,23 +205,52 @@ class HillMyoElbowEnv(gym.Env):
     # -- the task ------------------------------------------------------------------------------
 
     def _draw_target(self) -> tuple[np.ndarray, str]:
-        lo, hi = self.target_range
-        n_way = int(np.ceil(self.duration / self.waypoint_dt)) + 1
-        way = self.np_random.uniform(lo, hi, n_way)
-        t = np.arange(self.n_steps + 1 + self.n_lookahead) * self.control_dt
-        t = np.minimum(t, self.duration)  # hold the last angle beyond the episode
-        seg = np.minimum((t / self.waypoint_dt).astype(int), n_way - 2)
-        s = t / self.waypoint_dt - seg
-        blend = 0.5 - 0.5 * np.cos(np.pi * s)
-        desc = f"waypoints {', '.join(f'{w:.2f}' for w in way)} rad every {self.waypoint_dt:g} s"
-        return way[seg] + (way[seg + 1] - way[seg]) * blend, desc
+        return target_trajectory(
+            self.np_random,
+            self.target_range,
+            self.duration,
+            self.waypoint_dt,
+            self.control_dt,
+            self.n_steps,
+            self.n_lookahead,
+        )
 
     def activities(self) -> np.ndarray:
         """Each muscle's activity q (Hill: from its activation state; native: MuJoCo's act)."""
-        state = self.data.act[self._act_adr]
+        return self.activity_of(self.data.act[..., self._act_adr])
+
+    def activity_of(self, state: np.ndarray) -> np.ndarray:
+        """The activity q of activation states ``state`` (the muscles' last axis): Hill's compact
+        Hatze q = q0 + min(u^nu, 1 - q0), Zajac's and the native muscles' the state itself."""
         if self.muscles == "native" or self._nu is None:
-            return state.copy()
+            return np.array(state, dtype=float)
         return np.minimum(self._q0 + np.maximum(state, 0.0) ** self._nu, 1.0)
+
+    def reward_terms(self, err, a: np.ndarray, prev: np.ndarray) -> tuple:
+        """The reward's terms (tracking, effort, smoothness) of angle error ``err`` [rad] and
+        stimulations ``a`` after ``prev`` (the muscles' last axis; worlds before it, if any)."""
+        r_track = -self.w_tracking * np.square(err)
+        r_effort = -self.w_effort * np.mean(a * a, axis=-1)
+        r_smooth = -self.w_smoothness * np.mean((a - prev) ** 2, axis=-1)
+        return r_track, r_effort, r_smooth
+
+    def observation_of(self, angle, velocity, k: int, target: np.ndarray, q, force, prev) -> np.ndarray:
+        """The observation (module docstring) at control step ``k``: ``target`` the episode's angles,
+        the rest per world (arrays with the worlds first, or one world's)."""
+        angle = np.asarray(angle, dtype=float)
+        window = target[..., k : k + 1 + self.n_lookahead]
+        return np.concatenate(
+            (
+                angle[..., None],
+                (np.asarray(velocity) / 10.0)[..., None],
+                np.broadcast_to(window, (*angle.shape, window.shape[-1])),
+                q,
+                force / self.f_max,
+                np.full((*angle.shape, 1), k / self.n_steps),
+                prev,
+            ),
+            axis=-1,
+        ).astype(np.float32)
 
     def forces(self) -> np.ndarray:
         """Each muscle's pulling force [N] (MuJoCo's actuator force is its negative)."""
@@ -208,17 +260,15 @@ class HillMyoElbowEnv(gym.Env):
         return float(self.data.qpos[self._qadr])
 
     def _observe(self) -> np.ndarray:
-        k = self._k
-        return np.concatenate(
-            (
-                [self.angle(), self.data.qvel[self._vadr] / 10.0],
-                self._target[k : k + 1 + self.n_lookahead],
-                self.activities(),
-                self.forces() / self.f_max,
-                [k / self.n_steps],
-                self._prev,
-            )
-        ).astype(np.float32)
+        return self.observation_of(
+            self.angle(),
+            self.data.qvel[self._vadr],
+            self._k,
+            self._target,
+            self.activities(),
+            self.forces(),
+            self._prev,
+        )
 
     # -- gym API ---------------------------------------------------------------------------------
 
@@ -248,9 +298,7 @@ class HillMyoElbowEnv(gym.Env):
             raise RuntimeError(f"the {self.muscles} elbow model diverged at t = {self.data.time:g} s")
         self._k += 1
         err = self.angle() - self._target[self._k]
-        r_track = -self.w_tracking * err * err
-        r_effort = -self.w_effort * float(np.mean(a * a))
-        r_smooth = -self.w_smoothness * float(np.mean((a - self._prev) ** 2))
+        r_track, r_effort, r_smooth = (float(r) for r in self.reward_terms(err, a, self._prev))
         self._prev[:] = a
         q = self.activities()
         info = {

@@ -26,6 +26,12 @@ MODEL_ENV_IDS = {
     "HillMyoElbow-v0": ("hillmj.envs.myo:HillMyoElbowEnv", 100),  # = hillmj.envs.myo.TIME_LIMIT
 }
 
+#: vector environments (gymnasium.make_vec(id, num_envs=...)), on MuJoCo Warp (need hillmj[warp] and
+#: the myo-sim models), with their episode length in steps
+VECTOR_ENV_IDS = {
+    "HillMyoElbowVec-v0": ("hillmj.envs.myo_vec:HillMyoElbowVecEnv", 100),  # HillMyoElbow-v0's task
+}
+
 
 def register_envs() -> None:
     """Register every hillmj environment id with Gymnasium (idempotent)."""
@@ -37,3 +43,6 @@ def register_envs() -> None:
     for env_id, (entry_point, steps) in MODEL_ENV_IDS.items():
         if env_id not in gymnasium.registry:
             gymnasium.register(id=env_id, entry_point=entry_point, max_episode_steps=steps)
+    for env_id, (entry_point, steps) in VECTOR_ENV_IDS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, vector_entry_point=entry_point, max_episode_steps=steps)

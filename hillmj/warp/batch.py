@@ -260,6 +260,14 @@ class Batch:
                     self._step_once()
         self.status = self._status.numpy().copy()
 
+    def forward(self) -> None:
+        """The forces and accelerations at the current state without stepping (``mj_forward``): a
+        Hill muscle reset since its last step takes its rest start here, so that its activation,
+        l_CE and force can be read before the first step."""
+        with wp.ScopedDevice(self.device):
+            self._mjw.forward(self._m, self._d)
+        self.status = self._status.numpy().copy()
+
     def reset(self, worlds: Sequence[int] | np.ndarray | None = None) -> None:
         """Reset worlds (all, default) as ``mj_resetData`` does: qpos0, zero velocities, activations
         and controls, time 0; their Hill muscles take the rest start at the next step and their
