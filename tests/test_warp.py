@@ -16,7 +16,7 @@ wp = pytest.importorskip("warp")
 pytest.importorskip("mujoco_warp")
 myo_sim = pytest.importorskip("myo_sim")
 
-from hillmj.mujoco import AntagonistRig, conversion  # noqa: E402
+from hillmj.mujoco import AntagonistRig, HillMuscles, conversion  # noqa: E402
 from hillmj.warp import Batch  # noqa: E402
 from hillmj.warp import kernels as K  # noqa: E402
 
@@ -48,28 +48,58 @@ def _c_reference(model: mujoco.MjModel, u: np.ndarray) -> tuple[np.ndarray, np.n
     return qpos, force
 
 
-# Trajectory bounds. The joints meet issue 29's 1e-3 rad; the forces, 1e-3 of the largest at most
-# steps, reach 1.4e-3 in the elbow's fastest transients: the engine's float32 tendon lengths (1e-7 m
-# off C MuJoCo's at every step, test_one_step_from_the_plugins_state_differs_by_float32s_rounding)
-# stretch its stiff tendons differently, and the stimulation's steps amplify that for a few steps
+# Float32's reach. One step from C MuJoCo's state, the Batch's forces are within 3e-4 of the largest
+# and its tendon lengths within 1e-7 m of C MuJoCo's (the engine's float32 path geometry:
+# test_one_step_from_the_plugins_state_differs_by_float32s_rounding). Over 0.5 s the converted
+# Hatze models amplify that: C MuJoCo itself, its l_CE states moved by 1e-7 m at every step, leaves
+# its own run by as much (the elbow's forces by 1e-3 of the largest, the exo elbow's by 0.2). So a
+# trajectory is held to issue 29's 1e-3 (rad; of the largest force) or, where C's own spread at that
+# perturbation is larger, to SPREAD times that spread.
 JOINT_TOL = 1e-3
-FORCE_TOL = 2e-3
+FORCE_TOL = 1e-3
+PERTURBATION = 1e-7  # m, on each Hill muscle's l_CE at every step of the C run
+SPREAD = 3.0
 
 
-def _agreement(model: mujoco.MjModel, seed: int = 0) -> tuple[float, float, Batch]:
+def _deviation(batch_or_runs, qpos, force) -> tuple[float, float]:
     """The largest joint difference [rad] and force difference relative to the largest force of the
-    world's run, over all steps, worlds and actuators."""
+    world's run, over all steps, worlds and actuators, of runs (steps, worlds, n) from the reference."""
+    q, f = batch_or_runs
+    scale = np.abs(force).max(axis=(0, 2))  # per world
+    return float(np.abs(q - qpos).max()), float((np.abs(f - force).max(axis=2) / scale).max())
+
+
+def _c_spread(model: mujoco.MjModel, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The C run with every Hill muscle's l_CE moved by PERTURBATION (seeded) after each step."""
+    ce = HillMuscles(model).act_adr + 1
+    rng = np.random.default_rng(0)
+    qpos = np.empty((len(u), NWORLD, model.nq))
+    force = np.empty((len(u), NWORLD, model.nu))
+    for w in range(NWORLD):
+        data = mujoco.MjData(model)
+        for s in range(len(u)):
+            data.ctrl[:] = u[s, w]
+            mujoco.mj_step(model, data)
+            data.act[ce] += PERTURBATION * rng.standard_normal(len(ce))
+            qpos[s, w], force[s, w] = data.qpos, data.actuator_force
+    return qpos, force
+
+
+def _assert_within_reach(model: mujoco.MjModel, seed: int = 0) -> Batch:
+    """Every world of a Batch against C MuJoCo under the same seeded stimulation (see FORCE_TOL)."""
     u = _stimulation(model, seed)
     qpos, force = _c_reference(model, u)
     batch = Batch(model, NWORLD, device="cpu")
-    dq = df = 0.0
-    scale = np.abs(force).max(axis=(0, 2))  # per world
+    runs = (np.empty_like(qpos), np.empty_like(force))
     for s in range(len(u)):
         batch.ctrl = u[s]
         batch.step()
-        dq = max(dq, float(np.abs(batch.qpos - qpos[s]).max()))
-        df = max(df, float((np.abs(batch.actuator_force - force[s]).max(axis=1) / scale).max()))
-    return dq, df, batch
+        runs[0][s], runs[1][s] = batch.qpos, batch.actuator_force
+    assert (batch.status == K.ST_OK).all()
+    dq, df = _deviation(runs, qpos, force)
+    cq, cf = _deviation(_c_spread(model, u), qpos, force)
+    assert dq <= max(JOINT_TOL, SPREAD * cq) and df <= max(FORCE_TOL, SPREAD * cf), (dq, df, cq, cf)
+    return batch
 
 
 @pytest.fixture(scope="module")
@@ -79,9 +109,7 @@ def elbow() -> mujoco.MjModel:
 
 def test_the_converted_elbow_agrees_with_the_plugin_in_every_world(elbow):
     """Six elastic Hill muscles, Hatze activation, Euler at 2 ms."""
-    dq, df, batch = _agreement(elbow)
-    assert (batch.status == K.ST_OK).all()
-    assert dq <= JOINT_TOL and df <= FORCE_TOL, (dq, df)
+    _assert_within_reach(elbow)
 
 
 def test_the_converted_finger_with_rigid_tendons_agrees_with_the_plugin():
@@ -89,18 +117,36 @@ def test_the_converted_finger_with_rigid_tendons_agrees_with_the_plugin():
     model = conversion(LEGACY / "finger/myofinger_v0.xml").spec.compile()
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert (model.actuator_actnum == 3).all()
-    dq, df, batch = _agreement(model, seed=1)
-    assert (batch.status == K.ST_OK).all()
-    assert dq <= JOINT_TOL and df <= FORCE_TOL, (dq, df)
+    _assert_within_reach(model, seed=1)
 
 
+def test_the_converted_elbow_with_zajac_activation_agrees_with_the_plugin():
+    """The elbow's structure again (its engine kernels are loaded already), Zajac's dynamics."""
+    model = conversion(LEGACY / "elbow/myoelbow_1dof6muscles.xml", activation="zajac").spec.compile()
+    _assert_within_reach(model, seed=4)
+
+
+# the other converted models and the rigs: each model loads a set of engine kernels of its own
+# (minutes on a cold cache), so these run with -m slow
+SLOW_MODELS = [
+    "elbow/myoelbow_2dof6muscles.xml",
+    "elbow/myoelbow_1dof6muscles_1dofexo.xml",
+    "osl/myolegs_osl.xml",
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rel", SLOW_MODELS, ids=[Path(r).stem for r in SLOW_MODELS])
+def test_more_converted_models_agree_with_the_plugin(rel):
+    _assert_within_reach(conversion(LEGACY / rel).spec.compile(), seed=5)
+
+
+@pytest.mark.slow
 def test_the_antagonist_rig_with_zajac_activation_agrees_with_the_plugin():
     import hillmj
 
     rig = AntagonistRig(hillmj.load_muscle("piglet_soleus", activation="zajac"), integrator="euler")
-    dq, df, batch = _agreement(rig.model, seed=2)
-    assert (batch.status == K.ST_OK).all()
-    assert dq <= JOINT_TOL and df <= FORCE_TOL, (dq, df)
+    _assert_within_reach(rig.model, seed=2)
 
 
 def test_one_step_from_the_plugins_state_differs_by_float32s_rounding(elbow):
@@ -149,8 +195,6 @@ def test_an_invalid_state_freezes_that_muscle_of_that_world_as_the_plugin_does(e
     mujoco.mj_step(elbow, data)
     data.act[3] = -0.01
     mujoco.mj_step(elbow, data)
-    from hillmj.mujoco import HillMuscles
-
     c_code = HillMuscles(elbow).status(data, HillMuscles(elbow).names[1]).code
     assert batch.status[1, 1] == c_code == K.ST_CE_LENGTH
     assert batch.actuator_force[1, 1] == 0.0 and np.isfinite(batch.qpos).all()

@@ -181,6 +181,14 @@ class Batch:
         nworld: the number of worlds, >= 1.
         device: a Warp device (``"cpu"``, ``"cuda"``, ``"cuda:0"``), default Warp's default device.
 
+    Attributes:
+        hill: the model's :class:`~hillmj.mujoco.HillMuscles` (None without Hill muscles); the
+            muscles' order is ``hill.names``.
+        status: ``(nworld, n_muscles)`` int32, per world and Hill muscle the plugin's code of the
+            first invalid state met since the last reset (0: none; :data:`STATUS_TEXT` says what
+            the others mean). A muscle in an invalid state is frozen (zero rates and force), as
+            the plugin freezes it; updated by :meth:`step`, :meth:`forward` and :meth:`reset`.
+
     Raises:
         ValueError: for a model this port cannot run (naming the actuator or option and why), or a
             bad ``nworld``.
@@ -247,7 +255,7 @@ class Batch:
         if isinstance(nstep, bool) or not isinstance(nstep, (int, np.integer)) or nstep < 0:
             raise ValueError(f"nstep = {nstep!r} is invalid: expected an integer >= 0")
         with wp.ScopedDevice(self.device):
-            if self.device.is_cuda and self._graph is None:
+            if nstep and self.device.is_cuda and self._graph is None:
                 self._step_once()  # loads the kernels outside the capture
                 nstep -= 1
                 with wp.ScopedCapture() as capture:
