@@ -85,21 +85,32 @@ def _c_spread(model: mujoco.MjModel, u: np.ndarray) -> tuple[np.ndarray, np.ndar
     return qpos, force
 
 
-def _assert_within_reach(model: mujoco.MjModel, seed: int = 0) -> Batch:
-    """Every world of a Batch against C MuJoCo under the same seeded stimulation (see FORCE_TOL)."""
-    u = _stimulation(model, seed)
-    qpos, force = _c_reference(model, u)
+def _batch_deviation(model: mujoco.MjModel, u: np.ndarray, qpos: np.ndarray, force: np.ndarray):
+    """(joint, force) deviation of every world of a Batch from the C runs (qpos, force) under u."""
     batch = Batch(model, NWORLD, device="cpu")
     runs = (np.empty_like(qpos), np.empty_like(force))
     for s in range(len(u)):
         batch.ctrl = u[s]
         batch.step()
         runs[0][s], runs[1][s] = batch.qpos, batch.actuator_force
-    assert (batch.status == K.ST_OK).all()
-    dq, df = _deviation(runs, qpos, force)
+    if batch.hill is not None:
+        assert (batch.status == K.ST_OK).all()
+    return _deviation(runs, qpos, force)
+
+
+def _assert_within_reach(model: mujoco.MjModel, seed: int = 0, engine: tuple[float, float] = (0.0, 0.0)) -> None:
+    """Every world of a Batch against C MuJoCo under the same seeded stimulation (see FORCE_TOL);
+    engine: the deviation the engine shows on the model with native muscles, where that is larger."""
+    u = _stimulation(model, seed)
+    qpos, force = _c_reference(model, u)
+    dq, df = _batch_deviation(model, u, qpos, force)
     cq, cf = _deviation(_c_spread(model, u), qpos, force)
-    assert dq <= max(JOINT_TOL, SPREAD * cq) and df <= max(FORCE_TOL, SPREAD * cf), (dq, df, cq, cf)
-    return batch
+    assert dq <= max(JOINT_TOL, SPREAD * cq, engine[0]) and df <= max(FORCE_TOL, SPREAD * cf, engine[1]), (
+        dq,
+        df,
+        cq,
+        cf,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -131,7 +142,6 @@ def test_the_converted_elbow_with_zajac_activation_agrees_with_the_plugin():
 SLOW_MODELS = [
     "elbow/myoelbow_2dof6muscles.xml",
     "elbow/myoelbow_1dof6muscles_1dofexo.xml",
-    "osl/myolegs_osl.xml",
 ]
 
 
@@ -139,6 +149,18 @@ SLOW_MODELS = [
 @pytest.mark.parametrize("rel", SLOW_MODELS, ids=[Path(r).stem for r in SLOW_MODELS])
 def test_more_converted_models_agree_with_the_plugin(rel):
     _assert_within_reach(conversion(LEGACY / rel).spec.compile(), seed=5)
+
+
+@pytest.mark.slow
+def test_the_converted_osl_legs_agree_with_the_plugin_as_well_as_the_native_legs_with_mujoco():
+    """MyoSuite's legs with the OSL prosthesis, 54 muscles: mujoco_warp itself leaves C MuJoCo on the
+    native model by 7e-2 rad (its coupled knee joints), more than the Hill muscles add."""
+    rel = LEGACY / "osl/myolegs_osl.xml"
+    native = mujoco.MjModel.from_xml_path(str(rel))
+    u = _stimulation(native, 5)
+    engine = _batch_deviation(native, u, *_c_reference(native, u))
+    assert engine[0] > 1e-2  # what makes this model a case of its own; if it fails, join SLOW_MODELS
+    _assert_within_reach(conversion(rel).spec.compile(), seed=5, engine=engine)
 
 
 @pytest.mark.slow
