@@ -187,7 +187,7 @@ def test_one_step_from_the_plugins_state_differs_by_float32s_rounding(elbow):
         worst_force = max(
             worst_force, np.abs(batch.actuator_force[0] - data.actuator_force).max() / np.abs(data.actuator_force).max()
         )
-        worst_length = max(worst_length, np.abs(batch._d.actuator_length.numpy()[0] - data.actuator_length).max())
+        worst_length = max(worst_length, np.abs(batch.actuator_length[0] - data.actuator_length).max())
     assert worst_force <= 3e-4 and worst_length <= 4e-7, (worst_force, worst_length)
 
 
@@ -197,7 +197,8 @@ def test_a_reset_world_takes_the_rest_start_again_and_the_others_run_on(elbow):
     batch.step(20)
     moved = batch.qpos.copy()
     batch.reset([0])
-    assert np.array_equal(batch.act[0], np.zeros(elbow.na)) and np.array_equal(batch.qpos[1], moved[1])
+    assert np.array_equal(batch.act[0], np.zeros(elbow.na)) and np.array_equal(batch.ctrl[0], np.zeros(elbow.nu))
+    assert np.array_equal(batch.qpos[1], moved[1]) and (batch.ctrl[1] == np.float32(0.7)).all()
     batch.ctrl = np.zeros(elbow.nu)
     batch.step()
     # the rest start: the passive isometric equilibrium at qpos0, as the plugin's

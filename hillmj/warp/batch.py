@@ -237,7 +237,7 @@ class Batch:
                 d.act_dot,
                 d.actuator_force,
                 self._status,
-            ],  # fmt: skip
+            ],
         )
 
     def _step_once(self) -> None:
@@ -333,6 +333,16 @@ class Batch:
     def actuator_force(self) -> np.ndarray:
         """(nworld, nu) actuator forces of the last step's evaluation [N]; a Hill muscle's is -F_MTC."""
         return self._get("actuator_force")
+
+    @property
+    def actuator_length(self) -> np.ndarray:
+        """(nworld, nu) actuator lengths of the last evaluation [m]; a Hill muscle's is l_MTC."""
+        return self._get("actuator_length")
+
+    @property
+    def actuator_velocity(self) -> np.ndarray:
+        """(nworld, nu) actuator velocities of the last evaluation [m/s]; a Hill muscle's is v_MTC."""
+        return self._get("actuator_velocity")
 
     @property
     def time(self) -> np.ndarray:
