@@ -35,8 +35,11 @@ def _stimulation(model: mujoco.MjModel, seed: int) -> np.ndarray:
     return np.repeat(held, every, axis=0)[:steps]
 
 
-def _c_reference(model: mujoco.MjModel, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """qpos and actuator_force per step and world, from the C plugin in C MuJoCo."""
+def _c_reference(model: mujoco.MjModel, u: np.ndarray, perturbation: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """qpos and actuator_force per step and world, from the C plugin in C MuJoCo; with a
+    perturbation [m], every Hill muscle's l_CE moved by that much (seeded noise) after each step."""
+    ce = HillMuscles(model).act_adr + 1 if perturbation else np.zeros(0, dtype=int)
+    rng = np.random.default_rng(0)
     qpos = np.empty((len(u), NWORLD, model.nq))
     force = np.empty((len(u), NWORLD, model.nu))
     for w in range(NWORLD):
@@ -44,6 +47,7 @@ def _c_reference(model: mujoco.MjModel, u: np.ndarray) -> tuple[np.ndarray, np.n
         for s in range(len(u)):
             data.ctrl[:] = u[s, w]
             mujoco.mj_step(model, data)
+            data.act[ce] += perturbation * rng.standard_normal(len(ce))
             qpos[s, w], force[s, w] = data.qpos, data.actuator_force
     return qpos, force
 
@@ -69,22 +73,6 @@ def _deviation(batch_or_runs, qpos, force) -> tuple[float, float]:
     return float(np.abs(q - qpos).max()), float((np.abs(f - force).max(axis=2) / scale).max())
 
 
-def _c_spread(model: mujoco.MjModel, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The C run with every Hill muscle's l_CE moved by PERTURBATION (seeded) after each step."""
-    ce = HillMuscles(model).act_adr + 1
-    rng = np.random.default_rng(0)
-    qpos = np.empty((len(u), NWORLD, model.nq))
-    force = np.empty((len(u), NWORLD, model.nu))
-    for w in range(NWORLD):
-        data = mujoco.MjData(model)
-        for s in range(len(u)):
-            data.ctrl[:] = u[s, w]
-            mujoco.mj_step(model, data)
-            data.act[ce] += PERTURBATION * rng.standard_normal(len(ce))
-            qpos[s, w], force[s, w] = data.qpos, data.actuator_force
-    return qpos, force
-
-
 def _batch_deviation(model: mujoco.MjModel, u: np.ndarray, qpos: np.ndarray, force: np.ndarray):
     """(joint, force) deviation of every world of a Batch from the C runs (qpos, force) under u."""
     batch = Batch(model, NWORLD, device="cpu")
@@ -104,7 +92,7 @@ def _assert_within_reach(model: mujoco.MjModel, seed: int = 0, engine: tuple[flo
     u = _stimulation(model, seed)
     qpos, force = _c_reference(model, u)
     dq, df = _batch_deviation(model, u, qpos, force)
-    cq, cf = _deviation(_c_spread(model, u), qpos, force)
+    cq, cf = _deviation(_c_reference(model, u, PERTURBATION), qpos, force)
     assert dq <= max(JOINT_TOL, SPREAD * cq, engine[0]) and df <= max(FORCE_TOL, SPREAD * cf, engine[1]), (
         dq,
         df,
