@@ -30,7 +30,6 @@ HERE = Path(__file__).resolve().parent
 NWORLDS = (1, 16, 64, 256, 1024, 4096)
 PAIRS = 5
 SLICE_SECONDS = 0.4
-RESULTS = HERE / "results" / "bench_warp.md"
 
 
 def models() -> tuple[mujoco.MjModel, mujoco.MjModel]:
@@ -102,13 +101,12 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--nworld", type=int, nargs="+", default=list(NWORLDS))
     args = parser.parse_args(argv)
     sys.path.insert(0, str(HERE))
-    from run import machine
+    import run as harness
 
-    lines = run(args.device, tuple(args.nworld))
-    label = f"Machine: {machine()}; Warp device {args.device}; {datetime.date.today().isoformat()}"
-    RESULTS.parent.mkdir(exist_ok=True)
-    RESULTS.write_text("\n".join([label, "", *lines]) + "\n")
-    print("\n".join([label, "", *lines]))
+    start, load_start = datetime.datetime.now(datetime.UTC), harness.load_average()
+    body = "\n".join(run(args.device, tuple(args.nworld)))
+    head = harness.label(start, load_start).removesuffix(".") + f", Warp device {args.device}."
+    print(harness.write("bench_warp", head, body), flush=True)
 
 
 if __name__ == "__main__":

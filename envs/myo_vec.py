@@ -13,7 +13,7 @@ them (autoreset mode ``SAME_STEP``), returning the new episodes' first observati
 ones' in ``info["final_obs"]`` and their info in ``info["final_info"]``. :class:`SB3VecEnv` adapts
 the environment to stable-baselines3's ``VecEnv`` for its PPO.
 
-Version history: v0 (issue 29).
+Version history: v0, the first version.
 """
 
 from __future__ import annotations

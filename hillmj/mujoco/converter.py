@@ -46,7 +46,8 @@ l_MTC,ref              the MTC length at MuJoCo's fibre optimum, ``l_SEE(F_max) 
 
 Where the native data cannot determine a value the mapping says so: a tendon length that is
 not positive (MuJoCo's ``range`` and ``lengthrange`` leave no room for a tendon beside a fibre
-of length L0: 2 of the 54 muscles of MyoSuite's myolegs_osl, 4 of the 5 of its finger) falls back to a tendon of
+of length L0: 4 of the 5 muscles of MyoSuite's finger; none of myolegs_osl's, whose tendons state their slack
+lengths) falls back to a tendon of
 10 % of ``lengthrange[0]`` at F_max and an l_CE,opt that puts the middle of the length range at
 the middle of ``range``, where MuJoCo's fibre works; an ``fvmax`` not above 1 falls back to
 mus01's 1.5. Each fallback is a warning naming the muscle.
@@ -68,12 +69,14 @@ import mujoco
 import numpy as np
 
 from ..params import (
+    OPENSIM_NAMES,
     ContractileElement,
     Muscle,
     ParallelElastic,
     SerialDamping,
     SerialElastic,
     ZajacActivation,
+    fold_pennation,
 )
 from ..presets import load_muscle
 from .actuator import SafeTimestep, _integrator_name, _tendon_inverse_mass, plugin_config, safe_timesteps
@@ -157,8 +160,10 @@ class Conversion:
         """Where a compiled model is not the compiled :attr:`spec`: field -> largest difference.
 
         Every array, size, option, visual and statistic of ``mjModel`` is compared; a field of
-        another shape or kind differs by ``inf``. Empty for the file :meth:`to_xml` writes,
-        loaded by MuJoCo from where it was written.
+        another shape or kind differs by ``inf``. Asset files are compared as the files they
+        name, not as the path text (MuJoCo keeps the path as it was reached: through the
+        written file's ``meshdir`` and relative to the working directory). Empty for the file
+        :meth:`to_xml` writes, loaded by MuJoCo from where it was written.
         """
         ours, theirs = _model_fields(self.spec.compile()), _model_fields(model)
         out = {}
@@ -221,7 +226,24 @@ def _model_fields(model: mujoco.MjModel) -> dict[str, np.ndarray]:
                 walk(value, f"{prefix}{name}.")
 
     walk(model, "")
+    # the path text (and the buffer it is part of) depends on how the file was reached; the
+    # files it names are what the model is
+    for name in ("paths", "npaths", "nbuffer"):
+        out.pop(name, None)
+    for kind in ("mesh", "hfield", "skin", "tex"):
+        adr = out.pop(f"{kind}_pathadr", None)
+        if adr is not None:
+            files = [os.path.realpath(_path_at(model.paths, int(a))) if a >= 0 else "" for a in adr]
+            out[f"{kind}_file"] = np.frombuffer("\0".join(files).encode(), dtype=np.uint8)
     return out
+
+
+def _path_at(paths: np.ndarray, adr: int) -> str:
+    """The NUL-terminated path at ``adr`` of ``mjModel.paths``."""
+    end = adr
+    while end < len(paths) and paths[end] != 0:
+        end += 1
+    return bytes(paths[adr:end]).decode()
 
 
 def _numbers(values) -> str:
@@ -474,15 +496,6 @@ def map_muscle(name: str, native: Mapping[str, float], activation: str = "hatze"
     return MuscleMapping(actuator=name, muscle=muscle, sources=src, warnings=tuple(warnings))
 
 
-# OpenSim's names of the four values an .osim file gives per muscle (Millard2012/Thelen2003)
-OPENSIM_NAMES = {
-    "max_isometric_force": "f_max",
-    "optimal_fiber_length": "l_ce_opt",
-    "tendon_slack_length": "l_see0",
-    "pennation_angle_at_optimal": "pennation",
-}
-
-
 def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin: str = "override") -> MuscleMapping:
     """The mapping with parameters replaced by given values (e.g. OpenSim's).
 
@@ -530,12 +543,13 @@ def apply_overrides(mapping: MuscleMapping, values: Mapping[str, float], origin:
     changes = {k: v for k, v in given.items() if k != "pennation"}
     if "pennation" in given:
         alpha = given["pennation"]
-        if not 0.0 <= alpha < math.pi / 2:
-            raise ConversionError(
-                f"muscle {mapping.actuator!r}: pennation {alpha!r} rad is invalid: expected an angle in [0, pi/2)"
+        try:
+            changes["f_max"], changes["l_ce_opt"] = fold_pennation(
+                alpha, changes.get("f_max", muscle.ce.f_max), changes.get("l_ce_opt", muscle.ce.l_ce_opt)
             )
+        except ValueError as exc:
+            raise ConversionError(f"muscle {mapping.actuator!r}: {exc}") from None
         for name in ("f_max", "l_ce_opt"):
-            changes[name] = changes.get(name, muscle.get(name)) * math.cos(alpha)
             src[name] = (
                 f"{origin} x cos(pennation {alpha:.4g} rad)" if name in given else f"{src[name]} x cos(pennation)"
             )
