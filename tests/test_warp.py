@@ -6,6 +6,7 @@ Needs the optional ``hillmj[warp]`` (in the dev extra). Warp compiles its kernel
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import mujoco
@@ -16,7 +17,7 @@ wp = pytest.importorskip("warp")
 pytest.importorskip("mujoco_warp")
 myo_sim = pytest.importorskip("myo_sim")
 
-from hillmj.mujoco import AntagonistRig, HillMuscles, conversion  # noqa: E402
+from hillmj.mujoco import AntagonistRig, HillMuscles, configure, conversion  # noqa: E402
 from hillmj.warp import Batch  # noqa: E402
 from hillmj.warp import kernels as K  # noqa: E402
 
@@ -123,6 +124,19 @@ def test_the_converted_elbow_with_zajac_activation_agrees_with_the_plugin():
     """The elbow's structure again (its engine kernels are loaded already), Zajac's dynamics."""
     model = conversion(LEGACY / "elbow/myoelbow_1dof6muscles.xml", activation="zajac").spec.compile()
     _assert_within_reach(model, seed=4)
+
+
+def test_the_converted_elbow_with_hatzes_gamma_form_agrees_with_the_plugin():
+    """Hatze's algebraic form (state gamma), written into the converted elbow's config."""
+    conv = conversion(LEGACY / "elbow/myoelbow_1dof6muscles.xml")
+    gamma = {
+        m.actuator: dataclasses.replace(m.muscle, activation=dataclasses.replace(m.muscle.activation, form="gamma"))
+        for m in conv.muscles
+    }
+    configure(conv.spec, gamma)
+    model = conv.spec.compile()
+    assert (HillMuscles(model).parameter_table()[1] == K.HATZE_GAMMA).all()
+    _assert_within_reach(model, seed=6)
 
 
 # the other converted models and the rigs: each model loads a set of engine kernels of its own
