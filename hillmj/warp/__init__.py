@@ -7,6 +7,12 @@ muscles alike, in MuJoCo Warp (CPU or CUDA device); the Hill muscles run as Warp
 
 from __future__ import annotations
 
-from .batch import STATUS_TEXT, Batch, muscle_tables
+try:
+    import mujoco_warp  # noqa: F401
+    import warp  # noqa: F401
+except ImportError as exc:
+    raise ImportError(f"hillmj.warp needs MuJoCo Warp: pip install 'hillmj[warp]' ({exc})") from exc
+
+from .batch import STATUS_TEXT, Batch, muscle_tables  # noqa: E402
 
 __all__ = ["Batch", "STATUS_TEXT", "muscle_tables"]
