@@ -653,7 +653,7 @@ def safe_timesteps(
 
 
 def _one_blas_thread() -> contextlib.AbstractContextManager:
-    """BLAS on one thread while the check runs (with threadpoolctl, where it is installed).
+    """BLAS on one thread while the check runs.
 
     The check is thousands of dense eigendecompositions of a few hundred rows: OpenBLAS's threads
     gain little on them and, on a machine whose cores are busy, spin against each other (MyoSuite's
@@ -661,10 +661,8 @@ def _one_blas_thread() -> contextlib.AbstractContextManager:
     cores; benchmarks/bench_convert_myosuite.py). Results do not change: LAPACK's eigensolvers
     give the same numbers on any number of threads up to rounding, which the check's bisection
     on a 2^(1/64) grid does not see."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - depends on the installation
-        return contextlib.nullcontext()
+    from threadpoolctl import threadpool_limits
+
     return threadpool_limits(limits=1, user_api="blas")
 
 
