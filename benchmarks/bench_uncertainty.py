@@ -11,9 +11,17 @@ mean lies in it. Coverage is reported over all samples, over the samples where t
 strictly inside (0, 1) (the clipped band contains a bound whenever it reaches it), and per
 shape and length range; the goal of the issue is 85-95 %.
 
+A second set (issue #28, ``--lab``) is what a physiologist brings: the study's muscle with Zajac
+activation (ch7_zajac) at 0.90-1.05 l_ref, 1.6 s digitised at 100 Hz, coloured noise (AR(1),
+20 ms correlation: lag-1 0.61 at 100 Hz) of 0.06-0.1 N, the noise level estimated from the
+recording (:func:`hillmj.recordings.estimate_noise`); σ is optimised on the 500 Hz internal
+grid and the band's coverage is that of the exact true stimulation's running mean on that grid.
+Its table goes to ``benchmarks/results/bench_uncertainty.md`` (docs/control.md quotes it).
+
 Usage: ``python benchmarks/run.py bench_uncertainty`` (about 10 s per recording on the 2-core
-machine), or ``python benchmarks/bench_uncertainty.py [N_RECORDINGS] [--tv] [--widths]`` (``--tv``:
-also the band of ``ocp_tv``; ``--widths``: only the table of band widths by window).
+machine), or ``python benchmarks/bench_uncertainty.py [N_RECORDINGS] [--tv] [--widths] [--lab]``
+(``--tv``: also the band of ``ocp_tv``; ``--widths``: only the table of band widths by window;
+``--lab``: the 100 Hz coloured-noise set, written to the results file).
 """
 
 from __future__ import annotations
@@ -28,7 +36,7 @@ from hillmj.control.ocp import TrackingProblem
 from hillmj.reconstruction import MuscleSystem, discrepancy_alpha, setup_for
 from hillmj.reconstruction.methods.ocp import reconstruct_ocp_tv
 from hillmj.reconstruction.uncertainty import sigma_band, window_matrix
-from hillmj.recordings import bundled_recordings, read_recording
+from hillmj.recordings import bundled_recordings, read_recording, stimulation_from_truth
 from hillmj.stimulation import Stimulation
 from hillmj.targets import synthesize
 
@@ -60,19 +68,40 @@ def case(k: int):
     return shape, rel, muscle, proto, synthesize(muscle, proto, rng, force_noise=0.05)
 
 
-def measure(n: int, with_tv: bool = False) -> list[dict]:
+LAB_DURATION = 1.6
+LAB_RESULTS = "results/bench_uncertainty.md"
+
+
+def lab_case(k: int):
+    """A 100 Hz recording with coloured noise of the study's muscle (module docstring)."""
+    rng = np.random.default_rng(2800 + k)
+    shape = SHAPES[k % len(SHAPES)]
+    rel = float(rng.uniform(0.90, 1.05))
+    muscle = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    stim = stimulation(shape, rng)
+    proto = hillmj.Isometric(l_mtc_rel=rel, stimulation=stim, t_span=(0.0, LAB_DURATION))
+    rec = synthesize(muscle, proto, rng, sample_rate=100.0, force_noise=float(rng.uniform(0.06, 0.1)),
+                     noise_correlation_s=0.02)  # fmt: skip
+    return shape, rel, muscle, proto, rec
+
+
+def measure(n: int, with_tv: bool = False, make=case) -> list[dict]:
     rows = []
     for k in range(n):
-        shape, rel, muscle, proto, rec = case(k)
+        shape, rel, muscle, proto, rec = make(k)
         t0 = time.perf_counter()
         res = discrepancy_alpha(muscle, proto, rec).result
         row = {"k": k, "shape": shape, "l_rel": rel, "wall_s": time.perf_counter() - t0}
         methods = [("ocp", res)]
         if with_tv:
             methods.append(("ocp_tv", reconstruct_ocp_tv(muscle, proto, rec, alpha=res.objective.alpha)))
+        # the exact truth on the grid σ was optimised on (the 100 Hz samples of a switch would ramp it)
+        truth = stimulation_from_truth(rec.truth)(res.grid_t)
+        row["noise_ratio"] = res.noise_std / rec.truth["noise"]["force_N_sd"]
         for name, r in methods:
-            inside = r.band.contains(rec.sigma)
-            truth_mean = window_matrix(rec.t, r.band.window_s) @ rec.sigma
+            inside = r.band.contains(truth)
+            grid_mean = window_matrix(res.grid_t, r.band.window_s) @ truth
+            truth_mean = grid_mean if r.band.samples is None else grid_mean[r.band.samples]
             interior = (truth_mean > 1e-9) & (truth_mean < 1 - 1e-9)
             row[name] = {
                 "covered": int(np.sum(inside)),
@@ -99,10 +128,11 @@ def _share(rows, name, key_c, key_n, pick=lambda r: True) -> tuple[float, float,
     )
 
 
-def report(rows: list[dict], names=("ocp",)) -> list[str]:
+def report(rows: list[dict], names=("ocp",), title: str | None = None) -> list[str]:
+    title = title or (f"{len(rows)} seeded synthetic recordings (Model 5b, 0.85-1.10 l_ref, 0.05 N, "
+                      "α by the discrepancy principle; nominal 90 %, 20 ms running mean)")  # fmt: skip
     out = [
-        f"### σ band calibration: {len(rows)} seeded synthetic recordings (Model 5b, 0.85-1.10 l_ref, 0.05 N, "
-        "α by the discrepancy principle; nominal 90 %, 20 ms running mean)",
+        f"### σ band calibration: {title}",
         "",
         "| method | samples | subset | recordings | pooled coverage | per-recording 10th-90th percentile |",
         "|---|---|---|---|---|---|",
@@ -118,9 +148,31 @@ def report(rows: list[dict], names=("ocp",)) -> list[str]:
                     continue
                 out.append(f"| {name} | {kind} | {label} | {m} | {pooled:.1%} | {p10:.0%}-{p90:.0%} |")
     hw = np.median([r["ocp"]["median_half_width"] for r in rows])
-    out += ["", f"Median band half-width (ocp): {hw:.3f}; wall time per recording (α search and band): "
+    ratios = [r["noise_ratio"] for r in rows]
+    out += ["", f"Median band half-width (ocp): {hw:.3f}; noise estimate / true SD: median {np.median(ratios):.2f} "
+            f"(range {min(ratios):.2f}-{max(ratios):.2f}); wall time per recording (α search and band): "
             f"median {np.median([r['wall_s'] for r in rows]):.1f} s."]  # fmt: skip
     return out
+
+
+def lab_report(rows: list[dict]) -> list[str]:
+    title = (f"{len(rows)} seeded synthetic 100 Hz recordings (ch7_zajac, 0.90-1.05 l_ref, 1.6 s, AR(1) noise of "
+             "0.06-0.1 N with 20 ms correlation, noise estimated; α by the discrepancy principle; nominal 90 %, "
+             "20 ms running mean)")  # fmt: skip
+    return report(rows, title=title)
+
+
+def write_lab_results(lines: list[str]) -> None:
+    """The table with a first line naming the machine and date (benchmarks/run.py's)."""
+    import datetime
+    from pathlib import Path
+
+    from run import machine
+
+    path = Path(__file__).resolve().parent / LAB_RESULTS
+    path.parent.mkdir(exist_ok=True)
+    head = f"Run of {datetime.date.today().isoformat()} on {machine()} (shared with other work)"
+    path.write_text("\n".join([head, "", *lines]) + "\n", encoding="utf-8")
 
 
 def window_widths(stems=("iso_clean_0.94", "iso_clean_1.08"), windows=(0.0, 0.004, 0.01, 0.02, 0.04)) -> list[str]:
@@ -157,6 +209,11 @@ if __name__ == "__main__":
     n = int(args[0]) if args else N_RECORDINGS
     if "--widths" in sys.argv:
         print("\n".join(window_widths()))
+        sys.exit(0)
+    if "--lab" in sys.argv:
+        lines = lab_report(measure(n if args else 20, make=lab_case))
+        write_lab_results(lines)
+        print("\n".join(lines))
         sys.exit(0)
     rows = measure(n, tv)
     print("\n".join(report(rows, ("ocp", "ocp_tv") if tv else ("ocp",))))

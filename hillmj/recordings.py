@@ -50,12 +50,16 @@ __all__ = [
     "bundled_sets",
     "stimulation_from_truth",
     "checked_truth",
+    "NoiseEstimate",
+    "estimate_noise",
+    "NOISE_WINDOW_S",
 ]
 
-MAX_SAMPLE_INTERVAL = 5e-3
-"""Coarsest sampling accepted [s]: the reconstructions discretise σ on the recording grid, and
-the activation time constants (τ = 25 ms, 1/m ≈ 70-100 ms) and the electro-mechanical delay
-(10-50 ms) need at least 200 Hz."""
+MAX_SAMPLE_INTERVAL = 20e-3
+"""Coarsest sampling accepted [s] (50 Hz): the reconstructions optimise σ on an internal grid
+fine enough for the activation dynamics (:data:`hillmj.reconstruction.problem.MAX_INTERNAL_STEP`)
+and track the recording at its samples, but a force sampled more coarsely than 20 ms no longer
+shows the rise of a twitch (activation τ = 25 ms, electro-mechanical delay 10-50 ms)."""
 
 
 class RecordingError(ValueError):
@@ -161,7 +165,7 @@ def _validate(t, force, l_mtc, sigma, where: str) -> None:
         i = int(np.argmax(d))
         raise RecordingError(
             f"{where}: sampling too coarse: {d[i] * 1e3:.4g} ms between samples {i + 1} and {i + 2}; at most "
-            f"{MAX_SAMPLE_INTERVAL * 1e3:g} ms (>= {1 / MAX_SAMPLE_INTERVAL:g} Hz) resolves the activation dynamics"
+            f"{MAX_SAMPLE_INTERVAL * 1e3:g} ms (>= {1 / MAX_SAMPLE_INTERVAL:g} Hz) shows the rise of the force"
         )
     if force is None and l_mtc is None:
         raise RecordingError(f"{where}: needs a force_N or an l_mtc_m column")
@@ -256,7 +260,7 @@ def read_recording(path: str | Path, **meta_overrides: Any) -> Recording:
 
 
 _META_TEXT = {"mode": ("isometric", "concentric"), "preset": None, "activation": None, "family": None}
-_META_NUMBERS = ("l_mtc", "l_mtc_rel", "mass")
+_META_NUMBERS = ("l_mtc", "l_mtc_rel", "mass", "noise_sd")
 
 
 def _checked_meta(doc: dict[str, Any], where: str) -> dict[str, Any]:
@@ -386,3 +390,140 @@ def stimulation_from_truth(truth: dict[str, Any]) -> Stimulation:
     """The generating stimulation recorded in a sidecar's ``truth``."""
     s = truth["stimulation"]
     return Stimulation(s["kind"], np.asarray(s["times"], float), np.asarray(s["values"], float))
+
+
+# ------------------------------------------------------------------------------------------
+# the noise level
+
+NOISE_WINDOW_S = 0.1
+"""Length [s] of the windows :func:`estimate_noise` detrends: long against the noise's
+correlation (an AR(1) of 20 ms, a 100 Hz recording resampled to 500 Hz), short against the
+force's curvature on a plateau or at rest."""
+
+_NOISE_MAX_WINDOW = 100  # samples per window: above, the window is decimated into interleaved ones
+_NOISE_DETREND = 2  # polynomial degree removed per window
+_NOISE_MIN_WINDOW = 20  # samples per window at least: at 100 Hz, 0.2 s (the lags an AR(1) of 20 ms needs)
+_NOISE_WHITE_LAG1 = 0.35  # white synthetic 500 Hz recordings of 0.05 N show lag-1 0.00-0.26 (signal left over)
+_NOISE_KEEP = 2.0  # windows kept: residual power up to this many times the quietest quarter's
+
+
+@dataclass(frozen=True)
+class NoiseEstimate:
+    """The noise standard deviation of a recording's output, and where it comes from.
+
+    Attributes:
+        sd: standard deviation [output units: N or m].
+        source: ``"estimated"``, ``"option"`` (``--noise-sd``) or ``"sidecar"`` (``noise_sd``).
+        detail: how it was obtained, for the report.
+        lag1: estimated lag-1 autocorrelation of the noise (nan if not estimated).
+        long_run_sd: the SD that averages over many samples see, √(Σ_k γ(k)), taken as an
+            AR(1)'s with correlation ``lag1``: ``sd``·√((1+ρ)/(1-ρ)) (= ``sd`` for white noise;
+            an overestimate for resampled data, whose correlation falls faster). The band of σ
+            is determined by the force's slow content, so it uses this one.
+    """
+
+    sd: float
+    source: str
+    detail: str
+    lag1: float = float("nan")
+    long_run_sd: float = float("nan")
+
+    def __post_init__(self) -> None:
+        if math.isnan(self.long_run_sd):
+            object.__setattr__(self, "long_run_sd", float(self.sd))
+
+
+def estimate_noise(t: np.ndarray, y: np.ndarray, *, window_s: float = NOISE_WINDOW_S) -> NoiseEstimate:
+    """The marginal noise SD of ``y``, from the quiet stretches of the recording, robust to
+    coloured noise and to data resampled from a coarser rate.
+
+    Why not differences: the median of |Δ²y| assumes white noise. Noise correlated between
+    samples (a filter in the amplifier, an AR(1) drift, a 100 Hz recording interpolated to
+    500 Hz) has small differences, and that estimate came out 20-1000× too low.
+
+    How: the record is cut into windows of ``window_s``; a quadratic is removed from each (the
+    force's own slow change); windows whose residual power is more than twice that of the
+    quietest quarter of the windows are dropped (a rise or a fall, not noise). The pooled
+    residual autocovariance ĉ(k) at lags k = 0..K is a known linear map of the noise's autocovariance γ (detrending a window is the
+    projection I - P, so E[r rᵀ] = (I - P) Γ (I - P)); solving ĉ = A γ for γ(0..K) with
+    γ(k) = 0 beyond K undoes the detrending's loss for correlated noise. K is a third of the
+    window. Where the lag-1 correlation found is below 0.35 (what the detrending leaves of a
+    white record's signal), the noise is taken as white and the median absolute second
+    difference used: exact for white noise and blind to the few samples of a rise. Accuracy on seeded synthetic forces (tests/test_recordings.py, docs/control.md):
+    within 0.75-1.25 of the true SD for white, AR(1) and resampled noise.
+    Noise correlated over longer than about a third of the window is not separable from the
+    signal by any estimator that sees one recording; its SD comes out low (pass it with
+    ``--noise-sd``).
+
+    Returns a :class:`NoiseEstimate` (sd 0.0 for a noise-free record).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    h = float(np.median(np.diff(t)))
+    n = max(int(round(window_s / h)), _NOISE_MIN_WINDOW)
+    stride = 1
+    if n > _NOISE_MAX_WINDOW:
+        # a 10 kHz record: interleaved sub-series keep the windows' cost bounded
+        stride = int(math.ceil(n / _NOISE_MAX_WINDOW))
+        n = int(math.ceil(n / stride))
+    hop = max(1, n // 4)  # overlapping windows: more of them fit between a recording's transitions
+    segments = []
+    for s in range(stride):
+        ys = y[s::stride]
+        if ys.shape[0] >= n:
+            starts = np.arange(0, ys.shape[0] - n + 1, hop)
+            segments.append(ys[starts[:, None] + np.arange(n)[None, :]])
+    if not segments:
+        n = y.shape[0]
+        segments = [y[None, :]]
+    Y = np.vstack(segments)
+    x = np.linspace(-1.0, 1.0, n)
+    V = np.vander(x, _NOISE_DETREND + 1)
+    Q, _ = np.linalg.qr(V)
+    R = Y - (Y @ Q) @ Q.T
+    power = np.mean(R * R, axis=1)
+    quiet = float(np.quantile(power, 0.25))
+    if not quiet > 0.0:
+        return NoiseEstimate(0.0, "estimated", "the recording is noise-free (its quiet stretches are exact polynomials)")
+    # a window holding a rise or a fall has many times the power of the quietest quarter
+    R = R[power <= _NOISE_KEEP * quiet]
+    K = max(1, min(n // 3, n - _NOISE_DETREND - 2))
+    c = np.array([np.mean(np.sum(R[:, : n - k] * R[:, k:], axis=1)) / n for k in range(K + 1)])
+    A = _detrended_autocovariance_map(Q, K)
+    gamma = np.linalg.lstsq(A, c, rcond=None)[0]
+    var = float(gamma[0])
+    if not var > 0.0:
+        # the correction failed (too few windows): the uncorrected white-noise value
+        var = float(c[0]) * n / (n - _NOISE_DETREND - 1)
+    sd = math.sqrt(var)
+    lag1 = float(gamma[1] / gamma[0]) if gamma[0] > 0 and K >= 1 else float("nan")
+    # the long-run SD of an AR(1) with that lag-1 correlation: summing the estimated γ(k) over
+    # lags instead picks up the signal the detrending leaves (1.3-2.8× on white bundled records)
+    every = f", every {stride}th sample" if stride > 1 else ""
+    if not (math.isfinite(lag1) and lag1 >= _NOISE_WHITE_LAG1):
+        # white noise (lags below _NOISE_WHITE_LAG1 are what the detrending leaves of the signal):
+        # the median of |Δ²y| is exact for it and blind to the few samples of a rise
+        d2 = y[2:] - 2.0 * y[1:-1] + y[:-2]
+        white = float(np.median(np.abs(d2)) / (0.6745 * math.sqrt(6.0)))
+        detail = (f"estimated as white noise (lag-1 correlation {lag1:.2f} in {R.shape[0]} of {Y.shape[0]} detrended "
+                  f"windows of {n * stride * h:.3g} s{every}) from the median absolute second difference")  # fmt: skip
+        return NoiseEstimate(white, "estimated", detail, lag1, white)
+    rho = min(lag1, 0.99)
+    long_run = sd * math.sqrt((1.0 + rho) / (1.0 - rho))
+    detail = (f"estimated from {R.shape[0]} of {Y.shape[0]} windows of {n * stride * h:.3g} s{every} (quadratic "
+              f"detrend, corrected for the noise's autocorrelation over {K} lags; lag-1 correlation {lag1:.2f})")  # fmt: skip
+    return NoiseEstimate(sd, "estimated", detail, lag1, long_run)
+
+
+def _detrended_autocovariance_map(Q: np.ndarray, K: int) -> np.ndarray:
+    """A[k, j] = E[(1/n) Σ_i r_i r_i+k] per unit γ(j), r = (I - QQᵀ) e for noise e whose
+    autocovariance is 1 at lag ±j and 0 elsewhere (k, j = 0..K)."""
+    n = Q.shape[0]
+    M = np.eye(n) - Q @ Q.T
+    A = np.empty((K + 1, K + 1))
+    for j in range(K + 1):
+        T = np.eye(n, k=j) + (np.eye(n, k=-j) if j else 0.0)
+        C = M @ T @ M
+        for k in range(K + 1):
+            A[k, j] = np.trace(C, offset=k) / n
+    return A

@@ -86,7 +86,7 @@ def _bad_csv(tmp_path, name, text):
         ("t,force_N\n0,1\n0.002,1\n0.004,1\n", "missing column time_s"),
         ("time_s,sigma\n0,1\n0.002,1\n0.004,1\n", "needs a force_N or an l_mtc_m column"),
         ("time_s,force_N\n0,1\n0.002,nan\n0.004,1\n", "NaN or infinite value"),
-        ("time_s,force_N\n0,1\n0.01,1\n0.02,1\n", "sampling too coarse"),
+        ("time_s,force_N\n0,1\n0.03,1\n0.06,1\n", "sampling too coarse"),
     ],
 )
 def test_bad_recordings_exit_2_with_one_line(tmp_path, cli, content, match):

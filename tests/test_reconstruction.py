@@ -338,7 +338,7 @@ _SHORT = "time_s,force_N\n" + "".join(f"{i * 0.002:.3f},1.6\n" for i in range(50
         ("t,force_N\n0,1\n0.002,1\n0.004,1\n", None, [], "missing column time_s"),
         ("time_s,force_N\n0,1\n0.002,1\n0.001,1\n", None, [], "strictly increasing"),
         ("time_s,force_N\n0,1\n0.002,nan\n0.004,1\n", None, [], "NaN or infinite value"),
-        ("time_s,force_N\n0,1\n0.01,1\n0.02,1\n", None, [], "sampling too coarse"),
+        ("time_s,force_N\n0,1\n0.03,1\n0.06,1\n", None, [], "sampling too coarse"),
         (_GOOD, None, [], "MTC length is unknown"),
         (_GOOD, {"mode": "isometric", "l_mtc": 0.04}, [], "no equilibrium at l_mtc = 0.04 m"),
         (_GOOD, {"mode": "isometric", "l_mtc_rel": 1.0}, ["--alpha", "-1"], "alpha = -1.0 is invalid"),

@@ -19,6 +19,7 @@ from hillmj.reconstruction import (
 )
 from hillmj.reconstruction.problem import estimate_noise_std, settling_time
 from hillmj.recordings import Recording, RecordingError
+from hillmj.stimulation import Stimulation
 from hillmj.targets import synthesize
 
 T_500HZ = np.arange(801) * 0.002
@@ -220,11 +221,11 @@ def test_target_out_of_reach_warns_and_follows_the_bound(zajac):
         reconstruct_ocp(zajac, proto, rec, max_iterations=1)  # within reach: no warning
 
 
-def test_noise_estimate_from_second_differences():
+def test_noise_estimate_of_white_noise_on_a_smooth_signal():
     rng = np.random.default_rng(0)
     t = np.linspace(0, 1, 2001)
     y = 10 * np.sin(3 * t) + 0.07 * rng.standard_normal(t.size)
-    assert estimate_noise_std(y) == pytest.approx(0.07, rel=0.1)
+    assert estimate_noise_std(y, t) == pytest.approx(0.07, rel=0.1)
 
 
 def test_reconstruct_ocp_optimises_through_a_pluggable_system(zajac):
@@ -254,3 +255,49 @@ def test_reconstruct_ocp_optimises_through_a_pluggable_system(zajac):
     res = reconstruct_ocp(zajac, proto, rec, system=Counting(), max_iterations=5)
     ref = reconstruct_ocp(zajac, proto, rec, max_iterations=5)
     assert "linearise" in calls and res.objective.total == pytest.approx(ref.objective.total, rel=1e-12)
+
+
+def test_reduced_gradient_with_tracking_at_100_hz_samples_matches_central_differences(zajac):
+    # a 100 Hz recording is optimised on the 500 Hz internal grid and tracked at its samples only
+    # (weights 0 between): the adjoint gradient must be that of this discretised objective
+    from hillmj.reconstruction.problem import internal_grid
+    from hillmj.control.ocp import trapezoid_weights
+
+    t_rec = np.arange(161) * 0.01
+    grid, samples = internal_grid(t_rec)
+    assert grid.shape == (801,) and np.array_equal(grid[samples], t_rec)
+    proto = hillmj.Isometric(l_mtc_rel=1.0)
+    system = MuscleSystem(zajac, proto, grid)
+    weights = np.zeros(grid.shape[0])
+    weights[samples] = trapezoid_weights(t_rec)
+    target = system.forces(_pulse_samples(grid)) + 0.05 * np.random.default_rng(1).standard_normal(801)
+    problem = TrackingProblem(system, target, alpha=0.1, lower=0, upper=1, tracking_weights=weights)
+    U = np.clip(0.5 + 0.3 * np.sin(7 * grid), 0, 1)[:, None]
+    ev = problem.evaluate(U)
+    # between samples the target does not count: moving it there leaves J unchanged
+    shifted = target.copy()
+    shifted[3] += 10.0
+    other = TrackingProblem(system, shifted, alpha=0.1, lower=0, upper=1, tracking_weights=weights)
+    assert other.evaluate(U, False).objective == pytest.approx(ev.objective, rel=1e-14)
+    for i in (0, 3, 10, 52, 200, 401, 797, 800):
+        assert ev.G[i, 0] == pytest.approx(_fd(problem, U, i), rel=3e-5, abs=1e-9)
+    # the Gauss-Newton product uses the same weights: vᵀ(H v) equals |W^½ S v|² + α vᵀ diag(w) v
+    v = np.random.default_rng(2).standard_normal((801, 1))
+    dY = system.tangent(ev.buffers, v)
+    expected = float(np.sum(weights * dY[:, 0] ** 2) + 0.1 * np.sum(problem.weights * v[:, 0] ** 2))
+    assert float(v[:, 0] @ problem.gauss_newton_product(ev, v)[:, 0]) == pytest.approx(expected, rel=1e-10)
+
+
+def test_100_hz_and_500_hz_recordings_of_one_force_give_the_same_sigma(zajac):
+    # the same noise-free force sampled at 100 Hz and at 500 Hz: both are optimised on the
+    # 500 Hz grid; fewer samples track the same signal, so σ* must agree closely
+    proto = hillmj.Isometric(l_mtc_rel=1.0, stimulation=Stimulation.pulse(0.1, 1.1, 0.8), t_span=(0.0, 1.6))
+    fine = synthesize(zajac, proto, 0, sample_rate=500.0, force_noise=0.0)
+    coarse = Recording(t=fine.t[::5], force=fine.force[::5], sigma=fine.sigma[::5], meta=fine.meta)
+    r5 = reconstruct_ocp(zajac, proto, fine, alpha=1e-3, uncertainty=False)
+    r1 = reconstruct_ocp(zajac, proto, coarse, alpha=1e-3, uncertainty=False)
+    assert r1.t.shape == (161,) and r1.grid_t.shape == (801,)
+    inner = (fine.t > 0.15) & (fine.t < 1.0)
+    assert np.sqrt(np.mean((r1.grid_sigma - r5.sigma)[inner] ** 2)) < 0.02
+    assert r1.output_rmse < 0.05  # N, of a 30 N muscle: it fits the samples
+    assert np.abs(r1.output - r5.output[::5]).max() < 0.05

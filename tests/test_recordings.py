@@ -28,7 +28,7 @@ def _write(tmp_path, text, name="rec.csv"):
             "strictly increasing, but sample 3 .0.001 s. does not exceed sample 2",
         ),
         ("time_s,force_N\n0,1\n0.001,nan\n0.002,1\n", "NaN or infinite value at sample 2"),
-        ("time_s,force_N\n0,1\n0.002,1\n0.008,1\n", "sampling too coarse: 6 ms between samples 2 and 3"),
+        ("time_s,force_N\n0,1\n0.002,1\n0.032,1\n", "sampling too coarse: 30 ms between samples 2 and 3; at most 20 ms"),
         ("time_s,other\n0,1\n0.001,1\n0.002,1\n", "needs a force_N or an l_mtc_m column"),
         ("time_s,force_N\n0,1\n", "at least 3 samples"),
     ],
@@ -136,4 +136,68 @@ def test_sidecar_must_be_an_object_bom_is_accepted_and_bad_values_are_located(tm
     assert read_recording(p).t[-1] == 0.002  # the byte-order mark of a spreadsheet export is not part of the header
     (tmp_path / "rec.json").write_text("[1, 2]")
     with pytest.raises(RecordingError, match="expected a JSON object of metadata, got a list"):
+        read_recording(p)
+
+
+# ------------------------------------------------------------------------------------------
+# the noise level
+
+
+def _noisy_force(rate, correlation_s, seed, onset=0.1, sd=0.08):
+    import hillmj
+    from hillmj.stimulation import Stimulation
+    from hillmj.targets import synthesize
+
+    muscle = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    proto = hillmj.Isometric(l_mtc_rel=1.0, stimulation=Stimulation.pulse(onset, onset + 1.0, 1.0), t_span=(0.0, 1.6))
+    return synthesize(muscle, proto, seed, sample_rate=rate, force_noise=sd, noise_correlation_s=correlation_s)
+
+
+@pytest.mark.parametrize(
+    "rate, correlation_s, onset, low, high",
+    [
+        (500, 0.0, 0.1, 0.95, 1.1),  # white: measured 1.00-1.06 over 5 seeds
+        (100, 0.02, 0.1, 0.75, 1.15),  # AR(1), lag-1 0.61: 0.83-1.02
+        (500, 0.01, 0.1, 0.7, 1.15),  # AR(1), lag-1 0.82: 0.77-1.02
+        (100, 0.02, 0.03, 0.65, 1.2),  # 30 ms of rest only: 0.74-1.12
+    ],
+)
+def test_noise_estimate_holds_on_coloured_noise_and_short_rests(rate, correlation_s, onset, low, high):
+    from hillmj.recordings import estimate_noise
+
+    for seed in range(3):
+        rec = _noisy_force(rate, correlation_s, seed, onset)
+        est = estimate_noise(rec.t, rec.force)
+        assert low < est.sd / 0.08 < high, (seed, est)
+        if correlation_s:
+            assert est.lag1 > 0.4 and est.long_run_sd > 1.5 * est.sd  # the colour is seen
+
+
+def test_noise_estimate_of_a_100_hz_recording_resampled_to_500_hz():
+    # linear resampling keeps the samples and averages between them (the marginal SD of the
+    # resampled noise is √(2/3) ≈ 0.82 of the original's): second differences saw 1e-3 of it
+    from hillmj.recordings import estimate_noise
+
+    ratios = []
+    for seed in range(3):
+        rec = _noisy_force(100, 0.0, seed)
+        t = np.arange(801) * 0.002
+        ratios.append(estimate_noise(t, np.interp(t, rec.t, rec.force)).sd / 0.08)
+    assert 0.55 < np.mean(ratios) < 1.0 and min(ratios) > 0.45
+
+
+def test_a_100_hz_recording_is_read_and_a_10_hz_one_refused(tmp_path):
+    p = tmp_path / "r.csv"
+    p.write_text("time_s,force_N\n" + "".join(f"{0.01 * i:g},1\n" for i in range(50)))
+    assert read_recording(p).sample_rate == pytest.approx(100.0)
+    p.write_text("time_s,force_N\n" + "".join(f"{0.1 * i:g},1\n" for i in range(50)))
+    with pytest.raises(RecordingError, match=r"100 ms between samples \d+ and \d+; at most 20 ms \(>= 50 Hz\)"):
+        read_recording(p)
+
+
+def test_sidecar_noise_sd_must_be_a_number(tmp_path):
+    p = tmp_path / "r.csv"
+    p.write_text("time_s,force_N\n0,1\n0.01,1\n0.02,1\n")
+    p.with_suffix(".json").write_text('{"noise_sd": "high"}')
+    with pytest.raises(RecordingError, match="noise_sd = 'high' is invalid: expected a number"):
         read_recording(p)

@@ -192,3 +192,37 @@ def test_ocp_tv_names_a_bad_weight_or_range():
         reconstruct_ocp_tv(setup.muscle, setup.protocol, rec, total_variation="yes")
     with pytest.raises(ocp.InvalidRegularisationError, match="total_variation = -1"):
         reconstruct_ocp_tv(setup.muscle, setup.protocol, rec, total_variation=-1.0)
+
+
+def test_band_of_a_long_grid_in_pieces_matches_the_dense_band(monkeypatch):
+    # a long recording's band is computed in overlapping pieces (the posterior is local); on a
+    # grid the dense computation still handles, the pieces must give the same band
+    from hillmj.reconstruction import uncertainty
+
+    rec = _bundled("iso_clean_1.00")
+    setup = setup_for(rec)
+    r = reconstruct_ocp(setup.muscle, setup.protocol, rec, alpha=1e-2, sigma0="coarse", uncertainty=False)
+    problem = ocp.TrackingProblem(MuscleSystem(setup.muscle, setup.protocol, rec.t), rec.force, alpha=1e-2,
+                                  lower=0.0, upper=1.0)  # fmt: skip
+    dense = sigma_band(problem, r.sigma, 0.05)
+    monkeypatch.setattr(uncertainty, "MAX_BAND_SAMPLES", 700)  # 801 nodes: pieces of 4 × 0.3 s = 600
+    pieces = sigma_band(problem, r.sigma, 0.05)
+    assert dense.chunk_s == 0.0 and pieces.chunk_s == pytest.approx(0.6)  # keeps 2 × 0.3 s of each piece
+    assert np.max(np.abs(pieces.sd / dense.sd - 1.0)) < 0.05
+    assert np.mean(pieces.identified == dense.identified) > 0.98
+
+
+def test_residual_test_judges_coloured_noise_by_its_own_correlation():
+    # AR(1) noise (lag-1 0.8) is not structure: against white noise it would look structured
+    rng = np.random.default_rng(4)
+    t = np.arange(5001) * 0.002
+    rho, s = 0.8, 0.05
+    e = np.empty(t.size)
+    e[0] = rng.normal(0, s)
+    for i in range(1, t.size):
+        e[i] = rho * e[i - 1] + rng.normal(0, s * np.sqrt(1 - rho**2))
+    assert residual_diagnostics(t, e, s)["structured"]  # judged as white: the old verdict
+    coloured = residual_diagnostics(t, e, s, rho)
+    assert not coloured["structured"] and 0.7 < coloured["smoothed_rms_over_expected"] < 1.4
+    drift = residual_diagnostics(t, e + 0.15 * np.sin(6 * t), s, rho)
+    assert drift["structured"]

@@ -54,6 +54,9 @@ def register(sub) -> None:
     m.add_argument("--alpha", type=number_or("auto"), default=DEFAULT_ALPHA,
                    help="regularisation weight α of J (Eq 7.18), or auto: per recording by the discrepancy "
                         "principle (default %(default)s)")  # fmt: skip
+    m.add_argument("--noise-sd", type=float, default=None, metavar="SD",
+                   help="the recordings' noise SD in output units (N, or m for lengths), for the band, the residual "
+                        "test and --alpha auto (default: the sidecar's noise_sd, else estimated from the recording)")  # fmt: skip
     m.add_argument("--asm-coarse", choices=tuple(ASM_DEFAULTS), default="model",
                    help="ASM's coarse model: the reference model on a coarser grid (default), or the thesis' "
                         "linear scalings (linear) or the static force curve (static), for the Ch 9 comparison")  # fmt: skip
@@ -88,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
         raise ImportError("--engine mujoco and --video need mujoco: pip install mujoco")
     # everything is read, resolved and checked against the model before anything is written
     jobs = prepare_jobs(files, preset=args.preset, activation=args.activation, overrides=muscle_overrides(args),
-                        mode=args.mode, l_mtc=args.l_mtc, mass=args.mass_kg, alpha=args.alpha)  # fmt: skip
+                        mode=args.mode, l_mtc=args.l_mtc, mass=args.mass_kg, alpha=args.alpha,
+                        noise_sd=args.noise_sd)  # fmt: skip
     engine_opts = engine_options(args)
     if args.video:
         video_job(jobs, args.video_of)  # an unknown --video-of fails before any work

@@ -487,6 +487,10 @@ class TrackingProblem:
         total_variation: β >= 0, weight of the total-variation term [units of J per unit of σ].
         tv_epsilon: ε > 0 of TV_ε [units of σ]: steps much smaller than ε are penalised
             quadratically (noise), larger ones by their size.
+        tracking_weights: weights of the tracking sum per grid node (N+1,), default the
+            trapezoidal w_i of the grid. A recording sampled more coarsely than the grid is
+            tracked at its samples only: its own trapezoidal weights at the nodes that hold a
+            sample, 0 elsewhere (the regularisation keeps the grid's w_i).
     """
 
     system: object
@@ -497,6 +501,7 @@ class TrackingProblem:
     output_weights: object = None
     total_variation: float = 0.0
     tv_epsilon: float = 0.1
+    tracking_weights: object = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.alpha, (int, float, np.floating)) and math.isfinite(self.alpha) and self.alpha > 0):
@@ -532,11 +537,22 @@ class TrackingProblem:
                 raise InvalidRegularisationError(
                     f"{name} = {value!r} is invalid: expected a finite number {'> 0' if positive else '>= 0'}"
                 )
+        if self.tracking_weights is not None:
+            tw = np.array(self.tracking_weights, dtype=float)
+            if tw.shape != (sys_.t.shape[0],) or not np.all(np.isfinite(tw)) or np.any(tw < 0) or not tw.any():
+                raise ValueError(f"tracking_weights must be {sys_.t.shape[0]} finite numbers >= 0, not all 0")
+            tw.setflags(write=False)
+            object.__setattr__(self, "tracking_weights", tw)
 
     @property
     def weights(self) -> np.ndarray:
-        """Trapezoidal weights w_i of the grid."""
+        """Trapezoidal weights w_i of the grid (the regularisation's)."""
         return self._weights
+
+    @property
+    def track_weights(self) -> np.ndarray:
+        """Weights of the tracking sum per node (:attr:`tracking_weights` or :attr:`weights`)."""
+        return self.weights if self.tracking_weights is None else self.tracking_weights
 
     def __getattr__(self, name):
         # derived arrays computed once (the dataclass is frozen; they are caches, not state)
@@ -546,7 +562,7 @@ class TrackingProblem:
             object.__setattr__(self, "_weights", w)
             return w
         if name == "_output_sensitivity_weights":
-            ww = np.ascontiguousarray(self.weights[:, None] * self.output_weights[None, :])
+            ww = np.ascontiguousarray(self.track_weights[:, None] * self.output_weights[None, :])
             object.__setattr__(self, "_output_sensitivity_weights", ww)
             return ww
         raise AttributeError(name)
@@ -557,7 +573,7 @@ class TrackingProblem:
         w = self.weights
         U = np.asarray(U, dtype=float).reshape(self.lower.shape)
         r = Y - self.target
-        track = 0.5 * float(np.sum(w[:, None] * self.output_weights[None, :] * r * r))
+        track = 0.5 * float(np.sum(self._output_sensitivity_weights * r * r))
         reg = 0.5 * self.alpha * float(np.sum(w[:, None] * U * U))
         if self.total_variation:
             d = np.diff(U, axis=0)
@@ -588,13 +604,16 @@ class TrackingProblem:
         out[1:] += flux
         return out
 
-    def regularisation_hessian(self, U: np.ndarray) -> np.ndarray:
+    def regularisation_hessian(self, U: np.ndarray, nodes: tuple[int, int] | None = None) -> np.ndarray:
         """The regularisation term's Gauss-Newton Hessian at U as a matrix ((N+1)m, (N+1)m), in
-        the order of U.ravel() (for the posterior of :mod:`hillmj.reconstruction.uncertainty`)."""
-        shape = self.lower.shape
-        H = np.diag(np.broadcast_to(self.alpha * self.weights[:, None], shape).ravel().copy())
+        the order of U.ravel() (for the posterior of :mod:`hillmj.reconstruction.uncertainty`);
+        with ``nodes = (lo, hi)`` its block of nodes lo..hi-1 (a piece of a long grid)."""
+        lo, hi = (0, self.lower.shape[0]) if nodes is None else nodes
+        shape = (hi - lo, self.lower.shape[1])
+        H = np.diag(np.broadcast_to(self.alpha * self.weights[lo:hi, None], shape).ravel().copy())
         if self.total_variation:
-            c = self._tv_curvature(np.asarray(U, dtype=float).reshape(shape))  # (N, m): Dᵀ diag(c) D
+            full = np.asarray(U, dtype=float).reshape(self.lower.shape)
+            c = self._tv_curvature(full)[lo : hi - 1]  # (N, m): Dᵀ diag(c) D
             m = shape[1]
             idx = np.arange(shape[0] - 1)[:, None] * m + np.arange(m)[None, :]
             a, b = idx.ravel(), (idx + m).ravel()
@@ -607,7 +626,6 @@ class TrackingProblem:
     def evaluate(self, U: np.ndarray, gradient: bool = True) -> Evaluation:
         """J, its terms and (with ``gradient``) dJ/dU and the adjoint at controls U (N+1, m)."""
         U = np.ascontiguousarray(np.asarray(U, dtype=float).reshape(self.lower.shape))
-        w = self.weights
         if not gradient:
             X, Y = self.system.simulate(U)
             track, reg = self.objective_terms(U, Y)
@@ -615,7 +633,7 @@ class TrackingProblem:
         bufs = self.system.linearise(U)
         X, Y = bufs[0], bufs[1]
         track, reg = self.objective_terms(U, Y)
-        R = w[:, None] * self.output_weights[None, :] * (Y - self.target)
+        R = self._output_sensitivity_weights * (Y - self.target)
         G, P = self.system.adjoint(bufs, R)
         G = G + self.regularisation_gradient(U)
         return Evaluation(U, track + reg, track, reg, X, Y, G, P, bufs)

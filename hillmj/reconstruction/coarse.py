@@ -196,12 +196,16 @@ def coarse_sigma(
 
 
 def initial_sigma(sigma0, muscle: Muscle, protocol, prep: Prepared) -> np.ndarray:
-    """The optimisers' start on the grid: a number, samples, or ``"coarse"``."""
+    """The optimisers' start on the (internal) grid: a number, samples on the grid or at the
+    recording's samples (interpolated linearly onto the grid), or ``"coarse"``."""
     if isinstance(sigma0, str):
         if sigma0 != "coarse":
             raise ValueError(f"sigma0 = {sigma0!r} is invalid: expected a number in [0, 1], samples or 'coarse'")
         return coarse_sigma(muscle, protocol, prep.t, prep.target)
-    s0 = np.broadcast_to(np.asarray(sigma0, dtype=float).ravel(), prep.t.shape).astype(float)
+    s0 = np.asarray(sigma0, dtype=float).ravel()
+    if s0.shape != prep.t.shape and s0.shape == prep.sample_t.shape:
+        s0 = np.interp(prep.t, prep.sample_t, s0)
+    s0 = np.broadcast_to(s0, prep.t.shape).astype(float)
     return checked_sigma0(s0)
 
 

@@ -25,6 +25,7 @@ several: :func:`prepare_jobs` reads and checks every recording before any work s
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -39,7 +40,7 @@ from .engines import ForwardModel, forward_model
 from .errors import reach_warnings
 from .experiment import ReconstructionSetup, muscle_for, setup_for
 from .methods.ocp import AlphaChoice, discrepancy_alpha
-from .problem import ObjectiveTerms, Prepared, ReconstructionResult, evaluate_truth, prepare
+from .problem import ObjectiveTerms, Prepared, ReconstructionResult, evaluate_truth, internal_grid, prepare
 from .registry import DEFAULT_METHODS, RECONSTRUCTORS, method_available
 
 __all__ = [
@@ -190,22 +191,22 @@ def reconstruct(
         except (SimulationError, FloatingPointError, RuntimeError, np.linalg.LinAlgError) as exc:
             msg = f"{type(exc).__name__}: {exc}"
             results.append(_failed(prep, recording, m, "failed", msg, alpha, time.perf_counter() - wall0))
-    y_truth, truth = evaluate_truth(prep.engine, recording, prep.target, alpha, prep.output_scale)
+    y_truth, truth = evaluate_truth(prep.engine, recording, prep.target, alpha, prep.output_scale, prep)
     return ReconstructionRun(results, float(alpha), choice, truth, y_truth)
 
 
 def _failed(
     prep: Prepared, recording: Recording, method: str, status: str, message: str, alpha: float, wall: float
 ) -> ReconstructionResult:
-    nan = np.full(prep.t.shape, np.nan)
+    nan = np.full(prep.sample_t.shape, np.nan)
     return ReconstructionResult(
         method=method,
         mode="isometric" if prep.output_name == "force_N" else "concentric",
-        t=prep.t,
+        t=prep.sample_t,
         sigma=nan,
         output_name=prep.output_name,
         output=nan,
-        target=prep.target,
+        target=prep.sample_target,
         objective=ObjectiveTerms(np.nan, np.nan, np.nan, alpha, prep.output_scale),
         output_rmse=float("nan"),
         sigma_rmse=None,
@@ -219,6 +220,7 @@ def _failed(
         engine=getattr(prep.engine, "name", type(prep.engine).__name__),
         achievable=prep.achievable,
         noise_std=prep.noise_std,
+        noise=prep.noise,
     )
 
 
@@ -274,13 +276,19 @@ def prepare_jobs(
     l_mtc: float | None = None,
     mass: float | None = None,
     alpha: float | str = DEFAULT_ALPHA,
+    noise_sd: float | None = None,
 ) -> list[RecordingJob]:
     """Read every recording, resolve its experiment (the arguments, else its sidecar:
     :func:`muscle_for`, :func:`setup_for`) and check it against the model (:func:`check_inputs`),
-    so that a bad input anywhere raises before any reconstruction runs."""
+    so that a bad input anywhere raises before any reconstruction runs. ``noise_sd`` (the
+    option ``--noise-sd``, output units) replaces every recording's estimated noise level."""
+    if noise_sd is not None and not (math.isfinite(noise_sd) and noise_sd > 0):
+        raise ValueError(f"--noise-sd {noise_sd!r} is invalid: expected the recording's noise SD > 0 (N or m)")
     jobs = []
     for f in files:
         rec = read_recording(f)
+        if noise_sd is not None:
+            rec = rec.with_meta(noise_sd=float(noise_sd), noise_sd_from="--noise-sd")
         muscle = muscle_for(rec, preset, activation, **(overrides or {}))
         setup = setup_for(rec, muscle, mode=mode, l_mtc=l_mtc, mass=mass)
         _, texts = reach_warnings(check_inputs, setup, rec, alpha=alpha)
@@ -303,7 +311,8 @@ def run_job(
     the warnings are those of :attr:`RecordingJob.warnings` (reported by the caller); ``options``
     as :func:`reconstruct`'s."""
     setup = job.setup
-    model = forward_model(engine, setup.muscle, setup.protocol, job.recording.t, **(engine_options or {}))
+    grid = internal_grid(job.recording.t)[0]
+    model = forward_model(engine, setup.muscle, setup.protocol, grid, **(engine_options or {}))
     run, _ = reach_warnings(reconstruct, job.recording, setup, list(methods), alpha=alpha, engine=model,
                             on_method=on_method, options=options)  # fmt: skip
     return dataclasses.replace(job, run=run)

@@ -11,11 +11,20 @@ a forward model (the *engine*: by default the reference model,
 :class:`~hillmj.reconstruction.engines.ReferenceForwardModel`, with σ interpolated linearly
 between samples) and the objective of Eq 7.18,
 
-    J = ½∫((y - ȳ)/y_scale)² dt + α/2∫σ² dt   (trapezoidal rule on the recording grid),
+    J = ½∫((y - ȳ)/y_scale)² dt + α/2∫σ² dt
 
-is computed from that replay, so that the methods' numbers are comparable whatever each one
+(the tracking term by the trapezoidal rule over the recording's samples, the regularisation over
+the internal grid), is computed from that replay, so that the methods' numbers are comparable whatever each one
 optimises internally. y_scale is 1 N for forces and 0.1 mm for lengths (a length transducer's
 resolution; with 1 mm, α = 0.1 leaves length errors of 0.1 mm).
+
+The grid σ is optimised on is not the sampling grid: :func:`internal_grid` splits every
+sampling interval into equal steps of at most :data:`MAX_INTERNAL_STEP`, so a 100 Hz recording is
+optimised at 500 Hz and tracked at its samples (``Prepared.tracking_weights``: the samples'
+trapezoidal weights at the nodes that hold them, 0 between), and a 1-10 kHz recording is
+optimised on its own grid (its cost is linear in the samples). ``Prepared.t`` / ``target`` are on
+that grid (the target interpolated linearly where there is no sample, with weight 0); a result is
+reported at the samples.
 
 A method validates its inputs with :func:`prepare` and assembles its result with
 :func:`finish`; the methods are in :mod:`hillmj.reconstruction.methods`.
@@ -36,7 +45,7 @@ from ..control.ocp import OptimizerStatus, trapezoid_weights
 from ..equilibrium import NoEquilibriumError
 from ..params import Muscle
 from ..protocols import Isometric
-from ..recordings import Recording, RecordingError, stimulation_from_truth
+from ..recordings import NoiseEstimate, Recording, RecordingError, estimate_noise, stimulation_from_truth
 from ..simulate import simulate
 from ..stimulation import Stimulation
 from .engines import ForwardModel, ReferenceForwardModel
@@ -57,7 +66,16 @@ __all__ = [
     "evaluate_stimulation",
     "evaluate_truth",
     "objective_terms",
+    "internal_grid",
+    "noise_of",
+    "MAX_INTERNAL_STEP",
+    "STATUS_MEANINGS",
 ]
+
+MAX_INTERNAL_STEP = 2e-3
+"""Largest step [s] of the grid σ is optimised on: the rate (500 Hz) every reconstruction was
+validated at on the bundled recordings; the activation (τ = 25 ms, 1/m ≈ 70-100 ms) and the
+electro-mechanical delay (10-50 ms) need at least 200 Hz."""
 
 OUT_OF_REACH_LIMIT = 0.9
 """Share of a recording beyond the achievable band from which it is rejected rather than
@@ -66,17 +84,40 @@ muscle)."""
 
 OUTPUT_COLUMNS = {"force_N": "F_MTC [N]", "l_mtc_m": "l_MTC [m]"}
 
+STATUS_MEANINGS = {
+    "converged": "the method's stopping test was met",
+    "completed": "the policy ran to the end of the recording (RL has no stopping test)",
+    "max_iterations": "stopped at the iteration limit before its stopping test was met",
+    "line_search_failed": "no step along the search direction lowered J",
+    "stalled": "ASM's space-mapping iteration stopped improving the fine model's fit",
+    "failed": "the method raised an error (the message says which); no σ",
+    "unsupported": "the method does not handle this experiment (e.g. direct collocation: isometric only); no σ",
+}
+"""The status words of report.md and summary.json, with what each means: the one place they are
+spelled (docs/control.md and the README quote them from here)."""
+
 
 def evaluate_stimulation(
-    forward: ForwardModel, t: np.ndarray, sigma: np.ndarray, target: np.ndarray, alpha: float, output_scale: float
+    forward: ForwardModel,
+    t: np.ndarray,
+    sigma: np.ndarray,
+    target: np.ndarray,
+    alpha: float,
+    output_scale: float,
+    tracking_weights: np.ndarray | None = None,
 ) -> tuple[np.ndarray, ObjectiveTerms]:
     """Replay σ on ``forward`` and compute the objective terms on the grid."""
     y = np.asarray(forward(sigma), dtype=float)
-    return y, objective_terms(t, y, sigma, target, alpha, output_scale)
+    return y, objective_terms(t, y, sigma, target, alpha, output_scale, tracking_weights)
 
 
 def evaluate_truth(
-    forward: ForwardModel, recording: Recording, target: np.ndarray, alpha: float, output_scale: float
+    forward: ForwardModel,
+    recording: Recording,
+    target: np.ndarray,
+    alpha: float,
+    output_scale: float,
+    prep: Prepared | None = None,
 ) -> tuple[np.ndarray | None, ObjectiveTerms | None]:
     """The recording's true σ replayed on ``forward`` and scored: the "model driven by σ̄"
     column of Table 7.1. (None, None) for a recording without a true σ.
@@ -86,24 +127,39 @@ def evaluate_truth(
     of a rectangular pulse, interpolated linearly as every reconstructed σ is, ramp each
     switch over one interval and put the replay 7× (isometric) to 47× (lift) the noise off the
     noise-free output. A recording with only a ``sigma`` column is replayed from its samples.
+
+    With ``prep`` the forward model runs on its internal grid (``prep.t``; ``target`` is then
+    ``prep.target``) and the output is returned at the recording's samples.
     """
     if recording.sigma is None:
         return None, None
+    t, tw, pick = recording.t, None, slice(None)
+    if prep is not None:
+        t, tw, pick = prep.t, prep.tracking_weights, prep.samples
     truth = recording.truth or {}
     if "stimulation" not in truth or not hasattr(forward, "replay"):
-        return evaluate_stimulation(forward, recording.t, recording.sigma, target, alpha, output_scale)
+        sigma = recording.sigma if prep is None else np.interp(t, recording.t, recording.sigma)
+        y, terms = evaluate_stimulation(forward, t, sigma, target, alpha, output_scale, tw)
+        return y[pick], terms
     stim = stimulation_from_truth(truth)
     y = np.asarray(forward.replay(stim), dtype=float)
-    return y, objective_terms(recording.t, y, stim(recording.t), target, alpha, output_scale)
+    return y[pick], objective_terms(t, y, stim(t), target, alpha, output_scale, tw)
 
 
 def objective_terms(
-    t: np.ndarray, y: np.ndarray, sigma: np.ndarray, target: np.ndarray, alpha: float, output_scale: float
+    t: np.ndarray,
+    y: np.ndarray,
+    sigma: np.ndarray,
+    target: np.ndarray,
+    alpha: float,
+    output_scale: float,
+    tracking_weights: np.ndarray | None = None,
 ) -> ObjectiveTerms:
-    """J's terms (Eq 7.18) for an output ``y`` and σ samples on the grid ``t``, trapezoidal."""
+    """J's terms (Eq 7.18) for an output ``y`` and σ samples on the grid ``t``, trapezoidal;
+    the tracking term with ``tracking_weights`` where given (the recording's samples)."""
     w = trapezoid_weights(t)
     r = (y - target) / output_scale
-    track = 0.5 * float(np.sum(w * r * r))
+    track = 0.5 * float(np.sum((w if tracking_weights is None else tracking_weights) * r * r))
     reg = 0.5 * alpha * float(np.sum(w * sigma * sigma))
     return ObjectiveTerms(tracking=track, regularisation=reg, total=track + reg, alpha=alpha, output_scale=output_scale)
 
@@ -177,11 +233,14 @@ class ReconstructionResult:
             discretisation.
         engine: the replay engine's name.
         achievable: the reachable output band and how much of the target lies outside.
-        noise_std: estimated noise of the target (MAD of second differences).
+        noise_std: the noise SD of the target used (estimated or given; ``noise`` says which).
         details: method-specific read-only extras (co-state, coarse σ̂*, grid, ...).
         raw: the method's own result object.
         band: the 90 % band of σ (:class:`~hillmj.reconstruction.uncertainty.SigmaBand`) where
             the method computes one (ocp, ocp_tv, direct), else None.
+        noise: the :class:`~hillmj.recordings.NoiseEstimate` behind ``noise_std``.
+        grid_t, grid_sigma: the internal grid σ was optimised on and σ there (``t`` and
+            ``sigma`` are at the recording's samples, which the grid contains).
     """
 
     method: str
@@ -207,8 +266,14 @@ class ReconstructionResult:
     details: Mapping = field(default_factory=lambda: MappingProxyType({}))
     raw: object = None
     band: SigmaBand | None = None
+    noise: NoiseEstimate | None = None
+    grid_t: np.ndarray | None = None
+    grid_sigma: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        if self.grid_t is None:
+            object.__setattr__(self, "grid_t", self.t)
+            object.__setattr__(self, "grid_sigma", self.sigma)
         if not isinstance(self.details, MappingProxyType):
             object.__setattr__(self, "details", MappingProxyType(dict(self.details)))
 
@@ -244,32 +309,73 @@ class ReconstructionResult:
             "output_rmse": self.output_rmse,
             "sigma_rmse": self.sigma_rmse,
             "noise_std_estimate": self.noise_std,
+            "noise_std_source": None if self.noise is None else self.noise.source,
+            "noise_std_detail": None if self.noise is None else self.noise.detail,
+            "noise_lag1": None if self.noise is None else _finite_or_none(self.noise.lag1),
+            "noise_long_run_sd": None if self.noise is None else self.noise.long_run_sd,
+            "internal_grid_nodes": int(self.grid_t.shape[0]),
             "iterations": self.iterations,
             "n_model_evaluations": self.n_model_evaluations,
             "wall_time_s": self.wall_time_s,
             "status": self.status,
+            "status_meaning": STATUS_MEANINGS.get(self.status, self.status),
             "message": self.message,
+            "band_note": self.details.get("band"),
             "target_within_reach": None if self.achievable is None else self.achievable.reachable,
             "target_fraction_out_of_reach": None if self.achievable is None else self.achievable.fraction_outside,
             "band": None if self.band is None else self.band.summary(),
         }
 
 
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
 # ------------------------------------------------------------------------------------------
 # input checks shared by the methods
 
 
-def estimate_noise_std(y: np.ndarray) -> float:
-    """Noise standard deviation from the median absolute second difference.
-
-    For white noise of std s, Δ²y has std s√6; the median absolute value of a normal
-    variable is 0.6745 of its std. Smooth signal content contributes O(h²) and is ignored.
-    """
+def estimate_noise_std(y: np.ndarray, t: np.ndarray | None = None) -> float:
+    """The noise SD of ``y`` sampled at ``t`` (default: unit steps):
+    :func:`hillmj.recordings.estimate_noise`."""
     y = np.asarray(y, dtype=float)
-    if y.shape[0] < 3:
-        return 0.0
-    d2 = y[2:] - 2.0 * y[1:-1] + y[:-2]
-    return float(np.median(np.abs(d2)) / (0.6745 * math.sqrt(6.0)))
+    return estimate_noise(np.arange(y.shape[0], dtype=float) if t is None else t, y).sd
+
+
+def noise_of(recording: Recording, target: np.ndarray) -> NoiseEstimate:
+    """The noise level a reconstruction uses: ``noise_sd`` of the recording's metadata (the
+    sidecar key, or ``--noise-sd``, which sets it with ``noise_sd_from``), else estimated from
+    the recording (:func:`hillmj.recordings.estimate_noise`). A given SD keeps the estimated
+    colour (lag-1 correlation, long-run SD scaled to the given SD): the band needs both."""
+    est = estimate_noise(recording.t, target)
+    given = recording.meta.get("noise_sd")
+    if given is None:
+        return est
+    where = recording.source or "recording"
+    frm = str(recording.meta.get("noise_sd_from", f"the sidecar's noise_sd"))
+    if isinstance(given, bool) or not isinstance(given, (int, float)) or not (math.isfinite(given) and given > 0):
+        raise RecordingError(f"{where}: noise_sd = {given!r} (from {frm}) is invalid: expected a noise SD > 0 in output units")
+    ratio = est.long_run_sd / est.sd if est.sd > 0 else 1.0
+    source = "option" if "noise_sd_from" in recording.meta else "sidecar"
+    detail = f"given by {frm}: {float(given):.4g}; estimated would be {est.sd:.4g} ({est.detail})"
+    return NoiseEstimate(float(given), source, detail, est.lag1, float(given) * ratio)
+
+
+def internal_grid(t: np.ndarray, max_step: float = MAX_INTERNAL_STEP) -> tuple[np.ndarray, np.ndarray]:
+    """(grid, samples): the recording times ``t`` with every interval longer than ``max_step``
+    split into equal steps of at most it, and the indices of ``t`` in the grid (grid[samples]
+    == t exactly). A grid already as fine is returned as it is."""
+    t = np.asarray(t, dtype=float)
+    d = np.diff(t)
+    k = np.maximum(1, np.ceil(d / max_step - 1e-9)).astype(np.int64)
+    samples = np.concatenate([[0], np.cumsum(k)])
+    if samples[-1] == t.shape[0] - 1:
+        return t, samples
+    grid = np.empty(samples[-1] + 1)
+    within = np.arange(samples[-1]) - np.repeat(samples[:-1], k)
+    grid[:-1] = np.repeat(t[:-1], k) + np.repeat(d / k, k) * within
+    grid[samples] = t
+    return grid, samples
 
 
 def settling_time(muscle: Muscle, protocol, *, fraction: float = 0.95, horizon: float = 3.0) -> float:
@@ -289,11 +395,15 @@ def settling_time(muscle: Muscle, protocol, *, fraction: float = 0.95, horizon: 
     return float(r.t[int(np.argmax(rise >= fraction * final))] - t_on)
 
 
-def achievable_range(muscle: Muscle, protocol, t: np.ndarray, target: np.ndarray, noise_std: float) -> AchievableRange:
-    """The output band σ ∈ [0, 1] can produce, and how far the target leaves it."""
+def achievable_range(
+    muscle: Muscle, protocol, t: np.ndarray, target: np.ndarray, noise_std: float, samples: np.ndarray | None = None
+) -> AchievableRange:
+    """The output band σ ∈ [0, 1] can produce, and how far the target leaves it: simulated on
+    the grid ``t``, compared at its nodes ``samples`` (default all), where ``target`` is."""
     system = MuscleSystem(muscle, protocol, t)
-    y0 = system.simulate(np.zeros(t.shape[0]))[1][:, 0]
-    y1 = system.simulate(np.ones(t.shape[0]))[1][:, 0]
+    pick = slice(None) if samples is None else samples
+    y0 = system.simulate(np.zeros(t.shape[0]))[1][pick, 0]
+    y1 = system.simulate(np.ones(t.shape[0]))[1][pick, 0]
     lower, upper = np.minimum(y0, y1), np.maximum(y0, y1)
     span = float(np.max(upper) - np.min(lower))
     tol = max(4.0 * noise_std, 0.02 * span)
@@ -310,7 +420,11 @@ def achievable_range(muscle: Muscle, protocol, t: np.ndarray, target: np.ndarray
 
 @dataclass(frozen=True, eq=False)
 class Prepared:
-    """Validated inputs of a reconstruction."""
+    """Validated inputs of a reconstruction.
+
+    ``t`` is the internal grid (:func:`internal_grid`) and ``target`` the recording on it,
+    ``samples`` the grid indices of the recording's samples, ``tracking_weights`` the tracking
+    term's weights on the grid (the samples' trapezoidal weights there, 0 between)."""
 
     muscle: Muscle
     protocol: object
@@ -323,6 +437,11 @@ class Prepared:
     noise_std: float
     achievable: AchievableRange
     engine: ForwardModel
+    samples: np.ndarray
+    sample_t: np.ndarray
+    sample_target: np.ndarray
+    tracking_weights: np.ndarray
+    noise: NoiseEstimate
 
 
 def prepare(
@@ -360,12 +479,18 @@ def prepare(
     scale = default_output_scale(mode) if output_scale is None else float(output_scale)
     if not (math.isfinite(scale) and scale > 0):
         raise ValueError(f"output_scale = {output_scale!r} is invalid: expected a positive scale")
-    noise = estimate_noise_std(target)
-    reach = achievable_range(muscle, protocol, t, target, noise)
+    noise_est = noise_of(recording, target)
+    noise = noise_est.sd
+    grid, samples = internal_grid(t)
+    tracking_weights = np.zeros(grid.shape[0])
+    tracking_weights[samples] = trapezoid_weights(t)
+    sample_t, sample_target = t, target
+    reach = achievable_range(muscle, protocol, grid, target, noise, samples)
+    t, target = grid, (target if grid is sample_t else np.interp(grid, sample_t, target))
     unit = "N" if mode == ISOMETRIC else "m"
     band = (
         f"achievable band {float(np.min(reach.lower)):.4g}..{float(np.max(reach.upper)):.4g} {unit}, "
-        f"recorded {float(np.min(target)):.4g}..{float(np.max(target)):.4g} {unit}"
+        f"recorded {float(np.min(sample_target)):.4g}..{float(np.max(sample_target)):.4g} {unit}"
     )
     if reach.fraction_outside >= OUT_OF_REACH_LIMIT:
         raise TargetOutOfReachError(
@@ -381,7 +506,14 @@ def prepare(
             stacklevel=3,
         )
     fwd = engine if engine is not None else ReferenceForwardModel(muscle, protocol, t)
-    return Prepared(muscle, protocol, mode, t, target, output_name, scale, float(alpha), noise, reach, fwd)
+    n_engine = getattr(fwd, "t", t).shape[0]
+    if n_engine != t.shape[0]:
+        raise ValueError(
+            f"the engine runs on {n_engine} times, the reconstruction on {t.shape[0]} (the internal grid of "
+            f"{where}): build it on hillmj.reconstruction.problem.internal_grid(recording.t)[0]"
+        )
+    return Prepared(muscle, protocol, mode, t, target, output_name, scale, float(alpha), noise, reach, fwd,
+                    samples, sample_t, sample_target, tracking_weights, noise_est)  # fmt: skip
 
 
 def finish(
@@ -402,19 +534,21 @@ def finish(
     band: SigmaBand | None = None,
 ) -> ReconstructionResult:
     """Replay σ on the engine and assemble the uniform result."""
-    sigma = np.clip(np.asarray(sigma, dtype=float).ravel(), 0.0, 1.0)
-    y, terms = evaluate_stimulation(prep.engine, prep.t, sigma, prep.target, prep.alpha, prep.output_scale)
+    grid_sigma = np.clip(np.asarray(sigma, dtype=float).ravel(), 0.0, 1.0)
+    y, terms = evaluate_stimulation(prep.engine, prep.t, grid_sigma, prep.target, prep.alpha, prep.output_scale,
+                                    prep.tracking_weights)  # fmt: skip
+    y, sigma = y[prep.samples], grid_sigma[prep.samples]
     sig_rmse = None if recording.sigma is None else float(np.sqrt(np.mean((sigma - recording.sigma) ** 2)))
     return ReconstructionResult(
         method=method,
         mode="isometric" if prep.mode == ISOMETRIC else "concentric",
-        t=prep.t,
+        t=prep.sample_t,
         sigma=sigma,
         output_name=prep.output_name,
         output=y,
-        target=prep.target,
+        target=prep.sample_target,
         objective=terms,
-        output_rmse=float(np.sqrt(np.mean((y - prep.target) ** 2))),
+        output_rmse=float(np.sqrt(np.mean((y - prep.sample_target) ** 2))),
         sigma_rmse=sig_rmse,
         iterations=int(iterations),
         n_model_evaluations=int(n_model_evaluations),
@@ -429,4 +563,7 @@ def finish(
         details=MappingProxyType(dict(details or {})),
         raw=raw,
         band=band,
+        noise=prep.noise,
+        grid_t=prep.t,
+        grid_sigma=grid_sigma,
     )

@@ -19,7 +19,7 @@ from ..recordings import Recording
 from .comparison import LengthStudy
 from .job import RecordingJob
 from .plots import plot_activation_comparison, plot_reconstruction, plot_reconstruction_grid
-from .problem import ReconstructionResult
+from .problem import STATUS_MEANINGS, ReconstructionResult
 from .scoring import (
     QUALITY_OUTPUT_OVER_NOISE,
     QUALITY_SIGMA_RMSE,
@@ -44,6 +44,7 @@ __all__ = [
 ]
 
 NO_CSV = ("failed", "unsupported")
+
 """Statuses whose method writes no CSV (summary.json and the report carry the reason)."""
 
 
@@ -124,6 +125,23 @@ def write_job(
 def _title(job: RecordingJob) -> str:
     m = job.setup.muscle
     return f"{job.stem}: {job.setup.mode}, {m.name}/{m.variant}"
+
+
+def _noise_rows(recs: dict) -> list[str]:
+    """Per recording: the noise SD the band, the residual test and the α search used, and
+    where it came from (estimated, the sidecar's noise_sd or --noise-sd)."""
+    rows = []
+    for stem, s in recs.items():
+        r = next(iter(s["methods"].values()), None)
+        if r is None or r.get("noise_std_source") is None:
+            continue
+        unit = "N" if s["mode"] == "isometric" else "m"
+        rows.append(f"| {stem} | {r['noise_std_estimate']:.4g} {unit} | {r['noise_std_source']} "
+                    f"| {_fmt(r.get('noise_lag1'), '.2f')} | {r['noise_std_detail']} |")  # fmt: skip
+    if not rows:
+        return []
+    return ["", "## Noise level", "", "| recording | noise SD | source | lag-1 correlation | how |",
+            "|---|---|---|---|---|", *rows]  # fmt: skip
 
 
 def _fmt(x, spec=".3g") -> str:
@@ -208,6 +226,9 @@ def markdown(summary: dict, multi: bool) -> str:
                 f"| {_fmt(r['sigma_rmse'], '.3f')} | {r['iterations']} | {r['n_model_evaluations']} "
                 f"| {r['wall_time_s']:.2f} s | {r['status']} |"
             )
+    seen = dict.fromkeys(r["status"] for s in recs.values() for r in s["methods"].values())
+    lines += ["", "Status: " + "; ".join(f"*{w}*: {STATUS_MEANINGS.get(w, w)}" for w in seen) + "."]
+    lines += _noise_rows(recs)
     lines += _quality_rows(recs) + _identifiability(recs) + _features(recs)
     notes = [f"- {stem}: {w}" for stem, s in recs.items() for w in s["warnings"]]
     notes += [f"- {stem}: α = {s['alpha']:.3g} is the end of the searched range: the discrepancy principle was not "
@@ -256,19 +277,22 @@ def _identifiability(recs: dict) -> list[str]:
             for g in b["unidentified_segments"]:
                 segs.append(f"- {stem}, {m}: {g['t_start']:.3f}-{g['t_end']:.3f} s: σ* ≈ {g['sigma_mean']:.2f}, "
                             f"any σ in [{g['sigma_low']:.2f}, {g['sigma_high']:.2f}] fits the data")  # fmt: skip
+    missing = [f"- {stem}, {m}: no band: {r['band_note']}" for stem, s in recs.items() for m, r in s["methods"].items()
+               if not r.get("band") and r.get("band_note") and r["band_note"] != "not asked"]  # fmt: skip
     if not rows:
-        return []
+        return ["", "## How well the recording determines σ", "", *missing] if missing else []
     b0 = next(r["band"] for s in recs.values() for r in s["methods"].values() if r.get("band"))
     lines = [
         "",
         "## How well the recording determines σ",
         "",
         f"{100 * b0['level']:.0f} % band of σ's {1e3 * b0['window_s']:.0f} ms running mean (Laplace approximation of J "
-        "at σ*, with the recording's estimated noise; single samples of σ are not determined by a force, activation "
+        "at σ*, with the noise level of the section above; single samples of σ are not determined by a force, activation "
         f"filters them). *Determined*: share of the record where the band is within ±{b0['tolerance']:g}. *Covers σ̄*: "
-        "share of the samples whose true σ (running mean) lies in the band. Residual: lag-1 autocorrelation ρ₁ (white "
-        f"noise: 0 ± 2/√N) and RMS of its {RESIDUAL_WINDOW_S * 1e3:.0f} ms running mean over the noise's (1 for "
-        "noise); *structured* when both exceed noise (ρ₁ > 2/√N and ratio > 2): the model does not represent the data.",
+        "share of the samples whose true σ (running mean) lies in the band. Residual: lag-1 autocorrelation ρ₁ (the "
+        f"noise's ρ ± 2/√N) and RMS of its {RESIDUAL_WINDOW_S * 1e3:.0f} ms running mean over the noise's (1 for "
+        "noise); *structured* when both exceed noise (ρ₁ > ρ + 2/√N and ratio > 2): the model does not represent the "
+        "data.",
         "",
         "| recording | method | median band ± | determined | covers σ̄ | residual ρ₁ | smoothed residual / noise | residual |",
         "|---|---|---|---|---|---|---|---|",
@@ -277,6 +301,8 @@ def _identifiability(recs: dict) -> list[str]:
     if segs:
         lines += ["", f"Where the recording does not determine σ to ±{b0['tolerance']:g} (at least "
                   f"{1e3 * b0['window_s']:.0f} ms long):", "", *segs]  # fmt: skip
+    if missing:
+        lines += ["", *missing]
     return lines
 
 

@@ -210,7 +210,8 @@ def job_summary(jobs: Sequence[RecordingJob], *, engine: str, alpha: float | str
             if r.band is not None and rec.sigma is not None:
                 s["band"]["truth_coverage"] = band_coverage(r.band, rec.sigma)
             if np.all(np.isfinite(r.output)):
-                s["residuals"] = residual_diagnostics(r.t, r.output - r.target, r.noise_std)
+                lag1 = r.noise.lag1 if r.noise is not None else 0.0
+                s["residuals"] = residual_diagnostics(r.t, r.output - r.target, r.noise_std, lag1)
             entry["methods"][r.method] = s
         recs[j.stem] = entry
     return {
@@ -226,29 +227,36 @@ RESIDUAL_WINDOW_S = 0.05
 """Window [s] of the residual's running mean in :func:`residual_diagnostics`."""
 
 
-def residual_diagnostics(t: np.ndarray, residual: np.ndarray, noise_std: float) -> dict:
-    """Whether a fit's residual looks like the noise: for white noise of the recording's level
-    the RMSE is 1 × the noise, the lag-1 autocorrelation ρ₁ is 0 ± 2/√N, and the running mean
-    over :data:`RESIDUAL_WINDOW_S` has RMS noise/√n (n samples per window), i.e. a ratio of 1.
-    A model that cannot represent the muscle leaves residuals structured in time: ρ₁ near 1 and
-    a smoothed ratio of several."""
+def residual_diagnostics(t: np.ndarray, residual: np.ndarray, noise_std: float, noise_lag1: float = 0.0) -> dict:
+    """Whether a fit's residual looks like the noise: for noise of the recording's level and
+    lag-1 correlation ρ (0: white; the recording's estimate, :attr:`NoiseEstimate.lag1`, where
+    it is coloured) the RMSE is 1 × the noise, the residual's lag-1 autocorrelation ρ₁ is
+    ρ ± 2/√N, and the running mean over :data:`RESIDUAL_WINDOW_S` (n samples) has the RMS of an
+    AR(1)'s n-mean, noise·√((1 + 2Σ_j (1 - j/n) ρ^j)/n), i.e. a ratio of 1. A model that cannot
+    represent the muscle leaves residuals structured in time: ρ₁ well above ρ and a smoothed
+    ratio of several. Judged against white noise, coloured noise alone looked structured."""
     res = np.asarray(residual, dtype=float)
     n = res.shape[0]
+    rho = float(noise_lag1) if math.isfinite(noise_lag1) else 0.0
     centred = res - res.mean()
     denom = float(np.sum(centred * centred))
     rho1 = float(np.sum(centred[1:] * centred[:-1]) / denom) if denom > 0 else 0.0
     h = float((t[-1] - t[0]) / (n - 1))
     k = max(1, int(round(RESIDUAL_WINDOW_S / h)))
     smooth = np.convolve(res, np.ones(k) / k, mode="valid")
-    expected = noise_std / math.sqrt(k) if noise_std > 0 else float("nan")
+    j = np.arange(1, k)
+    inflation = 1.0 + 2.0 * float(np.sum((1.0 - j / k) * rho**j))
+    expected = noise_std * math.sqrt(inflation / k) if noise_std > 0 else float("nan")
+    bound = 2.0 / math.sqrt(n)
     return {
         "rmse_over_noise_estimate": float(np.sqrt(np.mean(res * res)) / noise_std) if noise_std > 0 else None,
         "lag1_autocorrelation": rho1,
-        "white_noise_lag1_bound": 2.0 / math.sqrt(n),
+        "noise_lag1": rho,
+        "white_noise_lag1_bound": bound,
         "smoothed_rms_over_expected": float(np.sqrt(np.mean(smooth * smooth)) / expected) if noise_std > 0 else None,
         "window_s": k * h,
         "structured": bool(
-            abs(rho1) > 2.0 / math.sqrt(n) and noise_std > 0 and np.sqrt(np.mean(smooth * smooth)) > 2.0 * expected
+            rho1 - rho > bound and noise_std > 0 and np.sqrt(np.mean(smooth * smooth)) > 2.0 * expected
         ),  # fmt: skip
     }
 

@@ -30,13 +30,14 @@ with the σ interval that fits the data there.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.stats import norm
 
-from ..control.ocp import TrackingProblem
+from ..control.ocp import TrackingProblem, tangent_sweep
 
 __all__ = [
     "SigmaBand",
@@ -45,7 +46,9 @@ __all__ = [
     "sensitivity_matrix",
     "band_coverage",
     "window_matrix",
+    "window_means",
     "BAND_LEVEL",
+    "BAND_MARGIN_S",
     "BAND_WINDOW_S",
     "IDENTIFIED_HALF_WIDTH",
     "MAX_BAND_SAMPLES",
@@ -62,8 +65,16 @@ IDENTIFIED_HALF_WIDTH = 0.1
 """σ counts as determined by the recording where the band is at most ± this wide."""
 
 MAX_BAND_SAMPLES = 4000
-"""Largest grid the band is computed on: S, H and its factor are dense, (N+1)² numbers each
-(0.13 GB at this size), and the factorisation is O(N³) (seconds at this size)."""
+"""Largest grid the band is computed on in one piece: S, H and its factor are dense, (N+1)²
+numbers each (0.13 GB at this size), and the factorisation is O(N³) (seconds at this size).
+A longer grid is done in overlapping pieces of 4 × :data:`BAND_MARGIN_S` (each keeps its middle
+half), which bounds the memory and makes the cost linear in the duration."""
+
+BAND_MARGIN_S = 0.3
+"""Margin [s] each piece of a long recording's band extends beyond the part it keeps: σ acts
+on the force for about this long (activation and CE relaxation, 0.1-0.3 s), so the posterior of
+σ's running mean hardly depends on data or σ farther away (tests/test_uncertainty.py compares
+pieces with the dense band)."""
 
 
 @dataclass(frozen=True)
@@ -106,6 +117,18 @@ class SigmaBand:
     window_s: float
     noise_std: float
     tolerance: float
+    chunk_s: float = 0.0
+    grid_t: np.ndarray | None = None
+    samples: np.ndarray | None = None
+
+    def at(self, samples: np.ndarray) -> SigmaBand:
+        """The band at the grid nodes ``samples`` (a recording's samples within the internal
+        grid); :meth:`contains` then still averages σ over the grid."""
+        samples = np.asarray(samples)
+        if samples.shape[0] == self.t.shape[0]:
+            return self
+        pick = {k: getattr(self, k)[samples] for k in ("t", "mean", "sd", "lower", "upper")}
+        return dataclasses.replace(self, **pick, grid_t=self.t, samples=samples)
 
     @property
     def half_width(self) -> np.ndarray:
@@ -138,8 +161,15 @@ class SigmaBand:
         return out
 
     def contains(self, sigma: np.ndarray) -> np.ndarray:
-        """Whether the window mean of ``sigma`` (e.g. the true σ) lies in the band, per sample."""
-        m = window_matrix(self.t, self.window_s) @ np.asarray(sigma, dtype=float)
+        """Whether the window mean of ``sigma`` (e.g. the true σ) lies in the band, per sample.
+        ``sigma`` is given at the band's times or, for a band :meth:`at` samples, on the grid
+        (samples are interpolated linearly onto it, as σ is between nodes)."""
+        sigma = np.asarray(sigma, dtype=float)
+        if self.grid_t is None:
+            m = window_means(self.t, self.window_s, sigma)
+        else:
+            g = sigma if sigma.shape[0] == self.grid_t.shape[0] else np.interp(self.grid_t, self.t, sigma)
+            m = window_means(self.grid_t, self.window_s, g)[self.samples]
         tol = 1e-12
         return (m >= self.lower - tol) & (m <= self.upper + tol)
 
@@ -151,16 +181,29 @@ class SigmaBand:
             "noise_std": self.noise_std,
             "tolerance": self.tolerance,
             "median_half_width": float(np.median(self.half_width)),
+            "piece_s": round(self.chunk_s, 6) or None,
             "fraction_identified": float(np.mean(self.identified)),
             "unidentified_segments": [s.as_dict() for s in self.unidentified_segments()],
         }
 
 
-def window_matrix(t: np.ndarray, window_s: float) -> np.ndarray:
-    """L with (Lσ)_i the mean of the samples of σ within ±window/2 of t_i (fewer at the ends)."""
+def _window_ends(t: np.ndarray, window_s: float) -> tuple[np.ndarray, np.ndarray]:
     t = np.asarray(t, dtype=float)
     lo = np.searchsorted(t, t - 0.5 * window_s - 1e-12, side="left")
     hi = np.searchsorted(t, t + 0.5 * window_s + 1e-12, side="right")
+    return lo, hi
+
+
+def window_means(t: np.ndarray, window_s: float, x: np.ndarray) -> np.ndarray:
+    """:func:`window_matrix` ``@ x`` without the matrix (a long recording's would not fit)."""
+    lo, hi = _window_ends(t, window_s)
+    cs = np.concatenate([[0.0], np.cumsum(np.asarray(x, dtype=float))])
+    return (cs[hi] - cs[lo]) / (hi - lo)
+
+
+def window_matrix(t: np.ndarray, window_s: float) -> np.ndarray:
+    """L with (Lσ)_i the mean of the samples of σ within ±window/2 of t_i (fewer at the ends)."""
+    lo, hi = _window_ends(t, window_s)
     L = np.zeros((t.shape[0], t.shape[0]))
     for i, (a, b) in enumerate(zip(lo, hi)):
         L[i, a:b] = 1.0 / (b - a)
@@ -170,12 +213,22 @@ def window_matrix(t: np.ndarray, window_s: float) -> np.ndarray:
 def sensitivity_matrix(system, buffers) -> np.ndarray:
     """S_ij = ∂y_i/∂σ_j (N+1, N+1) of a single-output, single-control system linearised at
     ``buffers`` (:meth:`linearise`), column by column with the tangent sweep."""
-    n = system.t.shape[0]
+    return _sensitivity_block(buffers, 0, system.t.shape[0])
+
+
+def _sensitivity_block(buffers, lo: int, hi: int) -> np.ndarray:
+    """S restricted to nodes lo..hi-1, from a start at x_lo held fixed: the sweep buffers
+    (X, Y, Φ, Γ_a, Γ_b, C, D) of :mod:`hillmj.control.ocp` sliced to the piece."""
+    _, _, PHI, GA, GB, OC, OD = buffers
+    sub = [np.ascontiguousarray(a[lo:end]) for a, end in ((PHI, hi - 1), (GA, hi - 1), (GB, hi - 1), (OC, hi), (OD, hi))]
+    n = hi - lo
     S = np.empty((n, n))
     e = np.zeros((n, 1))
+    dY = np.empty((n, OC.shape[1]))
     for j in range(n):
         e[j, 0] = 1.0
-        S[:, j] = system.tangent(buffers, e)[:, 0]
+        tangent_sweep(*sub, e, dY)
+        S[:, j] = dY[:, 0]
         e[j, 0] = 0.0
     return S
 
@@ -201,7 +254,7 @@ def sigma_band(
 
     Raises:
         ValueError: a bad argument (named), a single-control/single-output system was not
-            given, or the grid exceeds :data:`MAX_BAND_SAMPLES`.
+            given, or the grid is too fine for pieces of :data:`MAX_BAND_SAMPLES` nodes.
     """
     if not (0.0 < level < 1.0):
         raise ValueError(f"level = {level!r} is invalid: expected a probability in (0, 1)")
@@ -219,40 +272,50 @@ def sigma_band(
         raise ValueError("sigma_band: expected a system with one control (σ) and one output")
     t = system.t
     n = t.shape[0]
-    if n > MAX_BAND_SAMPLES:
+    step = float(np.median(np.diff(t)))
+    margin = int(math.ceil(BAND_MARGIN_S / step))
+    if n > MAX_BAND_SAMPLES and 4 * margin > MAX_BAND_SAMPLES:
         raise ValueError(
-            f"sigma_band: the recording has {n} samples, more than {MAX_BAND_SAMPLES} (the dense posterior "
-            f"covariance would need {8 * n * n / 1e9:.1f} GB per matrix); resample it or reconstruct it in parts"
+            f"sigma_band: no band at {1 / step:.4g} Hz over {t[-1] - t[0]:.4g} s: its pieces would need "
+            f"{4 * margin} grid nodes each (4 × {BAND_MARGIN_S:g} s), more than {MAX_BAND_SAMPLES}; resample the "
+            f"recording to <= {MAX_BAND_SAMPLES / (4 * BAND_MARGIN_S):.4g} Hz for a band"
         )
     U = np.asarray(sigma, dtype=float).reshape(n, 1)
     bufs = system.linearise(U)
-    S = sensitivity_matrix(system, bufs)
     W = float(problem.output_weights[0])
-    w = problem.weights
-    H = S.T @ (S * (w * W)[:, None]) + problem.regularisation_hessian(U)
-    h = float((t[-1] - t[0]) / (n - 1))
-    # Σ = c H⁻¹: H is symmetric positive definite (α > 0), so a Cholesky solve
+    tw = problem.track_weights
+    # the likelihood's scale is the sampling interval of the data, not the grid's step
+    h = float(np.sum(tw) / max(1, np.count_nonzero(tw) - 1))
     c = h * W * noise_std**2
-    L = window_matrix(t, window_s)
-    chol = np.linalg.cholesky(H)
-    Z = np.linalg.solve(chol, L.T)  # chol⁻¹ Lᵀ: diag(L H⁻¹ Lᵀ) = column sums of Z²
-    sd = np.sqrt(c * np.sum(Z * Z, axis=0))
-    mean = L @ U[:, 0]
+    if n <= MAX_BAND_SAMPLES:
+        pieces, chunk_s = [(0, n, 0, n)], 0.0
+    else:
+        keep = 2 * margin
+        pieces = [(max(0, a - margin), min(n, a + keep + margin), a, min(n, a + keep)) for a in range(0, n, keep)]
+        chunk_s = keep * step
+    sd = np.empty(n)
+    for lo, hi, a, b in pieces:
+        S = _sensitivity_block(bufs, lo, hi)
+        H = S.T @ (S * (tw[lo:hi] * W)[:, None]) + problem.regularisation_hessian(U, (lo, hi))
+        # Σ = c H⁻¹: H is symmetric positive definite (α > 0), so a Cholesky solve
+        chol = np.linalg.cholesky(H)
+        Z = np.linalg.solve(chol, window_matrix(t[lo:hi], window_s)[a - lo : b - lo].T)
+        sd[a:b] = np.sqrt(c * np.sum(Z * Z, axis=0))  # diag(L H⁻¹ Lᵀ) = column sums of Z²
+    mean = window_means(t, window_s, U[:, 0])
     z = float(norm.ppf(0.5 + 0.5 * level))
     # the window mean of σ is bounded by the window's bounds (σ ∈ [0, 1] for the muscle)
-    lower = np.maximum(mean - z * sd, _window_bound(L, problem.lower[:, 0]))
-    upper = np.minimum(mean + z * sd, _window_bound(L, problem.upper[:, 0]))
-    return SigmaBand(t, mean, sd, lower, upper, float(level), float(window_s), float(noise_std), float(tolerance))
+    lower = np.maximum(mean - z * sd, _window_bound(t, window_s, problem.lower[:, 0]))
+    upper = np.minimum(mean + z * sd, _window_bound(t, window_s, problem.upper[:, 0]))
+    return SigmaBand(t, mean, sd, lower, upper, float(level), float(window_s), float(noise_std), float(tolerance),
+                     chunk_s)  # fmt: skip
 
 
-def _window_bound(L: np.ndarray, bound: np.ndarray) -> np.ndarray:
+def _window_bound(t: np.ndarray, window_s: float, bound: np.ndarray) -> np.ndarray:
     """The window means of a bound, infinite where the window holds an infinite one."""
     finite = np.isfinite(bound)
-    out = L @ np.where(finite, bound, 0.0)
-    if not finite.all():
-        for sign in (-1.0, 1.0):
-            hit = (L[:, bound == sign * np.inf] > 0).any(axis=1)
-            out[hit] = sign * np.inf
+    out = window_means(t, window_s, np.where(finite, bound, 0.0))
+    for sign in (-1.0, 1.0):
+        out[window_means(t, window_s, (bound == sign * np.inf).astype(float)) > 0] = sign * np.inf
     return out
 
 

@@ -247,8 +247,11 @@ def solve_direct(
     max_iterations: int = 3000,
     output_scale: float = 1.0,
     hessian: str = "limited-memory",
+    tracking_weights: np.ndarray | None = None,
 ) -> DirectSolution:
-    """Trapezoidal collocation on the grid ``t`` solved by IPOPT (MUMPS).
+    """Trapezoidal collocation on the grid ``t`` solved by IPOPT (MUMPS); the tracking term
+    with ``tracking_weights`` per node where given (a recording's samples within the grid:
+    :attr:`hillmj.reconstruction.problem.Prepared.tracking_weights`), else trapezoidal.
 
     ``hessian="limited-memory"`` (default) lets IPOPT build an L-BFGS approximation: the exact
     Hessian of the Lagrangian is strongly indefinite across the steep Θ_k switches, so IPOPT's
@@ -283,9 +286,10 @@ def solve_direct(
     defect_a = A[1:] - A[:-1] - 0.5 * H * (rate[:-1] + rate[1:])
     defect_l = Ls[1:] - Ls[:-1] - 0.5 * H * muscle.ce.b_rel0 * (Vs[:-1] + Vs[1:])  # d(l/l_opt)/dt = b_rel0·ṽ
     W = ca.DM(w).T
+    W_track = W if tracking_weights is None else ca.DM(np.asarray(tracking_weights, float)).T
     Fbar = ca.DM(np.asarray(target, float)).T
     r = (f_mtc - Fbar) / output_scale
-    J = 0.5 * ca.sum2(W * r * r) + 0.5 * alpha * ca.sum2(W * S * S)
+    J = 0.5 * ca.sum2(W_track * r * r) + 0.5 * alpha * ca.sum2(W * S * S)
     z = ca.vertcat(ca.vec(A), ca.vec(Ls), ca.vec(Vs), ca.vec(S))
     g = ca.vertcat(ca.vec(defect_a), ca.vec(defect_l), ca.vec(res) / f_scale)
     solver = ca.nlpsol(
@@ -393,9 +397,11 @@ def reconstruct_direct(
         )
     _casadi()
     t = prep.t
+    weights = prep.tracking_weights
     if n_nodes is None:
         grid, target = t, prep.target
     else:
+        weights = None
         if int(n_nodes) < 3:
             raise ValueError(f"n_nodes = {n_nodes!r} is invalid: expected at least 3 collocation nodes")
         grid = np.linspace(t[0], t[-1], int(n_nodes))
@@ -403,7 +409,8 @@ def reconstruct_direct(
     s0 = initial_sigma(sigma0, muscle, protocol, prep)
     s0 = s0 if n_nodes is None else np.interp(grid, t, s0)
     sol = solve_direct(muscle, protocol, grid, target, alpha=prep.alpha, sigma0=s0, k=k, tol=tol,
-                       max_iterations=max_iterations, output_scale=prep.output_scale, hessian=hessian)  # fmt: skip
+                       max_iterations=max_iterations, output_scale=prep.output_scale, hessian=hessian,
+                       tracking_weights=weights)  # fmt: skip
     sigma = sol.sigma if n_nodes is None else np.interp(t, grid, sol.sigma)
     status = "converged" if sol.success else ("max_iterations" if "Maximum_Iterations" in sol.status else "failed")
     result = finish(
@@ -420,7 +427,7 @@ def reconstruct_direct(
         internal_objective=sol.objective,
         details={
             "grid": f"trapezoidal collocation on {grid.shape[0]} nodes "
-            + ("(every recording sample)" if n_nodes is None else "(uniform)"),
+            + ("(the internal grid: every recording sample among its nodes)" if n_nodes is None else "(uniform)"),
             "smoothing_k": k,
             "n_variables": sol.n_variables,
             "n_constraints": sol.n_constraints,

@@ -14,13 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...control.ocp import TrackingProblem, solve_tracking
+from ...control.ocp import TrackingProblem, solve_tracking, trapezoid_weights
 from ...params import Muscle
-from ...recordings import Recording
+from ...recordings import NoiseEstimate, Recording
 from ..coarse import COARSE_FLOOR, initial_sigma
 from ..engines import ForwardModel
 from ..muscle_ocp import MuscleSystem
-from ..problem import ReconstructionResult, finish, prepare
+from ..problem import ReconstructionResult, finish, internal_grid, prepare
 from ..uncertainty import sigma_band
 
 __all__ = [
@@ -123,6 +123,7 @@ def reconstruct_ocp(
         output_weights=[1.0 / prep.output_scale**2],
         total_variation=total_variation,
         tv_epsilon=tv_epsilon,
+        tracking_weights=prep.tracking_weights,
     )
     sol = solve_tracking(
         problem,
@@ -133,7 +134,7 @@ def reconstruct_ocp(
         ftol=ftol,
     )
     wall = time.perf_counter() - wall0
-    band, band_note = _band(problem, sol.controls[:, 0], prep.noise_std) if uncertainty else (None, "not asked")
+    band, band_note = _band(problem, sol.controls[:, 0], prep.noise, prep.samples) if uncertainty else (None, "not asked")
     return finish(
         prep,
         recording,
@@ -148,7 +149,8 @@ def reconstruct_ocp(
         internal_objective=sol.objective,
         details={
             "optimizer": method,
-            "discretisation": f"RK4 on the recording grid ({prep.t.shape[0] - 1} steps), σ linear between samples",
+            "discretisation": f"RK4 on the internal grid ({prep.t.shape[0] - 1} steps, the recording's "
+            f"{prep.sample_t.shape[0]} samples among its nodes), σ linear between nodes",
             "costate": sol.costate,
             "state_names": getattr(system, "state_names", ()),
             "states": sol.states,
@@ -168,13 +170,21 @@ def _regularisation_label(problem: TrackingProblem) -> str:
             f"α = {problem.alpha:g}")  # fmt: skip
 
 
-def _band(problem: TrackingProblem, sigma: np.ndarray, noise_std: float):
-    """(band, how it was computed) or (None, why there is none): a recording the band cannot
-    handle still gets its reconstruction."""
+def _band(problem: TrackingProblem, sigma: np.ndarray, noise: NoiseEstimate, samples: np.ndarray):
+    """(band at the samples, how it was computed) or (None, why there is none): a recording
+    the band cannot handle still gets its reconstruction."""
+    wall0 = time.perf_counter()
     try:
-        return sigma_band(problem, sigma, noise_std), "Laplace (Gauss-Newton) approximation of the objective at σ*"
+        band = sigma_band(problem, sigma, noise.long_run_sd).at(samples)
     except ValueError as exc:
         return None, str(exc)
+    how = f"Laplace (Gauss-Newton) approximation of the objective at σ* ({time.perf_counter() - wall0:.2f} s)"
+    if band.chunk_s:
+        how += f", in overlapping pieces of {band.chunk_s:g} s (the posterior is local; a long recording's is not dense)"
+    if noise.long_run_sd > noise.sd * (1 + 1e-9):
+        how += (f"; noise {noise.sd:.4g} with lag-1 correlation {noise.lag1:.2f}: long-run SD {noise.long_run_sd:.4g} "
+                "(what σ's running mean sees)")  # fmt: skip
+    return band, how
 
 
 def band_for(
@@ -192,12 +202,18 @@ def band_for(
     for a σ* another method found for the same objective (direct collocation)."""
     import dataclasses
 
-    system = MuscleSystem(muscle, protocol, result.t) if system is None else system
+    grid, samples = internal_grid(result.t)
+    system = MuscleSystem(muscle, protocol, grid) if system is None else system
     scale = result.objective.output_scale
-    problem = TrackingProblem(system, result.target, alpha=result.objective.alpha if alpha is None else alpha,
+    weights = np.zeros(grid.shape[0])
+    weights[samples] = trapezoid_weights(result.t)
+    target = np.interp(grid, result.t, result.target)
+    problem = TrackingProblem(system, target, alpha=result.objective.alpha if alpha is None else alpha,
                               lower=0.0, upper=1.0, output_weights=[1.0 / scale**2],
-                              total_variation=total_variation, tv_epsilon=tv_epsilon)  # fmt: skip
-    band, note = _band(problem, result.sigma, result.noise_std)
+                              total_variation=total_variation, tv_epsilon=tv_epsilon,
+                              tracking_weights=weights)  # fmt: skip
+    noise = result.noise if result.noise is not None else NoiseEstimate(result.noise_std, "estimated", "")
+    band, note = _band(problem, np.interp(grid, result.grid_t, result.grid_sigma), noise, samples)
     return dataclasses.replace(result, band=band, details={**result.details, "band": note})
 
 
@@ -209,7 +225,7 @@ class AlphaChoice:
         alpha: the largest α tried whose reconstruction fits the recording to ``target_rmse``.
         target_rmse: the output RMSE aimed at: τ × the noise estimate, or just above the best
             fit when the model cannot reach the noise level (artefacts it cannot represent).
-        noise_std: noise estimate of the recording (MAD of second differences).
+        noise_std: noise SD of the recording (estimated or given: ``result.noise``).
         trials: (α, output RMSE) of every reconstruction tried, in order.
         result: the reconstruction at ``alpha``.
         wall_time_s: time of the whole search.
@@ -287,7 +303,7 @@ def _discrepancy(solve: Callable[[float, object], ReconstructionResult], start, 
         return r
 
     def warm(r):
-        return np.maximum(r.sigma, COARSE_FLOOR)
+        return np.maximum(r.grid_sigma, COARSE_FLOOR)
 
     low = run(lo_a, start)
     target = max(tau * low.noise_std, 1.02 * low.output_rmse)
