@@ -484,7 +484,9 @@ def estimate_noise(t: np.ndarray, y: np.ndarray, *, window_s: float = NOISE_WIND
     power = np.mean(R * R, axis=1)
     quiet = float(np.quantile(power, 0.25))
     if not quiet > 0.0:
-        return NoiseEstimate(0.0, "estimated", "the recording is noise-free (its quiet stretches are exact polynomials)")
+        return NoiseEstimate(
+            0.0, "estimated", "the recording is noise-free (its quiet stretches are exact polynomials)"
+        )
     # a window holding a rise or a fall has many times the power of the quietest quarter
     R = R[power <= _NOISE_KEEP * quiet]
     K = max(1, min(n // 3, n - _NOISE_DETREND - 2))

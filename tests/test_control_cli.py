@@ -155,3 +155,33 @@ def test_number_or_keyword_options_name_the_bad_value(cli):
     assert code == 2 and "'abc' is not a number or 'auto'" in cap.err
     code, cap = cli(["ocp", "--examples", "--sigma0", "half", "--out", "o"])
     assert code == 2 and "'half' is not a number or 'coarse'" in cap.err
+
+
+def test_reconstruct_a_100_hz_recording_with_a_given_noise_level(tmp_path, cli):
+    # a 100 Hz recording (refused below 200 Hz before issue 28) with --noise-sd: the report and
+    # summary.json say which noise level was used and where from, and the CSV is at the samples
+    from hillmj.io import OutputDir
+    from hillmj.recordings import write_recording
+    from hillmj.stimulation import Stimulation
+
+    muscle = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    proto = hillmj.Isometric(l_mtc_rel=1.0, stimulation=Stimulation.pulse(0.1, 1.1, 1.0), t_span=(0.0, 1.6))
+    rec = synthesize(muscle, proto, 7, sample_rate=100.0, force_noise=0.09, noise_correlation_s=0.02)
+    with OutputDir(tmp_path / "lab") as out:
+        csv, _ = write_recording(out, "iso_100hz", rec)
+    code, cap = cli(["reconstruct", csv, "--method", "ocp", "--alpha", "0.1", "--noise-sd", "0.09",
+                     "--out", tmp_path / "res", "--no-progress"])  # fmt: skip
+    assert code == 0, cap.err
+    s = json.loads((tmp_path / "res" / "summary.json").read_text())["recordings"]["iso_100hz"]["methods"]["ocp"]
+    assert s["noise_std_estimate"] == 0.09 and s["noise_std_source"] == "option"
+    assert "given by --noise-sd" in s["noise_std_detail"] and s["internal_grid_nodes"] == 801
+    assert s["noise_lag1"] > 0.4 and s["noise_long_run_sd"] > 0.15  # the estimated colour is kept
+    assert s["band"]["truth_coverage"] > 0.85 and not s["residuals"]["structured"]
+    assert s["sigma_rmse"] < 0.1 and s["status"] == "converged"
+    report = (tmp_path / "res" / "report.md").read_text()
+    assert "## Noise level" in report and "| iso_100hz | 0.09 N | option |" in report
+    assert "*converged*: the method's stopping test was met" in report
+    cols = read_csv_columns(tmp_path / "res" / "ocp.csv")
+    assert cols["time_s"].shape == (161,)
+    code, cap = cli(["reconstruct", csv, "--method", "ocp", "--noise-sd", "-1", "--out", tmp_path / "bad"])
+    assert code == 2 and "--noise-sd -1.0 is invalid: expected the recording's noise SD > 0" in cap.err

@@ -260,8 +260,8 @@ def test_reconstruct_ocp_optimises_through_a_pluggable_system(zajac):
 def test_reduced_gradient_with_tracking_at_100_hz_samples_matches_central_differences(zajac):
     # a 100 Hz recording is optimised on the 500 Hz internal grid and tracked at its samples only
     # (weights 0 between): the adjoint gradient must be that of this discretised objective
-    from hillmj.reconstruction.problem import internal_grid
     from hillmj.control.ocp import trapezoid_weights
+    from hillmj.reconstruction.problem import internal_grid
 
     t_rec = np.arange(161) * 0.01
     grid, samples = internal_grid(t_rec)

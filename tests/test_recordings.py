@@ -28,7 +28,10 @@ def _write(tmp_path, text, name="rec.csv"):
             "strictly increasing, but sample 3 .0.001 s. does not exceed sample 2",
         ),
         ("time_s,force_N\n0,1\n0.001,nan\n0.002,1\n", "NaN or infinite value at sample 2"),
-        ("time_s,force_N\n0,1\n0.002,1\n0.032,1\n", "sampling too coarse: 30 ms between samples 2 and 3; at most 20 ms"),
+        (
+            "time_s,force_N\n0,1\n0.002,1\n0.032,1\n",
+            "sampling too coarse: 30 ms between samples 2 and 3; at most 20 ms",
+        ),
         ("time_s,other\n0,1\n0.001,1\n0.002,1\n", "needs a force_N or an l_mtc_m column"),
         ("time_s,force_N\n0,1\n", "at least 3 samples"),
     ],

@@ -226,3 +226,24 @@ def test_residual_test_judges_coloured_noise_by_its_own_correlation():
     assert not coloured["structured"] and 0.7 < coloured["smoothed_rms_over_expected"] < 1.4
     drift = residual_diagnostics(t, e + 0.15 * np.sin(6 * t), s, rho)
     assert drift["structured"]
+
+
+@pytest.mark.slow
+def test_band_coverage_on_100_hz_recordings_with_coloured_noise():
+    # a cheap version of `bench_uncertainty.py --lab`: 100 Hz, AR(1) noise, noise estimated,
+    # α by the discrepancy principle; the pooled coverage of the true σ's running mean (exact
+    # truth on the internal grid) must be near the nominal 90 %
+    from hillmj.reconstruction import discrepancy_alpha
+    from hillmj.recordings import stimulation_from_truth
+    from hillmj.stimulation import Stimulation
+    from hillmj.targets import synthesize
+
+    muscle = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    hits = total = 0
+    for k, (rel, on, off, amp) in enumerate([(0.95, 0.1, 0.6, 0.7), (1.0, 0.15, 0.9, 1.0), (1.03, 0.12, 0.5, 0.45)]):
+        proto = hillmj.Isometric(l_mtc_rel=rel, stimulation=Stimulation.pulse(on, off, amp), t_span=(0.0, 1.6))
+        rec = synthesize(muscle, proto, 50 + k, sample_rate=100.0, force_noise=0.08, noise_correlation_s=0.02)
+        r = discrepancy_alpha(muscle, proto, rec).result
+        inside = r.band.contains(stimulation_from_truth(rec.truth)(r.grid_t))
+        hits, total = hits + int(inside.sum()), total + inside.size
+    assert 0.8 <= hits / total <= 0.99

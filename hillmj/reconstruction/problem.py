@@ -352,9 +352,11 @@ def noise_of(recording: Recording, target: np.ndarray) -> NoiseEstimate:
     if given is None:
         return est
     where = recording.source or "recording"
-    frm = str(recording.meta.get("noise_sd_from", f"the sidecar's noise_sd"))
+    frm = str(recording.meta.get("noise_sd_from", "the sidecar's noise_sd"))
     if isinstance(given, bool) or not isinstance(given, (int, float)) or not (math.isfinite(given) and given > 0):
-        raise RecordingError(f"{where}: noise_sd = {given!r} (from {frm}) is invalid: expected a noise SD > 0 in output units")
+        raise RecordingError(
+            f"{where}: noise_sd = {given!r} (from {frm}) is invalid: expected a noise SD > 0 in output units"
+        )
     ratio = est.long_run_sd / est.sd if est.sd > 0 else 1.0
     source = "option" if "noise_sd_from" in recording.meta else "sidecar"
     detail = f"given by {frm}: {float(given):.4g}; estimated would be {est.sd:.4g} ({est.detail})"

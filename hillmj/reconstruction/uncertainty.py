@@ -220,7 +220,9 @@ def _sensitivity_block(buffers, lo: int, hi: int) -> np.ndarray:
     """S restricted to nodes lo..hi-1, from a start at x_lo held fixed: the sweep buffers
     (X, Y, Φ, Γ_a, Γ_b, C, D) of :mod:`hillmj.control.ocp` sliced to the piece."""
     _, _, PHI, GA, GB, OC, OD = buffers
-    sub = [np.ascontiguousarray(a[lo:end]) for a, end in ((PHI, hi - 1), (GA, hi - 1), (GB, hi - 1), (OC, hi), (OD, hi))]
+    sub = [
+        np.ascontiguousarray(a[lo:end]) for a, end in ((PHI, hi - 1), (GA, hi - 1), (GB, hi - 1), (OC, hi), (OD, hi))
+    ]
     n = hi - lo
     S = np.empty((n, n))
     e = np.zeros((n, 1))

@@ -134,7 +134,9 @@ def reconstruct_ocp(
         ftol=ftol,
     )
     wall = time.perf_counter() - wall0
-    band, band_note = _band(problem, sol.controls[:, 0], prep.noise, prep.samples) if uncertainty else (None, "not asked")
+    band, band_note = (
+        _band(problem, sol.controls[:, 0], prep.noise, prep.samples) if uncertainty else (None, "not asked")
+    )
     return finish(
         prep,
         recording,
@@ -180,7 +182,9 @@ def _band(problem: TrackingProblem, sigma: np.ndarray, noise: NoiseEstimate, sam
         return None, str(exc)
     how = f"Laplace (Gauss-Newton) approximation of the objective at σ* ({time.perf_counter() - wall0:.2f} s)"
     if band.chunk_s:
-        how += f", in overlapping pieces of {band.chunk_s:g} s (the posterior is local; a long recording's is not dense)"
+        how += (
+            f", in overlapping pieces of {band.chunk_s:g} s (the posterior is local; a long recording's is not dense)"
+        )
     if noise.long_run_sd > noise.sd * (1 + 1e-9):
         how += (f"; noise {noise.sd:.4g} with lag-1 correlation {noise.lag1:.2f}: long-run SD {noise.long_run_sd:.4g} "
                 "(what σ's running mean sees)")  # fmt: skip
