@@ -57,16 +57,23 @@ def measure(duration: float = DURATION_S, rate: float = RATE_HZ) -> dict:
 
 
 def report(row: dict) -> list[str]:
+    import re
+
     b = row["band"]
-    band = (f"band in pieces of {b['piece_s']} s, median ± {b['median_half_width']:.3f}" if b
-            else f"no band: {row['band_note']}")  # fmt: skip
+    took = re.search(r"\(([0-9.]+) s\)", row["band_note"] or "")
+    band = (f"in pieces of {b['piece_s']:g} s, median ± {b['median_half_width']:.3f}" if b
+            else f"none: {row['band_note']}")  # fmt: skip
     return [
-        "### A long recording: `hillmj reconstruct --method ocp` on 60 s at 1 kHz",
+        f"### A long recording: `hillmj reconstruct --method ocp --alpha 0.1` on {row['duration_s']:g} s at "
+        f"{row['rate_hz']:g} Hz",
         "",
-        "| duration | rate | samples | command wall time | ocp (solve + band) | status | σ RMSE | output RMSE | band |",
-        "|---|---|---|---|---|---|---|---|---|",
-        f"| {row['duration_s']:g} s | {row['rate_hz']:g} Hz | {row['samples']} | {row['wall_s']:.1f} s "
-        f"| {row['method_s']:.1f} s | {row['status']} | {row['sigma_rmse']:.3f} | {row['output_rmse']:.3f} N | {band} |",
+        "| samples | command wall time | ocp solve | band | status | σ RMSE | output RMSE | band |",
+        "|---|---|---|---|---|---|---|---|",
+        f"| {row['samples']} | {row['wall_s']:.1f} s | {row['method_s']:.1f} s | {took.group(1) if took else '-'} s "
+        f"| {row['status']} | {row['sigma_rmse']:.3f} | {row['output_rmse']:.3f} N | {band} |",
+        "",
+        "The command's time beyond solve and band: reading, the input checks (settling time, achievable band), "
+        "the replay of σ and of the truth on the adaptive reference model, and the report's figures.",
     ]
 
 

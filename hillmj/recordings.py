@@ -432,6 +432,20 @@ class NoiseEstimate:
         if math.isnan(self.long_run_sd):
             object.__setattr__(self, "long_run_sd", float(self.sd))
 
+    def band_sd(self, sample_interval: float, window_s: float) -> float:
+        """The SD of white noise with the same power as this noise over the frequencies a
+        running mean of ``window_s`` passes, 0 to 1/(2 window): what the band of σ's running
+        mean sees. For an AR(1) of correlation ρ, the mean of its spectral density over
+        ω ∈ [0, ω_c], ω_c = π h/window: sd²·2 arctan((1+ρ)/(1-ρ) · tan(ω_c/2))/ω_c (sd² for
+        white noise, the long-run variance for a window much longer than the correlation).
+        The long-run SD alone made the 100 Hz bands 1.5× too wide (98.8 % coverage)."""
+        rho = self.lag1 if math.isfinite(self.lag1) and self.long_run_sd > self.sd else 0.0
+        if rho <= 0.0:
+            return float(self.sd)
+        wc = min(math.pi, math.pi * sample_interval / window_s) if window_s > 0 else math.pi
+        ratio = 2.0 * math.atan((1.0 + rho) / (1.0 - rho) * math.tan(0.5 * wc)) / wc
+        return float(self.sd * math.sqrt(ratio))
+
 
 def estimate_noise(t: np.ndarray, y: np.ndarray, *, window_s: float = NOISE_WINDOW_S) -> NoiseEstimate:
     """The marginal noise SD of ``y``, from the quiet stretches of the recording, robust to

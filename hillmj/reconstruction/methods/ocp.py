@@ -21,7 +21,7 @@ from ..coarse import COARSE_FLOOR, initial_sigma
 from ..engines import ForwardModel
 from ..muscle_ocp import MuscleSystem
 from ..problem import ReconstructionResult, finish, internal_grid, prepare
-from ..uncertainty import sigma_band
+from ..uncertainty import BAND_WINDOW_S, sigma_band
 
 __all__ = [
     "reconstruct_ocp",
@@ -177,7 +177,9 @@ def _band(problem: TrackingProblem, sigma: np.ndarray, noise: NoiseEstimate, sam
     the band cannot handle still gets its reconstruction."""
     wall0 = time.perf_counter()
     try:
-        band = sigma_band(problem, sigma, noise.long_run_sd).at(samples)
+        h = float(np.sum(problem.track_weights) / max(1, np.count_nonzero(problem.track_weights) - 1))
+        sd = noise.band_sd(h, BAND_WINDOW_S)
+        band = sigma_band(problem, sigma, sd).at(samples)
     except ValueError as exc:
         return None, str(exc)
     how = f"Laplace (Gauss-Newton) approximation of the objective at σ* ({time.perf_counter() - wall0:.2f} s)"
@@ -185,9 +187,9 @@ def _band(problem: TrackingProblem, sigma: np.ndarray, noise: NoiseEstimate, sam
         how += (
             f", in overlapping pieces of {band.chunk_s:g} s (the posterior is local; a long recording's is not dense)"
         )
-    if noise.long_run_sd > noise.sd * (1 + 1e-9):
-        how += (f"; noise {noise.sd:.4g} with lag-1 correlation {noise.lag1:.2f}: long-run SD {noise.long_run_sd:.4g} "
-                "(what σ's running mean sees)")  # fmt: skip
+    if sd > noise.sd * (1 + 1e-9):
+        how += (f"; noise {noise.sd:.4g} with lag-1 correlation {noise.lag1:.2f}: {sd:.4g} over the frequencies σ's "
+                f"{BAND_WINDOW_S * 1e3:g} ms running mean passes (long-run SD {noise.long_run_sd:.4g})")  # fmt: skip
     return band, how
 
 
