@@ -56,6 +56,9 @@ def register(sub) -> None:
     m.add_argument("--alpha", type=number_or("auto"), default=DEFAULT_ALPHA,
                    help="regularisation weight α of J (Eq 7.18), or auto: per recording by the discrepancy "
                         "principle (default %(default)s)")  # fmt: skip
+    m.add_argument("--noise-sd", type=float, default=None, metavar="SD",
+                   help="the recordings' noise SD in output units (N, or m for lengths), for the band, the residual "
+                        "test and --alpha auto (default: the sidecar's noise_sd, else estimated from the recording)")  # fmt: skip
     m.add_argument("--asm-coarse", choices=tuple(ASM_DEFAULTS), default="model",
                    help="ASM's coarse model: the reference model on a coarser grid (default), or the thesis' "
                         "linear scalings (linear) or the static force curve (static), for the Ch 9 comparison")  # fmt: skip
@@ -94,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
     parameters, origin = choices.pop("parameters"), choices.pop("origin")
     jobs = prepare_jobs(files, preset=preset, activation=activation, overrides=choices, parameters=parameters,
                         parameters_origin=origin, mode=args.mode, l_mtc=args.l_mtc, mass=args.mass,
-                        alpha=args.alpha)  # fmt: skip
+                        alpha=args.alpha,
+                        noise_sd=args.noise_sd)  # fmt: skip
     engine_opts = engine_options(args)
     if args.video:
         video_job(jobs, args.video_of)  # an unknown --video-of fails before any work
