@@ -11,12 +11,12 @@ mean lies in it. Coverage is reported over all samples, over the samples where t
 strictly inside (0, 1) (the clipped band contains a bound whenever it reaches it), and per
 shape and length range; the goal of the issue is 85-95 %.
 
-A second set (issue #28, ``--lab``) is what a physiologist brings: the study's muscle with Zajac
+A second set (``--lab``) is what a physiologist brings: the study's muscle with Zajac
 activation (ch7_zajac) at 0.90-1.05 l_ref, 1.6 s digitised at 100 Hz, coloured noise (AR(1),
 20 ms correlation: lag-1 0.61 at 100 Hz) of 0.06-0.1 N, the noise level estimated from the
 recording (:func:`hillmj.recordings.estimate_noise`); σ is optimised on the 500 Hz internal
 grid and the band's coverage is that of the exact true stimulation's running mean on that grid.
-Its table goes to ``benchmarks/results/bench_uncertainty.md`` (docs/control.md quotes it).
+Its table goes to ``benchmarks/results/bench_uncertainty_100hz.md`` (docs/control.md quotes it).
 
 Usage: ``python benchmarks/run.py bench_uncertainty`` (about 10 s per recording on the 2-core
 machine), or ``python benchmarks/bench_uncertainty.py [N_RECORDINGS] [--tv] [--widths] [--lab]``
@@ -69,7 +69,8 @@ def case(k: int):
 
 
 LAB_DURATION = 1.6
-LAB_RESULTS = "results/bench_uncertainty.md"
+# the 100 Hz set has a results file of its own: run.py writes bench_uncertainty.md from run()
+LAB_RESULTS = "bench_uncertainty_100hz"
 
 
 def lab_case(k: int):
@@ -162,17 +163,11 @@ def lab_report(rows: list[dict]) -> list[str]:
     return report(rows, title=title)
 
 
-def write_lab_results(lines: list[str]) -> None:
-    """The table with a first line naming the machine and date (benchmarks/run.py's)."""
-    import datetime
-    from pathlib import Path
+def write_lab_results(lines: list[str], start, load_start) -> None:
+    """The table under benchmarks/run.py's label line (date, machine, load)."""
+    from run import label, write
 
-    from run import machine
-
-    path = Path(__file__).resolve().parent / LAB_RESULTS
-    path.parent.mkdir(exist_ok=True)
-    head = f"Run of {datetime.date.today().isoformat()} on {machine()} (shared with other work)"
-    path.write_text("\n".join([head, "", *lines]) + "\n", encoding="utf-8")
+    write(LAB_RESULTS, label(start, load_start), "\n".join(lines))
 
 
 def window_widths(stems=("iso_clean_0.94", "iso_clean_1.08"), windows=(0.0, 0.004, 0.01, 0.02, 0.04)) -> list[str]:
@@ -215,8 +210,13 @@ if __name__ == "__main__":
         print("\n".join(window_widths()))
         sys.exit(0)
     if "--lab" in sys.argv:
+        import datetime
+
+        from run import load_average
+
+        start, load_start = datetime.datetime.now(datetime.UTC), load_average()
         lines = lab_report(measure(n if args else 20, make=lab_case))
-        write_lab_results(lines)
+        write_lab_results(lines, start, load_start)
         print("\n".join(lines))
         sys.exit(0)
     rows = measure(n, tv)
