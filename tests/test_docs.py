@@ -34,7 +34,7 @@ PAGES = update_docs.pages(ROOT)
 LIMITS = {"README.md": 250, "docs/benchmarks.md": 400}
 # pages whose owners rewrite them in parallel work; their wording is checked once that lands
 # (strict: a page that passes must leave this set)
-PENDING = {"docs/control.md", "docs/environments.md"}
+PENDING: set[str] = set()
 
 # 7-40 lower-case hex digits with at least one digit and one letter: an abbreviated or full git
 # object name. Numbers (digits only) and words (letters only) are not; what looks like one but is
