@@ -1,9 +1,9 @@
-"""The default ASM against OCP on every bundled clean, pattern and concentric recording (issue #15).
+"""The default ASM against OCP on every bundled clean, pattern and concentric recording.
 
 Each recording as ``hillmj reconstruct --method ocp,asm`` runs it: α by the discrepancy principle
 (OCP's wall time includes that search), ASM with the job's defaults (the reference model on a 2×
 coarser grid as coarse model, the recording's own grid where that level stalls, the stop at 1.4 ×
-the estimated noise). The bar of the issue: output RMSE ≤ 1.5 × the noise, σ RMSE within 0.05 of
+the estimated noise). The bar it is held to: output RMSE ≤ 1.5 × the noise, σ RMSE within 0.05 of
 OCP's, wall time ≤ OCP's. About 2 minutes on one core.
 
 Usage: ``python benchmarks/run.py bench_asm_bundled`` (or run this file).

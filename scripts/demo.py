@@ -64,7 +64,7 @@ def results_table(summary: dict, head: str) -> str:
                 METHOD_NAMES.get(method, method), _fmt(objective.get("total"), ".3g"),
                 _fmt(r.get("sigma_rmse"), ".3f"), _fmt(r.get("output_rmse_over_noise"), ".2f"),
                 str(r["iterations"]) if ran else "–", f"{r['wall_time_s']:.1f} s" if ran else "–",
-                r["status"].replace("_", " ")]) + " |")  # fmt: skip
+                r["status"]]) + " |")  # fmt: skip
             head = ["", "", ""]
     return "\n".join(lines) + "\n"
 

@@ -1,4 +1,4 @@
-"""The σ band (issue #14): its formula checked where the answer is exact, its derivatives by
+"""The σ band: its formula checked where the answer is exact, its derivatives by
 finite differences, and what it says on the bundled recordings checked against an independent
 computation of the steady-state force."""
 
@@ -137,8 +137,8 @@ def test_total_variation_gradient_and_hessian_match_finite_differences():
     [("iso_clean_1.06", 5.62e-3, 1.334e-3), ("iso_clean_1.08", 2.74e-3, 7.5e-4), ("iso_clean_1.10", 2.05e-3, 5.62e-4)],
 )
 def test_total_variation_keeps_a_saturated_plateau_near_its_true_level(stem, alpha, beta):
-    # the bar of #14 item 3 where the force saturates (α and β as the discrepancy principle chose
-    # them in docs/control.md's run): α∫σ² brings σ = 1 back low on the plateau (σ RMSE
+    # where the force saturates (α and β as the discrepancy principle chose them on these
+    # recordings with the white-noise estimate; fixed here so the test does not search): α∫σ² brings σ = 1 back low on the plateau (σ RMSE
     # 0.102-0.130), the total variation near 1 at the same force fit, and its band still holds
     # the truth on about 90 % of the samples
     rec = _bundled(stem)
@@ -165,7 +165,7 @@ def test_residual_diagnostics_tell_noise_from_structure():
 
 def test_mismatch_set_is_revealed_by_structured_residuals_except_on_a_submaximal_plateau():
     # made by Model 5a (Zajac), reconstructed with Model 5b as the sidecar says (α as the
-    # discrepancy principle chose it in docs/control.md's run)
+    # discrepancy principle chose it on this recording; fixed here so the test does not search)
     rec = _bundled("iso_mismatch_1.00")
     setup = setup_for(rec)
     assert setup.muscle.variant == "model5b" and rec.truth["muscle"]["variant"] == "model5a"

@@ -64,7 +64,7 @@ def register(sub) -> None:
                         "linear scalings (linear) or the static force curve (static), for the Ch 9 comparison")  # fmt: skip
     m.add_argument("--rl-fine-tune-steps", type=int, default=0, metavar="N",
                    help="fine-tune the RL policy on each recording first, by augmented random search within N "
-                        "environment steps (default 0: the shipped policy as it is; issue 15's bar: 82000)")  # fmt: skip
+                        "environment steps (default 0: the shipped policy as it is; make demo uses 82000)")  # fmt: skip
     o = p.add_argument_group("output")
     o.add_argument("--out", required=True, help="output directory")
     o.add_argument("--force", action="store_true", help="overwrite existing result files")

@@ -91,7 +91,7 @@ STATUS_MEANINGS = {
     "line_search_failed": "no step along the search direction lowered J",
     "stalled": "ASM's space-mapping iteration stopped improving the fine model's fit",
     "failed": "the method raised an error (the message says which); no σ",
-    "unsupported": "the method does not handle this experiment (e.g. direct collocation: isometric only); no σ",
+    "unsupported": "the method does not handle this experiment (e.g. direct collocation on a lift, rl on a prescribed length); no σ",
 }
 """The status words of report.md and summary.json, with what each means: the one place they are
 spelled (docs/control.md and the README quote them from here)."""

@@ -135,7 +135,7 @@ def _noise_rows(recs: dict) -> list[str]:
         r = next(iter(s["methods"].values()), None)
         if r is None or r.get("noise_std_source") is None:
             continue
-        unit = "N" if s["mode"] == "isometric" else "m"
+        unit = "m" if s["mode"] == "concentric" else "N"  # a lift tracks length, the others force
         rows.append(f"| {stem} | {r['noise_std_estimate']:.4g} {unit} | {r['noise_std_source']} "
                     f"| {_fmt(r.get('noise_lag1'), '.2f')} | {r['noise_std_detail']} |")  # fmt: skip
     if not rows:
