@@ -454,6 +454,14 @@ class NoiseEstimate:
         return float(self.sd * math.sqrt(ratio))
 
 
+def white_noise_sd(y: np.ndarray) -> float:
+    """The SD of white noise on ``y`` from the median absolute second difference: exact for white
+    noise and blind to the few samples of a rise; far too low for correlated noise."""
+    y = np.asarray(y, dtype=float)
+    d2 = y[2:] - 2.0 * y[1:-1] + y[:-2]
+    return float(np.median(np.abs(d2)) / (0.6745 * math.sqrt(6.0)))
+
+
 def estimate_noise(t: np.ndarray, y: np.ndarray, *, window_s: float = NOISE_WINDOW_S) -> NoiseEstimate:
     """The marginal noise SD of ``y``, from the quiet stretches of the recording, robust to
     coloured noise and to data resampled from a coarser rate.
@@ -526,8 +534,7 @@ def estimate_noise(t: np.ndarray, y: np.ndarray, *, window_s: float = NOISE_WIND
     if not (math.isfinite(lag1) and lag1 >= _NOISE_WHITE_LAG1):
         # white noise (lags below _NOISE_WHITE_LAG1 are what the detrending leaves of the signal):
         # the median of |Δ²y| is exact for it and blind to the few samples of a rise
-        d2 = y[2:] - 2.0 * y[1:-1] + y[:-2]
-        white = float(np.median(np.abs(d2)) / (0.6745 * math.sqrt(6.0)))
+        white = white_noise_sd(y)
         detail = (f"estimated as white noise (lag-1 correlation {lag1:.2f} in {R.shape[0]} of {Y.shape[0]} detrended "
                   f"windows of {n * stride * h:.3g} s{every}) from the median absolute second difference")  # fmt: skip
         return NoiseEstimate(white, "estimated", detail, lag1, white)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import hillmj
-from hillmj.recordings import RecordingError, bundled_recordings, read_recording, stimulation_from_truth
+from hillmj.recordings import RecordingError, bundled_recordings, estimate_noise, read_recording, stimulation_from_truth
 from hillmj.targets import PATTERNS, Artefacts, random_stimulation, synthesize
 
 
@@ -204,3 +204,16 @@ def test_sidecar_noise_sd_must_be_a_number(tmp_path):
     p.with_suffix(".json").write_text('{"noise_sd": "high"}')
     with pytest.raises(RecordingError, match="noise_sd = 'high' is invalid: expected a number"):
         read_recording(p)
+
+
+def test_a_lift_s_length_noise_is_taken_as_white_because_it_never_rests():
+    # the windows of a moving length keep the movement after detrending, which looks like noise
+    # correlated over the window (4x the true SD on the bundled 100 g lift); the reconstruction
+    # takes a lift's noise as white, which the length's 5 µm of generated noise is
+    from hillmj.reconstruction.problem import noise_of
+
+    rec = read_recording(next(p for p in bundled_recordings() if p.stem == "conc_100g"))
+    true = rec.truth["noise"]["l_mtc_m_sd"]
+    assert estimate_noise(rec.t, rec.l_mtc).sd > 3 * true  # why the lift is special
+    est = noise_of(rec, rec.l_mtc, moving=True)
+    assert 0.9 < est.sd / true < 1.2 and est.lag1 == 0.0 and "never rests" in est.detail

@@ -45,7 +45,14 @@ from ..control.ocp import OptimizerStatus, trapezoid_weights
 from ..equilibrium import NoEquilibriumError
 from ..params import Muscle
 from ..protocols import Isometric
-from ..recordings import NoiseEstimate, Recording, RecordingError, estimate_noise, stimulation_from_truth
+from ..recordings import (
+    NoiseEstimate,
+    Recording,
+    RecordingError,
+    estimate_noise,
+    stimulation_from_truth,
+    white_noise_sd,
+)
 from ..simulate import simulate
 from ..stimulation import Stimulation
 from .engines import ForwardModel, ReferenceForwardModel
@@ -342,12 +349,22 @@ def estimate_noise_std(y: np.ndarray, t: np.ndarray | None = None) -> float:
     return estimate_noise(np.arange(y.shape[0], dtype=float) if t is None else t, y).sd
 
 
-def noise_of(recording: Recording, target: np.ndarray) -> NoiseEstimate:
+def noise_of(recording: Recording, target: np.ndarray, moving: bool = False) -> NoiseEstimate:
     """The noise level a reconstruction uses: ``noise_sd`` of the recording's metadata (the
     sidecar key, or ``--noise-sd``, which sets it with ``noise_sd_from``), else estimated from
     the recording (:func:`hillmj.recordings.estimate_noise`). A given SD keeps the estimated
-    colour (lag-1 correlation, long-run SD scaled to the given SD): the band needs both."""
+    colour (lag-1 correlation, long-run SD scaled to the given SD): the band needs both.
+
+    ``moving``: the target never rests (a lift's length moves from release to the end), so no
+    window of it is quiet and the movement left after detrending looks like strongly correlated
+    noise (the bundled 100 g lift: lag-1 0.91, 4.3x the true SD); its noise is taken as white,
+    which a length transducer's digitisation is (1.08x on that lift)."""
     est = estimate_noise(recording.t, target)
+    if moving:
+        white = white_noise_sd(target)
+        est = NoiseEstimate(white, "estimated", "estimated as white noise from the median absolute second difference: "
+                            "a lift's length never rests, so windows cannot tell correlated noise from the movement "
+                            "(give a correlated one with --noise-sd)", 0.0, white)  # fmt: skip
     given = recording.meta.get("noise_sd")
     if given is None:
         return est
@@ -481,7 +498,7 @@ def prepare(
     scale = default_output_scale(mode) if output_scale is None else float(output_scale)
     if not (math.isfinite(scale) and scale > 0):
         raise ValueError(f"output_scale = {output_scale!r} is invalid: expected a positive scale")
-    noise_est = noise_of(recording, target)
+    noise_est = noise_of(recording, target, moving=mode == CONCENTRIC)
     noise = noise_est.sd
     grid, samples = internal_grid(t)
     tracking_weights = np.zeros(grid.shape[0])
