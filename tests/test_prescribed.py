@@ -215,3 +215,23 @@ def test_asm_and_ocp_commands_take_a_prescribed_recording(tmp_path, capsys):
     assert "use coarse='model'" in err and err.count("\n") == 1
     assert main(["ocp", str(path), "--mode", "prescribed", "--l-mtc", "0.06", "--out", str(tmp_path / "o")]) == 2
     assert "takes its MTC length from the l_mtc_m column" in capsys.readouterr().err
+
+
+def test_synthesize_records_force_and_length_along_a_prescribed_length():
+    # the force with its (coloured) noise and the length the MTC followed with white noise, both at
+    # the sample rate, from a trajectory given at 500 Hz
+    from hillmj.targets import synthesize
+
+    truth = Prescribed(T, STRETCH, stimulation=PULSE)
+    rec = synthesize(MUSCLE, truth, 5, sample_rate=100.0, force_noise=0.08, length_noise=4e-6,
+                     noise_correlation_s=0.02)  # fmt: skip
+    assert rec.mode == "prescribed" and rec.t.size == 161 and rec.force is not None and rec.l_mtc is not None
+    clean = simulate(MUSCLE, truth, t_eval=rec.t).F_MTC
+    assert np.allclose(rec.truth["clean_output"], clean)
+    e_f, e_l = rec.force - clean, rec.l_mtc - truth.length(rec.t)
+    assert np.std(e_f) == pytest.approx(0.08, rel=0.3) and np.std(e_l) == pytest.approx(4e-6, rel=0.2)
+    lag1 = lambda e: float(np.corrcoef(e[:-1], e[1:])[0, 1])  # noqa: E731
+    assert lag1(e_f) > 0.4 and abs(lag1(e_l)) < 0.2  # AR(1) force noise (0.61), white length noise
+    assert rec.truth["noise"] == {"force_N_sd": 0.08, "l_mtc_m_sd": 4e-6, "correlation_s": 0.02}
+    with pytest.raises(ValueError, match="artefacts are modelled for isometric recordings only"):
+        synthesize(MUSCLE, truth, 5, artefacts=hillmj.targets.Artefacts(passive_offset=1.0))
