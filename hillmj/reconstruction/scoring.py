@@ -12,6 +12,7 @@ import numpy as np
 
 from ..equilibrium import find_equilibrium
 from ..params import Muscle
+from ..presets import parameter_values
 from ..protocols import protocol_fields
 from .history import HISTORY_EFFECTS, stretch_check
 from .job import RecordingJob
@@ -149,8 +150,8 @@ def _experiment_fields(protocol) -> dict:
 
 def job_summary(jobs: Sequence[RecordingJob], *, engine: str, alpha: float | str) -> dict:
     """Every method of every recording scored alike, with what explains the scores: the
-    content of ``summary.json``. Per recording: the experiment, the α and how it was chosen,
-    J of the true σ, the identifiability measures (:func:`saturation_sigma`,
+    content of ``summary.json``. Per recording: the muscle's parameter values, the experiment,
+    the α and how it was chosen, J of the true σ, the identifiability measures (:func:`saturation_sigma`,
     :func:`stimulation_gain`) and the true σ's features; per method the result's
     :meth:`~hillmj.reconstruction.problem.ReconstructionResult.summary`, the output RMSE over
     the true noise, σ RMSE without the last :data:`END_WINDOW_S`, the distance of the output to
@@ -165,6 +166,8 @@ def job_summary(jobs: Sequence[RecordingJob], *, engine: str, alpha: float | str
             "mode": setup.mode,
             "family": rec.meta.get("family"),
             "muscle": f"{setup.muscle.name}/{setup.muscle.variant}",
+            # every value the model used, as a parameter file holds them (--params reads this back)
+            "muscle_parameters": parameter_values(setup.muscle),
             "experiment": _experiment_fields(setup.protocol),
             "l_mtc_m": setup.protocol.initial_length(setup.muscle),
             "l_mtc_rel": setup.protocol.initial_length(setup.muscle) / setup.muscle.l_mtc_ref,
