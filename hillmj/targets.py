@@ -165,7 +165,9 @@ def synthesize(
             noise["correlation_s"] = noise_correlation_s
     elif protocol.mode == "prescribed":
         if artefacts.any:
-            raise ValueError("synthesize: artefacts are modelled for isometric recordings only, not a prescribed length")
+            raise ValueError(
+                "synthesize: artefacts are modelled for isometric recordings only, not a prescribed length"
+            )
         force = res.F_MTC + _noise(rng, n, force_noise, noise_correlation_s * sample_rate)
         rec_force, rec_len = force, res.l_MTC + rng.normal(0.0, length_noise, n)
         noise = {"force_N_sd": force_noise, "l_mtc_m_sd": length_noise}

@@ -10,7 +10,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 
 import hillmj
 from hillmj import Isometric, Prescribed, Stimulation
