@@ -1,4 +1,4 @@
-"""Calibration of the σ band (issue #14): how often the true σ lies in the 90 % band of the main
+"""Calibration of the σ band: how often the true σ lies in the 90 % band of the main
 job's adjoint reconstruction, over seeded synthetic recordings.
 
 Each recording: the piglet soleus with Hatze's Model 5b (the bundled recordings' muscle) at a
@@ -9,7 +9,7 @@ a ramp, and a doublet of two pulses. α is chosen by the discrepancy principle, 
 (:mod:`hillmj.reconstruction.uncertainty`), and "covered" means that the true σ's running
 mean lies in it. Coverage is reported over all samples, over the samples where the true σ is
 strictly inside (0, 1) (the clipped band contains a bound whenever it reaches it), and per
-shape and length range; the goal of the issue is 85-95 %.
+shape and length range; the goal is 85-95 %.
 
 A second set (``--lab``) is what a physiologist brings: the study's muscle with Zajac
 activation (ch7_zajac) at 0.90-1.05 l_ref, 1.6 s digitised at 100 Hz, coloured noise (AR(1),
@@ -18,10 +18,19 @@ recording (:func:`hillmj.recordings.estimate_noise`); σ is optimised on the 500
 grid and the band's coverage is that of the exact true stimulation's running mean on that grid.
 Its table goes to ``benchmarks/results/bench_uncertainty_100hz.md`` (docs/control.md quotes it).
 
+A third set (``--lab-prescribed``) is the same lab's length servo: the MTC follows a stretch by
+2-4 mm and hold, a release by 2-4 mm and hold (half-sine velocity profiles over 0.1-0.2 s) or a
+sinusoidal work loop of 1-2 mm at 1.5-3 Hz, within 0.91-1.04 l_ref; the truth follows the
+trajectory at 1 kHz, the recording holds force (AR(1) noise as above) and length (white noise of
+2-5 µm) at 100 Hz, and the reconstruction follows the recorded lengths as ``hillmj reconstruct
+--mode prescribed`` does (:class:`hillmj.Prescribed`, window chosen from the length noise). Its
+table goes to ``benchmarks/results/bench_uncertainty_100hz_prescribed.md``.
+
 Usage: ``python benchmarks/run.py bench_uncertainty`` (about 10 s per recording on the 2-core
-machine), or ``python benchmarks/bench_uncertainty.py [N_RECORDINGS] [--tv] [--widths] [--lab]``
+machine), or ``python benchmarks/bench_uncertainty.py [N_RECORDINGS] [--tv] [--widths] [--lab] [--lab-prescribed]``
 (``--tv``: also the band of ``ocp_tv``; ``--widths``: only the table of band widths by window;
-``--lab``: the 100 Hz coloured-noise set, written to the results file).
+``--lab``: the 100 Hz coloured-noise set, ``--lab-prescribed``: the prescribed-length set,
+each written to its results file).
 """
 
 from __future__ import annotations
@@ -86,13 +95,54 @@ def lab_case(k: int):
     return shape, rel, muscle, proto, rec
 
 
+PRESCRIBED_RESULTS = "bench_uncertainty_100hz_prescribed"
+TRAJECTORIES = ("stretch-hold", "release", "sinusoid")
+
+
+def smooth_step(t: np.ndarray, start: float, duration: float) -> np.ndarray:
+    """0 before ``start``, 1 after ``start + duration``, a half-cosine between: a servo's ramp
+    with a half-sine velocity profile (no velocity jump, which 100 Hz samples could not hold)."""
+    x = np.clip((t - start) / duration, 0.0, 1.0)
+    return 0.5 * (1.0 - np.cos(np.pi * x))
+
+
+def length_trajectory(kind: str, t: np.ndarray, l_ref: float, rng: np.random.Generator) -> np.ndarray:
+    """A length servo's trajectory [m] within the working range: a stretch by 2-4 mm and hold,
+    a release by 2-4 mm and hold (both over 0.1-0.2 s, starting at 0.15-0.7 s), or a sinusoidal
+    work loop of 1-2 mm at 1.5-3 Hz."""
+    if kind == "sinusoid":
+        centre, amp = rng.uniform(0.94, 1.0) * l_ref, rng.uniform(1e-3, 2e-3)
+        return centre + amp * np.sin(2 * np.pi * rng.uniform(1.5, 3.0) * t + rng.uniform(0, 2 * np.pi))
+    step = rng.uniform(2e-3, 4e-3) * (1.0 if kind == "stretch-hold" else -1.0)
+    start = rng.uniform(0.92, 0.97) * l_ref if step > 0 else rng.uniform(0.97, 1.03) * l_ref
+    return start + step * smooth_step(t, rng.uniform(0.15, 0.7), rng.uniform(0.1, 0.2))
+
+
+def lab_prescribed_case(k: int):
+    """A 100 Hz force and length recording along a length servo's trajectory (module docstring):
+    the truth follows the trajectory at 1 kHz, the reconstruction the recorded 100 Hz lengths."""
+    rng = np.random.default_rng(3800 + k)
+    shape, kind = SHAPES[(k // len(TRAJECTORIES)) % len(SHAPES)], TRAJECTORIES[k % len(TRAJECTORIES)]
+    muscle = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    stim = stimulation(shape, rng)
+    t_fine = np.linspace(0.0, LAB_DURATION, int(round(LAB_DURATION * 1000)) + 1)
+    l_true = length_trajectory(kind, t_fine, muscle.l_mtc_ref, rng)
+    truth = hillmj.Prescribed(t_fine, l_true, stimulation=stim, window=3)
+    rec = synthesize(muscle, truth, rng, sample_rate=100.0, force_noise=float(rng.uniform(0.06, 0.1)),
+                     length_noise=float(rng.uniform(2e-6, 5e-6)), noise_correlation_s=0.02)  # fmt: skip
+    proto = setup_for(rec, muscle).protocol  # what hillmj reconstruct --mode prescribed follows
+    return shape, float(np.mean(l_true) / muscle.l_mtc_ref), muscle, proto, rec, kind
+
+
 def measure(n: int, with_tv: bool = False, make=case) -> list[dict]:
     rows = []
     for k in range(n):
-        shape, rel, muscle, proto, rec = make(k)
+        shape, rel, muscle, proto, rec, *kind = make(k)
         t0 = time.perf_counter()
         res = discrepancy_alpha(muscle, proto, rec).result
         row = {"k": k, "shape": shape, "l_rel": rel, "wall_s": time.perf_counter() - t0}
+        if kind:
+            row["trajectory"] = kind[0]
         methods = [("ocp", res)]
         if with_tv:
             methods.append(("ocp_tv", reconstruct_ocp_tv(muscle, proto, rec, alpha=res.objective.alpha)))
@@ -129,7 +179,7 @@ def _share(rows, name, key_c, key_n, pick=lambda r: True) -> tuple[float, float,
     )
 
 
-def report(rows: list[dict], names=("ocp",), title: str | None = None) -> list[str]:
+def report(rows: list[dict], names=("ocp",), title: str | None = None, subsets=None) -> list[str]:
     title = title or (f"{len(rows)} seeded synthetic recordings (Model 5b, 0.85-1.10 l_ref, 0.05 N, "
                       "α by the discrepancy principle; nominal 90 %, 20 ms running mean)")  # fmt: skip
     out = [
@@ -138,7 +188,7 @@ def report(rows: list[dict], names=("ocp",), title: str | None = None) -> list[s
         "| method | samples | subset | recordings | pooled coverage | per-recording 10th-90th percentile |",
         "|---|---|---|---|---|---|",
     ]
-    subsets = [("all", lambda r: True)] + [(s, lambda r, s=s: r["shape"] == s) for s in SHAPES] + [
+    subsets = subsets or [("all", lambda r: True)] + [(s, lambda r, s=s: r["shape"] == s) for s in SHAPES] + [
         ("0.85-0.97 l_ref", lambda r: r["l_rel"] < 0.97), ("0.97-1.03 l_ref", lambda r: 0.97 <= r["l_rel"] < 1.03),
         ("1.03-1.10 l_ref", lambda r: r["l_rel"] >= 1.03)]  # fmt: skip
     for name in names:
@@ -163,11 +213,21 @@ def lab_report(rows: list[dict]) -> list[str]:
     return report(rows, title=title)
 
 
-def write_lab_results(lines: list[str], start, load_start) -> None:
+def lab_prescribed_report(rows: list[dict]) -> list[str]:
+    title = (f"{len(rows)} seeded synthetic 100 Hz force and length recordings along a prescribed length "
+             "(ch7_zajac; stretch-hold and release by 2-4 mm, sinusoid of 1-2 mm at 1.5-3 Hz; 1.6 s; AR(1) force "
+             "noise of 0.06-0.1 N with 20 ms correlation and white length noise of 2-5 µm, noise estimated; α by the "
+             "discrepancy principle; nominal 90 %, 20 ms running mean)")  # fmt: skip
+    subsets = [("all", lambda r: True)] + [(s, lambda r, s=s: r["trajectory"] == s) for s in TRAJECTORIES] + [
+        (s, lambda r, s=s: r["shape"] == s) for s in SHAPES]  # fmt: skip
+    return report(rows, title=title, subsets=subsets)
+
+
+def write_lab_results(lines: list[str], start, load_start, name: str = LAB_RESULTS) -> None:
     """The table under benchmarks/run.py's label line (date, machine, load)."""
     from run import label, write
 
-    write(LAB_RESULTS, label(start, load_start), "\n".join(lines))
+    write(name, label(start, load_start), "\n".join(lines))
 
 
 def window_widths(stems=("iso_clean_0.94", "iso_clean_1.08"), windows=(0.0, 0.004, 0.01, 0.02, 0.04)) -> list[str]:
@@ -209,14 +269,18 @@ if __name__ == "__main__":
     if "--widths" in sys.argv:
         print("\n".join(window_widths()))
         sys.exit(0)
-    if "--lab" in sys.argv:
+    if "--lab" in sys.argv or "--lab-prescribed" in sys.argv:
         import datetime
 
         from run import load_average
 
         start, load_start = datetime.datetime.now(datetime.UTC), load_average()
-        lines = lab_report(measure(n if args else 20, make=lab_case))
-        write_lab_results(lines, start, load_start)
+        if "--lab-prescribed" in sys.argv:
+            lines = lab_prescribed_report(measure(n if args else 20, make=lab_prescribed_case))
+            write_lab_results(lines, start, load_start, PRESCRIBED_RESULTS)
+        else:
+            lines = lab_report(measure(n if args else 20, make=lab_case))
+            write_lab_results(lines, start, load_start)
         print("\n".join(lines))
         sys.exit(0)
     rows = measure(n, tv)
