@@ -220,7 +220,17 @@ def lab_prescribed_report(rows: list[dict]) -> list[str]:
              "discrepancy principle; nominal 90 %, 20 ms running mean)")  # fmt: skip
     subsets = [("all", lambda r: True)] + [(s, lambda r, s=s: r["trajectory"] == s) for s in TRAJECTORIES] + [
         (s, lambda r, s=s: r["shape"] == s) for s in SHAPES]  # fmt: skip
-    return report(rows, title=title, subsets=subsets)
+    # the noise estimate detrends 0.1 s windows by a quadratic: a force that moves everywhere (a work
+    # loop) leaves part of itself in the residual, so the ratio is shown by trajectory
+    by = []
+    for kind in TRAJECTORIES:
+        ratios = [r["noise_ratio"] for r in rows if r["trajectory"] == kind]
+        if ratios:
+            by.append(f"{kind} median {np.median(ratios):.2f} (range {min(ratios):.2f}-{max(ratios):.2f})")
+    return report(rows, title=title, subsets=subsets) + [
+        "",
+        "Noise estimate / true SD by trajectory: " + "; ".join(by) + ".",
+    ]
 
 
 def write_lab_results(lines: list[str], start, load_start, name: str = LAB_RESULTS) -> None:

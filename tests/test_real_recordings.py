@@ -73,8 +73,8 @@ def test_a_100_hz_recording_with_a_parameter_file_through_reconstruct_in_both_mo
         ocp = entry["methods"]["ocp"]
         assert ocp["status"] == "converged", ocp["message"]
         assert ocp["noise_std_source"] == "estimated"
-        # the estimate of AR(1) noise from one 1.6 s recording: 0.6-1.2 x the true SD over the 20
-        # recordings of bench_uncertainty --lab and --lab-prescribed
+        # the estimate of AR(1) noise from one 1.6 s recording: 0.6-1.2 x the true SD on the isometric
+        # recordings of bench_uncertainty --lab and the stretch-hold and release ones of --lab-prescribed
         assert 0.6 < ocp["noise_std_estimate"] / NOISE < 1.4
         assert ocp["band"]["level"] == 0.9
         cols = read_csv_columns(res / "ocp.csv")
