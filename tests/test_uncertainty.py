@@ -247,3 +247,25 @@ def test_band_coverage_on_100_hz_recordings_with_coloured_noise():
         inside = r.band.contains(stimulation_from_truth(rec.truth)(r.grid_t))
         hits, total = hits + int(inside.sum()), total + inside.size
     assert 0.8 <= hits / total <= 0.99
+
+
+@pytest.mark.slow
+def test_band_coverage_on_100_hz_recordings_along_a_prescribed_length():
+    # a cheap version of `bench_uncertainty.py --lab-prescribed`: force and length at 100 Hz along a
+    # stretch-hold, a release and a sinusoid (the truth follows them at 1 kHz, the reconstruction the
+    # noisy 100 Hz lengths), AR(1) force noise, noise estimated, α by the discrepancy principle
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from bench_uncertainty import lab_prescribed_case, measure
+
+    rows = measure(3, make=lab_prescribed_case)
+    assert {r["trajectory"] for r in rows} == {"stretch-hold", "release", "sinusoid"}
+    ocp_rows = [r["ocp"] for r in rows]
+    interior = sum(o["covered_interior"] for o in ocp_rows) / sum(o["n_interior"] for o in ocp_rows)
+    every = sum(o["covered"] for o in ocp_rows) / sum(o["n"] for o in ocp_rows)
+    # over all samples higher: the clipped band holds σ = 0 at rest and σ = 1 on a full plateau
+    assert 0.8 <= interior <= 0.99 and every >= 0.85
+    # a work loop's force moves everywhere and the estimate reads high there (docs/control.md)
+    assert all(0.6 < r["noise_ratio"] < (2.5 if r["trajectory"] == "sinusoid" else 1.4) for r in rows)
