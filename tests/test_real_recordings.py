@@ -75,6 +75,7 @@ def test_a_100_hz_recording_with_a_parameter_file_through_reconstruct_in_both_mo
         assert ocp["noise_std_source"] == "estimated"
         # the estimate of AR(1) noise from one 1.6 s recording: 0.6-1.2 x the true SD on the isometric
         # recordings of bench_uncertainty --lab and the stretch-hold and release ones of --lab-prescribed
+        # (these two seeds: 1.25 and 1.20)
         assert 0.6 < ocp["noise_std_estimate"] / NOISE < 1.4
         assert ocp["band"]["level"] == 0.9
         cols = read_csv_columns(res / "ocp.csv")
@@ -88,7 +89,7 @@ def test_a_100_hz_recording_with_a_parameter_file_through_reconstruct_in_both_mo
         assert np.mean((lo <= truth_mean + 1e-9) & (truth_mean <= hi + 1e-9)) > 0.75
         # σ at the samples against the truth: the band's half-width (about 0.05) on the plateau,
         # plus the two switches, which the force places to within one 10 ms interval: two samples
-        # off by up to the amplitude 0.7 add √(2 · 0.7² / 161) = 0.08
+        # off by up to the amplitude 0.7 add √(2 · 0.7² / 161) = 0.08 (these two seeds: 0.053, 0.052)
         rmse = float(np.sqrt(np.mean((sigma - STIM(cols["time_s"])) ** 2)))
         assert rmse < 0.1, rmse
         report = (res / "report.md").read_text()
