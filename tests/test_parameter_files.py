@@ -1,4 +1,4 @@
-"""``--params FILE``: one muscle's parameters on every command that takes a muscle (issue 28)."""
+"""``--params FILE``: one muscle's parameters on every command that takes a muscle."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""A prescribed MTC length (``hillmj.Prescribed``, ``--mode prescribed``): issue 28."""
+"""A prescribed MTC length (``hillmj.Prescribed``, ``--mode prescribed``)."""
 
 from __future__ import annotations
 
