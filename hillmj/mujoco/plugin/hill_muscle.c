@@ -752,14 +752,46 @@ HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const h
   int code = ln->code;
   double l_ce = ln->l_ce, l_mtc = ln->l_mtc, v_mtc = ln->v_mtc;
   double f_mtc = 0.0, rate = 0.0, v_ce = 0.0;
-  if (code == ST_OK && rigid) {
+  int collapsed = 0;
+  if (code == ST_OK) {
     f_mtc = law_f_mtc;
     v_ce = law_v_ce;
+    if (!rigid) {
+      /* A CE as long as the whole path has a tendon of zero length: it cannot lengthen faster than
+       * the path, and a path that shortens carries it along. The slack SEE and the SDE then carry
+       * no force (F_SDE ~ v_MTC - v_CE = 0), so the MTC pulls with nothing; the CE's own force
+       * meets the collapsed tendon, not the MTC's ends. Short of the bound a slack tendon is plain
+       * force-law territory: F_SEE = 0 and v_CE from the CE/PEE/SDE balance. */
+      /* A step limiter with the same argument: a tendon stretched beyond what the eccentric CE can
+       * hold (F_SEE > F_e q F_max F_isom) makes v_CE grow without bound, and one explicit step
+       * would throw the CE far past the path. One step may take up at most the tendon's stretch
+       * (then at most the path's slack): the CE yields, it does not jump. A step that leaves the
+       * CE longer than the path (the path is not linear in the step) is taken back in the next. */
+      double h = m->opt.timestep;
+      double gap = l_mtc - l_ce, stretch = gap - c->p[HM_L_SEE0];
+      if (gap <= 0.0) {
+        double v_cap = v_mtc + gap / h;
+        collapsed = v_ce >= v_cap;
+        if (collapsed) {
+          v_ce = v_cap;
+          f_mtc = 0.0;
+        }
+      } else {
+        /* only the CE's own lengthening is limited: a path that shortens may slacken the tendon. The
+         * cap is v_pos + take/h > v_pos: a CE no faster than v_pos (or than v_pos + take/(2h), a
+         * margin far above rounding) is below it, and only a faster one needs the division */
+        double v_pos = v_mtc > 0.0 ? v_mtc : 0.0, take = stretch > 0.0 ? stretch : gap;
+        if (v_ce > v_pos && !((v_ce - v_pos) * h < 0.5 * take)) {
+          double v_cap = v_pos + take / h;
+          if (v_ce > v_cap) v_ce = v_cap;
+        }
+      }
+    }
     rate = hm_activation_rate_inline(ln->state, ln->sigma, ln->l_rel, ln->un, c->a, ad);
     if (any_nonfinite3(f_mtc, v_ce, rate)) {
       code = ST_NONFINITE_OUTPUT;
       f_mtc = rate = v_ce = 0.0;
-    } else if (rates) {
+    } else if (rates && rigid) {
       status[S_EVALUATIONS] += 1.0;
       if (branch == HM_ECCENTRIC) status[S_ECCENTRIC] += 1.0;
       /* F_CE = 0 of a path faster than the CE can shorten: where an elastic tendon would go slack */
@@ -768,44 +800,6 @@ HM_INLINE double finish(const mjModel* m, mjData* d, const hm_config* c, const h
        * l_CE (the step moves the path with the new velocity, act[1] with the old), so that act[1]
        * is the CE length, as for an elastic tendon, instead of drifting off it */
       v_ce += (l_ce - d->act[ln->adr + 1]) / m->opt.timestep;
-    }
-  } else if (code == ST_OK) {
-    f_mtc = law_f_mtc;
-    v_ce = law_v_ce;
-    /* A CE as long as the whole path has a tendon of zero length: it cannot lengthen faster than
-     * the path, and a path that shortens carries it along. The slack SEE and the SDE then carry
-     * no force (F_SDE ~ v_MTC - v_CE = 0), so the MTC pulls with nothing; the CE's own force
-     * meets the collapsed tendon, not the MTC's ends. Short of the bound a slack tendon is plain
-     * force-law territory: F_SEE = 0 and v_CE from the CE/PEE/SDE balance. */
-    /* A step limiter with the same argument: a tendon stretched beyond what the eccentric CE can
-     * hold (F_SEE > F_e q F_max F_isom) makes v_CE grow without bound, and one explicit step
-     * would throw the CE far past the path. One step may take up at most the tendon's stretch
-     * (then at most the path's slack): the CE yields, it does not jump. A step that leaves the
-     * CE longer than the path (the path is not linear in the step) is taken back in the next. */
-    double h = m->opt.timestep;
-    double gap = l_mtc - l_ce, stretch = gap - c->p[HM_L_SEE0];
-    int collapsed = 0;
-    if (gap <= 0.0) {
-      double v_cap = v_mtc + gap / h;
-      collapsed = v_ce >= v_cap;
-      if (collapsed) {
-        v_ce = v_cap;
-        f_mtc = 0.0;
-      }
-    } else {
-      /* only the CE's own lengthening is limited: a path that shortens may slacken the tendon. The
-       * cap is v_pos + take/h > v_pos: a CE no faster than v_pos (or than v_pos + take/(2h), a
-       * margin far above rounding) is below it, and only a faster one needs the division */
-      double v_pos = v_mtc > 0.0 ? v_mtc : 0.0, take = stretch > 0.0 ? stretch : gap;
-      if (v_ce > v_pos && !((v_ce - v_pos) * h < 0.5 * take)) {
-        double v_cap = v_pos + take / h;
-        if (v_ce > v_cap) v_ce = v_cap;
-      }
-    }
-    rate = hm_activation_rate_inline(ln->state, ln->sigma, ln->l_rel, ln->un, c->a, ad);
-    if (any_nonfinite3(f_mtc, v_ce, rate)) {
-      code = ST_NONFINITE_OUTPUT;
-      f_mtc = rate = v_ce = 0.0;
     } else if (rates) {
       status[S_EVALUATIONS] += 1.0;
       if (branch == HM_NO_REAL_ROOT) status[S_NO_REAL_ROOT] += 1.0;
