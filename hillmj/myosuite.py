@@ -120,12 +120,16 @@ def _native_spec(env: Any) -> mujoco.MjSpec:
     )
 
 
-def _copy_edits(native: mujoco.MjModel, hill: mujoco.MjModel) -> None:
+def _copy_edits(native: mujoco.MjModel, hill: mujoco.MjModel, spec: mujoco.MjSpec) -> None:
     """Carry what the environment changed on its compiled model (timestep, target sites, masses)
     over to the converted one: MyoSuite edits ``model`` after compiling it, the spec never sees it.
-    Only real-valued fields outside the actuators are copied; the conversion changes nothing else."""
-    for name in ("timestep", "gravity", "integrator", "iterations", "tolerance"):
+    Only real-valued fields outside the actuators are copied; the conversion changes nothing else
+    but the integrator where rigid tendons need an implicit one, which is kept unless the
+    environment chose its own (``spec``: the native spec, what the environment compiled)."""
+    for name in ("timestep", "gravity", "iterations", "tolerance"):
         setattr(hill.opt, name, getattr(native.opt, name))
+    if native.opt.integrator != spec.option.integrator:
+        hill.opt.integrator = native.opt.integrator
     for name in dir(native):
         if not name.startswith(("body_", "jnt_", "dof_", "geom_", "site_", "cam_", "light_", "mat_", "eq_", "hfield_")):
             continue
@@ -197,7 +201,7 @@ class _HillEnv:
         spec = self._hill_native_spec
         conv = _converted(spec, activation, float(force_scale))
         model = conv.spec.compile()
-        _copy_edits(current_model, model)
+        _copy_edits(current_model, model, spec)
         data = mujoco.MjData(model)
         data.qpos[:], data.qvel[:], data.time = current_data.qpos, current_data.qvel, current_data.time
         mujoco.mj_forward(model, data)
