@@ -80,11 +80,18 @@ def test_seeded_runs_repeat(envs):
     np.testing.assert_array_equal(np.array(runs[0]), np.array(runs[1]))
 
 
-def test_stable_baselines3_ppo_learns_on_it_through_the_adapter(envs):
+def test_stable_baselines3_ppo_trains_on_it_through_the_adapter(envs):
     sb3 = pytest.importorskip("stable_baselines3")
-    vec = SB3VecEnv(envs)
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    vec = VecMonitor(SB3VecEnv(envs))  # as SB3 users wrap a VecEnv, to log episodes
     model = sb3.PPO("MlpPolicy", vec, n_steps=16, batch_size=24, n_epochs=1, seed=0, device="cpu")
+    before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(total_timesteps=2 * 16 * N)  # two rollouts of 16 steps: the episodes (20) end in the second
+    # every world's episode ended through the adapter's dones, and the update moved the policy
+    episodes = list(model.ep_info_buffer)
+    assert len(episodes) >= N and all(e["l"] == STEPS and np.isfinite(e["r"]) for e in episodes), episodes
+    assert any(not np.array_equal(a.numpy(), b.detach().numpy()) for a, b in zip(before, model.policy.parameters()))
     obs = vec.reset()
     assert obs.shape == (N, *envs.single_observation_space.shape)
     action, _ = model.predict(obs, deterministic=True)

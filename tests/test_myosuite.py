@@ -10,6 +10,7 @@ import warnings
 from importlib import resources
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -90,17 +91,20 @@ def test_elbow_act_observation_and_reward_read_the_activity():
     assert rewards[-1] == pytest.approx(sum(w * rwd[k] for k, w in weights.items()), rel=1e-12)
 
 
-# the hand's 39 muscles take 15-20 s to convert: behind the marker, as the legs
+# the hand's 39 muscles take 15-20 s to convert, the legs' 80 more: behind the marker
 @pytest.mark.slow
-def test_hand_observation_size_and_activity():
-    native, hill = gym.make("myoHandPoseRandom-v0"), hm.make("myoHandPoseRandom-v0")
-    assert hill.observation_space.shape == native.observation_space.shape == (108,)
-    actions = _actions(native, 5)
+@pytest.mark.parametrize(("env_id", "size", "steps"), [("myoHandPoseRandom-v0", 108, 5), ("myoLegWalk-v0", 403, 3)])
+def test_observation_size_ctrl_and_activity_as_native(env_id, size, steps):
+    native, hill = gym.make(env_id), hm.make(env_id)
+    assert hill.observation_space.shape == native.observation_space.shape == (size,)
+    actions = _actions(native, steps)
     ctrl_native, _, _, _ = _episode(native, actions)
     ctrl_hill, obs, _, infos = _episode(hill, actions)
     np.testing.assert_array_equal(ctrl_hill, ctrl_native)
     assert obs[-1].shape == native.observation_space.shape
     np.testing.assert_allclose(infos[-1]["obs_dict"]["act"], _q(hill), rtol=1e-12)
+    # the integrator the conversion chose for its rigid tendons (the hand's: implicitfast) is kept
+    assert hill.unwrapped.model.opt.integrator == hill.unwrapped.hill_conversion.spec.option.integrator
 
 
 @pytest.mark.slow
@@ -217,17 +221,6 @@ def test_errors_name_the_value():
         hm.make("myoNope-v0")
     with pytest.raises(ConversionError, match="motorFingerPoseFixed-v0: .*no MuJoCo muscles"):
         hm.make("motorFingerPoseFixed-v0")
-
-
-@pytest.mark.slow
-def test_legs_observation_size():
-    native, hill = gym.make("myoLegWalk-v0"), hm.make("myoLegWalk-v0")
-    assert hill.observation_space.shape == native.observation_space.shape == (403,)
-    actions = _actions(native, 3)
-    ctrl_native, _, _, _ = _episode(native, actions)
-    ctrl_hill, obs, _, infos = _episode(hill, actions)
-    np.testing.assert_array_equal(ctrl_hill, ctrl_native)
-    np.testing.assert_allclose(infos[-1]["obs_dict"]["act"], _q(hill), rtol=1e-12)
 
 
 def _makes_and_steps(make, env_id):
@@ -374,8 +367,11 @@ def test_the_shipped_elbow_table_is_what_the_policies_json_say_and_docs_show_it(
     begin = "<!-- results: hillmj/data/policies/myosuite_elbow_pose.md -->\n"
     assert docs.split(begin, 1)[1].split("<!-- /results -->", 1)[0] == table
     # the same budget and seeds for both muscle models
-    budgets = {(r["config"]["total_timesteps"], r["config"]["seed"]) for r in records.values()}
-    assert len(budgets) == len(records) // 2
+    for name, r in records.items():
+        if name.startswith("ppo_myosuite_elbow_hill_"):
+            twin = records[name.replace("_hill_", "_native_")]
+            for key in ("total_timesteps", "seed"):
+                assert r["config"][key] == twin["config"][key], (name, key)
 
 
 @pytest.mark.parametrize("name", ["hill_s0", "native_s0"])
@@ -398,3 +394,18 @@ def test_hillmj_rl_evaluate_refuses_options_on_a_myosuite_policy(cli, tmp_path):
     code, captured = cli(["rl", "evaluate", "--policy", "bundled:ppo_myosuite_elbow_native_s0", "--env-kw",
                           "frame_skip=5", "--out", tmp_path / "kw"])  # fmt: skip
     assert code != 0 and "frame_skip" in captured.err and "registered task" in captured.err
+
+
+def test_the_conversion_s_integrator_is_kept_unless_the_environment_set_its_own():
+    from hillmj.myosuite import _copy_edits
+
+    spec = mujoco.MjSpec.from_string("<mujoco><worldbody><body><joint/><geom size='0.1'/></body></worldbody></mujoco>")
+    native = spec.compile()
+    hill = spec.compile()
+    hill.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # what the converter chose
+    native.opt.timestep = 0.004  # an environment's edit after compiling
+    _copy_edits(native, hill, spec)
+    assert hill.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST and hill.opt.timestep == 0.004
+    native.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4  # the environment's own choice wins
+    _copy_edits(native, hill, spec)
+    assert hill.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
