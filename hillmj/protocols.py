@@ -457,6 +457,10 @@ class Prescribed:
         span = (float(t[0]), float(t[-1])) if self.t_span is None else tuple(map(float, self.t_span))
         if not (np.isfinite(span[0]) and np.isfinite(span[1]) and span[1] > span[0]):
             raise ValueError(f"Prescribed.t_span = {self.t_span!r} is invalid: expected (t0, t1) with t1 > t0, in s")
+        if span[0] < t[0] or span[1] > t[-1]:
+            # beyond its samples the path would go on at its end velocity: a length nobody recorded
+            raise ValueError(f"Prescribed.t_span = {span!r} is invalid: expected it within the recorded length's "
+                             f"times [{t[0]:g}, {t[-1]:g}] s")  # fmt: skip
         t.setflags(write=False)
         l_mtc.setflags(write=False)
         object.__setattr__(self, "time", t)

@@ -528,6 +528,9 @@ def estimate_noise(t: np.ndarray, y: np.ndarray, *, window_s: float = NOISE_WIND
         var = float(c[0]) * n / (n - _NOISE_DETREND - 1)
     sd = math.sqrt(var)
     lag1 = float(gamma[1] / gamma[0]) if gamma[0] > 0 and K >= 1 else float("nan")
+    if math.isfinite(lag1):
+        # the least-squares γ is not held to |γ(1)| <= γ(0): a correlation of 1 or more is no noise's
+        lag1 = min(max(lag1, -0.99), 0.99)
     # the long-run SD of an AR(1) with that lag-1 correlation: summing the estimated γ(k) over
     # lags instead picks up the signal the detrending leaves (1.3-2.8× on white bundled records)
     every = f", every {stride}th sample" if stride > 1 else ""

@@ -161,7 +161,7 @@ def test_number_or_keyword_options_name_the_bad_value(cli):
 
 
 def test_reconstruct_a_100_hz_recording_with_a_given_noise_level(tmp_path, cli):
-    # a 100 Hz recording (refused below 200 Hz before issue 28) with --noise-sd: the report and
+    # a 100 Hz recording with --noise-sd: the report and
     # summary.json say which noise level was used and where from, and the CSV is at the samples
     from hillmj.io import OutputDir
     from hillmj.recordings import write_recording
@@ -188,3 +188,21 @@ def test_reconstruct_a_100_hz_recording_with_a_given_noise_level(tmp_path, cli):
     assert cols["time_s"].shape == (161,)
     code, cap = cli(["reconstruct", csv, "--method", "ocp", "--noise-sd", "-1", "--out", tmp_path / "bad"])
     assert code == 2 and "--noise-sd -1.0 is invalid: expected the recording's noise SD > 0" in cap.err
+
+
+def test_ocp_replays_a_100_hz_recording_on_the_mujoco_rig(tmp_path, cli):
+    # the rig as engine runs on the grid the method optimises on, not on the 100 Hz samples
+    pytest.importorskip("mujoco")
+    from hillmj.io import OutputDir
+    from hillmj.recordings import write_recording
+
+    muscle = hillmj.load_muscle("piglet_soleus", activation="ch7_zajac")
+    rec = synthesize(muscle, hillmj.Isometric(l_mtc_rel=1.0, t_span=(0.0, 0.6)), 0, sample_rate=100.0)
+    with OutputDir(tmp_path / "lab") as out:
+        csv, _ = write_recording(out, "iso_100hz", rec)
+    code, cap = cli(["ocp", csv, "--engine", "mujoco", "--out", tmp_path / "o"])
+    assert code == 0, cap.err
+    r = json.loads((tmp_path / "o" / "summary.json").read_text())["methods"]["ocp"]
+    assert r["engine"] == "mujoco" and r["status"] == "converged" and r["internal_grid_nodes"] == 301
+    assert r["output_rmse"] < 2 * rec.truth["noise"]["force_N_sd"]  # fitted to the noise, on the rig
+    assert read_csv_columns(tmp_path / "o" / "ocp.csv")["time_s"].shape == (61,)

@@ -94,6 +94,10 @@ def test_bad_trajectories_are_refused_by_name():
         Prescribed(T, np.where(np.arange(T.size) == 4, -1.0, STRETCH))
     with pytest.raises(ValueError, match="window = 4 is invalid"):
         Prescribed(T, STRETCH, window=4)
+    with pytest.raises(
+        ValueError, match=r"t_span = \(0.0, 5.0\) is invalid: expected it within the recorded length's times"
+    ):
+        Prescribed(T, STRETCH, t_span=(0.0, 5.0))  # beyond the samples nothing was recorded
 
 
 def _stretch_recording(tmp_path, offset: float = 0.0, name: str = "stretch") -> tuple:

@@ -217,3 +217,13 @@ def test_a_lift_s_length_noise_is_taken_as_white_because_it_never_rests():
     assert estimate_noise(rec.t, rec.l_mtc).sd > 3 * true  # why the lift is special
     est = noise_of(rec, rec.l_mtc, moving=True)
     assert 0.9 < est.sd / true < 1.2 and est.lag1 == 0.0 and "never rests" in est.detail
+
+
+@pytest.mark.parametrize("hz", [15.0, 30.0])
+def test_the_noise_correlation_found_is_one_a_noise_can_have(hz):
+    # a sinusoid left in the detrended windows gave lag-1 0.995 (15 Hz) and -4.85 (30 Hz) from the
+    # unconstrained least squares: beyond ±1 the band's spectral formula has no meaning
+    t = np.arange(801) * 0.002
+    est = estimate_noise(t, np.sin(2 * np.pi * hz * t))
+    assert -0.99 <= est.lag1 <= 0.99
+    assert np.isfinite(est.band_sd(0.002, 0.02)) and np.isfinite(est.long_run_sd)

@@ -198,6 +198,8 @@ def test_a_reset_world_takes_the_rest_start_again_and_the_others_run_on(elbow):
     batch.ctrl = np.full(elbow.nu, 0.7)
     batch.step(20)
     moved = batch.qpos.copy()
+    batch.reset([])  # no world: nothing changes
+    assert np.array_equal(batch.qpos, moved)
     batch.reset([0])
     assert np.array_equal(batch.act[0], np.zeros(elbow.na)) and np.array_equal(batch.ctrl[0], np.zeros(elbow.nu))
     assert np.array_equal(batch.qpos[1], moved[1]) and (batch.ctrl[1] == np.float32(0.7)).all()

@@ -13,6 +13,7 @@ from ..presets import list_presets, split_parameters
 from ..protocols import Concentric, Isometric, Prescribed, make_protocol
 from ..reconstruction.engines import ENGINES, forward_model
 from ..reconstruction.experiment import muscle_for, setup_for
+from ..reconstruction.problem import internal_grid
 from ..recordings import read_recording
 from ..stimulation import Stimulation
 from ..targets import synthesize
@@ -353,8 +354,9 @@ def engine_options(args: argparse.Namespace) -> dict:
 
 
 def engine_from_args(args: argparse.Namespace, muscle, protocol, t):
-    """The replay engine (None: the methods' default, the reference model)."""
+    """The replay engine (None: the methods' default, the reference model), on the grid the
+    methods optimise a recording with sample times ``t`` on."""
     opts = engine_options(args)
     if args.engine == "reference":
         return None
-    return forward_model(args.engine, muscle, protocol, t, **opts)
+    return forward_model(args.engine, muscle, protocol, internal_grid(t)[0], **opts)

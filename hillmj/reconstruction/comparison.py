@@ -14,7 +14,7 @@ from ..targets import synthesize
 from .engines import ForwardModel, ReferenceForwardModel, forward_model
 from .errors import reach_warnings
 from .methods import reconstruct_direct, reconstruct_ocp
-from .problem import ObjectiveTerms, ReconstructionResult, evaluate_truth
+from .problem import ObjectiveTerms, ReconstructionResult, evaluate_truth, internal_grid
 
 __all__ = ["adjoint_and_direct", "LengthStudy", "thesis_lengths"]
 
@@ -122,7 +122,8 @@ def thesis_lengths(
     for rel in ISOMETRIC_LENGTHS:
         proto = Isometric(l_mtc_rel=rel)
         rec = synthesize(muscle, proto, seed, **synthetic)
-        model = None if engine == "reference" else forward_model(engine, muscle, proto, rec.t, **(engine_options or {}))
+        grid = internal_grid(rec.t)[0]  # what the methods optimise on
+        model = None if engine == "reference" else forward_model(engine, muscle, proto, grid, **(engine_options or {}))
         res = adjoint_and_direct(muscle, proto, rec, alpha=alpha, ocp_options=ocp_options,
                                  direct_options=direct_options, engine=model, through_rig=through_rig, warn=warn)  # fmt: skip
         results[rel], recordings[rel] = res, rec

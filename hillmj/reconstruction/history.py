@@ -74,7 +74,7 @@ class StretchCheck:
             and σ stays on [s] (None: no such hold).
         mean_residual: mean of recorded - model output over the hold [N].
         noise_std: the recording's noise SD [N].
-        residual_over_noise: mean_residual / noise_std.
+        residual_over_noise: mean_residual / noise_std (None without a hold or a noise level).
         exceeds_noise: |mean residual| > the noise SD.
         history_effects: :data:`HISTORY_EFFECTS`.
     """
@@ -151,7 +151,7 @@ def stretch_check(
         h0 = h1 = None
     else:
         mean = float(np.mean(np.asarray(residual, dtype=float)[hold]))
-        ratio = mean / noise_std if noise_std > 0 else float("inf") * np.sign(mean)
+        ratio = mean / noise_std if noise_std > 0 else None  # summary.json takes no inf or NaN
         exceeds = bool(abs(mean) > noise_std)
         h0, h1 = float(t[k]), float(t[end - 1])
     return StretchCheck(

@@ -285,6 +285,8 @@ class Batch:
             mask[:] = True
         else:
             idx = np.asarray(worlds).reshape(-1)
+            if idx.size == 0:
+                idx = idx.astype(np.int64)  # np.asarray([]) is float
             if idx.dtype == bool:
                 if idx.shape != (self.nworld,):
                     raise ValueError(f"worlds is a mask of shape {idx.shape}: expected ({self.nworld},)")
