@@ -141,12 +141,15 @@ def test_results_blocks_equal_their_files():
 def test_readme_shows_the_demo_table_and_benchmarks_their_results():
     readme = update_docs.blocks((ROOT / "README.md").read_text(encoding="utf-8"))
     assert str(update_docs.DEMO_COPY) in [b.path for b in readme]
-    bench = update_docs.blocks((ROOT / "docs" / "benchmarks.md").read_text(encoding="utf-8"))
-    shown = {b.path for b in bench}
+    # each benchmark's results on a page (docs/benchmarks.md, or the page of its topic), and
+    # docs/benchmarks.md's index names every benchmark
+    index = (ROOT / "docs" / "benchmarks.md").read_text(encoding="utf-8")
+    shown = {b.path for p in PAGES for b in update_docs.blocks(p.read_text(encoding="utf-8"))}
     for name in sorted(p.stem for p in (ROOT / "benchmarks").glob("bench_*.py")):
+        assert f"`{name}`" in index, f"docs/benchmarks.md's index does not name {name}"
         if (ROOT / "benchmarks" / "results" / f"{name}.md").exists():
             assert {f"benchmarks/results/{name}.md", f"benchmarks/results/{name}.headline.md"} & shown, (
-                f"docs/benchmarks.md does not show {name}'s results"
+                f"no page shows {name}'s results"
             )
 
 

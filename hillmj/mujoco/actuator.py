@@ -657,8 +657,8 @@ def _one_blas_thread() -> contextlib.AbstractContextManager:
 
     The check is thousands of dense eigendecompositions of a few hundred rows: OpenBLAS's threads
     gain little on them and, on a machine whose cores are busy, spin against each other (MyoSuite's
-    torso, 216 muscles, converted in 48 s with the default threads and 16 s with one, 2 loaded
-    cores; benchmarks/bench_convert_myosuite.py). Results do not change: LAPACK's eigensolvers
+    torso, 216 muscles, converted in 48 s with the default threads and 16 s with one on 2 loaded
+    cores; on idle ones both take the same, benchmarks/bench_convert_myosuite.py). Results do not change: LAPACK's eigensolvers
     give the same numbers on any number of threads up to rounding, which the check's bisection
     on a 2^(1/64) grid does not see."""
     from threadpoolctl import threadpool_limits
